@@ -1,0 +1,1 @@
+//! Exact NURBS constructors of the shell reference surfaces.

@@ -1,0 +1,1 @@
+//! Sparse symmetric assembly and indefinite LDLᵀ factorization (faer).
