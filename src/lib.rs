@@ -4,5 +4,6 @@
 //! Conventions follow `../shared/THEORY.md`.
 
 pub mod geometry;
+pub mod shell;
 pub mod linalg;
 pub mod spline;

@@ -1,0 +1,107 @@
+//! Finite-difference verification of the point kernel: energy → residual → tangent at random
+//! states, with and without stimulus terms and density ratio (THEORY §4, last paragraph).
+//!
+//! Tolerance: central differences with step h have truncation error O(h²·|f'''|) and round-off
+//! O(ε|f|/h); with h = 1e-5 (relative to the state scale 1) both are ~1e-9 relative, so a
+//! relative agreement of 1e-6 (THEORY's figure) has three digits of margin.
+
+use nalgebra::Vector3;
+use rand::{rngs::StdRng, Rng, SeedableRng};
+use stimshell::shell::*;
+
+struct Case {
+    reference: SurfaceFrame,
+    basis: Vec<Vec<f64>>, // [N1, N2, N11, N22, N12]
+    section: Section,
+    natural: Natural,
+    u: Vec<f64>,
+}
+
+fn rv(rng: &mut StdRng, s: f64) -> V3 {
+    Vector3::new(rng.random_range(-s..s), rng.random_range(-s..s), rng.random_range(-s..s))
+}
+
+fn case(seed: u64, with_stimulus: bool) -> Case {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let a1 = Vector3::new(1.3, 0.1, 0.2) + rv(&mut rng, 0.2);
+    let a2 = Vector3::new(-0.2, 0.9, 0.1) + rv(&mut rng, 0.2);
+    let reference = SurfaceFrame { a: [a1, a2], da: [rv(&mut rng, 0.8), rv(&mut rng, 0.8), rv(&mut rng, 0.8)] };
+    let n = 6;
+    let basis = (0..5).map(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+    let forms = Forms::new(reference).unwrap();
+    let section = Section::layered(&forms, (0.7, 1.1), (0.5, 0.9), 0.3);
+    let natural = if with_stimulus {
+        let abar = forms.metric + rv(&mut rng, 0.1);
+        let bbar = forms.curvature + rv(&mut rng, 0.5);
+        Natural::from_forms(&forms, abar, bbar, 1.3)
+    } else {
+        Natural::none()
+    };
+    let u = (0..3 * n).map(|_| rng.random_range(-0.15..0.15)).collect();
+    Case { reference, basis, section, natural, u }
+}
+
+fn eval(c: &Case, u: &[f64], order: Order) -> (f64, Vec<f64>, Vec<f64>) {
+    let b = BasisDerivs { d: [&c.basis[0], &c.basis[1]], dd: [&c.basis[2], &c.basis[3], &c.basis[4]] };
+    let rf = Forms::new(c.reference).unwrap();
+    let cur = Forms::new(current_frame(&c.reference, &b, u)).unwrap();
+    let nd = u.len();
+    let (mut e, mut r, mut k) = (Energy::default(), vec![0.0; nd], vec![0.0; nd * nd]);
+    add_point(&rf, &cur, &c.section, &c.natural, &b, 0.7, order, &mut e, &mut r, &mut k);
+    (e.total(), r, k)
+}
+
+fn check(c: &Case) -> (f64, f64, f64) {
+    let h = 1e-5;
+    let (_, r, k) = eval(c, &c.u, Order::Tangent);
+    let nd = c.u.len();
+    let (mut err_r, mut err_k, mut asym) = (0.0f64, 0.0f64, 0.0f64);
+    let rmax = r.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let kmax = k.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for s in 0..nd {
+        let (mut up, mut um) = (c.u.clone(), c.u.clone());
+        up[s] += h;
+        um[s] -= h;
+        let (ep, rp, _) = eval(c, &up, Order::Residual);
+        let (em, rm, _) = eval(c, &um, Order::Residual);
+        err_r = err_r.max(((ep - em) / (2.0 * h) - r[s]).abs() / rmax);
+        for q in 0..nd {
+            let fd = (rp[q] - rm[q]) / (2.0 * h);
+            err_k = err_k.max((fd - k[q * nd + s]).abs() / kmax);
+            asym = asym.max((k[q * nd + s] - k[s * nd + q]).abs() / kmax);
+        }
+    }
+    (err_r, err_k, asym)
+}
+
+#[test]
+fn bare_shell_energy_residual_tangent_agree_with_finite_differences() {
+    for seed in 0..20 {
+        let (er, ek, asym) = check(&case(seed, false));
+        assert!(er < 1e-7 && ek < 1e-7, "seed {seed}: residual err {er:e}, tangent err {ek:e}");
+        assert!(asym < 1e-13, "tangent not symmetric: {asym:e}");
+    }
+}
+
+#[test]
+fn stimulus_and_density_ratio_terms_agree_with_finite_differences() {
+    for seed in 100..120 {
+        let (er, ek, _) = check(&case(seed, true));
+        assert!(er < 1e-7 && ek < 1e-7, "seed {seed}: residual err {er:e}, tangent err {ek:e}");
+    }
+}
+
+#[test]
+fn natural_state_is_stress_free() {
+    // When the current forms equal the natural forms, residual and energy vanish.
+    let c = case(7, false);
+    let rf = Forms::new(c.reference).unwrap();
+    let b = BasisDerivs { d: [&c.basis[0], &c.basis[1]], dd: [&c.basis[2], &c.basis[3], &c.basis[4]] };
+    let cur = Forms::new(current_frame(&c.reference, &b, &c.u)).unwrap();
+    let nat = Natural::from_forms(&rf, cur.metric, cur.curvature, 2.0);
+    let nd = c.u.len();
+    let (mut e, mut r, mut k) = (Energy::default(), vec![0.0; nd], vec![0.0; nd * nd]);
+    add_point(&rf, &cur, &c.section, &nat, &b, 1.0, Order::Residual, &mut e, &mut r, &mut k);
+    assert!(e.total().abs() < 1e-28, "energy {}", e.total());
+    assert!(r.iter().all(|x| x.abs() < 1e-14), "residual {:?}", r);
+}
