@@ -1,9 +1,12 @@
-//! stimshell: path-following and bifurcation analysis of stimuli-responsive
-//! Kirchhoff–Love (Koiter) shells, discretized isogeometrically.
+//! stimshell: path-following and bifurcation analysis of stimuli-responsive Kirchhoff–Love
+//! (Koiter) shells, discretized isogeometrically.
 //!
 //! Conventions follow `../shared/THEORY.md`.
 
+pub mod expr;
 pub mod geometry;
-pub mod shell;
 pub mod linalg;
+pub mod quadrature;
+pub mod shell;
 pub mod spline;
+pub mod study;

@@ -1,0 +1,97 @@
+//! Scalar fields given in study files: a number, or an expression of the reference position and
+//! the study's named constants (parsed with `exmex`).
+//!
+//! Variables available in an expression: `x`, `y`, `z` (reference position, m), `r` (distance
+//! from the z axis, m), `theta` (azimuth about z, rad), `u`, `v` (patch parameters in [0, 1]),
+//! and every name in the study's `constants` table.
+
+use exmex::prelude::*;
+use std::collections::BTreeMap;
+
+/// A compiled scalar field.
+#[derive(Clone, Debug)]
+pub enum Field {
+    /// A constant value.
+    Constant(f64),
+    /// A compiled expression and, for each of its variables (in exmex's order), where its value comes from.
+    Expr { text: String, expr: FlatEx<f64>, slots: Vec<Slot> },
+}
+
+/// Source of one expression variable.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Slot {
+    /// Position-dependent variable (index into [`PointVars::values`]).
+    Point(usize),
+    /// A constant's value, fixed at compile time.
+    Value(f64),
+}
+
+/// Names of the position variables, in the order of [`PointVars::values`].
+pub const POINT_VARS: [&str; 7] = ["x", "y", "z", "r", "theta", "u", "v"];
+
+/// Position variables at one point.
+#[derive(Clone, Copy, Debug)]
+pub struct PointVars {
+    /// Values of [`POINT_VARS`].
+    pub values: [f64; 7],
+}
+
+impl PointVars {
+    /// Variables at reference position `x` (m) and patch parameters `(u, v)`.
+    pub fn new(x: [f64; 3], uv: [f64; 2]) -> Self {
+        let r = x[0].hypot(x[1]);
+        PointVars { values: [x[0], x[1], x[2], r, x[1].atan2(x[0]), uv[0], uv[1]] }
+    }
+}
+
+impl Field {
+    /// Compiles a number or an expression string; errors name the unknown variable or the syntax problem.
+    pub fn compile(spec: &crate::study::FieldSpec, constants: &BTreeMap<String, f64>) -> Result<Self, String> {
+        let text = match spec {
+            crate::study::FieldSpec::Number(v) => return Ok(Field::Constant(*v)),
+            crate::study::FieldSpec::Expr(t) => t.clone(),
+        };
+        let expr = exmex::parse::<f64>(&text).map_err(|e| format!("cannot parse expression \"{text}\": {e}"))?;
+        let mut slots = Vec::new();
+        for name in expr.var_names() {
+            if let Some(i) = POINT_VARS.iter().position(|v| v == name) {
+                slots.push(Slot::Point(i));
+            } else if let Some(c) = constants.get(name) {
+                slots.push(Slot::Value(*c));
+            } else {
+                return Err(format!(
+                    "expression \"{text}\" uses unknown variable `{name}` (known: {}, and the study's constants)",
+                    POINT_VARS.join(", ")
+                ));
+            }
+        }
+        Ok(Field::Expr { text, expr, slots })
+    }
+
+    /// Value at a point; a non-finite value is an error naming the expression.
+    pub fn eval(&self, at: &PointVars) -> Result<f64, String> {
+        match self {
+            Field::Constant(v) => Ok(*v),
+            Field::Expr { text, expr, slots } => {
+                let vals: Vec<f64> = slots
+                    .iter()
+                    .map(|s| match s {
+                        Slot::Point(i) => at.values[*i],
+                        Slot::Value(v) => *v,
+                    })
+                    .collect();
+                let v = expr.eval(&vals).map_err(|e| format!("evaluating \"{text}\": {e}"))?;
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(format!("expression \"{text}\" is not finite ({v}) at x = {:?}", &at.values[..3]))
+                }
+            }
+        }
+    }
+
+    /// True when the field does not depend on position.
+    pub fn is_constant(&self) -> bool {
+        matches!(self, Field::Constant(_)) || matches!(self, Field::Expr { slots, .. } if slots.iter().all(|s| matches!(s, Slot::Value(_))))
+    }
+}

@@ -1,0 +1,396 @@
+//! The study file: one JSON document describing a shell scene and what to compute.
+//!
+//! Units: any consistent set; the README and the studies use SI (m, N, Pa, V, F/m). Angles in
+//! study files are in degrees (`*_deg` fields). Unknown fields are errors.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A whole study.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Short name, used in result files.
+    pub name: String,
+    /// Free text: what the study is and which way the normal points.
+    #[serde(default)]
+    pub description: String,
+    /// Reference surface.
+    pub geometry: GeometrySpec,
+    /// Field degree and elements.
+    pub discretization: DiscretizationSpec,
+    /// Material and thickness (or layers).
+    pub material: MaterialSpec,
+    /// Non-mechanical stimulus as natural forms (none by default).
+    #[serde(default)]
+    pub stimulus: Option<StimulusSpec>,
+    /// Named constants usable in expressions; each can be the study parameter (`/constants/NAME`).
+    #[serde(default)]
+    pub constants: BTreeMap<String, f64>,
+    /// Named points, in patch parameters.
+    #[serde(default)]
+    pub points: BTreeMap<String, PointSpec>,
+    /// Supports; edges and points not listed are free.
+    #[serde(default)]
+    pub supports: Vec<SupportSpec>,
+    /// Mechanical loads, all scaled by the load factor.
+    #[serde(default)]
+    pub loads: Vec<LoadSpec>,
+    /// The scalar parameter that is stepped.
+    pub parameter: ParameterSpec,
+    /// Newton and stepping settings.
+    #[serde(default)]
+    pub solver: SolverSpec,
+    /// Named scalar outputs recorded at every step.
+    pub outputs: Vec<OutputSpec>,
+}
+
+/// Reference surface constructors (THEORY §1 sign note: each says where its normal points).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum GeometrySpec {
+    /// Flat rectangle `[0,lx]×[0,ly]` in z = 0; u along x, v along y, normal +z.
+    Rectangle { lx: f64, ly: f64 },
+    /// Open cylindrical panel, axis x, u along the axis, v along the arc from −angle/2 to angle/2
+    /// about the crown on +z; normal points away from the axis.
+    CylindricalPanel { radius: f64, length: f64, angle_deg: f64 },
+    /// Closed cylinder, axis x; closed in v.
+    Cylinder { radius: f64, length: f64 },
+    /// Annulus or sector in z = 0, u radial, v azimuthal (closed when angle_deg = 360), normal +z.
+    Annulus { inner: f64, outer: f64, angle_deg: f64 },
+    /// Spherical cap about +z (pole at u = 0), closed in v.
+    SphericalCap { radius: f64, polar_angle_deg: f64 },
+    /// Hemisphere about +z.
+    Hemisphere { radius: f64 },
+    /// Spherical zone between two polar angles, closed in v.
+    SphericalZone { radius: f64, polar_min_deg: f64, polar_max_deg: f64 },
+    /// Doubly curved lobe: a circular-arc meridian revolved about x.
+    BarrelLobe { radius: f64, length: f64, bulge: f64, angle_deg: f64 },
+    /// A NURBS patch given by its control net (index i + n_u j).
+    ControlNet {
+        degree: [usize; 2],
+        knots: [Vec<f64>; 2],
+        points: Vec<[f64; 3]>,
+        #[serde(default)]
+        weights: Option<Vec<f64>>,
+        #[serde(default)]
+        closed: [bool; 2],
+    },
+}
+
+/// Displacement field: B-spline degree (C^{degree−1}, ≥ 2 for Kirchhoff–Love) and elements per direction.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscretizationSpec {
+    /// Polynomial degree in both directions (2 to 5); default 3.
+    #[serde(default = "default_degree")]
+    pub degree: usize,
+    /// Elements per direction `[n_u, n_v]`; each must be a multiple of the geometry's spans.
+    pub elements: [usize; 2],
+    /// Gauss points per direction and element; default degree + 1.
+    #[serde(default)]
+    pub quadrature: Option<usize>,
+}
+
+fn default_degree() -> usize {
+    3
+}
+
+/// Material: homogeneous (young, thickness) or layered (layers), plane-stress Saint-Venant–Kirchhoff.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Poisson's ratio (common to all layers), in (−1, 0.5].
+    pub poisson: f64,
+    /// Young's modulus, Pa (homogeneous section).
+    #[serde(default)]
+    pub young: Option<f64>,
+    /// Thickness, m (homogeneous section).
+    #[serde(default)]
+    pub thickness: Option<f64>,
+    /// Layers from bottom (−a₃ side) to top (+a₃ side), THEORY §3.
+    #[serde(default)]
+    pub layers: Option<Vec<LayerSpec>>,
+}
+
+/// One layer of a multilayer section.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerSpec {
+    /// Thickness, m.
+    pub thickness: f64,
+    /// Young's modulus, Pa.
+    pub young: f64,
+    /// In-plane expansion strains `[e₁, e₂]` along the stimulus directions `d₁, d₂` at full
+    /// stimulus amount (e.g. 0.07 = 7 % longer); used by the `layers` stimulus.
+    #[serde(default)]
+    pub expansion: [f64; 2],
+}
+
+/// A scalar field in a study: a number or an expression string (see `expr`).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum FieldSpec {
+    /// Constant.
+    Number(f64),
+    /// Expression of x, y, z, r, theta, u, v and the study's constants.
+    Expr(String),
+}
+
+/// In-plane direction `d₁` of an anisotropic stimulus (`d₂ = a₃ × d₁`).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum DirectionSpec {
+    /// `"u"` or `"v"`: along the patch parameter line.
+    Parameter(String),
+    /// A Cartesian vector, projected on the tangent plane.
+    Vector([f64; 3]),
+}
+
+/// Stress amplification ρ/ρ₀ (THEORY §2).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum DensitySpec {
+    /// `"growth"`: density-preserving growth, ρ_r = the natural area stretch (λ̄₁λ̄₂); `"one"`: ρ_r = 1.
+    Named(String),
+    /// An explicit field.
+    Field(FieldSpec),
+}
+
+/// The stimulus as natural fundamental forms (THEORY §2, §3).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum StimulusSpec {
+    /// `ā = λ̄² A`, `b̄ = λ̄ B + λ̄² k̄ A`; `curvature` k̄ > 0 curls toward +a₃ (1/m).
+    Isotropic {
+        #[serde(default = "one")]
+        stretch: FieldSpec,
+        #[serde(default = "zero")]
+        curvature: FieldSpec,
+        #[serde(default = "density_one")]
+        density_ratio: DensitySpec,
+    },
+    /// Principal natural stretches and curvatures along `d₁ = direction`, `d₂ = a₃ × d₁`.
+    Orthotropic {
+        direction: DirectionSpec,
+        #[serde(default = "ones")]
+        stretch: [FieldSpec; 2],
+        #[serde(default = "zeros")]
+        curvature: [FieldSpec; 2],
+        #[serde(default = "density_one")]
+        density_ratio: DensitySpec,
+    },
+    /// Layer expansions (material.layers[*].expansion) times `amount`, turned into an
+    /// equivalent monolayer (THEORY §3).
+    Layers {
+        direction: DirectionSpec,
+        #[serde(default = "one")]
+        amount: FieldSpec,
+    },
+    /// Dielectric film under voltage V (V) with permittivity ε = ε₀ε_r (F/m): Maxwell stress
+    /// p = ε(V/t)², free in-plane expansion e = ν p / E (THEORY §3).
+    Dielectric { voltage: f64, permittivity: f64 },
+}
+
+fn one() -> FieldSpec {
+    FieldSpec::Number(1.0)
+}
+fn zero() -> FieldSpec {
+    FieldSpec::Number(0.0)
+}
+fn ones() -> [FieldSpec; 2] {
+    [one(), one()]
+}
+fn zeros() -> [FieldSpec; 2] {
+    [zero(), zero()]
+}
+fn density_one() -> DensitySpec {
+    DensitySpec::Named("one".into())
+}
+
+/// A named point in patch parameters.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    /// `[u, v]` in [0, 1]².
+    pub uv: [f64; 2],
+}
+
+/// Cartesian component name.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Component {
+    /// x.
+    X,
+    /// y.
+    Y,
+    /// z.
+    Z,
+}
+
+impl Component {
+    /// Index 0, 1, 2.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// A support on an edge (`u0`, `u1`, `v0`, `v1`) or a named point (`at`).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SupportSpec {
+    /// Displacement and rotation held (two control-point rows fixed).
+    Clamped { at: String },
+    /// Displacement held, rotation free (hinge).
+    Pinned { at: String },
+    /// Chosen displacement components held.
+    Fixed { at: String, components: Vec<Component> },
+    /// Symmetry plane with Cartesian normal: normal displacement held, in-plane components of the
+    /// first two control-point rows tied (zero slope).
+    Symmetry { at: String, normal: Component },
+    /// Prescribed displacement of one component, m (scaled by the load factor).
+    Displacement { at: String, component: Component, value: f64 },
+    /// Explicitly free (no constraint); for documentation.
+    Free { at: String },
+}
+
+impl SupportSpec {
+    /// The edge or point the support acts on.
+    pub fn at(&self) -> &str {
+        match self {
+            SupportSpec::Clamped { at }
+            | SupportSpec::Pinned { at }
+            | SupportSpec::Fixed { at, .. }
+            | SupportSpec::Symmetry { at, .. }
+            | SupportSpec::Displacement { at, .. }
+            | SupportSpec::Free { at } => at,
+        }
+    }
+}
+
+/// Mechanical loads, scaled by the load factor.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LoadSpec {
+    /// Dead force at a named point, N.
+    PointForce { at: String, force: [f64; 3] },
+    /// Dead load per reference area (self-weight), N/m².
+    SurfaceLoad { traction: [f64; 3] },
+    /// Follower pressure along +a₃ on the current surface, N/m² (Pa).
+    Pressure { value: f64 },
+    /// Dead force per reference length along an edge, N/m.
+    EdgeForce { at: String, force: [f64; 3] },
+    /// Moment per reference length along an edge about the fixed unit `axis`, N·m/m; its work is
+    /// the moment times the rotation of the edge's transverse tangent about the axis.
+    EdgeMoment { at: String, moment: f64, axis: [f64; 3] },
+}
+
+/// The stepped parameter.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    /// Name shown in results and plots.
+    pub name: String,
+    /// `"load_factor"`, or a JSON pointer to a number in this study (e.g. `/stimulus/curvature`,
+    /// `/material/thickness`, `/constants/K`, `/loads/0/value`).
+    pub path: String,
+    /// First value.
+    pub start: f64,
+    /// Last value.
+    pub end: f64,
+    /// Number of equal steps from start to end (≥ 1).
+    pub steps: usize,
+}
+
+/// Newton and stepping settings.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Converged when ‖R‖ ≤ tolerance · max(‖R(0, p)‖, ‖R(u₀, p)‖) (relative residual).
+    #[serde(default = "default_tol")]
+    pub tolerance: f64,
+    /// Newton iterations per attempt.
+    #[serde(default = "default_iters")]
+    pub max_iterations: usize,
+    /// How many times a failed step may be halved before the run stops.
+    #[serde(default = "default_cuts")]
+    pub max_step_cuts: usize,
+    /// Linear analysis: one Newton step from the reference state per parameter value.
+    #[serde(default)]
+    pub linear: bool,
+}
+
+fn default_tol() -> f64 {
+    1e-9
+}
+fn default_iters() -> usize {
+    30
+}
+fn default_cuts() -> usize {
+    10
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec { tolerance: default_tol(), max_iterations: default_iters(), max_step_cuts: default_cuts(), linear: false }
+    }
+}
+
+/// A named scalar output: `{"name": ..., "type": ..., ...}`.
+#[derive(Clone, Debug, Serialize)]
+pub struct OutputSpec {
+    /// Key in `values`.
+    pub name: String,
+    /// What to measure.
+    #[serde(flatten)]
+    pub kind: OutputKind,
+}
+
+// serde cannot combine `flatten` with `deny_unknown_fields`, so the name is split off by hand
+// and the rest is parsed strictly.
+impl<'de> Deserialize<'de> for OutputSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut v = serde_json::Value::deserialize(d)?;
+        let obj = v.as_object_mut().ok_or_else(|| D::Error::custom("an output must be an object"))?;
+        let name = match obj.remove("name") {
+            Some(serde_json::Value::String(s)) => s,
+            Some(_) => return Err(D::Error::custom("output `name` must be a string")),
+            None => return Err(D::Error::custom("output needs a `name`")),
+        };
+        let kind = OutputKind::deserialize(v).map_err(|e| D::Error::custom(format!("output `{name}`: {e}")))?;
+        Ok(OutputSpec { name, kind })
+    }
+}
+
+/// Output quantities.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum OutputKind {
+    /// Displacement at a point along a component (`x`, `y`, `z`) or a direction vector, m.
+    Displacement {
+        at: String,
+        #[serde(default)]
+        component: Option<Component>,
+        #[serde(default)]
+        direction: Option<[f64; 3]>,
+    },
+    /// Current position component at a point, m.
+    Position { at: String, component: Component },
+    /// Current distance between two points, m.
+    Distance { between: [String; 2] },
+    /// Area-averaged (reference area) mean curvature `½ a^αβ b_αβ` of the current surface, 1/m.
+    MeanCurvature,
+    /// Area-averaged Gaussian curvature of the current surface, 1/m².
+    GaussianCurvature,
+    /// Stretching energy, J.
+    StretchingEnergy,
+    /// Bending energy, J.
+    BendingEnergy,
+    /// Stretching + bending energy, J.
+    StrainEnergy,
+    /// Potential of the external loads, J (conservative loads only).
+    ExternalPotential,
+    /// Strain energy + external potential, J.
+    TotalEnergy,
+}
