@@ -6,7 +6,9 @@
 pub mod expr;
 pub mod geometry;
 pub mod linalg;
+pub mod material;
 pub mod quadrature;
 pub mod shell;
 pub mod spline;
+pub mod stimulus;
 pub mod study;

@@ -1,0 +1,94 @@
+//! Section stiffness from the material: homogeneous, or a multilayer reduced to an equivalent
+//! monolayer about its neutral plane (THEORY §3). The reference surface is the neutral surface,
+//! so there is no membrane–bending coupling.
+
+use crate::shell::{lame_plane_stress, Forms, Section};
+use crate::study::MaterialSpec;
+
+/// One layer, through-thickness coordinate z along +a₃ measured from the bottom face.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layer {
+    /// Bottom and top of the layer, m (z = 0 is the bottom face).
+    pub z: (f64, f64),
+    /// Young's modulus, Pa.
+    pub young: f64,
+    /// Expansion strains along the stimulus directions at full amount.
+    pub expansion: [f64; 2],
+}
+
+/// Through-thickness description of a section.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectionModel {
+    /// Poisson's ratio (common to all layers).
+    pub poisson: f64,
+    /// Total thickness t, m.
+    pub thickness: f64,
+    /// Layers (one for a homogeneous section).
+    pub layers: Vec<Layer>,
+    /// Neutral plane z_n = Σ E_i ∫ z dz / Σ E_i t_i, m from the bottom face.
+    pub neutral: f64,
+}
+
+impl SectionModel {
+    /// From a validated material spec.
+    pub fn from_spec(m: &MaterialSpec) -> Self {
+        let specs: Vec<(f64, f64, [f64; 2])> = match &m.layers {
+            Some(l) => l.iter().map(|l| (l.thickness, l.young, l.expansion)).collect(),
+            None => vec![(m.thickness.unwrap_or(0.0), m.young.unwrap_or(0.0), [0.0; 2])],
+        };
+        let mut z = 0.0;
+        let layers: Vec<Layer> = specs
+            .iter()
+            .map(|&(t, young, expansion)| {
+                let l = Layer { z: (z, z + t), young, expansion };
+                z += t;
+                l
+            })
+            .collect();
+        let stiff: f64 = layers.iter().map(|l| l.young * (l.z.1 - l.z.0)).sum();
+        let moment: f64 = layers.iter().map(|l| l.young * 0.5 * (l.z.1 * l.z.1 - l.z.0 * l.z.0)).sum();
+        SectionModel { poisson: m.poisson, thickness: z, layers, neutral: moment / stiff }
+    }
+
+    /// `Σ E_i t_i`, N/m · (1/strain): the membrane modulus–thickness product.
+    pub fn membrane_modulus(&self) -> f64 {
+        self.layers.iter().map(|l| l.young * (l.z.1 - l.z.0)).sum()
+    }
+
+    /// `Σ E_i ∫ (z − z_n)² dz`, N·m: the bending modulus (without the 1/(1−ν²)).
+    pub fn bending_modulus(&self) -> f64 {
+        let zn = self.neutral;
+        self.layers.iter().map(|l| l.young * ((l.z.1 - zn).powi(3) - (l.z.0 - zn).powi(3)) / 3.0).sum()
+    }
+
+    /// `Σ E_i e_i,k ∫ (z − z_n) dz` for stimulus direction k at unit amount.
+    pub fn expansion_moment(&self, k: usize) -> f64 {
+        let zn = self.neutral;
+        self.layers.iter().map(|l| l.young * l.expansion[k] * 0.5 * ((l.z.1 - zn).powi(2) - (l.z.0 - zn).powi(2))).sum()
+    }
+
+    /// `Σ E_i t_i e_i,k` for stimulus direction k at unit amount.
+    pub fn expansion_force(&self, k: usize) -> f64 {
+        self.layers.iter().map(|l| l.young * l.expansion[k] * (l.z.1 - l.z.0)).sum()
+    }
+
+    /// Equivalent-monolayer Young's moduli (membrane, bending), Pa: `(λ̄, μ)ᵐ = (1/t) Σ t_i (λ̄_i, μ_i)`,
+    /// `(λ̄, μ)ᵇ = (12/t³) Σ (λ̄_i, μ_i) ∫ (z − z_n)² dz`.
+    pub fn equivalent_young(&self) -> (f64, f64) {
+        let t = self.thickness;
+        (self.membrane_modulus() / t, 12.0 * self.bending_modulus() / (t * t * t))
+    }
+
+    /// Section stiffness on the reference forms at a point.
+    pub fn section(&self, reference: &Forms) -> Section {
+        let (em, eb) = self.equivalent_young();
+        let lm = lame_plane_stress(em, self.poisson);
+        let lb = lame_plane_stress(eb, self.poisson);
+        Section::layered(reference, lm, lb, self.thickness)
+    }
+
+    /// Bending stiffness D = E t³ / (12 (1 − ν²)) of the equivalent monolayer, N·m.
+    pub fn bending_stiffness(&self) -> f64 {
+        self.bending_modulus() / (1.0 - self.poisson * self.poisson)
+    }
+}
