@@ -1,1 +1,0 @@
-//! Sparse symmetric assembly and indefinite LDLᵀ factorization (faer).

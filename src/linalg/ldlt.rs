@@ -1,0 +1,395 @@
+//! Sparse symmetric indefinite factorization `P A Pᵀ = L D Lᵀ` (faer, supernodal Bunch–Kaufman).
+//!
+//! # Pivoting
+//! faer's `factorize_numeric_intranode_lblt` applies Bunch–Kaufman (partial pivoting with a diagonal
+//! search) *within each supernode*: pivots are 1×1 or 2×2 blocks, but a pivot cannot move across
+//! supernodes. For element-assembled matrices all dofs of a node share one column structure and
+//! therefore one supernode, so within-node pivoting (e.g. a zero diagonal coupled to a sibling dof)
+//! is always available. The supernodal path is forced because faer's simplicial path silently
+//! ignores pivoting.
+//!
+//! # Zero pivots and inertia
+//! A pivot — a 1×1 entry of D or an eigenvalue of a 2×2 block of D — is *small* when
+//! `|pivot| ≤ τ · max_ij |a_ij|` (τ = [`LdltOptions::pivot_tolerance`], default
+//! [`DEFAULT_PIVOT_TOLERANCE`]) or when it is not finite. If any pivot is small,
+//! [`LdltSolver::factorize`] returns [`LinalgError::Singular`] (the factor would produce inf/NaN or
+//! garbage in a solve), carrying the inertia with the small pivots counted as `zero`. On success
+//! `Inertia::zero == 0` and, by Sylvester's law of inertia, `negative` is the number of negative
+//! eigenvalues of A.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::lblt::factor::LbltParams;
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, supernodal::SupernodalIntranodeLbltRef, CholeskySymbolicParams,
+    IntranodeLbltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::{Conj, MatMut, Par, Side, Spec};
+
+use super::{LinalgError, SymmetricMatrix, SymmetricPattern};
+
+/// Default relative pivot tolerance τ (see the module docs).
+///
+/// Chosen well above the round-off level of the zero pivot of exactly singular test matrices (a few
+/// 1e-16 relative) and well below the pivots of regular but ill-conditioned stiffness matrices, whose
+/// smallest pivots are Schur-complement diagonals rather than eigenvalues.
+pub const DEFAULT_PIVOT_TOLERANCE: f64 = 1e-13;
+
+/// Sylvester inertia of a factorized symmetric matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Inertia {
+    /// Number of negative eigenvalues.
+    pub negative: usize,
+    /// Number of (numerically) zero eigenvalues: pivots below the tolerance.
+    pub zero: usize,
+    /// Number of positive eigenvalues.
+    pub positive: usize,
+}
+
+/// Options of [`LdltSolver::with_options`].
+#[derive(Clone, Debug)]
+pub struct LdltOptions {
+    /// Relative pivot tolerance τ (see the module docs).
+    pub pivot_tolerance: f64,
+    /// Fill-reducing ordering: `None` = AMD; `Some(perm)` = custom, where `perm[k]` is the original
+    /// equation eliminated k-th (e.g. METIS nested dissection).
+    pub ordering: Option<Vec<usize>>,
+}
+
+impl Default for LdltOptions {
+    fn default() -> Self {
+        Self { pivot_tolerance: DEFAULT_PIVOT_TOLERANCE, ordering: None }
+    }
+}
+
+/// Diagnostics of the last numeric factorization.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FactorStats {
+    /// Number of 2×2 pivot blocks Bunch–Kaufman chose.
+    pub two_by_two_blocks: usize,
+    /// Smallest pivot magnitude (2×2 blocks contribute their eigenvalues).
+    pub min_abs_pivot: f64,
+    /// max |a_ij| of the factorized matrix (the tolerance's scale).
+    pub max_abs_entry: f64,
+}
+
+/// Outcome of one numeric factorization.
+#[derive(Clone, Copy, Debug)]
+struct Numeric {
+    inertia: Inertia,
+    stats: FactorStats,
+    /// Whether `solve_in_place` may be used (no small pivot).
+    solvable: bool,
+}
+
+/// Sparse symmetric indefinite factorization `P A Pᵀ = L D Lᵀ` with Bunch–Kaufman 1×1/2×2 pivots
+/// inside supernodes. Symbolic analysis once per pattern, numeric factorization repeated.
+pub struct LdltSolver {
+    pattern_id: u64,
+    n: usize,
+    pivot_tolerance: f64,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    /// Sub-diagonal of the 2×2 blocks of D (0 marks a 1×1 pivot), in pivoted order.
+    subdiag: Vec<f64>,
+    /// Pivoting permutation chosen by Bunch–Kaufman (within supernodes), forward and inverse.
+    piv_fwd: Vec<usize>,
+    piv_inv: Vec<usize>,
+    /// Workspace of the numeric factorization, allocated once.
+    work: MemBuffer,
+    numeric: Option<Numeric>,
+}
+
+impl LdltSolver {
+    /// Symbolic analysis (AMD ordering, elimination tree, supernodes) of the pattern, once.
+    pub fn new(pattern: &SymmetricPattern) -> Result<Self, LinalgError> {
+        Self::with_options(pattern, LdltOptions::default())
+    }
+
+    /// Like [`LdltSolver::new`] with a custom pivot tolerance and/or ordering.
+    pub fn with_options(pattern: &SymmetricPattern, opts: LdltOptions) -> Result<Self, LinalgError> {
+        let n = pattern.n();
+        let params = CholeskySymbolicParams {
+            // Bunch–Kaufman only exists on the supernodal path (see module docs).
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+            ..Default::default()
+        };
+        let symbolic = match &opts.ordering {
+            None => factorize_symbolic_cholesky(
+                pattern.symbolic().as_ref(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                params,
+            )?,
+            Some(fwd) => {
+                let inv = inverse_permutation(fwd, n)?;
+                let perm = PermRef::new_checked(fwd, &inv, n);
+                factorize_symbolic_cholesky(
+                    pattern.symbolic().as_ref(),
+                    Side::Lower,
+                    SymmetricOrdering::Custom(perm),
+                    params,
+                )?
+            }
+        };
+        let req = symbolic.factorize_numeric_intranode_lblt_scratch::<f64>(Par::Seq, lblt_params());
+        let work = MemBuffer::try_new(req).map_err(|_| LinalgError::OutOfMemory)?;
+        Ok(Self {
+            pattern_id: pattern.id(),
+            n,
+            pivot_tolerance: opts.pivot_tolerance,
+            l_values: vec![0.0; symbolic.len_val()],
+            subdiag: vec![0.0; n],
+            piv_fwd: vec![0; n],
+            piv_inv: vec![0; n],
+            symbolic,
+            work,
+            numeric: None,
+        })
+    }
+
+    /// Numeric factorization of `m`, reusing the symbolic analysis. Works for indefinite matrices.
+    ///
+    /// Returns the inertia. A pivot below the relative tolerance gives [`LinalgError::Singular`]
+    /// (not inf/NaN); after that `solve_in_place` panics until a successful factorization.
+    pub fn factorize(
+        &mut self,
+        pattern: &SymmetricPattern,
+        m: &SymmetricMatrix,
+    ) -> Result<Inertia, LinalgError> {
+        self.numeric = None;
+        if pattern.id() != self.pattern_id || m.pattern_id() != self.pattern_id {
+            let found = if pattern.id() != self.pattern_id { pattern.id() } else { m.pattern_id() };
+            return Err(LinalgError::PatternMismatch { expected: self.pattern_id, found });
+        }
+        let scale = max_abs_entry(pattern, m)?;
+        // Stale 2×2 markers would be misread: faer leaves `subdiag` untouched for a zero column.
+        self.subdiag.fill(0.0);
+        self.symbolic.factorize_numeric_intranode_lblt(
+            &mut self.l_values,
+            &mut self.subdiag,
+            &mut self.piv_fwd,
+            &mut self.piv_inv,
+            pattern.as_faer_lower(m),
+            Side::Lower,
+            Par::Seq,
+            MemStack::new(&mut self.work),
+            lblt_params(),
+        );
+        let scan = self.scan_pivots(scale * self.pivot_tolerance);
+        let numeric = Numeric {
+            inertia: scan.inertia,
+            stats: FactorStats {
+                two_by_two_blocks: scan.two_by_two,
+                min_abs_pivot: scan.min_abs,
+                max_abs_entry: scale,
+            },
+            solvable: scan.first_small.is_none(),
+        };
+        self.numeric = Some(numeric);
+        match scan.first_small {
+            None => Ok(scan.inertia),
+            Some((step, pivot)) => Err(LinalgError::Singular {
+                equation: self.original_equation(step),
+                step,
+                pivot,
+                tolerance: scale * self.pivot_tolerance,
+                relative_tolerance: self.pivot_tolerance,
+                small_pivots: scan.inertia.zero,
+                inertia: scan.finite.then_some(scan.inertia),
+            }),
+        }
+    }
+
+    /// Solves `A x = b` in place with the last factorization (x overwrites b).
+    ///
+    /// # Panics
+    /// If there is no successful factorization or `rhs.len() != n`.
+    pub fn solve_in_place(&self, rhs: &mut [f64]) {
+        assert!(
+            self.numeric.is_some_and(|n| n.solvable),
+            "LdltSolver::solve_in_place without a successful (non-singular) factorization"
+        );
+        assert_eq!(rhs.len(), self.n, "solve_in_place: rhs length");
+        let req = self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+        let mut mem = MemBuffer::new(req);
+        let rhs = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
+        self.lblt_ref().solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut mem));
+    }
+
+    /// Inertia of the last factorization (also after a `Singular` one, with small pivots as `zero`;
+    /// `None` before any factorization or after a pattern mismatch / non-finite input).
+    pub fn inertia(&self) -> Option<Inertia> {
+        self.numeric.map(|n| n.inertia)
+    }
+
+    /// Diagnostics of the last factorization.
+    pub fn stats(&self) -> Option<FactorStats> {
+        self.numeric.map(|n| n.stats)
+    }
+
+    /// Non-zeros of L (strict lower triangle of the supernodal factor plus the unit diagonal), for
+    /// benchmarks. Structural: explicit zeros from supernode amalgamation are included.
+    pub fn factor_nnz(&self) -> usize {
+        let sn = self.supernodal();
+        let (begin, counts) = (sn.supernode_begin(), sn.nnz_per_super());
+        (0..sn.n_supernodes())
+            .map(|s| {
+                let w = begin[s + 1] - begin[s];
+                w * (w + 1) / 2 + counts[s] * w
+            })
+            .sum()
+    }
+
+    /// Number of supernodes of the symbolic factorization.
+    pub fn n_supernodes(&self) -> usize {
+        self.supernodal().n_supernodes()
+    }
+
+    /// Relative pivot tolerance τ in use.
+    pub fn pivot_tolerance(&self) -> f64 {
+        self.pivot_tolerance
+    }
+
+    /// Changes τ for subsequent factorizations.
+    pub fn set_pivot_tolerance(&mut self, tol: f64) {
+        self.pivot_tolerance = tol;
+    }
+
+    /// The supernodal symbolic structure (always supernodal: it is forced in `with_options`).
+    fn supernodal(&self) -> &faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky<usize> {
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(s) => s,
+            SymbolicCholeskyRaw::Simplicial(_) => unreachable!("supernodal path is forced"),
+        }
+    }
+
+    fn piv_perm(&self) -> PermRef<'_, usize> {
+        // The arrays come straight from faer's factorization, so they form a valid permutation.
+        PermRef::new_checked(&self.piv_fwd, &self.piv_inv, self.n)
+    }
+
+    fn lblt_ref(&self) -> IntranodeLbltRef<'_, usize, f64> {
+        IntranodeLbltRef::new(&self.symbolic, &self.l_values, &self.subdiag, self.piv_perm())
+    }
+
+    /// Original equation eliminated at position `step` (fill-reducing ∘ pivoting permutation).
+    fn original_equation(&self, step: usize) -> usize {
+        let k = self.piv_fwd[step];
+        match self.symbolic.perm() {
+            Some(p) => p.arrays().0[k],
+            None => k,
+        }
+    }
+
+    /// Walks the 1×1 and 2×2 blocks of D: inertia, smallest pivot, first small pivot.
+    fn scan_pivots(&self, abs_tol: f64) -> PivotScan {
+        let sn = SupernodalIntranodeLbltRef::new(
+            self.supernodal(),
+            &self.l_values,
+            &self.subdiag,
+            self.piv_perm(),
+        );
+        let mut scan = PivotScan::new();
+        for s in 0..self.supernodal().n_supernodes() {
+            let node = sn.supernode(s);
+            let (start, d) = (node.start(), node.val());
+            let mut j = 0;
+            while j < d.ncols() {
+                let k = start + j;
+                if self.subdiag[k] != 0.0 && j + 1 < d.ncols() {
+                    let (lo, hi) = eig_2x2(d[(j, j)], self.subdiag[k], d[(j + 1, j + 1)]);
+                    scan.push(k, lo, abs_tol);
+                    scan.push(k, hi, abs_tol);
+                    scan.two_by_two += 1;
+                    j += 2;
+                } else {
+                    scan.push(k, d[(j, j)], abs_tol);
+                    j += 1;
+                }
+            }
+        }
+        scan
+    }
+}
+
+/// Accumulator of [`LdltSolver::scan_pivots`].
+struct PivotScan {
+    inertia: Inertia,
+    two_by_two: usize,
+    min_abs: f64,
+    first_small: Option<(usize, f64)>,
+    finite: bool,
+}
+
+impl PivotScan {
+    fn new() -> Self {
+        Self { inertia: Inertia::default(), two_by_two: 0, min_abs: f64::INFINITY, first_small: None, finite: true }
+    }
+
+    /// Classifies one pivot (eigenvalue of a D block) at elimination step `k`.
+    fn push(&mut self, k: usize, p: f64, abs_tol: f64) {
+        self.finite &= p.is_finite();
+        self.min_abs = self.min_abs.min(p.abs());
+        // `!(|p| > tol)` also catches NaN.
+        if !(p.abs() > abs_tol) {
+            self.inertia.zero += 1;
+            if self.first_small.is_none() {
+                self.first_small = Some((k, p));
+            }
+        } else if p < 0.0 {
+            self.inertia.negative += 1;
+        } else {
+            self.inertia.positive += 1;
+        }
+    }
+}
+
+/// Eigenvalues of the symmetric block [[a, b], [b, c]], returned as (smaller magnitude, larger).
+/// The small one is det / big, which avoids the cancellation of `mean − radius`.
+fn eig_2x2(a: f64, b: f64, c: f64) -> (f64, f64) {
+    let mean = 0.5 * (a + c);
+    let rad = (0.5 * (a - c)).hypot(b);
+    let big = if mean >= 0.0 { mean + rad } else { mean - rad };
+    if big == 0.0 {
+        return (0.0, 0.0);
+    }
+    ((a * c - b * b) / big, big)
+}
+
+/// max |a_ij| over stored entries; rejects NaN/∞ up front, because faer would propagate them.
+fn max_abs_entry(pattern: &SymmetricPattern, m: &SymmetricMatrix) -> Result<f64, LinalgError> {
+    let mut max = 0.0f64;
+    let mut bad = None;
+    pattern.for_each_entry(m, |i, j, v| {
+        if !v.is_finite() && bad.is_none() {
+            bad = Some((i, j, v));
+        }
+        max = max.max(v.abs());
+    });
+    match bad {
+        Some((row, col, value)) => Err(LinalgError::NonFinite { row, col, value }),
+        None => Ok(max),
+    }
+}
+
+/// Inverse of a custom ordering, validating that it is a permutation of 0..n.
+fn inverse_permutation(fwd: &[usize], n: usize) -> Result<Vec<usize>, LinalgError> {
+    if fwd.len() != n {
+        return Err(LinalgError::InvalidOrdering(format!("length {} ≠ n = {n}", fwd.len())));
+    }
+    let mut inv = vec![usize::MAX; n];
+    for (k, &i) in fwd.iter().enumerate() {
+        if i >= n || inv[i] != usize::MAX {
+            return Err(LinalgError::InvalidOrdering(format!("entry {k} = {i} is out of range or repeated")));
+        }
+        inv[i] = k;
+    }
+    Ok(inv)
+}
+
+/// Bunch–Kaufman parameters: faer's defaults (partial pivoting with diagonal search, blocked).
+fn lblt_params() -> Spec<LbltParams, f64> {
+    Spec::default()
+}

@@ -1,0 +1,16 @@
+//! Sparse symmetric assembly and indefinite LDLᵀ factorization (faer).
+//!
+//! * [`SymmetricPattern`] / [`SymmetricMatrix`]: the sparsity pattern of a symmetric operator assembled
+//!   from element matrices is computed once per model (lower triangle, CSC, plus per-element scatter
+//!   maps), so each Newton iteration only refills values.
+//! * [`LdltSolver`]: `P A Pᵀ = L D Lᵀ` with Bunch–Kaufman 1×1/2×2 pivots inside supernodes. The
+//!   fill-reducing (AMD) symbolic analysis is done once per pattern and reused for every numeric
+//!   factorization; the factorization also yields the Sylvester [`Inertia`] used for stability.
+
+mod error;
+mod ldlt;
+mod pattern;
+
+pub use error::LinalgError;
+pub use ldlt::{FactorStats, Inertia, LdltOptions, LdltSolver, DEFAULT_PIVOT_TOLERANCE};
+pub use pattern::{SymmetricMatrix, SymmetricPattern};

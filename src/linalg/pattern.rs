@@ -1,0 +1,337 @@
+//! Fixed sparsity pattern of a symmetric operator and its values.
+//!
+//! Storage: the *lower* triangle (row ≥ column, diagonal included) in compressed sparse columns with
+//! sorted row indices; the diagonal is always stored and is the first entry of its column. The lower
+//! triangle is what faer's supernodal factorization works on, so it avoids a transpose per
+//! factorization.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+
+use super::LinalgError;
+
+/// Scatter-map entry of a local pair that has no global position (an eliminated dof).
+const NO_POS: u32 = u32::MAX;
+
+/// Source of unique pattern ids, so that mixing matrices of different patterns is caught.
+static NEXT_PATTERN_ID: AtomicU64 = AtomicU64::new(1);
+
+/// Fixed sparsity pattern of a symmetric n×n operator assembled from elements. Built once per model.
+///
+/// Holds the faer symbolic CSC of the lower triangle and, per element, the storage position of every
+/// local pair `(a, b)` with `a ≤ b`, so that assembly is a plain indexed add.
+#[derive(Debug)]
+pub struct SymmetricPattern {
+    id: u64,
+    symbolic: SymbolicSparseColMat<usize>,
+    /// Local size of each element.
+    nloc: Vec<usize>,
+    /// `map[map_ptr[e]..map_ptr[e+1]]`: positions of element e's local pairs a ≤ b, row-major.
+    map_ptr: Vec<usize>,
+    map: Vec<u32>,
+    /// Extra contributions of local pairs a < b whose two dofs are the same global equation
+    /// (periodic wrap): such a pair lands on a diagonal entry and must be added twice.
+    /// `dup[dup_ptr[e]..dup_ptr[e+1]]` = (index a·nloc+b into the local matrix, position).
+    dup_ptr: Vec<usize>,
+    dup: Vec<(u32, u32)>,
+}
+
+/// Values of a matrix with a [`SymmetricPattern`], in the pattern's storage order.
+#[derive(Clone, Debug)]
+pub struct SymmetricMatrix {
+    pattern_id: u64,
+    values: Vec<f64>,
+}
+
+impl SymmetricMatrix {
+    /// Sets all stored values to zero (keeps the allocation).
+    pub fn fill_zero(&mut self) {
+        self.values.fill(0.0);
+    }
+
+    /// `self += other`; used to reduce per-thread partial assemblies.
+    ///
+    /// # Panics
+    /// If `other` has a different pattern.
+    pub fn add_assign(&mut self, other: &SymmetricMatrix) {
+        assert_eq!(self.pattern_id, other.pattern_id, "add_assign: matrices of different patterns");
+        for (a, b) in self.values.iter_mut().zip(&other.values) {
+            *a += b;
+        }
+    }
+
+    /// `self *= s`.
+    pub fn scale(&mut self, s: f64) {
+        self.values.iter_mut().for_each(|v| *v *= s);
+    }
+
+    /// Stored values (lower triangle, pattern order).
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Mutable stored values (lower triangle, pattern order), e.g. for custom modifications.
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        &mut self.values
+    }
+
+    /// Id of the pattern this matrix belongs to.
+    pub fn pattern_id(&self) -> u64 {
+        self.pattern_id
+    }
+}
+
+impl SymmetricPattern {
+    /// Builds the pattern from element connectivities.
+    ///
+    /// `element_dofs[e][a]` = global equation number of element e's local dof a, or `None` for an
+    /// eliminated (constrained) dof. Duplicated global indices within one element are allowed
+    /// (periodic wrap) and their contributions sum. Every diagonal entry is stored, even for an
+    /// equation no element touches (that matrix is then singular, which the solver reports).
+    pub fn new(n: usize, element_dofs: &[Vec<Option<usize>>]) -> Result<Self, LinalgError> {
+        check_dofs(n, element_dofs)?;
+        let (col_ptr, row_idx) = lower_structure(n, element_dofs);
+        let nnz = row_idx.len();
+        if nnz >= NO_POS as usize {
+            return Err(LinalgError::PatternTooLarge { nnz, max: NO_POS as usize - 1 });
+        }
+        let (map_ptr, map, dup_ptr, dup) = scatter_maps(&col_ptr, &row_idx, element_dofs);
+        // SAFETY-free: `new_checked` validates the CSC invariants (cheap, once per model).
+        let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        Ok(Self {
+            id: NEXT_PATTERN_ID.fetch_add(1, Ordering::Relaxed),
+            symbolic,
+            nloc: element_dofs.iter().map(Vec::len).collect(),
+            map_ptr,
+            map,
+            dup_ptr,
+            dup,
+        })
+    }
+
+    /// Number of equations.
+    pub fn n(&self) -> usize {
+        self.symbolic.nrows()
+    }
+
+    /// Stored non-zeros (lower triangle incl. diagonal).
+    pub fn nnz(&self) -> usize {
+        self.symbolic.row_idx().len()
+    }
+
+    /// Number of elements the pattern was built from.
+    pub fn n_elements(&self) -> usize {
+        self.nloc.len()
+    }
+
+    /// Unique id (matrices and solvers remember it to detect mix-ups).
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// faer symbolic CSC of the stored lower triangle.
+    pub fn symbolic(&self) -> &SymbolicSparseColMat<usize> {
+        &self.symbolic
+    }
+
+    /// faer view of `m` as a lower-triangular CSC matrix (to be read as self-adjoint, `Side::Lower`).
+    pub fn as_faer_lower<'a>(&'a self, m: &'a SymmetricMatrix) -> SparseColMatRef<'a, usize, f64> {
+        self.check(m);
+        SparseColMatRef::new(self.symbolic.as_ref(), &m.values)
+    }
+
+    /// A zero matrix with this pattern.
+    pub fn zeros(&self) -> SymmetricMatrix {
+        SymmetricMatrix { pattern_id: self.id, values: vec![0.0; self.nnz()] }
+    }
+
+    /// Scatter-adds element e's dense local matrix into `m`.
+    ///
+    /// `local` is row-major nloc×nloc (nloc = `element_dofs[e].len()`) and assumed symmetric; only its
+    /// upper triangle (`a ≤ b`) is read. O(nloc²), no search, no allocation.
+    ///
+    /// # Panics
+    /// If `local.len() != nloc²` or `m` belongs to another pattern.
+    pub fn add_element(&self, m: &mut SymmetricMatrix, e: usize, local: &[f64]) {
+        self.check(m);
+        let nloc = self.nloc[e];
+        assert_eq!(local.len(), nloc * nloc, "add_element: element {e} expects {nloc}×{nloc} values");
+        let vals = &mut m.values;
+        let mut pos = self.map[self.map_ptr[e]..self.map_ptr[e + 1]].iter();
+        for a in 0..nloc {
+            let row = &local[a * nloc + a..(a + 1) * nloc];
+            for (&v, &p) in row.iter().zip(pos.by_ref()) {
+                if p != NO_POS {
+                    vals[p as usize] += v;
+                }
+            }
+        }
+        for &(k, p) in &self.dup[self.dup_ptr[e]..self.dup_ptr[e + 1]] {
+            vals[p as usize] += local[k as usize];
+        }
+    }
+
+    /// `y = A x` using the symmetric (lower-triangle) storage.
+    pub fn mul_vec(&self, m: &SymmetricMatrix, x: &[f64], y: &mut [f64]) {
+        self.check(m);
+        let n = self.n();
+        assert!(x.len() == n && y.len() == n, "mul_vec: vectors must have length {n}");
+        let (cp, ri) = (self.symbolic.col_ptr(), self.symbolic.row_idx());
+        y.fill(0.0);
+        for j in 0..n {
+            let xj = x[j];
+            // First entry of each column is the diagonal.
+            let mut acc = m.values[cp[j]] * xj;
+            for p in cp[j] + 1..cp[j + 1] {
+                let (i, v) = (ri[p], m.values[p]);
+                y[i] += v * xj;
+                acc += v * x[i];
+            }
+            y[j] += acc;
+        }
+    }
+
+    /// Dense copy (tests/debugging); `dense[i][j]`.
+    pub fn to_dense(&self, m: &SymmetricMatrix) -> Vec<Vec<f64>> {
+        let n = self.n();
+        let mut d = vec![vec![0.0; n]; n];
+        self.for_each_entry(m, |i, j, v| {
+            d[i][j] = v;
+            d[j][i] = v;
+        });
+        d
+    }
+
+    /// Diagonal entries (e.g. for scaling tolerances).
+    pub fn diagonal(&self, m: &SymmetricMatrix) -> Vec<f64> {
+        self.check(m);
+        let cp = self.symbolic.col_ptr();
+        (0..self.n()).map(|j| m.values[cp[j]]).collect()
+    }
+
+    /// Calls `f(i, j, a_ij)` for every stored entry (i ≥ j).
+    pub fn for_each_entry(&self, m: &SymmetricMatrix, mut f: impl FnMut(usize, usize, f64)) {
+        self.check(m);
+        let (cp, ri) = (self.symbolic.col_ptr(), self.symbolic.row_idx());
+        for j in 0..self.n() {
+            for p in cp[j]..cp[j + 1] {
+                f(ri[p], j, m.values[p]);
+            }
+        }
+    }
+
+    /// Panics if `m` was not created from this pattern (a programming error, not a runtime condition).
+    fn check(&self, m: &SymmetricMatrix) {
+        assert_eq!(m.pattern_id, self.id, "SymmetricMatrix belongs to a different SymmetricPattern");
+    }
+}
+
+/// Rejects equation numbers outside `0..n`.
+fn check_dofs(n: usize, element_dofs: &[Vec<Option<usize>>]) -> Result<(), LinalgError> {
+    for (element, dofs) in element_dofs.iter().enumerate() {
+        for (local, d) in dofs.iter().enumerate() {
+            if let Some(dof) = *d {
+                if dof >= n {
+                    return Err(LinalgError::DofOutOfRange { element, local, dof, n });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Equation → elements touching it, as CSR (`ptr`, `idx`), each element listed once per equation.
+fn dof_to_elements(n: usize, element_dofs: &[Vec<Option<usize>>]) -> (Vec<usize>, Vec<usize>) {
+    let mut last = vec![usize::MAX; n];
+    let mut count = vec![0usize; n + 1];
+    for (e, dofs) in element_dofs.iter().enumerate() {
+        for &i in dofs.iter().flatten() {
+            if last[i] != e {
+                last[i] = e;
+                count[i + 1] += 1;
+            }
+        }
+    }
+    for i in 0..n {
+        count[i + 1] += count[i];
+    }
+    let mut fill = count.clone();
+    let mut idx = vec![0usize; count[n]];
+    last.fill(usize::MAX);
+    for (e, dofs) in element_dofs.iter().enumerate() {
+        for &i in dofs.iter().flatten() {
+            if last[i] != e {
+                last[i] = e;
+                idx[fill[i]] = e;
+                fill[i] += 1;
+            }
+        }
+    }
+    (count, idx)
+}
+
+/// CSC structure of the lower triangle: column j holds j and every i > j sharing an element with j.
+fn lower_structure(n: usize, element_dofs: &[Vec<Option<usize>>]) -> (Vec<usize>, Vec<usize>) {
+    let (eptr, elems) = dof_to_elements(n, element_dofs);
+    // mark[i] == j ⇔ row i already recorded in column j (avoids a per-column set).
+    let mut mark = vec![usize::MAX; n];
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::new();
+    col_ptr.push(0);
+    for j in 0..n {
+        let start = row_idx.len();
+        row_idx.push(j);
+        mark[j] = j;
+        for &e in &elems[eptr[j]..eptr[j + 1]] {
+            for &i in element_dofs[e].iter().flatten() {
+                if i > j && mark[i] != j {
+                    mark[i] = j;
+                    row_idx.push(i);
+                }
+            }
+        }
+        row_idx[start + 1..].sort_unstable();
+        col_ptr.push(row_idx.len());
+    }
+    (col_ptr, row_idx)
+}
+
+/// Storage position of global entry (i, j), i ≥ j, by binary search (only at pattern build time).
+fn position(col_ptr: &[usize], row_idx: &[usize], i: usize, j: usize) -> u32 {
+    let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+    let k = col.binary_search(&i).expect("entry missing from the pattern it was built from");
+    (col_ptr[j] + k) as u32
+}
+
+/// Per-element scatter maps (see the field docs of [`SymmetricPattern`]).
+fn scatter_maps(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    element_dofs: &[Vec<Option<usize>>],
+) -> (Vec<usize>, Vec<u32>, Vec<usize>, Vec<(u32, u32)>) {
+    let total: usize = element_dofs.iter().map(|d| d.len() * (d.len() + 1) / 2).sum();
+    let mut map = Vec::with_capacity(total);
+    let mut map_ptr = Vec::with_capacity(element_dofs.len() + 1);
+    let (mut dup, mut dup_ptr) = (Vec::new(), Vec::with_capacity(element_dofs.len() + 1));
+    map_ptr.push(0);
+    dup_ptr.push(0);
+    for dofs in element_dofs {
+        let nloc = dofs.len();
+        for a in 0..nloc {
+            for b in a..nloc {
+                let p = match (dofs[a], dofs[b]) {
+                    (Some(ga), Some(gb)) => position(col_ptr, row_idx, ga.max(gb), ga.min(gb)),
+                    _ => NO_POS,
+                };
+                map.push(p);
+                if a != b && p != NO_POS && dofs[a] == dofs[b] {
+                    dup.push(((a * nloc + b) as u32, p));
+                }
+            }
+        }
+        map_ptr.push(map.len());
+        dup_ptr.push(dup.len());
+    }
+    (map_ptr, map, dup_ptr, dup)
+}
