@@ -11,7 +11,7 @@
 //! # Zero pivots and inertia
 //! A pivot — a 1×1 entry of D or an eigenvalue of a 2×2 block of D — is *small* when
 //! `|pivot| ≤ τ · max_ij |a_ij|` (τ = [`LdltOptions::pivot_tolerance`], default
-//! [`DEFAULT_PIVOT_TOLERANCE`]) or when it is not finite. If any pivot is small,
+//! [`default_pivot_tolerance`]`(n)` = 10·n·ε) or when it is not finite. If any pivot is small,
 //! [`LdltSolver::factorize`] returns [`LinalgError::Singular`] (the factor would produce inf/NaN or
 //! garbage in a solve), carrying the inertia with the small pivots counted as `zero`. On success
 //! `Inertia::zero == 0` and, by Sylvester's law of inertia, `negative` is the number of negative
@@ -29,12 +29,17 @@ use faer::{Conj, MatMut, Par, Side, Spec};
 
 use super::{LinalgError, SymmetricMatrix, SymmetricPattern};
 
-/// Default relative pivot tolerance τ (see the module docs).
+/// Default relative pivot tolerance τ(n) = 10·n·ε (ε = f64::EPSILON).
 ///
-/// Chosen well above the round-off level of the zero pivot of exactly singular test matrices (a few
-/// 1e-16 relative) and well below the pivots of regular but ill-conditioned stiffness matrices, whose
-/// smallest pivots are Schur-complement diagonals rather than eigenvalues.
-pub const DEFAULT_PIVOT_TOLERANCE: f64 = 1e-13;
+/// Why it grows with n: for an exactly singular matrix the computed "zero" pivot is the last pivot
+/// of a matrix perturbed by round-off ε‖A‖, i.e. about ε‖A‖ / v², with v the null vector's component
+/// at the last eliminated equation, and v² can be as small as 1/n. Measured (free-free Laplacians,
+/// AMD): 2-D n = 400 … 90 000 gave 1.5e-14 … 6e-12 ·max|a_ij| (≈ 0.3·n·ε at most), 1-D n = 4000 gave
+/// 3e-14. Conversely a regular matrix has |pivot| ≥ |λ_min| for its last pivot and pivots below
+/// n·ε·‖A‖ cannot be resolved in double precision anyway, so little is lost by calling them zero.
+pub fn default_pivot_tolerance(n: usize) -> f64 {
+    10.0 * n.max(1) as f64 * f64::EPSILON
+}
 
 /// Sylvester inertia of a factorized symmetric matrix.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -47,20 +52,14 @@ pub struct Inertia {
     pub positive: usize,
 }
 
-/// Options of [`LdltSolver::with_options`].
-#[derive(Clone, Debug)]
+/// Options of [`LdltSolver::with_options`]; the default is AMD with the default tolerance.
+#[derive(Clone, Debug, Default)]
 pub struct LdltOptions {
-    /// Relative pivot tolerance τ (see the module docs).
-    pub pivot_tolerance: f64,
+    /// Relative pivot tolerance τ (see the module docs); `None` = [`default_pivot_tolerance`]`(n)`.
+    pub pivot_tolerance: Option<f64>,
     /// Fill-reducing ordering: `None` = AMD; `Some(perm)` = custom, where `perm[k]` is the original
     /// equation eliminated k-th (e.g. METIS nested dissection).
     pub ordering: Option<Vec<usize>>,
-}
-
-impl Default for LdltOptions {
-    fn default() -> Self {
-        Self { pivot_tolerance: DEFAULT_PIVOT_TOLERANCE, ordering: None }
-    }
 }
 
 /// Diagnostics of the last numeric factorization.
@@ -138,7 +137,7 @@ impl LdltSolver {
         Ok(Self {
             pattern_id: pattern.id(),
             n,
-            pivot_tolerance: opts.pivot_tolerance,
+            pivot_tolerance: opts.pivot_tolerance.unwrap_or_else(|| default_pivot_tolerance(n)),
             l_values: vec![0.0; symbolic.len_val()],
             subdiag: vec![0.0; n],
             piv_fwd: vec![0; n],
@@ -233,11 +232,11 @@ impl LdltSolver {
     /// benchmarks. Structural: explicit zeros from supernode amalgamation are included.
     pub fn factor_nnz(&self) -> usize {
         let sn = self.supernodal();
-        let (begin, counts) = (sn.supernode_begin(), sn.nnz_per_super());
+        let (begin, end) = (sn.supernode_begin(), sn.supernode_end());
         (0..sn.n_supernodes())
             .map(|s| {
-                let w = begin[s + 1] - begin[s];
-                w * (w + 1) / 2 + counts[s] * w
+                let w = end[s] - begin[s];
+                w * (w + 1) / 2 + sn.supernode(s).pattern().len() * w
             })
             .sum()
     }
@@ -332,8 +331,7 @@ impl PivotScan {
     fn push(&mut self, k: usize, p: f64, abs_tol: f64) {
         self.finite &= p.is_finite();
         self.min_abs = self.min_abs.min(p.abs());
-        // `!(|p| > tol)` also catches NaN.
-        if !(p.abs() > abs_tol) {
+        if p.is_nan() || p.abs() <= abs_tol {
             self.inertia.zero += 1;
             if self.first_small.is_none() {
                 self.first_small = Some((k, p));

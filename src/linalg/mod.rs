@@ -12,5 +12,5 @@ mod ldlt;
 mod pattern;
 
 pub use error::LinalgError;
-pub use ldlt::{FactorStats, Inertia, LdltOptions, LdltSolver, DEFAULT_PIVOT_TOLERANCE};
+pub use ldlt::{FactorStats, Inertia, LdltOptions, LdltSolver, default_pivot_tolerance};
 pub use pattern::{SymmetricMatrix, SymmetricPattern};

@@ -96,8 +96,8 @@ impl SymmetricPattern {
         if nnz >= NO_POS as usize {
             return Err(LinalgError::PatternTooLarge { nnz, max: NO_POS as usize - 1 });
         }
-        let (map_ptr, map, dup_ptr, dup) = scatter_maps(&col_ptr, &row_idx, element_dofs);
-        // SAFETY-free: `new_checked` validates the CSC invariants (cheap, once per model).
+        let ScatterMaps { map_ptr, map, dup_ptr, dup } = scatter_maps(&col_ptr, &row_idx, element_dofs);
+        // `new_checked` validates the CSC invariants: cheap, once per model, and no `unsafe` needed.
         let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
         Ok(Self {
             id: NEXT_PATTERN_ID.fetch_add(1, Ordering::Relaxed),
@@ -183,8 +183,8 @@ impl SymmetricPattern {
             let xj = x[j];
             // First entry of each column is the diagonal.
             let mut acc = m.values[cp[j]] * xj;
-            for p in cp[j] + 1..cp[j + 1] {
-                let (i, v) = (ri[p], m.values[p]);
+            let range = cp[j] + 1..cp[j + 1];
+            for (&i, &v) in ri[range.clone()].iter().zip(&m.values[range]) {
                 y[i] += v * xj;
                 acc += v * x[i];
             }
@@ -215,8 +215,9 @@ impl SymmetricPattern {
         self.check(m);
         let (cp, ri) = (self.symbolic.col_ptr(), self.symbolic.row_idx());
         for j in 0..self.n() {
-            for p in cp[j]..cp[j + 1] {
-                f(ri[p], j, m.values[p]);
+            let range = cp[j]..cp[j + 1];
+            for (&i, &v) in ri[range.clone()].iter().zip(&m.values[range]) {
+                f(i, j, v);
             }
         }
     }
@@ -305,11 +306,15 @@ fn position(col_ptr: &[usize], row_idx: &[usize], i: usize, j: usize) -> u32 {
 }
 
 /// Per-element scatter maps (see the field docs of [`SymmetricPattern`]).
-fn scatter_maps(
-    col_ptr: &[usize],
-    row_idx: &[usize],
-    element_dofs: &[Vec<Option<usize>>],
-) -> (Vec<usize>, Vec<u32>, Vec<usize>, Vec<(u32, u32)>) {
+struct ScatterMaps {
+    map_ptr: Vec<usize>,
+    map: Vec<u32>,
+    dup_ptr: Vec<usize>,
+    dup: Vec<(u32, u32)>,
+}
+
+/// Builds the [`ScatterMaps`] of all elements.
+fn scatter_maps(col_ptr: &[usize], row_idx: &[usize], element_dofs: &[Vec<Option<usize>>]) -> ScatterMaps {
     let total: usize = element_dofs.iter().map(|d| d.len() * (d.len() + 1) / 2).sum();
     let mut map = Vec::with_capacity(total);
     let mut map_ptr = Vec::with_capacity(element_dofs.len() + 1);
@@ -333,5 +338,5 @@ fn scatter_maps(
         map_ptr.push(map.len());
         dup_ptr.push(dup.len());
     }
-    (map_ptr, map, dup_ptr, dup)
+    ScatterMaps { map_ptr, map, dup_ptr, dup }
 }
