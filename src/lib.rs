@@ -3,12 +3,21 @@
 //!
 //! Conventions follow `../shared/THEORY.md`.
 
+pub mod dofs;
 pub mod expr;
 pub mod geometry;
 pub mod linalg;
+pub mod loads;
 pub mod material;
+pub mod mesh;
+pub mod model;
+pub mod output;
+pub mod problem;
+pub mod results;
+pub mod runner;
 pub mod quadrature;
 pub mod shell;
+pub mod solver;
 pub mod spline;
 pub mod stimulus;
 pub mod study;

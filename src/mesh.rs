@@ -1,0 +1,291 @@
+//! The displacement field's mesh on a patch: a tensor-product C^{p−1} B-spline space on the
+//! patch's parameter domain (periodic in closed directions), its elements and Gauss points with
+//! basis derivatives and reference forms precomputed once.
+//!
+//! The geometry stays the patch's exact NURBS map; the field has its own basis whose element
+//! boundaries contain the geometry's breakpoints, so every element sees a smooth geometry and
+//! closed directions are C¹ across the seam.
+
+use crate::geometry::Patch;
+use crate::quadrature::gauss_legendre;
+use crate::shell::{BasisDerivs, Forms, ShellError, SurfaceFrame, V3};
+use crate::spline::{BasisValues, BsplineBasis, SplineError};
+use std::ops::Range;
+
+/// Errors building a mesh.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// Element count not compatible with the geometry's spans.
+    #[error("elements in direction {dir} must be a multiple of the geometry's {spans} knot span(s) (so elements do not straddle a geometry kink), got {elements}")]
+    Alignment { dir: usize, spans: usize, elements: usize },
+    /// Spline construction failed.
+    #[error("field basis: {0}")]
+    Spline(#[from] SplineError),
+    /// A degenerate geometry point inside the patch.
+    #[error("reference surface at (u, v) = {uv:?}: {source}")]
+    Degenerate { uv: [f64; 2], source: ShellError },
+}
+
+/// Basis values and derivatives of an element's local functions at one point.
+#[derive(Clone, Debug, Default)]
+pub struct LocalBasis {
+    /// `N`.
+    pub n: Vec<f64>,
+    /// `[N,1, N,2]`.
+    pub d: [Vec<f64>; 2],
+    /// `[N,11, N,22, N,12]`.
+    pub dd: [Vec<f64>; 3],
+}
+
+impl LocalBasis {
+    /// Borrowed derivative view for the shell kernel.
+    pub fn derivs(&self) -> BasisDerivs<'_> {
+        BasisDerivs { d: [&self.d[0], &self.d[1]], dd: [&self.dd[0], &self.dd[1], &self.dd[2]] }
+    }
+
+    /// Tensor product of the two 1-D evaluations; local index `a + (p+1) b`.
+    fn tensor(bu: &BasisValues, bv: &BasisValues) -> Self {
+        let (nu, nv) = (bu.indices.len(), bv.indices.len());
+        let mut lb = LocalBasis::default();
+        for b in 0..nv {
+            for a in 0..nu {
+                let (u, v) = (&bu.ders, &bv.ders);
+                lb.n.push(u[0][a] * v[0][b]);
+                lb.d[0].push(u[1][a] * v[0][b]);
+                lb.d[1].push(u[0][a] * v[1][b]);
+                lb.dd[0].push(u[2][a] * v[0][b]);
+                lb.dd[1].push(u[0][a] * v[2][b]);
+                lb.dd[2].push(u[1][a] * v[1][b]);
+            }
+        }
+        lb
+    }
+}
+
+/// A quadrature point of the surface.
+#[derive(Clone, Debug)]
+pub struct QuadPoint {
+    /// Parameters (u, v).
+    pub uv: [f64; 2],
+    /// Quadrature weight in the parameter domain (dθ¹dθ²).
+    pub param_weight: f64,
+    /// Reference area weight `param_weight · |A₁×A₂|`, m².
+    pub area: f64,
+    /// Reference position, m.
+    pub x: V3,
+    /// Reference fundamental forms.
+    pub reference: Forms,
+    /// Local basis of the element.
+    pub basis: LocalBasis,
+}
+
+/// An element: a knot-span rectangle.
+#[derive(Clone, Debug)]
+pub struct Element {
+    /// Element indices (i along u, j along v).
+    pub cell: [usize; 2],
+    /// Global field functions, local order `a + (p+1) b`.
+    pub functions: Vec<usize>,
+    /// Its Gauss points in [`Mesh::points`].
+    pub points: Range<usize>,
+}
+
+/// A patch edge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Edge {
+    /// u = 0.
+    U0,
+    /// u = 1.
+    U1,
+    /// v = 0.
+    V0,
+    /// v = 1.
+    V1,
+}
+
+impl Edge {
+    /// From the study name `u0`, `u1`, `v0`, `v1`.
+    pub fn parse(s: &str) -> Option<Edge> {
+        Some(match s {
+            "u0" => Edge::U0,
+            "u1" => Edge::U1,
+            "v0" => Edge::V0,
+            "v1" => Edge::V1,
+            _ => return None,
+        })
+    }
+
+    /// Direction across the edge (0 for u-edges) and the fixed parameter value.
+    pub fn across(self) -> (usize, f64) {
+        match self {
+            Edge::U0 => (0, 0.0),
+            Edge::U1 => (0, 1.0),
+            Edge::V0 => (1, 0.0),
+            Edge::V1 => (1, 1.0),
+        }
+    }
+}
+
+/// A quadrature point on an edge, belonging to one element.
+#[derive(Clone, Debug)]
+pub struct EdgePoint {
+    /// Element the point belongs to (its local basis is that element's).
+    pub element: usize,
+    /// Parameters.
+    pub uv: [f64; 2],
+    /// Reference length weight `dθ · |A_along|`, m.
+    pub length: f64,
+    /// Reference frame at the point.
+    pub frame: SurfaceFrame,
+    /// Local basis of the element.
+    pub basis: LocalBasis,
+}
+
+/// The field mesh.
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    /// Reference geometry.
+    pub patch: Patch,
+    /// Field bases in u and v.
+    pub bases: [BsplineBasis; 2],
+    /// Elements, row by row (u fastest).
+    pub elements: Vec<Element>,
+    /// All surface Gauss points.
+    pub points: Vec<QuadPoint>,
+    /// Gauss points per direction.
+    pub gauss: usize,
+}
+
+impl Mesh {
+    /// Builds a degree-`degree` field with `elements` per direction and `gauss` points per
+    /// direction and element (default degree + 1).
+    pub fn new(patch: Patch, degree: usize, elements: [usize; 2], gauss: Option<usize>) -> Result<Self, MeshError> {
+        let bases = [0, 1].map(|d| field_basis(&patch, d, degree, elements[d]));
+        let [bu, bv] = bases;
+        let bases = [bu?, bv?];
+        let gauss = gauss.unwrap_or(degree + 1);
+        let mut mesh = Mesh { patch, bases, elements: Vec::new(), points: Vec::new(), gauss };
+        mesh.build_elements()?;
+        Ok(mesh)
+    }
+
+    fn build_elements(&mut self) -> Result<(), MeshError> {
+        let brk = [self.bases[0].breakpoints(), self.bases[1].breakpoints()];
+        for j in 0..brk[1].len() - 1 {
+            for i in 0..brk[0].len() - 1 {
+                let rule = [
+                    gauss_legendre(self.gauss, brk[0][i], brk[0][i + 1]),
+                    gauss_legendre(self.gauss, brk[1][j], brk[1][j + 1]),
+                ];
+                let start = self.points.len();
+                let mut functions = Vec::new();
+                for &(v, wv) in &rule[1] {
+                    for &(u, wu) in &rule[0] {
+                        let (f, basis) = self.basis_in([i, j], [u, v]);
+                        functions = f;
+                        let frame = self.reference_frame([u, v]);
+                        let reference = Forms::new(frame).map_err(|source| MeshError::Degenerate { uv: [u, v], source })?;
+                        let x = self.patch.surface.eval(u, v);
+                        let param_weight = wu * wv;
+                        let area = param_weight * reference.jacobian;
+                        self.points.push(QuadPoint { uv: [u, v], param_weight, area, x, reference, basis });
+                    }
+                }
+                self.elements.push(Element { cell: [i, j], functions, points: start..self.points.len() });
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of field functions (control points of the displacement).
+    pub fn n_functions(&self) -> usize {
+        self.bases[0].n_functions() * self.bases[1].n_functions()
+    }
+
+    /// Functions per direction.
+    pub fn shape(&self) -> [usize; 2] {
+        [self.bases[0].n_functions(), self.bases[1].n_functions()]
+    }
+
+    /// Global function index of (i along u, j along v).
+    pub fn function(&self, i: usize, j: usize) -> usize {
+        i + self.bases[0].n_functions() * j
+    }
+
+    /// Element index of cell (i, j).
+    pub fn element_index(&self, cell: [usize; 2]) -> usize {
+        cell[0] + self.bases[0].n_elements() * cell[1]
+    }
+
+    /// Global functions and local basis of element `cell` at `uv`.
+    pub fn basis_in(&self, cell: [usize; 2], uv: [f64; 2]) -> (Vec<usize>, LocalBasis) {
+        let bu = self.bases[0].eval_in_element(cell[0], uv[0], 2);
+        let bv = self.bases[1].eval_in_element(cell[1], uv[1], 2);
+        let nu = self.bases[0].n_functions();
+        let mut f = Vec::with_capacity(bu.indices.len() * bv.indices.len());
+        for &jv in &bv.indices {
+            for &iu in &bu.indices {
+                f.push(iu + nu * jv);
+            }
+        }
+        (f, LocalBasis::tensor(&bu, &bv))
+    }
+
+    /// Element containing `uv` (a point on an element boundary goes to the upper element, the
+    /// last one at the domain end).
+    pub fn cell_of(&self, uv: [f64; 2]) -> [usize; 2] {
+        [self.bases[0].element_of(uv[0]), self.bases[1].element_of(uv[1])]
+    }
+
+    /// Reference surface derivatives at `uv`.
+    pub fn reference_frame(&self, uv: [f64; 2]) -> SurfaceFrame {
+        let s = self.patch.surface.eval_derivs(uv[0], uv[1]);
+        SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] }
+    }
+
+    /// Gauss points along an edge, each attached to its adjacent element.
+    pub fn edge_points(&self, edge: Edge) -> Vec<EdgePoint> {
+        let (across, fixed) = edge.across();
+        let along = 1 - across;
+        let brk = self.bases[along].breakpoints();
+        let fixed_cell = if fixed == 0.0 { 0 } else { self.bases[across].n_elements() - 1 };
+        let mut out = Vec::new();
+        for k in 0..brk.len() - 1 {
+            for (t, w) in gauss_legendre(self.gauss, brk[k], brk[k + 1]) {
+                let mut uv = [0.0; 2];
+                uv[across] = fixed;
+                uv[along] = t;
+                let mut cell = [0; 2];
+                cell[across] = fixed_cell;
+                cell[along] = k;
+                let (_, basis) = self.basis_in(cell, uv);
+                let frame = self.reference_frame(uv);
+                let length = w * frame.a[along].norm();
+                out.push(EdgePoint { element: self.element_index(cell), uv, length, frame, basis });
+            }
+        }
+        out
+    }
+}
+
+/// Field basis in direction `d`: each geometry span split into equal elements.
+fn field_basis(patch: &Patch, d: usize, degree: usize, elements: usize) -> Result<BsplineBasis, MeshError> {
+    let geo = patch.breakpoints(d);
+    let spans = geo.len() - 1;
+    if elements % spans != 0 {
+        return Err(MeshError::Alignment { dir: d, spans, elements });
+    }
+    let per = elements / spans;
+    let mut brk = Vec::with_capacity(elements + 1);
+    for s in 0..spans {
+        for k in 0..per {
+            brk.push(geo[s] + (geo[s + 1] - geo[s]) * k as f64 / per as f64);
+        }
+    }
+    brk.push(geo[spans]);
+    Ok(if patch.closed[d] {
+        BsplineBasis::periodic_from_breakpoints(degree, &brk)?
+    } else {
+        BsplineBasis::open_from_breakpoints(degree, &brk)?
+    })
+}

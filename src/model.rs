@@ -1,0 +1,345 @@
+//! A shell model on one patch: mesh, DOFs, per-point section and natural strains, loads; the
+//! assembly of energy, residual and tangent from the shell kernel.
+
+use crate::dofs::DofMap;
+use crate::expr::PointVars;
+use crate::geometry::{self, Patch};
+use crate::linalg::{SymmetricMatrix, SymmetricPattern};
+use crate::loads::{self, EdgeLoad};
+use crate::material::SectionModel;
+use crate::mesh::{Edge, EdgePoint, Mesh, MeshError};
+use crate::shell::{self, Energy, Forms, Natural, Order, Section, V3};
+use crate::stimulus::Stimulus;
+use crate::study::{FieldError, GeometrySpec, LoadSpec, Study};
+use rayon::prelude::*;
+
+/// Errors building or evaluating a model.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// A study field is unusable (with its path).
+    #[error("{}: {}", .0.path, .0.message)]
+    Field(FieldError),
+    /// The current state is inadmissible (a degenerate element): Newton must cut the step.
+    #[error("inadmissible state: {0}")]
+    Inadmissible(String),
+    /// Linear algebra failure.
+    #[error("linear algebra: {0}")]
+    Linalg(#[from] crate::linalg::LinalgError),
+}
+
+impl From<FieldError> for ModelError {
+    fn from(e: FieldError) -> Self {
+        ModelError::Field(e)
+    }
+}
+
+/// Energies of a state, J.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnergyParts {
+    /// Stretching and bending strain energy (with stimulus), J.
+    pub strain: Energy,
+    /// Work of the loads, J (potential = −work; pressure term exact on closed surfaces only).
+    pub work: f64,
+}
+
+impl EnergyParts {
+    /// Total potential energy, J.
+    pub fn total(&self) -> f64 {
+        self.strain.total() - self.work
+    }
+}
+
+/// Result of an assembly.
+pub struct Assembled {
+    /// Energies.
+    pub energy: EnergyParts,
+    /// Residual at the equations (N).
+    pub residual: Vec<f64>,
+    /// Tangent at the equations (N/m), when asked for.
+    pub tangent: Option<SymmetricMatrix>,
+}
+
+/// Edge load with its Gauss point.
+#[derive(Clone, Debug)]
+struct EdgeItem {
+    point: EdgePoint,
+    load: EdgeLoad,
+}
+
+/// Point force at an arbitrary point.
+#[derive(Clone, Debug)]
+struct PointLoad {
+    functions: Vec<usize>,
+    n: Vec<f64>,
+    force: V3,
+}
+
+/// Parameter-dependent data: sections, natural strains, loads.
+#[derive(Clone, Debug)]
+pub struct Configuration {
+    /// Section per Gauss point.
+    pub sections: Vec<Section>,
+    /// Natural strains per Gauss point.
+    pub naturals: Vec<Natural>,
+    /// Sum of dead surface tractions, N/m².
+    pub traction: V3,
+    /// Sum of follower pressures, Pa.
+    pub pressure: f64,
+    /// Load factor.
+    pub load_factor: f64,
+    /// The section model.
+    pub section_model: SectionModel,
+    points: Vec<PointLoad>,
+    edges: Vec<Vec<EdgeItem>>,
+    /// DOF map (prescribed values may depend on the parameter).
+    pub dofs: DofMap,
+}
+
+/// A shell model: discretization fixed, configuration set per parameter value.
+pub struct ShellModel {
+    /// Field mesh.
+    pub mesh: Mesh,
+    /// Sparsity pattern of the tangent on the equations.
+    pub pattern: SymmetricPattern,
+    /// Current configuration.
+    pub config: Configuration,
+}
+
+/// Builds the reference patch of a study.
+pub fn build_patch(g: &GeometrySpec) -> Result<Patch, FieldError> {
+    let r = |d: f64| d.to_radians();
+    let full = |d: f64| if (d - 360.0).abs() < 1e-12 { std::f64::consts::TAU } else { r(d) };
+    let res = match g {
+        GeometrySpec::Rectangle { lx, ly } => geometry::rectangle(*lx, *ly),
+        GeometrySpec::CylindricalPanel { radius, length, angle_deg } => geometry::cylindrical_panel(*radius, *length, r(*angle_deg)),
+        GeometrySpec::Cylinder { radius, length } => geometry::cylinder(*radius, *length),
+        GeometrySpec::Annulus { inner, outer, angle_deg } => geometry::annulus(*inner, *outer, full(*angle_deg)),
+        GeometrySpec::SphericalCap { radius, polar_angle_deg } => geometry::spherical_cap(*radius, r(*polar_angle_deg)),
+        GeometrySpec::Hemisphere { radius } => geometry::hemisphere(*radius),
+        GeometrySpec::SphericalZone { radius, polar_min_deg, polar_max_deg } => geometry::spherical_zone(*radius, r(*polar_min_deg), r(*polar_max_deg)),
+        GeometrySpec::BarrelLobe { radius, length, bulge, angle_deg } => geometry::barrel_lobe(*radius, *length, *bulge, full(*angle_deg)),
+        GeometrySpec::ControlNet { degree, knots, points, weights, closed } => {
+            geometry::from_control_net(*degree, knots.clone(), points.clone(), weights.clone(), *closed)
+        }
+    };
+    res.map_err(|e| FieldError::new("/geometry", e.to_string()))
+}
+
+impl ShellModel {
+    /// Builds the discretization and the configuration of `study` at load factor `load_factor`.
+    pub fn new(study: &Study, load_factor: f64, stepped_support: Option<usize>) -> Result<Self, ModelError> {
+        let patch = build_patch(&study.geometry)?;
+        let d = &study.discretization;
+        let mesh = Mesh::new(patch, d.degree, d.elements, d.quadrature).map_err(|e| match e {
+            MeshError::Alignment { dir, .. } => FieldError::new(format!("/discretization/elements/{dir}"), e.to_string()),
+            e => FieldError::new("/geometry", e.to_string()),
+        })?;
+        let config = configure(&mesh, study, load_factor, stepped_support)?;
+        let element_dofs: Vec<Vec<Option<usize>>> = mesh.elements.iter().map(|e| config.dofs.equations_of(&e.functions)).collect();
+        let pattern = SymmetricPattern::new(config.dofs.n_equations, &element_dofs)?;
+        Ok(ShellModel { mesh, pattern, config })
+    }
+
+    /// Replaces the parameter-dependent data (same discretization and supports).
+    pub fn reconfigure(&mut self, study: &Study, load_factor: f64, stepped_support: Option<usize>) -> Result<(), ModelError> {
+        let c = configure(&self.mesh, study, load_factor, stepped_support)?;
+        if c.dofs.equation != self.config.dofs.equation {
+            return Err(FieldError::new("/parameter/path", "the parameter changes the supports' DOF structure").into());
+        }
+        self.config = c;
+        Ok(())
+    }
+
+    /// Number of unknowns.
+    pub fn n_equations(&self) -> usize {
+        self.config.dofs.n_equations
+    }
+
+    /// Full DOF vector from the unknowns.
+    pub fn full(&self, q: &[f64]) -> Vec<f64> {
+        self.config.dofs.expand(q, self.config.load_factor)
+    }
+
+    /// Energy, residual and (for `Order::Tangent`) tangent at the unknowns `q`.
+    pub fn assemble(&self, q: &[f64], order: Order) -> Result<Assembled, ModelError> {
+        let u = self.full(q);
+        let neq = self.n_equations();
+        let chunks = rayon::current_num_threads().max(1);
+        let per = self.mesh.elements.len().div_ceil(chunks).max(1);
+        let parts: Vec<Result<Assembled, ModelError>> = (0..self.mesh.elements.len())
+            .collect::<Vec<_>>()
+            .par_chunks(per)
+            .map(|els| self.assemble_elements(els, &u, order))
+            .collect();
+        let mut total = Assembled { energy: EnergyParts::default(), residual: vec![0.0; neq], tangent: None };
+        for p in parts {
+            let p = p?;
+            total.energy.strain += p.energy.strain;
+            total.energy.work += p.energy.work;
+            total.residual.iter_mut().zip(&p.residual).for_each(|(a, b)| *a += b);
+            match (&mut total.tangent, p.tangent) {
+                (Some(t), Some(pt)) => t.add_assign(&pt),
+                (t @ None, pt) => *t = pt,
+                _ => {}
+            }
+        }
+        self.add_point_loads(&u, &mut total);
+        Ok(total)
+    }
+
+    fn assemble_elements(&self, els: &[usize], u: &[f64], order: Order) -> Result<Assembled, ModelError> {
+        let mut out = Assembled {
+            energy: EnergyParts::default(),
+            residual: vec![0.0; self.n_equations()],
+            tangent: (order == Order::Tangent).then(|| self.pattern.zeros()),
+        };
+        for &e in els {
+            let (r, k) = self.element(e, u, order, &mut out.energy)?;
+            let eqs = self.config.dofs.equations_of(&self.mesh.elements[e].functions);
+            for (a, eq) in eqs.iter().enumerate() {
+                if let Some(q) = eq {
+                    out.residual[*q] += r[a];
+                }
+            }
+            if let Some(t) = out.tangent.as_mut() {
+                self.pattern.add_element(t, e, &symmetrized(k));
+            }
+        }
+        Ok(out)
+    }
+
+    /// Local residual and tangent (row-major, unsymmetrized) of element `e` at full DOFs `u`.
+    pub fn element(&self, e: usize, u: &[f64], order: Order, energy: &mut EnergyParts) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
+        let el = &self.mesh.elements[e];
+        let ul: Vec<f64> = el.functions.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect();
+        let nd = ul.len();
+        let mut r = vec![0.0; nd];
+        let mut k = vec![0.0; if order == Order::Tangent { nd * nd } else { 0 }];
+        let c = &self.config;
+        for qi in el.points.clone() {
+            let qp = &self.mesh.points[qi];
+            let b = qp.basis.derivs();
+            let frame = shell::current_frame(&qp.reference.frame, &b, &ul);
+            let cur = Forms::new(frame).map_err(|err| ModelError::Inadmissible(format!("element {e} at (u, v) = {:?}: {err}", qp.uv)))?;
+            shell::add_point(&qp.reference, &cur, &c.sections[qi], &c.naturals[qi], &b, qp.area, order, &mut energy.strain, &mut r, &mut k);
+            if order == Order::Energy {
+                continue;
+            }
+            let lf = c.load_factor;
+            if c.traction != V3::zeros() {
+                energy.work += loads::add_dead(&qp.basis.n, &c.traction, &ul, lf * qp.area, &mut r);
+            }
+            if c.pressure != 0.0 {
+                let x = qp.x + loads::displacement(&qp.basis.n, &ul);
+                let tk = (order == Order::Tangent).then_some(&mut k[..]);
+                energy.work += loads::add_pressure(&frame, &x, &qp.basis, lf * c.pressure, qp.param_weight, &mut r, tk);
+            }
+        }
+        for item in &c.edges[e] {
+            let b = item.point.basis.derivs();
+            let frame = shell::current_frame(&item.point.frame, &b, &ul);
+            let tk = (order == Order::Tangent).then_some(&mut k[..]);
+            energy.work += loads::add_edge(&item.point, &item.load, &frame, &ul, c.load_factor, &mut r, tk);
+        }
+        Ok((r, k))
+    }
+
+    fn add_point_loads(&self, u: &[f64], total: &mut Assembled) {
+        for p in &self.config.points {
+            let ul: Vec<f64> = p.functions.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect();
+            let mut r = vec![0.0; ul.len()];
+            total.energy.work += loads::add_dead(&p.n, &p.force, &ul, self.config.load_factor, &mut r);
+            for (a, eq) in self.config.dofs.equations_of(&p.functions).iter().enumerate() {
+                if let Some(q) = eq {
+                    total.residual[*q] += r[a];
+                }
+            }
+        }
+    }
+
+    /// Current position and frame at parameters `uv` for full DOFs `u`.
+    pub fn current_at(&self, uv: [f64; 2], u: &[f64]) -> (V3, V3) {
+        let cell = self.mesh.cell_of(uv);
+        let (f, b) = self.mesh.basis_in(cell, uv);
+        let ul: Vec<f64> = f.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect();
+        let x0 = self.mesh.patch.surface.eval(uv[0], uv[1]);
+        let w = loads::displacement(&b.n, &ul);
+        (x0 + w, w)
+    }
+}
+
+/// `½(K + Kᵀ)`: the global load stiffness of a follower pressure is symmetric up to boundary
+/// terms that vanish where the boundary is held (THEORY §4), so the symmetric solver uses this part.
+fn symmetrized(mut k: Vec<f64>) -> Vec<f64> {
+    let n = (k.len() as f64).sqrt().round() as usize;
+    for i in 0..n {
+        for j in i + 1..n {
+            let m = 0.5 * (k[i * n + j] + k[j * n + i]);
+            k[i * n + j] = m;
+            k[j * n + i] = m;
+        }
+    }
+    k
+}
+
+/// Parameter-dependent data of a study on a mesh.
+pub fn configure(mesh: &Mesh, study: &Study, load_factor: f64, stepped_support: Option<usize>) -> Result<Configuration, ModelError> {
+    let section_model = SectionModel::from_spec(&study.material);
+    let stimulus = Stimulus::from_study(study, &section_model).map_err(|m| FieldError::new("/stimulus", m))?;
+    let mut sections = Vec::with_capacity(mesh.points.len());
+    let mut naturals = Vec::with_capacity(mesh.points.len());
+    for qp in &mesh.points {
+        sections.push(section_model.section(&qp.reference));
+        let at = PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv);
+        naturals.push(stimulus.natural(&qp.reference, &at).map_err(|m| FieldError::new("/stimulus", m))?);
+    }
+    let dofs = DofMap::new(mesh, study, stepped_support)?;
+    let mut c = Configuration {
+        sections,
+        naturals,
+        traction: V3::zeros(),
+        pressure: 0.0,
+        load_factor,
+        section_model,
+        points: Vec::new(),
+        edges: vec![Vec::new(); mesh.elements.len()],
+        dofs,
+    };
+    for (i, l) in study.loads.iter().enumerate() {
+        add_load(mesh, study, l, &format!("/loads/{i}"), &mut c)?;
+    }
+    Ok(c)
+}
+
+fn add_load(mesh: &Mesh, study: &Study, l: &LoadSpec, path: &str, c: &mut Configuration) -> Result<(), ModelError> {
+    let v3 = |a: &[f64; 3]| V3::new(a[0], a[1], a[2]);
+    match l {
+        LoadSpec::SurfaceLoad { traction } => c.traction += v3(traction),
+        LoadSpec::Pressure { value } => c.pressure += value,
+        LoadSpec::PointForce { at, force } => {
+            let uv = study.points[at].uv;
+            let (functions, b) = mesh.basis_in(mesh.cell_of(uv), uv);
+            c.points.push(PointLoad { functions, n: b.n, force: v3(force) });
+        }
+        LoadSpec::EdgeForce { at, force } => {
+            for point in mesh.edge_points(Edge::parse(at).expect("validated edge")) {
+                c.edges[point.element].push(EdgeItem { point, load: EdgeLoad::Force(v3(force)) });
+            }
+        }
+        LoadSpec::EdgeMoment { at, moment, axis } => {
+            let edge = Edge::parse(at).expect("validated edge");
+            let axis = v3(axis).normalize();
+            let across = edge.across().0;
+            for point in mesh.edge_points(edge) {
+                let t = point.frame.a[across];
+                let p = t - axis * axis.dot(&t);
+                if p.norm() < 1e-9 * t.norm().max(1e-300) {
+                    return Err(FieldError::new(format!("{path}/axis"), "is parallel to the edge's transverse tangent somewhere; the rotation about it is undefined").into());
+                }
+                let load = EdgeLoad::Moment { moment: *moment, axis, across, reference: p.normalize() };
+                c.edges[point.element].push(EdgeItem { point, load });
+            }
+        }
+    }
+    Ok(())
+}

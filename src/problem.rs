@@ -1,0 +1,35 @@
+//! The interface between a discretized physical model and the solvers (Newton, load stepping,
+//! and later continuation): residual, factorized tangent, and a residual scale. Solvers know
+//! nothing of shells.
+
+use crate::linalg::Inertia;
+
+/// Why a problem could not be evaluated at a state.
+#[derive(Debug, thiserror::Error)]
+pub enum ProblemError {
+    /// The state is inadmissible or the tangent singular: the caller should cut the step.
+    #[error("{0}")]
+    Recoverable(String),
+    /// Bad input or an internal failure: stop.
+    #[error("{0}")]
+    Fatal(String),
+}
+
+/// A nonlinear problem R(u, p) = 0 in unknowns u (length [`Problem::dim`]) and a scalar parameter p.
+pub trait Problem {
+    /// Number of unknowns.
+    fn dim(&self) -> usize;
+    /// Residual R(u, p).
+    fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError>;
+    /// Factorizes the tangent ∂R/∂u at (u, p) for later [`Problem::solve`] calls; returns its inertia.
+    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError>;
+    /// Solves K x = b in place with the last factorization.
+    fn solve(&self, b: &mut [f64]);
+    /// Scale of the residual at p for relative tolerances (e.g. ‖R(0, p)‖, the effective load).
+    fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError>;
+}
+
+/// Euclidean norm.
+pub fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
