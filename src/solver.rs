@@ -68,6 +68,7 @@ pub fn newton(problem: &mut dyn Problem, u0: &[f64], p: f64, s: NewtonSettings, 
         u.iter_mut().zip(&r).for_each(|(x, d)| *x -= d);
         r = problem.residual(&u, p).map_err(lift)?;
         rn = norm(&r);
+        if std::env::var_os("STIMSHELL_TRACE").is_some() { eprintln!("    newton {it}: |R| = {rn:e} scale {scale:e}"); }
     }
     Err(fail(format!("‖R‖ = {rn:e} > {:e} after {} iterations", s.tolerance * scale, s.max_iterations)))
 }

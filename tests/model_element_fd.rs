@@ -1,0 +1,100 @@
+//! Element-by-element finite-difference checks on real discretizations: energy → residual →
+//! tangent at random states, for the bare shell, each stimulus, density ratios and each load
+//! type (THEORY §4). Tolerance as in `shell_kernel_fd.rs`: central differences with h = 1e-6
+//! relative to the state scale have O(h²) truncation and O(ε/h) round-off, ~1e-10 relative;
+//! 1e-6 (THEORY's figure) leaves ample margin while a wrong term gives O(1e-2..1).
+
+use rand::{rngs::StdRng, Rng, SeedableRng};
+use stimshell::model::{EnergyParts, ShellModel};
+use stimshell::shell::Order;
+use stimshell::study;
+
+fn model(geometry: &str, extra: &str) -> ShellModel {
+    model_e(geometry, extra, 1000.0)
+}
+
+/// With a tiny Young's modulus the load terms dominate the element vectors, so the check sees them.
+fn model_e(geometry: &str, extra: &str, young: f64) -> ShellModel {
+    let text = format!(
+        r#"{{"name": "fd", "geometry": {geometry}, "discretization": {{"degree": 3, "elements": [4, 4]}},
+            "material": {{"young": {young}, "poisson": 0.3, "thickness": 0.05}},
+            "points": {{"p": {{"uv": [0.37, 0.61]}}}},
+            "parameter": {{"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1}},
+            "outputs": [] {extra} }}"#
+    );
+    let loaded = study::parse(&text, "test").unwrap_or_else(|e| panic!("{e}"));
+    ShellModel::new(&loaded.study, 0.8, None).unwrap()
+}
+
+/// Max relative errors (residual vs FD energy, tangent vs FD residual) over elements.
+fn check(m: &ShellModel, seed: u64, amp: f64, check_energy: bool) -> (f64, f64) {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let n = 3 * m.mesh.n_functions();
+    let u: Vec<f64> = (0..n).map(|_| rng.random_range(-amp..amp)).collect();
+    let (mut er, mut ek) = (0.0f64, 0.0f64);
+    let h = 1e-6;
+    for e in [0, 5, 10, 15] {
+        let f = m.mesh.elements[e].functions.clone();
+        let eval = |u: &[f64], o| {
+            let mut en = EnergyParts::default();
+            let (r, k) = m.element(e, u, o, &mut en).unwrap();
+            (en.total(), r, k)
+        };
+        let (_, r, k) = eval(&u, Order::Tangent);
+        let nd = r.len();
+        let rmax = r.iter().fold(1e-300f64, |a, x| a.max(x.abs()));
+        // A dead load has no stiffness: scale tangent errors by |R|/|u| as well as by max|K|.
+        let kmax = k.iter().fold(rmax / amp, |a, x| a.max(x.abs()));
+        for s in 0..nd {
+            let g = 3 * f[s / 3] + s % 3;
+            let (mut up, mut um) = (u.clone(), u.clone());
+            up[g] += h;
+            um[g] -= h;
+            let (ep, rp, _) = eval(&up, Order::Residual);
+            let (em, rm, _) = eval(&um, Order::Residual);
+            if check_energy {
+                er = er.max(((ep - em) / (2.0 * h) - r[s]).abs() / rmax);
+            }
+            for q in 0..nd {
+                ek = ek.max(((rp[q] - rm[q]) / (2.0 * h) - k[q * nd + s]).abs() / kmax);
+            }
+        }
+    }
+    (er, ek)
+}
+
+const PANEL: &str = r#"{"type": "cylindrical_panel", "radius": 2.0, "length": 3.0, "angle_deg": 100.0}"#;
+const CAP: &str = r#"{"type": "spherical_zone", "radius": 1.5, "polar_min_deg": 20.0, "polar_max_deg": 80.0}"#;
+
+fn assert_fd(name: &str, m: &ShellModel, energy: bool) {
+    for seed in 0..3 {
+        let (er, ek) = check(m, seed, 0.05, energy);
+        eprintln!("{name} seed {seed}: residual {er:.2e}, tangent {ek:.2e}");
+        assert!(er < 1e-6 && ek < 1e-6, "{name} seed {seed}: residual err {er:e}, tangent err {ek:e}");
+    }
+}
+
+#[test]
+fn bare_shell_on_curved_patches() {
+    assert_fd("panel", &model(PANEL, ""), true);
+    assert_fd("zone (closed, periodic seam)", &model(CAP, ""), true);
+}
+
+#[test]
+fn stimulus_terms() {
+    let iso = r#", "stimulus": {"type": "isotropic", "stretch": "1 + 0.05*x*y", "curvature": "0.3 + 0.2*z", "density_ratio": "growth"}"#;
+    assert_fd("isotropic", &model(PANEL, iso), true);
+    let ortho = r#", "stimulus": {"type": "orthotropic", "direction": [1.0, 0.3, 0.0], "stretch": [1.04, "0.98 + 0.01*y"], "curvature": [0.5, -0.2], "density_ratio": 1.2}"#;
+    assert_fd("orthotropic", &model(CAP, ortho), true);
+}
+
+#[test]
+fn load_terms() {
+    let dead = r#", "loads": [{"type": "surface_load", "traction": [0.1, -0.3, -1.0]}, {"type": "edge_force", "at": "u1", "force": [0.2, 0.5, -0.4]}]"#;
+    assert_fd("dead loads", &model_e(PANEL, dead, 1e-6), true);
+    let moment = r#", "loads": [{"type": "edge_moment", "at": "u1", "moment": 0.7, "axis": [0.0, 0.6, -0.8]}, {"type": "edge_moment", "at": "v0", "moment": -0.4, "axis": [1.0, 0.0, 0.0]}]"#;
+    assert_fd("edge moments", &model_e(PANEL, moment, 1e-6), true);
+    // Follower pressure is not conservative on an open patch: only residual → tangent.
+    let pressure = r#", "loads": [{"type": "pressure", "value": 2.5}]"#;
+    assert_fd("pressure", &model_e(CAP, pressure, 1e-6), false);
+}
