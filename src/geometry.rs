@@ -284,6 +284,7 @@ fn check_seam(s: &NurbsSurface, dir: usize) -> Result<(), GeometryError> {
         let (first, last) = (at(0, l), at(nd - 1, l));
         let distance = (0..3).map(|c| (first[c] - last[c]).powi(2)).sum::<f64>().sqrt();
         if !(distance <= 1e-10 * size) {
+            // (negated so a NaN distance is reported too)
             return Err(GeometryError::OpenSeam { dir, first_row: 0, last_row: nd - 1, index: l, first, last, distance });
         }
     }

@@ -101,15 +101,29 @@ fn derivatives_match_central_differences() {
     println!("surface derivatives vs Richardson central FD (h=2e-4): first {:.2e}, second {:.2e}", worst[0], worst[1]);
 }
 
-/// Max distance between two surfaces with the same domain at 200 random points, relative to size.
-fn max_difference(rng: &mut StdRng, a: &NurbsSurface, b: &NurbsSurface) -> f64 {
+/// Max difference between two surfaces with the same domain at 200 random points, relative to
+/// size: positions, and (separately) first and second derivatives relative to their magnitude,
+/// evaluated on both sides of the point's element via forced spans of the refined surface `b`.
+fn max_difference(rng: &mut StdRng, a: &NurbsSurface, b: &NurbsSurface) -> (f64, f64) {
     let scale = size(a);
-    (0..200)
-        .map(|_| {
-            let (u, v) = random_point(rng, a);
-            (a.eval(u, v) - b.eval(u, v)).norm() / scale
-        })
-        .fold(0.0, f64::max)
+    let (mut worst, mut worst_d) = (0.0f64, 0.0f64);
+    for _ in 0..200 {
+        let (u, v) = random_point(rng, a);
+        worst = worst.max((a.eval(u, v) - b.eval(u, v)).norm() / scale);
+        let (da, db) = (a.eval_derivs(u, v), b.eval_derivs_in_span([element_of(b, 0, u), element_of(b, 1, v)], u, v));
+        for (x, y) in [(da.xu, db.xu), (da.xv, db.xv), (da.xuu, db.xuu), (da.xuv, db.xuv), (da.xvv, db.xvv)] {
+            worst_d = worst_d.max((x - y).norm() / x.norm().max(scale));
+        }
+    }
+    (worst, worst_d)
+}
+
+/// Position tolerance 1e-12 (brief); derivatives carry the 1/h^k of short random elements, and
+/// the derivative tolerance 1e-10 is set from the measured worst case ~3e-14 with margin.
+fn check_unchanged(what: &str, (pos, der): (f64, f64), worst: &mut [f64; 2]) {
+    assert!(pos < 1e-12 && der < 1e-10, "{what}: position {pos:e}, derivatives {der:e}");
+    worst[0] = worst[0].max(pos);
+    worst[1] = worst[1].max(der);
 }
 
 fn multiplicity(knots: &[f64], u: f64) -> usize {
@@ -119,7 +133,7 @@ fn multiplicity(knots: &[f64], u: f64) -> usize {
 #[test]
 fn knot_insertion_leaves_surface_unchanged() {
     let mut rng = StdRng::seed_from_u64(12);
-    let mut worst = 0.0f64;
+    let mut worst = [0.0f64; 2];
     for (name, s) in test_surfaces(&mut rng) {
         for dir in 0..2 {
             let (a, b) = s.domain(dir);
@@ -131,29 +145,26 @@ fn knot_insertion_leaves_surface_unchanged() {
             assert_eq!(r.n[dir], s.n[dir] + p);
             assert_eq!(r.n[1 - dir], s.n[1 - dir]);
             assert_eq!(r.knots[1 - dir], s.knots[1 - dir]);
-            let e = max_difference(&mut rng, &s, &r);
-            assert!(e < 1e-12, "{name} dir {dir}: {e:e}");
-            worst = worst.max(e);
+            check_unchanged(&format!("{name} dir {dir} new knot"), max_difference(&mut rng, &s, &r), &mut worst);
             let bps = s.breakpoints(dir);
             if bps.len() > 2 {
                 let u_old = bps[1];
                 let m = multiplicity(&s.knots[dir], u_old);
                 let r = s.insert_knot(dir, u_old, p - m).unwrap();
                 assert_eq!(multiplicity(&r.knots[dir], u_old), p);
-                worst = worst.max(max_difference(&mut rng, &s, &r));
+                check_unchanged(&format!("{name} dir {dir} old knot"), max_difference(&mut rng, &s, &r), &mut worst);
                 let err = s.insert_knot(dir, u_old, p - m + 1).unwrap_err();
                 assert!(matches!(err, SplineError::Multiplicity { .. }), "{err}");
             }
         }
     }
-    println!("knot insertion: max relative change {worst:.2e}");
-    assert!(worst < 1e-12);
+    println!("knot insertion: max relative change: position {:.2e}, derivatives {:.2e}", worst[0], worst[1]);
 }
 
 #[test]
 fn degree_elevation_leaves_surface_unchanged() {
     let mut rng = StdRng::seed_from_u64(13);
-    let mut worst = 0.0f64;
+    let mut worst = [0.0f64; 2];
     for (name, s) in test_surfaces(&mut rng) {
         for dir in 0..2 {
             for t in 1..=2 {
@@ -169,14 +180,11 @@ fn degree_elevation_leaves_surface_unchanged() {
                 assert_eq!(multiplicity(&r.knots[dir], bps[0]), p + t + 1);
                 assert_eq!(r.n[dir], s.n[dir] + t * (bps.len() - 1));
                 assert!(r.weights.iter().all(|&w| w > 0.0));
-                let e = max_difference(&mut rng, &s, &r);
-                assert!(e < 1e-12, "{name} dir {dir} t {t}: {e:e}");
-                worst = worst.max(e);
+                check_unchanged(&format!("{name} dir {dir} t {t}"), max_difference(&mut rng, &s, &r), &mut worst);
             }
         }
     }
-    println!("degree elevation: max relative change {worst:.2e}");
-    assert!(worst < 1e-12);
+    println!("degree elevation: max relative change: position {:.2e}, derivatives {:.2e}", worst[0], worst[1]);
 }
 
 /// Refine both ways in sequence on the exact sphere: it must stay on the sphere.

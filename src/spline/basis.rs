@@ -8,6 +8,7 @@ use super::SplineError;
 /// harmlessly) map to the last non-empty span.
 pub(crate) fn find_span(knots: &[f64], p: usize, u: f64) -> usize {
     let n = knots.len() - p - 1;
+    // Negated so that NaN takes this (harmless) branch too.
     if !(u < knots[n]) {
         let mut s = n - 1;
         while s > p && knots[s] == knots[s + 1] {
@@ -139,6 +140,7 @@ pub(crate) fn validate_open_knots(p: usize, knots: &[f64]) -> Result<(), SplineE
         return bad(format!("knots must be nondecreasing, but knot {i} = {} < knot {} = {}", knots[i], i - 1, knots[i - 1]));
     }
     let (m, a, b) = (knots.len(), knots[0], knots[knots.len() - 1]);
+    // Negated comparisons here and below reject NaN as well.
     if !(a < b) {
         return bad(format!("domain is empty: first knot {a}, last knot {b}"));
     }
