@@ -1,6 +1,6 @@
 //! Exact NURBS constructors of the shell reference surfaces.
 //!
-//! Every patch has the parameter domain [0,1]^2. Circular arcs are rational quadratics split
+//! Every patch has the parameter domain \[0,1\]^2. Circular arcs are rational quadratics split
 //! into equal spans of at most 90° joined by double knots (C^0 in the knot vector, but the
 //! parameterization is C^1 there and the surface smooth); the displacement field uses its own
 //! C^{p-1} basis whose element boundaries contain these breakpoints ([`Patch::breakpoints`]).
@@ -10,12 +10,12 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use crate::spline::{NurbsSurface, SplineError};
 
-/// A reference surface patch: exact NURBS geometry on [0,1]^2 plus which directions are closed (seam at 0 == 1).
+/// A reference surface patch: exact NURBS geometry on \[0,1\]^2 plus which directions are closed (seam at 0 == 1).
 #[derive(Clone, Debug)]
 pub struct Patch {
-    /// The exact geometry, parameter domain [0,1]^2.
+    /// The exact geometry, parameter domain \[0,1\]^2.
     pub surface: NurbsSurface,
-    /// closed[d]: the surface is periodic in direction d, x(..0..) == x(..1..).
+    /// `closed[d]`: the surface is periodic in direction d, x(..0..) == x(..1..).
     pub closed: [bool; 2],
 }
 
@@ -79,7 +79,7 @@ fn positive(name: &'static str, value: f64) -> Result<(), GeometryError> {
     check(name, value, "finite and > 0", value > 0.0)
 }
 
-/// A planar rational curve on [0,1] (helper for tensor products).
+/// A planar rational curve on \[0,1\] (helper for tensor products).
 struct Curve2 {
     degree: usize,
     knots: Vec<f64>,
@@ -255,7 +255,7 @@ fn barrel_meridian(radius: f64, length: f64, bulge: f64) -> Curve2 {
     Curve2::unit_arc(-alpha, alpha).affine(|q| [cx + rm * q[1], cr + sg * rm * q[0]])
 }
 
-/// Patch from a user control net (weights default to 1); the domain is normalized to [0,1]^2.
+/// Patch from a user control net (weights default to 1); the domain is normalized to \[0,1\]^2.
 /// For each closed direction the first and last control-point rows must coincide (relative
 /// tolerance 1e-10 of the net's size), otherwise the error names the rows and the point.
 pub fn from_control_net(

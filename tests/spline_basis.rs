@@ -232,3 +232,34 @@ fn bad_input_is_rejected() {
     let e = BsplineBasis::open(2, vec![0.0, 0.0, 0.0, f64::NAN, 1.0, 1.0, 1.0]).unwrap_err();
     assert!(e.to_string().contains("not finite"), "{e}");
 }
+
+/// Greville abscissae reproduce the identity: Σ g_i N_i(u) = u (linear precision), open and
+/// periodic (the periodic sum is taken with the unwrapped abscissae, i.e. modulo the period).
+#[test]
+fn greville_linear_precision() {
+    let mut rng = StdRng::seed_from_u64(10);
+    let open = BsplineBasis::open(3, vec![0.0, 0.0, 0.0, 0.0, 0.2, 0.2, 0.7, 1.5, 1.5, 1.5, 1.5]).unwrap();
+    let g = open.greville();
+    assert_eq!(g.len(), open.n_functions());
+    assert_eq!((g[0], g[g.len() - 1]), (0.0, 1.5));
+    let mut worst = 0.0f64;
+    for _ in 0..100 {
+        let u = rng.random_range(0.0..1.5);
+        let bv = open.eval(u, 1);
+        let x: f64 = bv.indices.iter().zip(&bv.ders[0]).map(|(&i, n)| g[i] * n).sum();
+        let dx: f64 = bv.indices.iter().zip(&bv.ders[1]).map(|(&i, n)| g[i] * n).sum();
+        worst = worst.max((x - u).abs()).max((dx - 1.0).abs());
+    }
+    let per = BsplineBasis::periodic_from_breakpoints(2, &[0.0, 0.3, 0.5, 0.9, 1.0]).unwrap();
+    let g = per.greville();
+    assert!(g.iter().all(|&x| (0.0..1.0).contains(&x)), "{g:?}");
+    for _ in 0..100 {
+        let u = rng.random_range(0.0..1.0);
+        let bv = per.eval(u, 0);
+        // Unwrap each abscissa to the copy nearest u before summing.
+        let x: f64 = bv.indices.iter().zip(&bv.ders[0]).map(|(&i, n)| (g[i] + (u - g[i]).round()) * n).sum();
+        worst = worst.max((x - u).abs());
+    }
+    println!("greville linear precision: max error {worst:.2e}");
+    assert!(worst < 1e-14);
+}

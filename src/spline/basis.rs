@@ -208,7 +208,7 @@ pub struct BsplineBasis {
 pub struct BasisValues {
     /// Global function indices (wrapped modulo n_functions for periodic bases), length p+1.
     pub indices: Vec<usize>,
-    /// ders[k][j] = k-th derivative of function indices[j] (per parameter unit^k).
+    /// `ders[k][j]` = k-th derivative of function `indices[j]` (per parameter unit^k).
     pub ders: Vec<Vec<f64>>,
 }
 
@@ -288,6 +288,23 @@ impl BsplineBasis {
     /// Distinct element boundaries in the domain, a..=b.
     pub fn breakpoints(&self) -> Vec<f64> {
         domain_breakpoints(&self.knots, self.degree)
+    }
+
+    /// Greville abscissae (knot averages (t_{i+1} + … + t_{i+p}) / p), one per function, for
+    /// collocation or interpolating boundary data; periodic ones are wrapped into [a, b).
+    /// Degree 0 gives element midpoints.
+    pub fn greville(&self) -> Vec<f64> {
+        let (p, (a, b)) = (self.degree, self.domain());
+        (0..self.n_functions())
+            .map(|i| {
+                let g = if p == 0 {
+                    0.5 * (self.knots[i] + self.knots[i + 1])
+                } else {
+                    self.knots[i + 1..=i + p].iter().sum::<f64>() / p as f64
+                };
+                if self.periodic && g < a { g + (b - a) } else { g }
+            })
+            .collect()
     }
 
     /// Number of non-empty knot spans in the domain.

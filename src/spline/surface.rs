@@ -107,7 +107,7 @@ impl NurbsSurface {
         domain_breakpoints(&self.knots[dir], self.degree[dir])
     }
 
-    /// Affinely map the parameter domain of both directions to [0,1].
+    /// Affinely map the parameter domain of both directions to \[0,1\].
     pub fn normalized(&self) -> Self {
         let mut out = self.clone();
         for d in 0..2 {
