@@ -8,6 +8,8 @@ use super::SplineError;
 /// Tensor-product NURBS surface. Control net index = i + n_u * j (i along u, j along v).
 ///
 /// Knot vectors are clamped (end multiplicity p+1); coordinates are in the caller's length unit.
+/// Build it with [`NurbsSurface::new`]: the evaluation and refinement methods assume a validated
+/// net and may panic on a hand-assembled inconsistent one.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NurbsSurface {
     /// Degree per direction [p_u, p_v].
