@@ -395,3 +395,13 @@ fn mismatched_pattern_and_non_finite_values_are_errors() {
     p.add_element(&mut m, 0, &[f64::NAN, 0.0, 0.0, 1.0]);
     assert!(matches!(solver.factorize(&p, &m), Err(LinalgError::NonFinite { row: 0, col: 0, .. })));
 }
+
+#[test]
+fn types_can_cross_threads() {
+    // Per-thread assembly shares the pattern; solvers may be moved to worker threads.
+    fn send_sync<T: Send + Sync>() {}
+    fn send<T: Send>() {}
+    send_sync::<SymmetricPattern>();
+    send_sync::<SymmetricMatrix>();
+    send::<LdltSolver>();
+}
