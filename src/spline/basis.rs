@@ -8,6 +8,7 @@ use super::SplineError;
 /// harmlessly) map to the last non-empty span.
 pub(crate) fn find_span(knots: &[f64], p: usize, u: f64) -> usize {
     let n = knots.len() - p - 1;
+    // Negated so that NaN takes this (harmless) branch too.
     if !(u < knots[n]) {
         let mut s = n - 1;
         while s > p && knots[s] == knots[s + 1] {
@@ -139,6 +140,7 @@ pub(crate) fn validate_open_knots(p: usize, knots: &[f64]) -> Result<(), SplineE
         return bad(format!("knots must be nondecreasing, but knot {i} = {} < knot {} = {}", knots[i], i - 1, knots[i - 1]));
     }
     let (m, a, b) = (knots.len(), knots[0], knots[knots.len() - 1]);
+    // Negated comparisons here and below reject NaN as well.
     if !(a < b) {
         return bad(format!("domain is empty: first knot {a}, last knot {b}"));
     }
@@ -206,7 +208,7 @@ pub struct BsplineBasis {
 pub struct BasisValues {
     /// Global function indices (wrapped modulo n_functions for periodic bases), length p+1.
     pub indices: Vec<usize>,
-    /// ders[k][j] = k-th derivative of function indices[j] (per parameter unit^k).
+    /// `ders[k][j]` = k-th derivative of function `indices[j]` (per parameter unit^k).
     pub ders: Vec<Vec<f64>>,
 }
 
@@ -286,6 +288,23 @@ impl BsplineBasis {
     /// Distinct element boundaries in the domain, a..=b.
     pub fn breakpoints(&self) -> Vec<f64> {
         domain_breakpoints(&self.knots, self.degree)
+    }
+
+    /// Greville abscissae (knot averages (t_{i+1} + … + t_{i+p}) / p), one per function, for
+    /// collocation or interpolating boundary data; periodic ones are wrapped into [a, b).
+    /// Degree 0 gives element midpoints.
+    pub fn greville(&self) -> Vec<f64> {
+        let (p, (a, b)) = (self.degree, self.domain());
+        (0..self.n_functions())
+            .map(|i| {
+                let g = if p == 0 {
+                    0.5 * (self.knots[i] + self.knots[i + 1])
+                } else {
+                    self.knots[i + 1..=i + p].iter().sum::<f64>() / p as f64
+                };
+                if self.periodic && g < a { g + (b - a) } else { g }
+            })
+            .collect()
     }
 
     /// Number of non-empty knot spans in the domain.
