@@ -273,29 +273,44 @@ fn cross_dot(v: &V3, i: usize, j: usize) -> f64 {
     sign * v[k]
 }
 
-/// `m:κ,rs + n:ε,rs` for one DOF pair: the geometric (stress) part of the tangent.
-fn stress_part(cur: &Forms, r: &DofDeriv, s: &DofDeriv, n_res: &Voigt, m_res: &Voigt) -> f64 {
-    let (a3, jac) = (cur.normal, cur.jacobian);
+/// Per-point constants of the geometric (stress) part of the tangent.
+struct StressTerms {
+    /// `M = Σ_k w_k m_k x,k` with `x,k` the second derivatives and w = (1, 1, 2).
+    m_vec: V3,
+    /// `M·a₃`.
+    m_a3: f64,
+    /// Per function: `Σ_k w_k m_k N_I,k`.
+    m_n: Vec<f64>,
+    /// Per DOF: `M·ã₃,r`.
+    m_nt: Vec<f64>,
+}
+
+impl StressTerms {
+    fn new(cur: &Forms, dd: &[DofDeriv], m_res: &Voigt) -> Self {
+        let w = [m_res[0], m_res[1], 2.0 * m_res[2]];
+        let m_vec = cur.frame.da[0] * w[0] + cur.frame.da[1] * w[1] + cur.frame.da[2] * w[2];
+        let m_n = dd.chunks(3).map(|c| c[0].nn[0] * w[0] + c[0].nn[1] * w[1] + c[0].nn[2] * w[2]).collect();
+        let m_nt = dd.iter().map(|d| m_vec.dot(&d.nt)).collect();
+        StressTerms { m_vec, m_a3: m_vec.dot(&cur.normal), m_n, m_nt }
+    }
+}
+
+/// `m:κ,rs + n:ε,rs` for one DOF pair: the geometric (stress) part of the tangent, with
+/// `κ_αβ,rs = −(N_I,αβ a₃,s[i] + N_J,αβ a₃,r[j] + x,αβ·a₃,rs)` contracted with m through the
+/// precomputed vector M (THEORY §4's a₃,rs formula dotted with M).
+fn stress_part(cur: &Forms, st: &StressTerms, r: usize, s: usize, dr: &DofDeriv, ds: &DofDeriv, n_res: &Voigt) -> f64 {
+    let (a3, jac) = (&cur.normal, cur.jacobian);
     let mut sum = 0.0;
-    if r.comp == s.comp {
-        let e = Voigt::new(r.n1 * s.n1, r.n2 * s.n2, r.n1 * s.n2 + s.n1 * r.n2);
-        sum += n_res.dot(&e);
+    if dr.comp == ds.comp {
+        sum += n_res[0] * dr.n1 * ds.n1 + n_res[1] * dr.n2 * ds.n2 + n_res[2] * (dr.n1 * ds.n2 + ds.n1 * dr.n2);
     }
     // ã₃,rs = (N_I,1 N_J,2 − N_J,1 N_I,2)(e_i × e_j)
-    let c = r.n1 * s.n2 - s.n1 * r.n2;
-    let jac_rs = s.n.dot(&r.nt) + c * cross_dot(&a3, r.comp, s.comp);
-    let w = [1.0, 1.0, 2.0];
-    for k in 0..3 {
-        let v = &cur.frame.da[k];
-        let va3 = v.dot(&a3);
-        let v_nt_rs = c * cross_dot(v, r.comp, s.comp);
-        let v_n_rs = v_nt_rs / jac - (r.dnt[k] * s.jac + s.dnt[k] * r.jac) / (jac * jac)
-            - jac_rs * va3 / jac
-            + 2.0 * r.jac * s.jac * va3 / (jac * jac);
-        let kap_rs = -(r.nn[k] * s.n[r.comp] + s.nn[k] * r.n[s.comp] + v_n_rs);
-        sum += m_res[k] * w[k] * kap_rs;
-    }
-    sum
+    let c = dr.n1 * ds.n2 - ds.n1 * dr.n2;
+    let jac_rs = ds.n.dot(&dr.nt) + c * cross_dot(a3, dr.comp, ds.comp);
+    let m_nt_rs = c * cross_dot(&st.m_vec, dr.comp, ds.comp);
+    let m_n_rs = m_nt_rs / jac - (st.m_nt[r] * ds.jac + st.m_nt[s] * dr.jac) / (jac * jac) - jac_rs * st.m_a3 / jac
+        + 2.0 * dr.jac * ds.jac * st.m_a3 / (jac * jac);
+    sum - (st.m_n[r / 3] * ds.n[dr.comp] + st.m_n[s / 3] * dr.n[ds.comp] + m_n_rs)
 }
 
 /// What [`add_point`] should compute besides the energy.
@@ -343,10 +358,11 @@ pub fn add_point(
     let ndof = dd.len();
     let cm: Vec<Voigt> = dd.iter().map(|d| section.membrane * d.eps).collect();
     let cb: Vec<Voigt> = dd.iter().map(|d| section.bending * d.kap).collect();
+    let st = StressTerms::new(current, &dd, &m_res);
     for r in 0..ndof {
         for s in r..ndof {
             let mat = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
-            let k = w * (mat + stress_part(current, &dd[r], &dd[s], &n_res, &m_res));
+            let k = w * (mat + stress_part(current, &st, r, s, &dd[r], &dd[s], &n_res));
             tangent[r * ndof + s] += k;
             if s != r {
                 tangent[s * ndof + r] += k;
