@@ -2,9 +2,14 @@
 //! patch's parameter domain (periodic in closed directions), its elements and Gauss points with
 //! basis derivatives and reference forms precomputed once.
 //!
-//! The geometry stays the patch's exact NURBS map; the field has its own basis whose element
-//! boundaries contain the geometry's breakpoints, so every element sees a smooth geometry and
-//! closed directions are C¹ across the seam.
+//! The geometry stays the patch's exact NURBS map. In a direction where the geometry's spline
+//! space is contained in the field's (an open direction with a single geometry span, or the same
+//! degree with simple knots), the field is the geometry's NURBS basis refined by degree
+//! elevation and knot insertion (isoparametric: rigid-body motions are represented exactly).
+//! Elsewhere — closed directions, whose exact circles have C⁰ joints — the field is a C^{p−1}
+//! (periodic) B-spline basis whose element boundaries contain the geometry's breakpoints
+//! (geometry-independent field): smooth across joints and seams, with rigid rotations
+//! reproduced to discretization accuracy only.
 
 use crate::geometry::Patch;
 use crate::quadrature::gauss_legendre;
@@ -154,6 +159,8 @@ pub struct Mesh {
     pub points: Vec<QuadPoint>,
     /// Gauss points per direction.
     pub gauss: usize,
+    /// Per direction, the field functions' NURBS weights when the field is isoparametric there.
+    pub weights: [Option<Vec<f64>>; 2],
 }
 
 impl Mesh {
@@ -164,7 +171,8 @@ impl Mesh {
         let [bu, bv] = bases;
         let bases = [bu?, bv?];
         let gauss = gauss.unwrap_or(degree + 1);
-        let mut mesh = Mesh { patch, bases, elements: Vec::new(), points: Vec::new(), gauss };
+        let weights = [0, 1].map(|d| field_weights(&patch, d, &bases[d]));
+        let mut mesh = Mesh { patch, bases, elements: Vec::new(), points: Vec::new(), gauss, weights };
         mesh.build_elements()?;
         Ok(mesh)
     }
@@ -219,8 +227,13 @@ impl Mesh {
 
     /// Global functions and local basis of element `cell` at `uv`.
     pub fn basis_in(&self, cell: [usize; 2], uv: [f64; 2]) -> (Vec<usize>, LocalBasis) {
-        let bu = self.bases[0].eval_in_element(cell[0], uv[0], 2);
-        let bv = self.bases[1].eval_in_element(cell[1], uv[1], 2);
+        let mut bu = self.bases[0].eval_in_element(cell[0], uv[0], 2);
+        let mut bv = self.bases[1].eval_in_element(cell[1], uv[1], 2);
+        for (b, w) in [(&mut bu, &self.weights[0]), (&mut bv, &self.weights[1])] {
+            if let Some(w) = w {
+                rationalize(b, w);
+            }
+        }
         let nu = self.bases[0].n_functions();
         let mut f = Vec::with_capacity(bu.indices.len() * bv.indices.len());
         for &jv in &bv.indices {
@@ -241,6 +254,24 @@ impl Mesh {
     pub fn reference_frame(&self, uv: [f64; 2]) -> SurfaceFrame {
         let s = self.patch.surface.eval_derivs(uv[0], uv[1]);
         SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] }
+    }
+
+    /// Control points of the reference surface in the field basis, `X = Σ R_J P_J`, when the
+    /// field is isoparametric in both directions (None otherwise). Index `i + n_u j`.
+    pub fn isoparametric_net(&self) -> Option<Vec<V3>> {
+        if self.weights.iter().any(|w| w.is_none()) {
+            return None;
+        }
+        let mut r = self.patch.surface.clone();
+        for d in 0..2 {
+            r = r.elevate_degree(d, self.bases[d].degree() - r.degree[d]).ok()?;
+            for u in &self.bases[d].breakpoints()[1..self.bases[d].n_elements()] {
+                if !r.knots[d].contains(u) {
+                    r = r.insert_knot(d, *u, 1).ok()?;
+                }
+            }
+        }
+        (r.n == self.shape()).then(|| r.points.iter().map(|p| V3::new(p[0], p[1], p[2])).collect())
     }
 
     /// Gauss points along an edge, each attached to its adjacent element.
@@ -288,4 +319,59 @@ fn field_basis(patch: &Patch, d: usize, degree: usize, elements: usize) -> Resul
     } else {
         BsplineBasis::open_from_breakpoints(degree, &brk)?
     })
+}
+
+/// Turns B-spline values and derivatives into those of the rational basis `N_j ω_j / W`,
+/// `W = Σ N_j ω_j` (quotient rule up to second derivatives).
+fn rationalize(b: &mut BasisValues, weights: &[f64]) {
+    let w: Vec<f64> = b.indices.iter().map(|&i| weights[i]).collect();
+    let sum = |k: usize| b.ders[k].iter().zip(&w).map(|(n, w)| n * w).sum::<f64>();
+    let (w0, w1, w2) = (sum(0), sum(1), sum(2));
+    for j in 0..w.len() {
+        let r0 = b.ders[0][j] * w[j] / w0;
+        let r1 = (b.ders[1][j] * w[j] - r0 * w1) / w0;
+        let r2 = (b.ders[2][j] * w[j] - 2.0 * r1 * w1 - r0 * w2) / w0;
+        b.ders[0][j] = r0;
+        b.ders[1][j] = r1;
+        b.ders[2][j] = r2;
+    }
+}
+
+/// 1-D weights of the geometry along `dir` when its weights are a tensor product `a_i b_j`.
+fn tensor_weights(patch: &Patch, dir: usize) -> Option<Vec<f64>> {
+    let s = &patch.surface;
+    let [nu, nv] = s.n;
+    let w = |i: usize, j: usize| s.weights[i + nu * j];
+    let tensor = (0..nu).all(|i| (0..nv).all(|j| (w(i, j) * w(0, 0) - w(i, 0) * w(0, j)).abs() <= 1e-12 * w(0, 0) * w(i, j)));
+    if !tensor {
+        return None;
+    }
+    Some(if dir == 0 { (0..nu).map(|i| w(i, 0)).collect() } else { (0..nv).map(|j| w(0, j) / w(0, 0)).collect() })
+}
+
+/// Field weights along `dir` when the geometry's space there is contained in the field's:
+/// the geometry's weight function refined (degree elevation, knot insertion) onto the field's
+/// knot vector. `None` means the plain B-spline field.
+fn field_weights(patch: &Patch, dir: usize, field: &BsplineBasis) -> Option<Vec<f64>> {
+    let s = &patch.surface;
+    let (pg, p) = (s.degree[dir], field.degree());
+    let geo_breaks = s.breakpoints(dir);
+    let simple = geo_breaks[1..geo_breaks.len() - 1].iter().all(|u| s.knots[dir].iter().filter(|k| *k == u).count() == 1);
+    let contained = !patch.closed[dir] && p >= pg && (geo_breaks.len() == 2 || (p == pg && simple));
+    if !contained {
+        return None;
+    }
+    let a = tensor_weights(patch, dir)?;
+    // A degree-[pg, 1] strip carrying the 1-D weights, refined like the field.
+    let n = a.len();
+    let pts = vec![[0.0; 3]; 2 * n];
+    let strip = crate::spline::NurbsSurface::new([pg, 1], [s.knots[dir].clone(), vec![0.0, 0.0, 1.0, 1.0]], pts, [a.clone(), a].concat()).ok()?;
+    let mut r = strip.elevate_degree(0, p - pg).ok()?;
+    for u in &field.breakpoints()[1..field.n_elements()] {
+        if !r.knots[0].contains(u) {
+            r = r.insert_knot(0, *u, 1).ok()?;
+        }
+    }
+    let nf = r.n[0];
+    (nf == field.n_functions()).then(|| r.weights[..nf].to_vec())
 }

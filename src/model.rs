@@ -93,6 +93,9 @@ pub struct Configuration {
     edges: Vec<Vec<EdgeItem>>,
     /// DOF map (prescribed values may depend on the parameter).
     pub dofs: DofMap,
+    /// Include the load stiffness of follower pressure and edge moments in the tangent
+    /// (false for a linear analysis, whose operator is the unloaded reference stiffness).
+    pub load_stiffness: bool,
 }
 
 /// A shell model: discretization fixed, configuration set per parameter value.
@@ -231,14 +234,14 @@ impl ShellModel {
             }
             if c.pressure != 0.0 {
                 let x = qp.x + loads::displacement(&qp.basis.n, &ul);
-                let tk = (order == Order::Tangent).then_some(&mut k[..]);
+                let tk = (order == Order::Tangent && c.load_stiffness).then_some(&mut k[..]);
                 energy.work += loads::add_pressure(&frame, &x, &qp.basis, lf * c.pressure, qp.param_weight, &mut r, tk);
             }
         }
         for item in &c.edges[e] {
             let b = item.point.basis.derivs();
             let frame = shell::current_frame(&item.point.frame, &b, &ul);
-            let tk = (order == Order::Tangent).then_some(&mut k[..]);
+            let tk = (order == Order::Tangent && c.load_stiffness).then_some(&mut k[..]);
             energy.work += loads::add_edge(&item.point, &item.load, &frame, &ul, c.load_factor, &mut r, tk);
         }
         Ok((r, k))
@@ -304,6 +307,7 @@ pub fn configure(mesh: &Mesh, study: &Study, load_factor: f64, stepped_support: 
         points: Vec::new(),
         edges: vec![Vec::new(); mesh.elements.len()],
         dofs,
+        load_stiffness: !study.solver.linear,
     };
     for (i, l) in study.loads.iter().enumerate() {
         add_load(mesh, study, l, &format!("/loads/{i}"), &mut c)?;

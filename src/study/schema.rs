@@ -315,7 +315,8 @@ pub struct SolverSpec {
     /// How many times a failed step may be halved before the run stops.
     #[serde(default = "default_cuts")]
     pub max_step_cuts: usize,
-    /// Linear analysis: one Newton step from the reference state per parameter value.
+    /// Linear analysis: per parameter value one solve with the reference tangent at u = 0
+    /// (stimulus prestress included, load stiffness of pressure and moments excluded).
     #[serde(default)]
     pub linear: bool,
 }
