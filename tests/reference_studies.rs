@@ -1,0 +1,94 @@
+//! The reference studies in `studies/` against their independent references (THEORY §6):
+//! Scordelis–Lo roof (0.3006), the cantilever rolled up by an end moment (exact elastica), and
+//! the free plate under natural curvature (H/k̄ → (1+ν)/2). Each prints its convergence table.
+
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::Path;
+use stimshell::{runner, study};
+
+fn load_json(name: &str) -> Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Runs a study document; returns parameter → outputs of every accepted step.
+fn run(doc: &Value, tag: &str) -> (Vec<(f64, BTreeMap<String, f64>)>, runner::RunSummary) {
+    let loaded = study::parse(&doc.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-ref-{tag}-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert_eq!(s.status, "completed", "{tag}");
+    let tol = loaded.study.solver.tolerance;
+    // A linear analysis makes one solve; its nonlinear residual is not driven to zero.
+    for r in s.steps.iter().filter(|_| !loaded.study.solver.linear) {
+        assert!(r.residual_norm <= tol * r.residual_scale || r.residual_norm == 0.0, "{tag}: unconverged step accepted");
+    }
+    (s.steps.iter().map(|r| (r.parameter, r.values.clone())).collect(), s)
+}
+
+#[test]
+fn scordelis_lo_roof_converges_to_the_kirchhoff_love_reference() {
+    let reference = 0.3006;
+    let mut doc = load_json("scordelis_lo.json");
+    println!("Scordelis-Lo roof, degree 3: elements  equations  w_mid_free_edge  error  wall s");
+    let mut errors = Vec::new();
+    for n in [4, 8, 16, 24] {
+        doc["discretization"]["elements"] = serde_json::json!([n, n]);
+        let (steps, s) = run(&doc, &format!("sl{n}"));
+        let w = steps.last().unwrap().1["w_mid_free_edge"];
+        let err = (w - reference) / reference;
+        println!("{n:>8}x{n:<3} {:>9}  {w:.6}  {:+.3e}  {:.3}", s.timing.equations, err, s.timing.total_s);
+        errors.push(err.abs());
+    }
+    // The reference has four digits (±5e-5 absolute ~ 1.7e-4 relative); 16×16 and finer sit
+    // within 1e-3 of it while 4×4 is 7 % off: the 0.5 % bound holds from 8×8 on.
+    assert!(errors[2] < 5e-3 && errors[3] < 5e-3, "errors {errors:?}");
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "not converging monotonically: {errors:?}");
+}
+
+fn elastica(m_over_mmax: f64) -> (f64, f64) {
+    let (l, ei) = (12.0, 100.0);
+    let k = m_over_mmax * 2.0 * std::f64::consts::PI / l;
+    let _ = ei;
+    (-(l - (k * l).sin() / k), (1.0 - (k * l).cos()) / k)
+}
+
+#[test]
+fn cantilever_end_moment_matches_the_exact_elastica() {
+    let mut doc = load_json("cantilever_moment.json");
+    println!("Cantilever end moment: elements  max |tip error|/L at M/Mmax = 0.25, 0.5, 1");
+    let mut last = Vec::new();
+    for n in [8, 16, 32] {
+        doc["discretization"]["elements"] = serde_json::json!([n, 1]);
+        let (steps, _) = run(&doc, &format!("cm{n}"));
+        let mut errs = Vec::new();
+        for target in [0.25, 0.5, 1.0] {
+            let (_, v) = steps.iter().find(|(p, _)| (p - target).abs() < 1e-12).expect("target step");
+            let (u, w) = elastica(target);
+            errs.push(((v["u_tip"] - u).abs().max((v["w_tip"] - w).abs())) / 12.0);
+        }
+        println!("{n:>8}  {:.2e} {:.2e} {:.2e}", errs[0], errs[1], errs[2]);
+        last = errs;
+    }
+    // THEORY's criterion: tip displacements within 1 % (of the length; at the full circle the
+    // exact tip displacement is (−L, 0)). 32 elements give ~5e-4.
+    assert!(last.iter().all(|e| *e < 1e-2), "tip errors {last:?}");
+}
+
+#[test]
+fn free_plate_under_natural_curvature_approaches_three_quarters_mean_curvature() {
+    let mut doc = load_json("plate_natural_curvature.json");
+    println!("Free plate, natural curvature k (t = 1e-3, nu = 0.5): elements  H/k at k = 1, 2");
+    let mut ratios = Vec::new();
+    for n in [8, 16] {
+        doc["discretization"]["elements"] = serde_json::json!([n, n]);
+        let (steps, _) = run(&doc, &format!("pl{n}"));
+        let at = |k: f64| steps.iter().find(|(p, _)| (p - k).abs() < 1e-12).unwrap().1["mean_curvature"] / k;
+        println!("{n:>8}  {:.4} {:.4}", at(1.0), at(2.0));
+        ratios.push(at(2.0));
+    }
+    // Bending-dominated (k L²/t = 2000): H/k within 2 % of (1+ν)/2 = 0.75, and the two meshes agree.
+    let r = *ratios.last().unwrap();
+    assert!((r - 0.75).abs() < 0.02 * 0.75, "H/k = {r}");
+    assert!((ratios[0] - ratios[1]).abs() < 5e-3, "mesh dependence {ratios:?}");
+}
