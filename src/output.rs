@@ -39,13 +39,13 @@ pub fn evaluate(study: &Study, model: &ShellModel, q: &[f64], energy: &EnergyPar
             }
             OutputKind::Position { at: p, component } => at(p).0[component.index()],
             OutputKind::Distance { between } => (at(&between[0]).0 - at(&between[1]).0).norm(),
-            OutputKind::MeanCurvature => curv.get_or_insert(average_curvatures(model, &u)?).0,
-            OutputKind::GaussianCurvature => curv.get_or_insert(average_curvatures(model, &u)?).1,
-            OutputKind::StretchingEnergy => energy.strain.stretching,
-            OutputKind::BendingEnergy => energy.strain.bending,
-            OutputKind::StrainEnergy => energy.strain.total(),
-            OutputKind::ExternalPotential => -energy.work,
-            OutputKind::TotalEnergy => energy.total(),
+            OutputKind::MeanCurvature {} => curv.get_or_insert(average_curvatures(model, &u)?).0,
+            OutputKind::GaussianCurvature {} => curv.get_or_insert(average_curvatures(model, &u)?).1,
+            OutputKind::StretchingEnergy {} => energy.strain.stretching,
+            OutputKind::BendingEnergy {} => energy.strain.bending,
+            OutputKind::StrainEnergy {} => energy.strain.total(),
+            OutputKind::ExternalPotential {} => -energy.work,
+            OutputKind::TotalEnergy {} => energy.total(),
         };
         out.insert(o.name.clone(), v);
     }

@@ -37,8 +37,9 @@ pub enum NewtonError {
     Fatal(String),
 }
 
-/// Newton's method from `u0` at parameter `p`; converged when ‖R‖ ≤ tol·scale, scale =
-/// max(problem scale, ‖R(u₀)‖). With `max_iterations = 1` and `linear` it is one linear solve.
+/// Newton's method from `u0` at parameter `p`; converged when ‖R‖ ≤ tol·scale with the
+/// problem's residual scale (the load), or ‖R(u₀)‖ when that is zero — never a bad predictor's
+/// residual, which would loosen the test. With `max_iterations = 1` and `linear` it is one linear solve.
 pub fn newton(problem: &mut dyn Problem, u0: &[f64], p: f64, s: NewtonSettings, linear: bool) -> Result<Converged, NewtonError> {
     let fail = |reason: String| NewtonError::NotConverged { p, reason };
     let lift = |e: ProblemError| match e {
@@ -48,7 +49,8 @@ pub fn newton(problem: &mut dyn Problem, u0: &[f64], p: f64, s: NewtonSettings, 
     let mut u = u0.to_vec();
     let mut r = problem.residual(&u, p).map_err(lift)?;
     let r0 = norm(&r);
-    let scale = problem.residual_scale(p).map_err(lift)?.max(r0);
+    let load = problem.residual_scale(p).map_err(lift)?;
+    let scale = if load > 0.0 { load } else { r0 };
     let mut rn = r0;
     for it in 0..=s.max_iterations {
         if !rn.is_finite() {

@@ -306,7 +306,8 @@ pub struct ParameterSpec {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
-    /// Converged when ‖R‖ ≤ tolerance · max(‖R(0, p)‖, ‖R(u₀, p)‖) (relative residual).
+    /// Converged when ‖R‖ ≤ tolerance · ‖R(0, p)‖ (relative to the effective load: forces,
+    /// stimulus, prescribed displacements).
     #[serde(default = "default_tol")]
     pub tolerance: f64,
     /// Newton iterations per attempt.
@@ -364,7 +365,7 @@ impl<'de> Deserialize<'de> for OutputSpec {
     }
 }
 
-/// Output quantities.
+/// Output quantities. (Variants without data are written `{}` so that serde rejects unknown fields in them.)
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum OutputKind {
@@ -381,17 +382,17 @@ pub enum OutputKind {
     /// Current distance between two points, m.
     Distance { between: [String; 2] },
     /// Area-averaged (reference area) mean curvature `½ a^αβ b_αβ` of the current surface, 1/m.
-    MeanCurvature,
+    MeanCurvature {},
     /// Area-averaged Gaussian curvature of the current surface, 1/m².
-    GaussianCurvature,
+    GaussianCurvature {},
     /// Stretching energy, J.
-    StretchingEnergy,
+    StretchingEnergy {},
     /// Bending energy, J.
-    BendingEnergy,
+    BendingEnergy {},
     /// Stretching + bending energy, J.
-    StrainEnergy,
+    StrainEnergy {},
     /// Potential of the external loads, J (conservative loads only).
-    ExternalPotential,
+    ExternalPotential {},
     /// Strain energy + external potential, J.
-    TotalEnergy,
+    TotalEnergy {},
 }
