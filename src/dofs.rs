@@ -3,7 +3,10 @@
 //!
 //! Edge supports act on control-point rows: row 0 carries the edge's displacement (the open
 //! basis interpolates there) and rows 0–1 its slope across the edge, so fixing row 1 too holds
-//! the rotation (clamped) and tying row 1 to row 0 gives zero slope (symmetry).
+//! the rotation (clamped) and tying row 1 to row 0 gives zero slope (symmetry). A clamped edge
+//! whose reference normal is a Cartesian axis all along it holds only that component of row 1
+//! (rotation held, in-plane stretch free); on other edges all of row 1 is held, which also
+//! holds the in-plane stretch across the edge within the first element.
 
 use crate::mesh::{Edge, Mesh};
 use crate::study::{Component, FieldError, Study, SupportSpec};
@@ -81,10 +84,12 @@ impl DofMap {
             let rows = |row| targets(mesh, study, s.at(), row);
             let all = [Component::X, Component::Y, Component::Z];
             match s {
-                SupportSpec::Clamped { .. } => {
-                    for row in 0..2 {
-                        fix(&mut ties, &rows(row), &all);
-                    }
+                SupportSpec::Clamped { at } => {
+                    fix(&mut ties, &rows(0), &all);
+                    // Holding the normal displacement of row 1 holds the rotation and leaves
+                    // the in-plane stretch free; that needs a Cartesian normal along the edge.
+                    let comps = Edge::parse(at).and_then(|e| cartesian_normal(mesh, e)).map_or(all.to_vec(), |c| vec![c]);
+                    fix(&mut ties, &rows(1), &comps);
                 }
                 SupportSpec::Pinned { .. } => fix(&mut ties, &rows(0), &all),
                 SupportSpec::Fixed { components, .. } => fix(&mut ties, &rows(0), components),
@@ -132,6 +137,25 @@ impl DofMap {
     pub fn equations_of(&self, functions: &[usize]) -> Vec<Option<usize>> {
         functions.iter().flat_map(|f| (0..3).map(move |i| self.equation[3 * f + i])).collect()
     }
+}
+
+/// The Cartesian axis the reference normal follows all along an edge, if any (flat plates,
+/// generators of a cylinder aligned with an axis...).
+pub fn cartesian_normal(mesh: &Mesh, edge: Edge) -> Option<Component> {
+    let (across, fixed) = edge.across();
+    let mut axis = None;
+    for k in 0..=16 {
+        let mut uv = [0.0; 2];
+        uv[across] = fixed;
+        uv[1 - across] = k as f64 / 16.0;
+        let n = crate::shell::Forms::new(mesh.reference_frame(uv)).ok()?.normal;
+        let c = (0..3).find(|&c| (n[c].abs() - 1.0).abs() < 1e-12)?;
+        if axis.is_some_and(|a| a != c) {
+            return None;
+        }
+        axis = Some(c);
+    }
+    axis.map(|c| [Component::X, Component::Y, Component::Z][c])
 }
 
 /// Functions of row `row` of an edge, or the function of a corner point.

@@ -239,7 +239,9 @@ impl Component {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SupportSpec {
-    /// Displacement and rotation held (two control-point rows fixed).
+    /// Displacement and rotation held: the edge row is fixed, and the next row's normal
+    /// component when the edge normal is a Cartesian axis (flat plates), else the whole next
+    /// row (which also holds the in-plane stretch across the edge in the first element).
     Clamped { at: String },
     /// Displacement held, rotation free (hinge).
     Pinned { at: String },
