@@ -98,3 +98,43 @@ fn load_terms() {
     let pressure = r#", "loads": [{"type": "pressure", "value": 2.5}]"#;
     assert_fd("pressure", &model_e(CAP, pressure, 1e-6), false);
 }
+
+/// The assembled system on the equations (with ties from symmetry, prescribed displacements,
+/// point forces): residual = ∂Π/∂q and tangent = ∂R/∂q by finite differences.
+#[test]
+fn assembled_system_with_supports_and_point_forces() {
+    let text = r#"{"name": "fd-global", "geometry": {"type": "cylindrical_panel", "radius": 2.0, "length": 3.0, "angle_deg": 70.0},
+        "discretization": {"degree": 2, "elements": [3, 3]},
+        "material": {"young": 1000.0, "poisson": 0.3, "thickness": 0.1},
+        "stimulus": {"type": "isotropic", "stretch": 1.02, "curvature": 0.1},
+        "points": {"p": {"uv": [0.37, 0.61]}, "c": {"uv": [1.0, 1.0]}},
+        "supports": [{"type": "symmetry", "at": "u0", "normal": "x"}, {"type": "pinned", "at": "v0"},
+                     {"type": "displacement", "at": "c", "component": "z", "value": 0.05}],
+        "loads": [{"type": "point_force", "at": "p", "force": [0.3, -0.2, 2.0]}, {"type": "surface_load", "traction": [0.0, 0.0, -1.0]},
+                  {"type": "edge_moment", "at": "u1", "moment": 0.5, "axis": [0.0, 1.0, 0.0]}],
+        "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1}, "outputs": []}"#;
+    let loaded = study::parse(text, "test").unwrap();
+    let m = ShellModel::new(&loaded.study, 0.7, None).unwrap();
+    let n = m.n_equations();
+    assert!(n < 3 * m.mesh.n_functions(), "supports must remove DOFs");
+    let mut rng = StdRng::seed_from_u64(11);
+    let q: Vec<f64> = (0..n).map(|_| rng.random_range(-0.05..0.05)).collect();
+    let a = m.assemble(&q, Order::Tangent).unwrap();
+    let k = m.pattern.to_dense(a.tangent.as_ref().unwrap());
+    let h = 1e-6;
+    let rmax = a.residual.iter().fold(0.0f64, |x, r| x.max(r.abs()));
+    let kmax = k.iter().flatten().fold(0.0f64, |x, r| x.max(r.abs()));
+    let (mut er, mut ek) = (0.0f64, 0.0f64);
+    for s in 0..n {
+        let (mut qp, mut qm) = (q.clone(), q.clone());
+        qp[s] += h;
+        qm[s] -= h;
+        let (ap, am) = (m.assemble(&qp, Order::Residual).unwrap(), m.assemble(&qm, Order::Residual).unwrap());
+        er = er.max(((ap.energy.total() - am.energy.total()) / (2.0 * h) - a.residual[s]).abs() / rmax);
+        for r in 0..n {
+            ek = ek.max(((ap.residual[r] - am.residual[r]) / (2.0 * h) - k[r][s]).abs() / kmax);
+        }
+    }
+    eprintln!("assembled: residual {er:.2e}, tangent {ek:.2e} over {n} equations");
+    assert!(er < 1e-6 && ek < 1e-6, "residual {er:e}, tangent {ek:e}");
+}

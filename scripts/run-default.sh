@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Runs stimshell's default study end to end on a fresh Debian machine with a Rust toolchain:
+# installs the Debian packages the build needs when they are missing, builds in release mode,
+# and runs studies/plate_natural_curvature.json into out/plate_natural_curvature/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Debian packages the build links against (the C toolchain for the final link).
+packages=(gcc libc6-dev)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing missing Debian packages: ${missing[*]}"
+  sudo_cmd=""; [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"
+  $sudo_cmd apt-get update -qq
+  $sudo_cmd apt-get install -y --no-install-recommends "${missing[@]}"
+fi
+
+study="${1:-studies/plate_natural_curvature.json}"
+name="$(basename "$study" .json)"
+cargo build --release --locked 2>/dev/null || cargo build --release
+./target/release/stimshell check "$study"
+./target/release/stimshell run "$study" --out "out/$name"
+echo "results: out/$name/result.json (all steps also in out/$name/steps.jsonl)"
