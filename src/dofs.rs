@@ -120,6 +120,11 @@ impl DofMap {
         Ok(number(ties, prescribed, stepped_support.is_none()))
     }
 
+    /// True when some DOF is prescribed to a non-zero value.
+    pub fn prescribes_nonzero(&self) -> bool {
+        self.prescribed.iter().any(|v| *v != 0.0)
+    }
+
     /// Full DOF vector (length 3·functions) from the equation unknowns `q` and the load factor.
     pub fn expand(&self, q: &[f64], load_factor: f64) -> Vec<f64> {
         let scale = if self.scale_prescribed { load_factor } else { 1.0 };

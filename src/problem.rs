@@ -27,6 +27,10 @@ pub trait Problem {
     fn solve(&self, b: &mut [f64]);
     /// Scale of the residual at p for relative tolerances (e.g. ‖R(0, p)‖, the effective load).
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError>;
+    /// ∂R/∂p at (u, p): exact where R is linear in p, else a central difference.
+    fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError>;
+    /// Total potential energy Π(u, p), J (for records; conservative parts only).
+    fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError>;
 }
 
 /// Euclidean norm.

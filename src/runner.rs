@@ -31,6 +31,8 @@ pub struct ShellProblem {
     binding: Binding,
     stepped_support: Option<usize>,
     parameter: f64,
+    /// Typical size of the parameter (|end − start|), for difference steps.
+    step_scale: f64,
     solver: LdltSolver,
     /// Accumulated costs.
     pub timing: Timing,
@@ -54,7 +56,8 @@ impl ShellProblem {
         let model = ShellModel::new(&study, lf, stepped_support)?;
         let solver = LdltSolver::new(&model.pattern)?;
         let timing = Timing { equations: model.n_equations(), elements: model.mesh.elements.len(), tangent_nnz: model.pattern.nnz(), ..Default::default() };
-        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, solver, timing })
+        let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
+        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, solver, timing })
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -114,6 +117,25 @@ impl Problem for ShellProblem {
         let zero = vec![0.0; self.dim()];
         let r = self.residual(&zero, p)?;
         Ok(norm(&r))
+    }
+
+    fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
+        let linear = self.binding == Binding::LoadFactor && !self.model.config.dofs.prescribes_nonzero();
+        let (pa, pb) = if linear { (0.0, 1.0) } else {
+            let h = 1e-6 * p.abs().max(self.step_scale);
+            (p - h, p + h)
+        };
+        // R is affine in the load factor (without prescribed displacements): the difference of
+        // two evaluations is exact; otherwise a central difference (error O(h²)).
+        let ra = self.residual(u, pa)?;
+        let rb = self.residual(u, pb)?;
+        self.set_parameter(p).map_err(fatal)?;
+        Ok(ra.iter().zip(&rb).map(|(a, b)| (b - a) / (pb - pa)).collect())
+    }
+
+    fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
+        self.set_parameter(p).map_err(fatal)?;
+        Ok(self.model.assemble(u, Order::Energy).map_err(fatal)?.energy.total())
     }
 }
 

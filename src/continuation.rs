@@ -1,0 +1,376 @@
+//! Pseudo-arclength continuation of R(u, p) = 0 in a scalar parameter (THEORY §5), on the
+//! [`Problem`] trait only: no physics here.
+//!
+//! Path length `ds² = w²‖Δu‖² + Δp²` with a weight w on the unknowns (automatic: the first
+//! tangent gets equal parts, or set by the caller). Tangent predictor, Newton corrector on the
+//! bordered system `[K R_p; w²t_uᵀ t_p]` solved by block elimination with two solves per
+//! iteration on one factorization of K. Limit points are detected by a sign change of dp/ds and
+//! located by regula falsi on the path length; targets (parameter values) are hit exactly by a
+//! final natural-parameter Newton solve.
+
+use crate::problem::{norm, Problem, ProblemError};
+use crate::solver::{newton, NewtonError, NewtonSettings};
+use serde::{Deserialize, Serialize};
+
+/// Driver settings.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Initial path step (in the weighted norm).
+    pub ds: f64,
+    /// Smallest step before giving up.
+    pub ds_min: f64,
+    /// Largest step.
+    pub ds_max: f64,
+    /// Maximum accepted steps (regular points).
+    pub max_steps: usize,
+    /// Maximum path length.
+    pub max_arclength: f64,
+    /// The path stops where p leaves [p_min, p_max]; the bound is hit exactly.
+    pub bounds: (f64, f64),
+    /// Parameter values to hit exactly when the path crosses them.
+    pub targets: Vec<f64>,
+    /// Relative residual tolerance.
+    pub tolerance: f64,
+    /// Newton iterations per corrector attempt.
+    pub max_iterations: usize,
+    /// Iterations the step adaptation aims at.
+    pub target_iterations: usize,
+    /// Weight w of the unknowns in the path norm; None = automatic.
+    pub scale: Option<f64>,
+    /// Initial direction of travel in p: +1 or −1.
+    pub direction: f64,
+    /// Relative accuracy of located folds in p.
+    pub fold_tolerance: f64,
+}
+
+/// The driver's complete state at an accepted point (enough to restart exactly).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct State {
+    /// Unknowns.
+    pub u: Vec<f64>,
+    /// Parameter.
+    pub p: f64,
+    /// Unit tangent (weighted norm): du/ds and dp/ds.
+    pub tu: Vec<f64>,
+    /// dp/ds.
+    pub tp: f64,
+    /// Next step length.
+    pub ds: f64,
+    /// Path length from the start.
+    pub s: f64,
+    /// Weight of the unknowns in the path norm.
+    pub w: f64,
+    /// Regular steps taken so far.
+    pub steps: usize,
+}
+
+/// What an emitted point is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// The start of the path.
+    Start,
+    /// A regular accepted step.
+    Regular,
+    /// A located limit point (dp/ds = 0).
+    Fold,
+    /// A target parameter value, hit exactly.
+    Target,
+    /// The end of the parameter range, hit exactly.
+    Bound,
+}
+
+/// An emitted point of the path.
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Driver state at the point.
+    pub state: State,
+    /// Its kind.
+    pub kind: Kind,
+    /// Newton iterations of its last solve.
+    pub iterations: usize,
+    /// ‖R‖ at the point.
+    pub residual_norm: f64,
+    /// Scale of the relative test.
+    pub residual_scale: f64,
+    /// Failed attempts (halvings of ds) before this step.
+    pub retries: usize,
+}
+
+/// Why the path ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stop {
+    /// Reached a parameter bound.
+    Bound(f64),
+    /// Maximum number of steps.
+    MaxSteps,
+    /// Maximum path length.
+    MaxArclength,
+}
+
+/// Errors that end a path early.
+#[derive(Debug, thiserror::Error)]
+pub enum ContinuationError {
+    /// The corrector failed even with the smallest step.
+    #[error("continuation stopped at p = {p}: corrector failed with ds = {ds:e} < ds_min ({reason})")]
+    StepTooSmall { p: f64, ds: f64, reason: String },
+    /// The first point could not be solved.
+    #[error("start point: {0}")]
+    Start(String),
+    /// Fatal problem error or the callback failed.
+    #[error("{0}")]
+    Fatal(String),
+}
+
+type Emit<'a, P> = dyn FnMut(&Point, &mut P) -> Result<(), String> + 'a;
+
+fn lift(e: ProblemError) -> ContinuationError {
+    ContinuationError::Fatal(e.to_string())
+}
+
+/// Weighted dot product of two path vectors (u parts weighted by w²).
+fn wdot(w: f64, au: &[f64], ap: f64, bu: &[f64], bp: f64) -> f64 {
+    w * w * au.iter().zip(bu).map(|(a, b)| a * b).sum::<f64>() + ap * bp
+}
+
+/// Unit tangent at (u, p): K z = −R_p, t = (z, 1)/‖(z, 1)‖, oriented along `prev` when given,
+/// else along `direction` in p. Returns (t_u, t_p, ‖z‖).
+fn tangent<P: Problem>(pr: &mut P, u: &[f64], p: f64, w: Option<f64>, prev: Option<(&[f64], f64)>, direction: f64) -> Result<(Vec<f64>, f64, f64, f64), ProblemError> {
+    pr.factorize(u, p)?;
+    let mut z = pr.parameter_derivative(u, p)?;
+    pr.solve(&mut z);
+    z.iter_mut().for_each(|x| *x = -*x);
+    let zn = norm(&z);
+    let w = w.unwrap_or(if zn > 0.0 { 1.0 / zn } else { 1.0 });
+    let len = (w * w * zn * zn + 1.0).sqrt();
+    let sign = match prev {
+        Some((tu, tp)) => wdot(w, tu, tp, &z, 1.0).signum(),
+        None => direction.signum(),
+    };
+    let sign = if sign == 0.0 { 1.0 } else { sign };
+    Ok((z.iter().map(|x| sign * x / len).collect(), sign / len, w, zn))
+}
+
+/// Converged corrector result.
+struct Corrected {
+    u: Vec<f64>,
+    p: f64,
+    iterations: usize,
+    residual_norm: f64,
+    scale: f64,
+}
+
+/// Newton on R = 0, w²t_u·(u − u₀) + t_p(p − p₀) = σ, from the predictor at σ.
+fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, scale: f64) -> Result<Corrected, ProblemError> {
+    let w = from.w;
+    let mut u: Vec<f64> = from.u.iter().zip(&from.tu).map(|(x, t)| x + sigma * t).collect();
+    let mut p = from.p + sigma * from.tp;
+    for it in 0..=set.max_iterations {
+        let r = pr.residual(&u, p)?;
+        let rn = norm(&r);
+        let du: Vec<f64> = u.iter().zip(&from.u).map(|(a, b)| a - b).collect();
+        let n = wdot(w, &from.tu, from.tp, &du, p - from.p) - sigma;
+        if !rn.is_finite() {
+            return Err(ProblemError::Recoverable(format!("residual not finite after {it} iterations")));
+        }
+        if rn <= set.tolerance * scale && n.abs() <= set.tolerance * sigma.abs().max(1e-300) {
+            return Ok(Corrected { u, p, iterations: it, residual_norm: rn, scale });
+        }
+        if it == set.max_iterations || rn > 1e8 * scale {
+            break;
+        }
+        pr.factorize(&u, p)?;
+        let mut a = r;
+        pr.solve(&mut a);
+        let mut b = pr.parameter_derivative(&u, p)?;
+        pr.solve(&mut b);
+        // a = K⁻¹R, b = K⁻¹R_p: Δu = −a − Δp b, and the constraint row fixes Δp.
+        let ta = w * w * dot(&from.tu, &a);
+        let tb = w * w * dot(&from.tu, &b);
+        let dp = (-n + ta) / (from.tp - tb);
+        u.iter_mut().zip(a.iter().zip(&b)).for_each(|(x, (ai, bi))| *x -= ai + dp * bi);
+        p += dp;
+    }
+    Err(ProblemError::Recoverable(format!("corrector did not converge in {} iterations", set.max_iterations)))
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Residual scale for the relative test near parameter p: the effective load, or the
+/// parameter derivative times the parameter range when the load vanishes (p = 0).
+fn scale_at<P: Problem>(pr: &mut P, u: &[f64], p: f64, range: f64) -> Result<f64, ProblemError> {
+    let load = pr.residual_scale(p)?;
+    let rp = norm(&pr.parameter_derivative(u, p)?);
+    Ok(load.max(1e-3 * rp * range).max(f64::MIN_POSITIVE))
+}
+
+/// Follows the path from a converged start (`u0` at `p0`, solved here) or from a saved state,
+/// calling `emit` for every point as soon as it is accepted.
+pub fn follow<P: Problem>(pr: &mut P, start: Start, set: &Settings, emit: &mut Emit<P>) -> Result<Stop, ContinuationError> {
+    let range = (set.bounds.1 - set.bounds.0).abs().max(f64::MIN_POSITIVE);
+    let mut state = match start {
+        Start::Restart(s) => s,
+        Start::Fresh { u0, p0 } => start_point(pr, u0, p0, set, range, emit)?,
+    };
+    loop {
+        if state.steps >= set.max_steps {
+            return Ok(Stop::MaxSteps);
+        }
+        if state.s >= set.max_arclength {
+            return Ok(Stop::MaxArclength);
+        }
+        let (next, point) = step(pr, &state, set, range)?;
+        if let Some(stop) = between(pr, &state, &next, set, range, emit)? {
+            return Ok(stop);
+        }
+        emit(&point, pr).map_err(ContinuationError::Fatal)?;
+        state = next;
+    }
+}
+
+/// How a path begins.
+pub enum Start {
+    /// Solve R(u, p₀) = 0 from u₀ by Newton, then follow.
+    Fresh { u0: Vec<f64>, p0: f64 },
+    /// Continue from a saved state (restart).
+    Restart(State),
+}
+
+fn start_point<P: Problem>(pr: &mut P, u0: Vec<f64>, p0: f64, set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<State, ContinuationError> {
+    let ns = NewtonSettings { tolerance: set.tolerance, max_iterations: set.max_iterations };
+    let sol = newton(pr, &u0, p0, ns, false).map_err(|e| match e {
+        NewtonError::Fatal(m) => ContinuationError::Fatal(m),
+        e => ContinuationError::Start(e.to_string()),
+    })?;
+    let (tu, tp, w, _) = tangent(pr, &sol.u, p0, set.scale, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
+    let state = State { u: sol.u, p: p0, tu, tp, ds: set.ds, s: 0.0, w, steps: 0 };
+    let scale = scale_at(pr, &state.u, p0, range).map_err(lift)?;
+    let point = Point { state: state.clone(), kind: Kind::Start, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: scale, retries: 0 };
+    emit(&point, pr).map_err(ContinuationError::Fatal)?;
+    Ok(state)
+}
+
+/// One accepted step from `state`, halving ds on failure.
+fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings, range: f64) -> Result<(State, Point), ContinuationError> {
+    let mut ds = state.ds;
+    let mut retries = 0;
+    loop {
+        let p_pred = state.p + ds * state.tp;
+        let u_pred: Vec<f64> = state.u.iter().zip(&state.tu).map(|(x, t)| x + ds * t).collect();
+        let attempt = scale_at(pr, &u_pred, p_pred, range).and_then(|scale| {
+            let c = correct(pr, state, ds, set, scale)?;
+            let t = tangent(pr, &c.u, c.p, Some(state.w), Some((&state.tu, state.tp)), set.direction)?;
+            Ok((c, t))
+        });
+        match attempt {
+            Ok((c, (tu, tp, _, _))) => {
+                let grow = (set.target_iterations as f64 / c.iterations.max(1) as f64).clamp(0.5, 2.0);
+                let next_ds = (ds * grow).clamp(set.ds_min, set.ds_max);
+                let next = State { u: c.u, p: c.p, tu, tp, ds: next_ds, s: state.s + ds, w: state.w, steps: state.steps + 1 };
+                let point = Point { state: next.clone(), kind: Kind::Regular, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries };
+                return Ok((next, point));
+            }
+            Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
+            Err(ProblemError::Recoverable(reason)) => {
+                ds *= 0.5;
+                retries += 1;
+                if ds < set.ds_min {
+                    return Err(ContinuationError::StepTooSmall { p: state.p, ds, reason });
+                }
+            }
+        }
+    }
+}
+
+/// Emits the folds, targets and bounds crossed between two accepted states, in path order.
+/// Returns Some(stop) when a bound was hit.
+fn between<P: Problem>(pr: &mut P, a: &State, b: &State, set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<Option<Stop>, ContinuationError> {
+    let sigma_b = b.s - a.s;
+    // (estimated σ, what): folds by dp/ds sign change, crossings by p − value sign change.
+    let mut found: Vec<(f64, Kind, f64)> = Vec::new();
+    if a.tp * b.tp < 0.0 {
+        found.push((sigma_b * a.tp / (a.tp - b.tp), Kind::Fold, 0.0));
+    }
+    let crosses = |v: f64| (a.p - v) * (b.p - v) < 0.0 || (b.p == v && a.p != v);
+    for &t in &set.targets {
+        if crosses(t) {
+            found.push((sigma_b * (t - a.p) / (b.p - a.p), Kind::Target, t));
+        }
+    }
+    for v in [set.bounds.0, set.bounds.1] {
+        if crosses(v) {
+            found.push((sigma_b * (v - a.p) / (b.p - a.p), Kind::Bound, v));
+        }
+    }
+    found.sort_by(|x, y| x.0.total_cmp(&y.0));
+    for (_, kind, value) in found {
+        let point = match kind {
+            Kind::Fold => locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?,
+            _ => {
+                let near = locate(pr, a, sigma_b, set, range, |s| s.p - value, value, kind)?;
+                hit_exactly(pr, near, value, set)?
+            }
+        };
+        emit(&point, pr).map_err(ContinuationError::Fatal)?;
+        if kind == Kind::Bound {
+            return Ok(Some(Stop::Bound(value)));
+        }
+    }
+    Ok(None)
+}
+
+/// Regula falsi (Illinois) on the path length σ ∈ (0, σ_b) from `a` for f(state) = 0, each
+/// evaluation a corrector solve plus a tangent; stops when p moves by less than the fold
+/// tolerance between iterates (p is stationary at a fold, so this is fast).
+#[allow(clippy::too_many_arguments)]
+fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range: f64, f: impl Fn(&State) -> f64, value: f64, kind: Kind) -> Result<Point, ContinuationError> {
+    let eval = |pr: &mut P, sigma: f64| -> Result<(State, Point), ProblemError> {
+        let scale = scale_at(pr, &a.u, a.p + sigma * a.tp, range)?;
+        let c = correct(pr, a, sigma, set, scale)?;
+        let (tu, tp, _, _) = tangent(pr, &c.u, c.p, Some(a.w), Some((&a.tu, a.tp)), set.direction)?;
+        let st = State { u: c.u, p: c.p, tu, tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
+        let pt = Point { state: st.clone(), kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0 };
+        Ok((st, pt))
+    };
+    let (mut lo, mut flo) = (0.0, f(a));
+    let (mut hi, mut fhi) = (sigma_b, f(&eval(pr, sigma_b).map_err(lift)?.0));
+    let mut last_p = f64::NAN;
+    let mut side = 0;
+    let tol = set.fold_tolerance * value.abs().max(a.p.abs()).max(range * 1e-3);
+    for _ in 0..60 {
+        let sigma = (lo * fhi - hi * flo) / (fhi - flo);
+        let (st, pt) = eval(pr, sigma).map_err(lift)?;
+        let fm = f(&st);
+        if (st.p - last_p).abs() <= tol || fm == 0.0 || (hi - lo).abs() < 1e-14 * sigma_b {
+            return Ok(pt);
+        }
+        last_p = st.p;
+        if fm * flo > 0.0 {
+            lo = sigma;
+            flo = fm;
+            if side == -1 {
+                fhi *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = sigma;
+            fhi = fm;
+            if side == 1 {
+                flo *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    Err(ContinuationError::Fatal(format!("could not locate the {kind:?} point between p = {} and p = {}", a.p, a.p + sigma_b * a.tp)))
+}
+
+/// A natural-parameter Newton solve at exactly p = value from a nearby located point.
+fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) -> Result<Point, ContinuationError> {
+    let ns = NewtonSettings { tolerance: set.tolerance, max_iterations: set.max_iterations };
+    let sol = newton(pr, &near.state.u, value, ns, false).map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?;
+    let (tu, tp, _, _) = tangent(pr, &sol.u, value, Some(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction).map_err(lift)?;
+    let state = State { u: sol.u, p: value, tu, tp, ..near.state };
+    Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, ..near })
+}
