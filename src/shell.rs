@@ -230,8 +230,6 @@ struct DofDeriv {
     nt: V3,
     jac: f64,
     n: V3,
-    /// `x,αβ · ã₃,r` for the three second derivatives.
-    dnt: [f64; 3],
 }
 
 fn unit(i: usize) -> V3 {
@@ -240,24 +238,29 @@ fn unit(i: usize) -> V3 {
     e
 }
 
-/// Per-DOF first derivatives of the current strains.
-fn dof_derivs(cur: &Forms, basis: &BasisDerivs) -> Vec<DofDeriv> {
+/// First derivatives of the current strains for component `i` of a function with derivatives
+/// `(n1, n2)` and `nn = [N,11, N,22, N,12]`.
+fn dof_deriv(cur: &Forms, n1: f64, n2: f64, nn: [f64; 3], i: usize) -> DofDeriv {
     let [a1, a2] = cur.frame.a;
     let (a3, jac) = (cur.normal, cur.jacobian);
+    let e = unit(i);
+    let eps = Voigt::new(n1 * a1[i], n2 * a2[i], n1 * a2[i] + n2 * a1[i]);
+    let nt = n1 * e.cross(&a2) + n2 * a1.cross(&e);
+    let jr = a3.dot(&nt);
+    let n = (nt - a3 * jr) / jac;
+    let kc = |c: usize| -(nn[c] * a3[i] + cur.frame.da[c].dot(&n));
+    let kap = Voigt::new(kc(0), kc(1), 2.0 * kc(2));
+    DofDeriv { comp: i, n1, n2, nn, eps, kap, nt, jac: jr, n }
+}
+
+/// Per-DOF first derivatives of the current strains.
+fn dof_derivs(cur: &Forms, basis: &BasisDerivs) -> Vec<DofDeriv> {
     let mut out = Vec::with_capacity(3 * basis.len());
     for k in 0..basis.len() {
         let (n1, n2) = (basis.d[0][k], basis.d[1][k]);
         let nn = [basis.dd[0][k], basis.dd[1][k], basis.dd[2][k]];
         for i in 0..3 {
-            let e = unit(i);
-            let eps = Voigt::new(n1 * a1[i], n2 * a2[i], n1 * a2[i] + n2 * a1[i]);
-            let nt = n1 * e.cross(&a2) + n2 * a1.cross(&e);
-            let jr = a3.dot(&nt);
-            let n = (nt - a3 * jr) / jac;
-            let kc = |c: usize| -(nn[c] * a3[i] + cur.frame.da[c].dot(&n));
-            let kap = Voigt::new(kc(0), kc(1), 2.0 * kc(2));
-            let dnt = [0, 1, 2].map(|c| cur.frame.da[c].dot(&nt));
-            out.push(DofDeriv { comp: i, n1, n2, nn, eps, kap, nt, jac: jr, n, dnt });
+            out.push(dof_deriv(cur, n1, n2, nn, i));
         }
     }
     out
@@ -274,24 +277,51 @@ fn cross_dot(v: &V3, i: usize, j: usize) -> f64 {
 }
 
 /// Per-point constants of the geometric (stress) part of the tangent.
-struct StressTerms {
+struct StressTerms<'a> {
     /// `M = Σ_k w_k m_k x,k` with `x,k` the second derivatives and w = (1, 1, 2).
     m_vec: V3,
     /// `M·a₃`.
     m_a3: f64,
     /// Per function: `Σ_k w_k m_k N_I,k`.
-    m_n: Vec<f64>,
+    m_n: &'a [f64],
     /// Per DOF: `M·ã₃,r`.
-    m_nt: Vec<f64>,
+    m_nt: &'a [f64],
 }
 
-impl StressTerms {
-    fn new(cur: &Forms, dd: &[DofDeriv], m_res: &Voigt) -> Self {
-        let w = [m_res[0], m_res[1], 2.0 * m_res[2]];
-        let m_vec = cur.frame.da[0] * w[0] + cur.frame.da[1] * w[1] + cur.frame.da[2] * w[2];
-        let m_n = dd.chunks(3).map(|c| c[0].nn[0] * w[0] + c[0].nn[1] * w[1] + c[0].nn[2] * w[2]).collect();
-        let m_nt = dd.iter().map(|d| m_vec.dot(&d.nt)).collect();
-        StressTerms { m_vec, m_a3: m_vec.dot(&cur.normal), m_n, m_nt }
+/// The moment weights `w = (m¹¹, m²², 2m¹²)` and `M = Σ_k w_k x,k`.
+fn moment_vector(cur: &Forms, m_res: &Voigt) -> ([f64; 3], V3) {
+    let w = [m_res[0], m_res[1], 2.0 * m_res[2]];
+    (w, cur.frame.da[0] * w[0] + cur.frame.da[1] * w[1] + cur.frame.da[2] * w[2])
+}
+
+/// `Σ_k w_k N_I,k` for one DOF's function.
+fn moment_n(d: &DofDeriv, w: &[f64; 3]) -> f64 {
+    d.nn[0] * w[0] + d.nn[1] * w[1] + d.nn[2] * w[2]
+}
+
+/// Adds `w K_rs` for all DOF pairs of `dd` (material + geometric part) to the row-major
+/// `tangent`, evaluating the upper triangle and mirroring it so the result is exactly symmetric.
+#[allow(clippy::too_many_arguments)]
+fn add_pair_tangent(
+    cur: &Forms,
+    st: &StressTerms,
+    dd: &[DofDeriv],
+    cm: &[Voigt],
+    cb: &[Voigt],
+    n_res: &Voigt,
+    w: f64,
+    tangent: &mut [f64],
+) {
+    let ndof = dd.len();
+    for r in 0..ndof {
+        for s in r..ndof {
+            let mat = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
+            let k = w * (mat + stress_part(cur, st, r, s, &dd[r], &dd[s], n_res));
+            tangent[r * ndof + s] += k;
+            if s != r {
+                tangent[s * ndof + r] += k;
+            }
+        }
     }
 }
 
@@ -326,6 +356,13 @@ pub enum Order {
 
 /// Accumulates the point's energy, residual `R_r` (length 3n) and tangent `K_rs` (3n×3n,
 /// row-major), multiplied by `weight` (reference area of the point: quadrature weight × dA, m²).
+///
+/// The energy density depends on the displacements only through the 15 frame components
+/// `y = (a₁, a₂, x,11, x,22, x,12)`, each linear in u with coefficient `N_I,a`. Hence
+/// `R_(I,i) = Σ_a N_I,a g_(a,i)` and `K_(I,i)(J,j) = Σ_ab N_I,a N_J,b H_(a,i)(b,j)` with g, H the
+/// gradient and Hessian of the density in y; these are computed once per point (see
+/// [`FrameDerivs`]) and contracted with the basis, which is O(n²) with a small constant instead of
+/// evaluating the full pair formula for every DOF pair.
 #[allow(clippy::too_many_arguments)]
 pub fn add_point(
     reference: &Forms,
@@ -339,15 +376,164 @@ pub fn add_point(
     residual: &mut [f64],
     tangent: &mut [f64],
 ) {
+    let Some(point) = point_energy(reference, current, section, natural, weight, energy, order) else {
+        return;
+    };
+    let frame = FrameDerivs::new(current, section, &point, order == Order::Tangent);
+    frame.add_residual(basis, residual);
+    if order == Order::Tangent {
+        frame.add_tangent(basis, tangent);
+    }
+}
+
+/// Effective resultants and the stress weight `weight·ρ_r` at a point.
+struct PointStress {
+    n_res: Voigt,
+    m_res: Voigt,
+    w: f64,
+}
+
+/// Adds the point's energy; returns the resultants unless only the energy is wanted.
+fn point_energy(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    weight: f64,
+    energy: &mut Energy,
+    order: Order,
+) -> Option<PointStress> {
     let (eps, kap) = strains(reference, current);
     let w = weight * natural.density_ratio;
     let (de, dk) = (eps - natural.strain, kap - natural.bending);
     let (n_res, m_res) = (section.membrane * de, section.bending * dk);
     energy.stretching += 0.5 * w * de.dot(&n_res);
     energy.bending += 0.5 * w * dk.dot(&m_res);
-    if order == Order::Energy {
-        return;
+    (order != Order::Energy).then_some(PointStress { n_res, m_res, w })
+}
+
+/// Number of frame components `y = (a₁, a₂, x,11, x,22, x,12)` × 3 Cartesian components.
+const NY: usize = 15;
+
+/// Weighted gradient `g` (15) and Hessian `H` (15×15, row-major, exactly symmetric) of the
+/// energy density with respect to the frame components, index `3a + i` for derivative
+/// `a ∈ (,1 ,2 ,11 ,22 ,12)` and Cartesian component i.
+///
+/// They are the residual and tangent of the pair formulas for five pseudo-functions whose
+/// derivative vectors `(N,1, N,2, N,11, N,22, N,12)` are the unit vectors: every per-DOF quantity
+/// is linear in the function's derivatives, so this is exact and reuses the verified formulas.
+struct FrameDerivs {
+    grad: [f64; NY],
+    hess: [f64; NY * NY],
+}
+
+impl FrameDerivs {
+    fn new(cur: &Forms, section: &Section, p: &PointStress, with_hessian: bool) -> Self {
+        let dd: [DofDeriv; NY] = std::array::from_fn(|r| {
+            let mut y = [0.0; 5];
+            y[r / 3] = 1.0;
+            dof_deriv(cur, y[0], y[1], [y[2], y[3], y[4]], r % 3)
+        });
+        let grad = dd.map(|d| p.w * (p.n_res.dot(&d.eps) + p.m_res.dot(&d.kap)));
+        let mut hess = [0.0; NY * NY];
+        if with_hessian {
+            let (wm, m_vec) = moment_vector(cur, &p.m_res);
+            let m_n: [f64; 5] = std::array::from_fn(|a| moment_n(&dd[3 * a], &wm));
+            let m_nt = dd.map(|d| m_vec.dot(&d.nt));
+            let st = StressTerms { m_vec, m_a3: m_vec.dot(&cur.normal), m_n: &m_n, m_nt: &m_nt };
+            let cm = dd.map(|d| section.membrane * d.eps);
+            let cb = dd.map(|d| section.bending * d.kap);
+            add_pair_tangent(cur, &st, &dd, &cm, &cb, &p.n_res, p.w, &mut hess);
+        }
+        FrameDerivs { grad, hess }
     }
+
+    /// `R_(I,i) += Σ_a N_I,a g_(a,i)`.
+    fn add_residual(&self, basis: &BasisDerivs, residual: &mut [f64]) {
+        for (k, r) in residual.chunks_exact_mut(3).take(basis.len()).enumerate() {
+            let y = frame_coeffs(basis, k);
+            for (i, ri) in r.iter_mut().enumerate() {
+                *ri += (0..5).map(|a| y[a] * self.grad[3 * a + i]).sum::<f64>();
+            }
+        }
+    }
+
+    /// `K_(I,i)(J,j) += Σ_a N_I,a G_J[a]_ij` with `G_J[a] = Σ_b N_J,b H_ab` (3×3 blocks), for
+    /// I ≤ J, mirrored into the lower triangle; diagonal blocks are symmetrized from their upper
+    /// triangle so that K is exactly symmetric.
+    fn add_tangent(&self, basis: &BasisDerivs, tangent: &mut [f64]) {
+        let ndof = 3 * basis.len();
+        for jf in 0..basis.len() {
+            let g = self.half_contract(&frame_coeffs(basis, jf));
+            for i_f in 0..=jf {
+                let y = frame_coeffs(basis, i_f);
+                let mut blk = [0.0; 9];
+                for (a, ga) in g.iter().enumerate() {
+                    for (b, gb) in blk.iter_mut().zip(ga) {
+                        *b += y[a] * gb;
+                    }
+                }
+                add_block(tangent, ndof, i_f, jf, &blk);
+            }
+        }
+    }
+
+    /// `G[a]_ij = Σ_b y_b H_(a,i)(b,j)` for one function's coefficients y.
+    fn half_contract(&self, y: &[f64; 5]) -> [[f64; 9]; 5] {
+        let mut g = [[0.0; 9]; 5];
+        for (a, ga) in g.iter_mut().enumerate() {
+            for i in 0..3 {
+                let row = &self.hess[(3 * a + i) * NY..(3 * a + i + 1) * NY];
+                for j in 0..3 {
+                    ga[3 * i + j] = (0..5).map(|b| y[b] * row[3 * b + j]).sum::<f64>();
+                }
+            }
+        }
+        g
+    }
+}
+
+/// The derivatives `(N,1, N,2, N,11, N,22, N,12)` of local function k.
+fn frame_coeffs(basis: &BasisDerivs, k: usize) -> [f64; 5] {
+    [basis.d[0][k], basis.d[1][k], basis.dd[0][k], basis.dd[1][k], basis.dd[2][k]]
+}
+
+/// Adds the 3×3 block `blk` (row-major) at function pair (I, J), I ≤ J, and its transpose at
+/// (J, I); for I = J only the upper triangle of `blk` is used, keeping K exactly symmetric.
+fn add_block(tangent: &mut [f64], ndof: usize, i_f: usize, jf: usize, blk: &[f64; 9]) {
+    for i in 0..3 {
+        let j0 = if i_f == jf { i } else { 0 };
+        for j in j0..3 {
+            let v = blk[3 * i + j];
+            tangent[(3 * i_f + i) * ndof + 3 * jf + j] += v;
+            if i_f != jf || i != j {
+                tangent[(3 * jf + j) * ndof + 3 * i_f + i] += v;
+            }
+        }
+    }
+}
+
+/// The original pair-loop kernel, kept as the reference for tests and benchmarks: evaluates
+/// the material and geometric parts of `K_rs` for every DOF pair directly. Same contract as
+/// [`add_point`].
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments)]
+pub fn add_point_reference(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    basis: &BasisDerivs,
+    weight: f64,
+    order: Order,
+    energy: &mut Energy,
+    residual: &mut [f64],
+    tangent: &mut [f64],
+) {
+    let Some(PointStress { n_res, m_res, w }) = point_energy(reference, current, section, natural, weight, energy, order)
+    else {
+        return;
+    };
     let dd = dof_derivs(current, basis);
     for (r, d) in dd.iter().enumerate() {
         residual[r] += w * (n_res.dot(&d.eps) + m_res.dot(&d.kap));
@@ -355,20 +541,13 @@ pub fn add_point(
     if order == Order::Residual {
         return;
     }
-    let ndof = dd.len();
     let cm: Vec<Voigt> = dd.iter().map(|d| section.membrane * d.eps).collect();
     let cb: Vec<Voigt> = dd.iter().map(|d| section.bending * d.kap).collect();
-    let st = StressTerms::new(current, &dd, &m_res);
-    for r in 0..ndof {
-        for s in r..ndof {
-            let mat = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
-            let k = w * (mat + stress_part(current, &st, r, s, &dd[r], &dd[s], &n_res));
-            tangent[r * ndof + s] += k;
-            if s != r {
-                tangent[s * ndof + r] += k;
-            }
-        }
-    }
+    let (wm, m_vec) = moment_vector(current, &m_res);
+    let m_n: Vec<f64> = dd.chunks(3).map(|c| moment_n(&c[0], &wm)).collect();
+    let m_nt: Vec<f64> = dd.iter().map(|d| m_vec.dot(&d.nt)).collect();
+    let st = StressTerms { m_vec, m_a3: m_vec.dot(&current.normal), m_n: &m_n, m_nt: &m_nt };
+    add_pair_tangent(current, &st, &dd, &cm, &cb, &n_res, w, tangent);
 }
 
 /// Current surface derivatives `a = A + Σ_I N_I,· u_I` from the local displacements `u`
