@@ -419,13 +419,16 @@ const NY: usize = 15;
 /// energy density with respect to the frame components, index `3a + i` for derivative
 /// `a ∈ (,1 ,2 ,11 ,22 ,12)` and Cartesian component i.
 ///
-/// They are the residual and tangent of the pair formulas for five pseudo-functions whose
-/// derivative vectors `(N,1, N,2, N,11, N,22, N,12)` are the unit vectors: every per-DOF quantity
-/// is linear in the function's derivatives, so this is exact and reuses the verified formulas.
+/// They are the residual and tangent of the kernel for five pseudo-functions whose derivative
+/// vectors `(N,1, N,2, N,11, N,22, N,12)` are the unit vectors: every per-DOF quantity is linear in
+/// the function's derivatives, so this is exact.
 struct FrameDerivs {
     grad: [f64; NY],
     hess: [f64; NY * NY],
 }
+
+/// Frame DOFs `(a, i)` with `a` a first derivative (`a₁`, `a₂`) come first.
+const NA: usize = 6;
 
 impl FrameDerivs {
     fn new(cur: &Forms, section: &Section, p: &PointStress, with_hessian: bool) -> Self {
@@ -437,13 +440,20 @@ impl FrameDerivs {
         let grad = dd.map(|d| p.w * (p.n_res.dot(&d.eps) + p.m_res.dot(&d.kap)));
         let mut hess = [0.0; NY * NY];
         if with_hessian {
-            let (wm, m_vec) = moment_vector(cur, &p.m_res);
-            let m_n: [f64; 5] = std::array::from_fn(|a| moment_n(&dd[3 * a], &wm));
-            let m_nt = dd.map(|d| m_vec.dot(&d.nt));
-            let st = StressTerms { m_vec, m_a3: m_vec.dot(&cur.normal), m_n: &m_n, m_nt: &m_nt };
             let cm = dd.map(|d| section.membrane * d.eps);
             let cb = dd.map(|d| section.bending * d.kap);
-            add_pair_tangent(cur, &st, &dd, &cm, &cb, &p.n_res, p.w, &mut hess);
+            for r in 0..NY {
+                for s in r..NY {
+                    hess[r * NY + s] = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
+                }
+            }
+            add_frame_stress(cur, &dd, p, &mut hess);
+            for r in 0..NY {
+                for s in r..NY {
+                    hess[r * NY + s] *= p.w;
+                    hess[s * NY + r] = hess[r * NY + s];
+                }
+            }
         }
         FrameDerivs { grad, hess }
     }
@@ -458,22 +468,44 @@ impl FrameDerivs {
         }
     }
 
-    /// `K_(I,i)(J,j) += Σ_a N_I,a G_J[a]_ij` with `G_J[a] = Σ_b N_J,b H_ab` (3×3 blocks), for
-    /// I ≤ J, mirrored into the lower triangle; diagonal blocks are symmetrized from their upper
-    /// triangle so that K is exactly symmetric.
+    /// `K_(I,i)(J,j) += Σ_a N_I,a G_J[a]_ij` with `G_J[a] = Σ_b N_J,b H_ab` (3×3 blocks). Each
+    /// value with I < J is computed once and added at (I,i)(J,j) and (J,j)(I,i); diagonal blocks
+    /// use their upper triangle only, so K stays exactly symmetric. The I < J part of a block
+    /// column J is built in strips of `STRIP` functions so that both writes are contiguous.
     fn add_tangent(&self, basis: &BasisDerivs, tangent: &mut [f64]) {
+        const STRIP: usize = 8;
         let ndof = 3 * basis.len();
         for jf in 0..basis.len() {
-            let g = self.half_contract(&frame_coeffs(basis, jf));
-            for i_f in 0..=jf {
-                let y = frame_coeffs(basis, i_f);
-                let mut blk = [0.0; 9];
-                for (a, ga) in g.iter().enumerate() {
-                    for (b, gb) in blk.iter_mut().zip(ga) {
-                        *b += y[a] * gb;
+            let yj = frame_coeffs(basis, jf);
+            let g = self.half_contract(&yj);
+            for i0 in (0..jf).step_by(STRIP) {
+                let len = 3 * (jf.min(i0 + STRIP) - i0);
+                // strip[j][q] = K_(I,i)(J,j) for q = 3(I − i0) + i.
+                let mut strip = [[0.0; 3 * STRIP]; 3];
+                for q in (0..len).step_by(3) {
+                    let blk = contract_block(&g, &frame_coeffs(basis, i0 + q / 3));
+                    for (j, row) in strip.iter_mut().enumerate() {
+                        row[q..q + 3].copy_from_slice(&[blk[j], blk[3 + j], blk[6 + j]]);
                     }
                 }
-                add_block(tangent, ndof, i_f, jf, &blk);
+                for (j, row) in strip.iter().enumerate() {
+                    let start = (3 * jf + j) * ndof + 3 * i0;
+                    tangent[start..start + len].iter_mut().zip(row).for_each(|(t, v)| *t += v);
+                }
+                for q in 0..len {
+                    let start = (3 * i0 + q) * ndof + 3 * jf;
+                    let col = &mut tangent[start..start + 3];
+                    (0..3).for_each(|j| col[j] += strip[j][q]);
+                }
+            }
+            let blk = contract_block(&g, &yj);
+            for i in 0..3 {
+                for j in i..3 {
+                    tangent[(3 * jf + i) * ndof + 3 * jf + j] += blk[3 * i + j];
+                    if j != i {
+                        tangent[(3 * jf + j) * ndof + 3 * jf + i] += blk[3 * i + j];
+                    }
+                }
             }
         }
     }
@@ -493,24 +525,48 @@ impl FrameDerivs {
     }
 }
 
+/// The 3×3 block `Σ_a y_a G[a]` (row-major).
+fn contract_block(g: &[[f64; 9]; 5], y: &[f64; 5]) -> [f64; 9] {
+    let mut blk = [0.0; 9];
+    for (ga, ya) in g.iter().zip(y) {
+        blk.iter_mut().zip(ga).for_each(|(b, v)| *b += ya * v);
+    }
+    blk
+}
+
+/// Adds the geometric part `n:ε,rs + m:κ,rs` (unweighted, upper triangle) of the frame Hessian.
+/// It is [`stress_part`] specialized to the pseudo-functions: the x,αβ-components enter κ only
+/// linearly through `x,αβ·a₃`, so they couple only to the a_α-components, through
+/// `−w_c a₃,s`; the a_α–a_α block carries the membrane stress and `−M·a₃,rs`.
+fn add_frame_stress(cur: &Forms, dd: &[DofDeriv; NY], p: &PointStress, hess: &mut [f64; NY * NY]) {
+    let (wm, m_vec) = moment_vector(cur, &p.m_res);
+    let (a3, inv) = (&cur.normal, 1.0 / cur.jacobian);
+    let m_a3 = m_vec.dot(a3);
+    let m_nt = dd.map(|d| m_vec.dot(&d.nt));
+    // Membrane stress on the a_α–a_β block: n^αβ, Voigt [n¹¹, n²², n¹²].
+    let n_ab = [[p.n_res[0], p.n_res[2]], [p.n_res[2], p.n_res[1]]];
+    for r in 0..NA {
+        let (dr, (al, i)) = (&dd[r], (r / 3, r % 3));
+        for s in r..NA {
+            let (ds, (be, j)) = (&dd[s], (s / 3, s % 3));
+            let mut v = if i == j { n_ab[al][be] } else { 0.0 };
+            // ã₃,rs = (e_i × e_j) for (a₁, a₂) pairs, zero within a₁ or a₂.
+            if al != be {
+                v -= (cross_dot(&m_vec, i, j) - m_a3 * cross_dot(a3, i, j)) * inv;
+            }
+            v += (m_nt[r] * ds.jac + m_nt[s] * dr.jac) * inv * inv + m_a3 * ds.n.dot(&dr.nt) * inv
+                - 2.0 * m_a3 * dr.jac * ds.jac * inv * inv;
+            hess[r * NY + s] += v;
+        }
+        for s in NA..NY {
+            hess[r * NY + s] -= wm[s / 3 - 2] * dr.n[s % 3];
+        }
+    }
+}
+
 /// The derivatives `(N,1, N,2, N,11, N,22, N,12)` of local function k.
 fn frame_coeffs(basis: &BasisDerivs, k: usize) -> [f64; 5] {
     [basis.d[0][k], basis.d[1][k], basis.dd[0][k], basis.dd[1][k], basis.dd[2][k]]
-}
-
-/// Adds the 3×3 block `blk` (row-major) at function pair (I, J), I ≤ J, and its transpose at
-/// (J, I); for I = J only the upper triangle of `blk` is used, keeping K exactly symmetric.
-fn add_block(tangent: &mut [f64], ndof: usize, i_f: usize, jf: usize, blk: &[f64; 9]) {
-    for i in 0..3 {
-        let j0 = if i_f == jf { i } else { 0 };
-        for j in j0..3 {
-            let v = blk[3 * i + j];
-            tangent[(3 * i_f + i) * ndof + 3 * jf + j] += v;
-            if i_f != jf || i != j {
-                tangent[(3 * jf + j) * ndof + 3 * i_f + i] += v;
-            }
-        }
-    }
 }
 
 /// The original pair-loop kernel, kept as the reference for tests and benchmarks: evaluates
