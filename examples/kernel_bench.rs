@@ -2,7 +2,8 @@
 //! `add_point_reference` (the original pair loop), for Order::Tangent and Order::Residual at
 //! n = 9, 16, 25 local functions (degrees 2, 3, 4), at random states.
 //!
-//! Run with `cargo run --release --example kernel_bench [repeats]`. Each timing is the minimum
+//! Run with `cargo run --release --example kernel_bench [repeats] [old|new]` (the last argument
+//! times one kernel only, for profiling). Each timing is the minimum
 //! over `repeats` (default 7) batches of the mean time per call, which filters out interference
 //! from other jobs on the machine.
 
@@ -65,12 +66,16 @@ fn time(kernel: Kernel, points: &[Point], order: Order, repeats: usize) -> f64 {
 
 fn main() {
     let repeats = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(7);
+    let only = std::env::args().nth(2).unwrap_or_default();
+    let run = |which: &str, kernel: Kernel, points: &[Point], order| {
+        if only.is_empty() || only == which { time(kernel, points, order, repeats) } else { f64::NAN }
+    };
     println!("{:>6} {:>3} {:>9} {:>12} {:>12} {:>8}", "degree", "n", "order", "old ns", "new ns", "speedup");
     for (degree, n) in [(2, 9), (3, 16), (4, 25)] {
         let points: Vec<Point> = (0..8).map(|s| point(n, 100 * n as u64 + s)).collect();
         for order in [Order::Tangent, Order::Residual] {
-            let old = time(add_point_reference, &points, order, repeats);
-            let new = time(add_point, &points, order, repeats);
+            let old = run("old", add_point_reference, &points, order);
+            let new = run("new", add_point, &points, order);
             println!("{degree:>6} {n:>3} {:>9} {old:>12.0} {new:>12.0} {:>7.1}x", format!("{order:?}"), old / new);
         }
     }

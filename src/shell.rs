@@ -432,16 +432,13 @@ const NA: usize = 6;
 
 impl FrameDerivs {
     fn new(cur: &Forms, section: &Section, p: &PointStress, with_hessian: bool) -> Self {
-        let dd: [DofDeriv; NY] = std::array::from_fn(|r| {
-            let mut y = [0.0; 5];
-            y[r / 3] = 1.0;
-            dof_deriv(cur, y[0], y[1], [y[2], y[3], y[4]], r % 3)
-        });
-        let grad = dd.map(|d| p.w * (p.n_res.dot(&d.eps) + p.m_res.dot(&d.kap)));
+        let dd = frame_dof_derivs(cur);
+        let grad = std::array::from_fn(|r| p.w * (p.n_res.dot(&dd[r].eps) + p.m_res.dot(&dd[r].kap)));
         let mut hess = [0.0; NY * NY];
         if with_hessian {
-            let cm = dd.map(|d| section.membrane * d.eps);
-            let cb = dd.map(|d| section.bending * d.kap);
+            // Indexing instead of `map` avoids copying the (large) derivative array.
+            let cm: [Voigt; NY] = std::array::from_fn(|r| section.membrane * dd[r].eps);
+            let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
             for r in 0..NY {
                 for s in r..NY {
                     hess[r * NY + s] = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
@@ -510,18 +507,17 @@ impl FrameDerivs {
         }
     }
 
-    /// `G[a]_ij = Σ_b y_b H_(a,i)(b,j)` for one function's coefficients y.
+    /// `G[a]_ij = Σ_b y_b H_(a,i)(b,j)` for one function's coefficients y. H is symmetric, so
+    /// this reads contiguous rows `H_(b,j)·` (axpys that vectorize) and transposes the result.
     fn half_contract(&self, y: &[f64; 5]) -> [[f64; 9]; 5] {
-        let mut g = [[0.0; 9]; 5];
-        for (a, ga) in g.iter_mut().enumerate() {
-            for i in 0..3 {
-                let row = &self.hess[(3 * a + i) * NY..(3 * a + i + 1) * NY];
-                for j in 0..3 {
-                    ga[3 * i + j] = (0..5).map(|b| y[b] * row[3 * b + j]).sum::<f64>();
-                }
+        let mut t = [[0.0; NY]; 3];
+        for (j, tj) in t.iter_mut().enumerate() {
+            for (b, yb) in y.iter().enumerate() {
+                let row = &self.hess[(3 * b + j) * NY..(3 * b + j + 1) * NY];
+                tj.iter_mut().zip(row).for_each(|(x, h)| *x += yb * h);
             }
         }
-        g
+        std::array::from_fn(|a| std::array::from_fn(|ij| t[ij % 3][3 * a + ij / 3]))
     }
 }
 
@@ -542,7 +538,7 @@ fn add_frame_stress(cur: &Forms, dd: &[DofDeriv; NY], p: &PointStress, hess: &mu
     let (wm, m_vec) = moment_vector(cur, &p.m_res);
     let (a3, inv) = (&cur.normal, 1.0 / cur.jacobian);
     let m_a3 = m_vec.dot(a3);
-    let m_nt = dd.map(|d| m_vec.dot(&d.nt));
+    let m_nt: [f64; NA] = std::array::from_fn(|r| m_vec.dot(&dd[r].nt));
     // Membrane stress on the a_α–a_β block: n^αβ, Voigt [n¹¹, n²², n¹²].
     let n_ab = [[p.n_res[0], p.n_res[2]], [p.n_res[2], p.n_res[1]]];
     for r in 0..NA {
@@ -562,6 +558,22 @@ fn add_frame_stress(cur: &Forms, dd: &[DofDeriv; NY], p: &PointStress, hess: &mu
             hess[r * NY + s] -= wm[s / 3 - 2] * dr.n[s % 3];
         }
     }
+}
+
+/// Derivatives of the current strains for the 15 pseudo-DOFs (unit derivative vectors). For the
+/// x,αβ-components only `κ_αβ,r = −a₃[i]` is nonzero, so they are written out directly.
+fn frame_dof_derivs(cur: &Forms) -> [DofDeriv; NY] {
+    std::array::from_fn(|r| {
+        let (a, i) = (r / 3, r % 3);
+        if a < 2 {
+            return dof_deriv(cur, (a == 0) as u8 as f64, (a == 1) as u8 as f64, [0.0; 3], i);
+        }
+        let mut nn = [0.0; 3];
+        nn[a - 2] = 1.0;
+        let mut kap = Voigt::zeros();
+        kap[a - 2] = if a == 4 { -2.0 } else { -1.0 } * cur.normal[i];
+        DofDeriv { comp: i, nn, kap, ..Default::default() }
+    })
 }
 
 /// The derivatives `(N,1, N,2, N,11, N,22, N,12)` of local function k.
