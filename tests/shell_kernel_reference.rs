@@ -12,6 +12,7 @@ fn rv(rng: &mut StdRng, s: f64) -> V3 {
 }
 
 type Out = (Energy, Vec<f64>, Vec<f64>);
+type Kernel = fn(&Forms, &Forms, &Section, &Natural, &BasisDerivs, f64, Order, &mut Energy, &mut [f64], &mut [f64]);
 
 /// Random point with n local functions; returns (fast, reference) outputs for `order`.
 fn compare(seed: u64, n: usize, order: Order) -> (Out, Out) {
@@ -27,7 +28,7 @@ fn compare(seed: u64, n: usize, order: Order) -> (Out, Out) {
     let u: Vec<f64> = (0..3 * n).map(|_| rng.random_range(-0.15..0.15)).collect();
     let cur = Forms::new(current_frame(&frame, &b, &u)).unwrap();
     let nd = 3 * n;
-    let run = |f: fn(&Forms, &Forms, &Section, &Natural, &BasisDerivs, f64, Order, &mut Energy, &mut [f64], &mut [f64])| {
+    let run = |f: Kernel| {
         // Start from nonzero buffers: the kernel must accumulate, not overwrite.
         let (mut e, mut r, mut k) = (Energy::default(), vec![0.5; nd], vec![0.25; nd * nd]);
         f(&rf, &cur, &section, &natural, &b, 0.7, order, &mut e, &mut r, &mut k);
@@ -47,12 +48,14 @@ fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn tangent_matches_reference_for_degrees_2_to_4() {
+    let mut worst = 0.0f64;
     for n in [9, 16, 25] {
         for seed in 0..10 {
             let ((e, r, k), (e0, r0, k0)) = compare(1000 * n as u64 + seed, n, Order::Tangent);
             let (dr, dk) = (rel_diff(&r, &r0), rel_diff(&k, &k0));
             assert_eq!(e, e0, "n {n} seed {seed}: energies differ");
             assert!(dr < 1e-13 && dk < 1e-13, "n {n} seed {seed}: residual {dr:e}, tangent {dk:e}");
+            worst = worst.max(dk);
             let nd = 3 * n;
             for p in 0..nd {
                 for q in 0..p {
@@ -61,6 +64,7 @@ fn tangent_matches_reference_for_degrees_2_to_4() {
             }
         }
     }
+    eprintln!("max |ΔK| / max |K| = {worst:e}");
 }
 
 #[test]
