@@ -230,8 +230,6 @@ struct DofDeriv {
     nt: V3,
     jac: f64,
     n: V3,
-    /// `x,αβ · ã₃,r` for the three second derivatives.
-    dnt: [f64; 3],
 }
 
 fn unit(i: usize) -> V3 {
@@ -240,24 +238,29 @@ fn unit(i: usize) -> V3 {
     e
 }
 
-/// Per-DOF first derivatives of the current strains.
-fn dof_derivs(cur: &Forms, basis: &BasisDerivs) -> Vec<DofDeriv> {
+/// First derivatives of the current strains for component `i` of a function with derivatives
+/// `(n1, n2)` and `nn = [N,11, N,22, N,12]`.
+fn dof_deriv(cur: &Forms, n1: f64, n2: f64, nn: [f64; 3], i: usize) -> DofDeriv {
     let [a1, a2] = cur.frame.a;
     let (a3, jac) = (cur.normal, cur.jacobian);
+    let e = unit(i);
+    let eps = Voigt::new(n1 * a1[i], n2 * a2[i], n1 * a2[i] + n2 * a1[i]);
+    let nt = n1 * e.cross(&a2) + n2 * a1.cross(&e);
+    let jr = a3.dot(&nt);
+    let n = (nt - a3 * jr) / jac;
+    let kc = |c: usize| -(nn[c] * a3[i] + cur.frame.da[c].dot(&n));
+    let kap = Voigt::new(kc(0), kc(1), 2.0 * kc(2));
+    DofDeriv { comp: i, n1, n2, nn, eps, kap, nt, jac: jr, n }
+}
+
+/// Per-DOF first derivatives of the current strains.
+fn dof_derivs(cur: &Forms, basis: &BasisDerivs) -> Vec<DofDeriv> {
     let mut out = Vec::with_capacity(3 * basis.len());
     for k in 0..basis.len() {
         let (n1, n2) = (basis.d[0][k], basis.d[1][k]);
         let nn = [basis.dd[0][k], basis.dd[1][k], basis.dd[2][k]];
         for i in 0..3 {
-            let e = unit(i);
-            let eps = Voigt::new(n1 * a1[i], n2 * a2[i], n1 * a2[i] + n2 * a1[i]);
-            let nt = n1 * e.cross(&a2) + n2 * a1.cross(&e);
-            let jr = a3.dot(&nt);
-            let n = (nt - a3 * jr) / jac;
-            let kc = |c: usize| -(nn[c] * a3[i] + cur.frame.da[c].dot(&n));
-            let kap = Voigt::new(kc(0), kc(1), 2.0 * kc(2));
-            let dnt = [0, 1, 2].map(|c| cur.frame.da[c].dot(&nt));
-            out.push(DofDeriv { comp: i, n1, n2, nn, eps, kap, nt, jac: jr, n, dnt });
+            out.push(dof_deriv(cur, n1, n2, nn, i));
         }
     }
     out
@@ -274,24 +277,51 @@ fn cross_dot(v: &V3, i: usize, j: usize) -> f64 {
 }
 
 /// Per-point constants of the geometric (stress) part of the tangent.
-struct StressTerms {
+struct StressTerms<'a> {
     /// `M = Σ_k w_k m_k x,k` with `x,k` the second derivatives and w = (1, 1, 2).
     m_vec: V3,
     /// `M·a₃`.
     m_a3: f64,
     /// Per function: `Σ_k w_k m_k N_I,k`.
-    m_n: Vec<f64>,
+    m_n: &'a [f64],
     /// Per DOF: `M·ã₃,r`.
-    m_nt: Vec<f64>,
+    m_nt: &'a [f64],
 }
 
-impl StressTerms {
-    fn new(cur: &Forms, dd: &[DofDeriv], m_res: &Voigt) -> Self {
-        let w = [m_res[0], m_res[1], 2.0 * m_res[2]];
-        let m_vec = cur.frame.da[0] * w[0] + cur.frame.da[1] * w[1] + cur.frame.da[2] * w[2];
-        let m_n = dd.chunks(3).map(|c| c[0].nn[0] * w[0] + c[0].nn[1] * w[1] + c[0].nn[2] * w[2]).collect();
-        let m_nt = dd.iter().map(|d| m_vec.dot(&d.nt)).collect();
-        StressTerms { m_vec, m_a3: m_vec.dot(&cur.normal), m_n, m_nt }
+/// The moment weights `w = (m¹¹, m²², 2m¹²)` and `M = Σ_k w_k x,k`.
+fn moment_vector(cur: &Forms, m_res: &Voigt) -> ([f64; 3], V3) {
+    let w = [m_res[0], m_res[1], 2.0 * m_res[2]];
+    (w, cur.frame.da[0] * w[0] + cur.frame.da[1] * w[1] + cur.frame.da[2] * w[2])
+}
+
+/// `Σ_k w_k N_I,k` for one DOF's function.
+fn moment_n(d: &DofDeriv, w: &[f64; 3]) -> f64 {
+    d.nn[0] * w[0] + d.nn[1] * w[1] + d.nn[2] * w[2]
+}
+
+/// Adds `w K_rs` for all DOF pairs of `dd` (material + geometric part) to the row-major
+/// `tangent`, evaluating the upper triangle and mirroring it so the result is exactly symmetric.
+#[allow(clippy::too_many_arguments)]
+fn add_pair_tangent(
+    cur: &Forms,
+    st: &StressTerms,
+    dd: &[DofDeriv],
+    cm: &[Voigt],
+    cb: &[Voigt],
+    n_res: &Voigt,
+    w: f64,
+    tangent: &mut [f64],
+) {
+    let ndof = dd.len();
+    for r in 0..ndof {
+        for s in r..ndof {
+            let mat = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
+            let k = w * (mat + stress_part(cur, st, r, s, &dd[r], &dd[s], n_res));
+            tangent[r * ndof + s] += k;
+            if s != r {
+                tangent[s * ndof + r] += k;
+            }
+        }
     }
 }
 
@@ -326,6 +356,13 @@ pub enum Order {
 
 /// Accumulates the point's energy, residual `R_r` (length 3n) and tangent `K_rs` (3n×3n,
 /// row-major), multiplied by `weight` (reference area of the point: quadrature weight × dA, m²).
+///
+/// The energy density depends on the displacements only through the 15 frame components
+/// `y = (a₁, a₂, x,11, x,22, x,12)`, each linear in u with coefficient `N_I,a`. Hence
+/// `R_(I,i) = Σ_a N_I,a g_(a,i)` and `K_(I,i)(J,j) = Σ_ab N_I,a N_J,b H_(a,i)(b,j)` with g, H the
+/// gradient and Hessian of the density in y; these are computed once per point (see
+/// [`FrameDerivs`]) and contracted with the basis, which is O(n²) with a small constant instead of
+/// evaluating the full pair formula for every DOF pair.
 #[allow(clippy::too_many_arguments)]
 pub fn add_point(
     reference: &Forms,
@@ -339,15 +376,232 @@ pub fn add_point(
     residual: &mut [f64],
     tangent: &mut [f64],
 ) {
+    let Some(point) = point_energy(reference, current, section, natural, weight, energy, order) else {
+        return;
+    };
+    let frame = FrameDerivs::new(current, section, &point, order == Order::Tangent);
+    frame.add_residual(basis, residual);
+    if order == Order::Tangent {
+        frame.add_tangent(basis, tangent);
+    }
+}
+
+/// Effective resultants and the stress weight `weight·ρ_r` at a point.
+struct PointStress {
+    n_res: Voigt,
+    m_res: Voigt,
+    w: f64,
+}
+
+/// Adds the point's energy; returns the resultants unless only the energy is wanted.
+fn point_energy(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    weight: f64,
+    energy: &mut Energy,
+    order: Order,
+) -> Option<PointStress> {
     let (eps, kap) = strains(reference, current);
     let w = weight * natural.density_ratio;
     let (de, dk) = (eps - natural.strain, kap - natural.bending);
     let (n_res, m_res) = (section.membrane * de, section.bending * dk);
     energy.stretching += 0.5 * w * de.dot(&n_res);
     energy.bending += 0.5 * w * dk.dot(&m_res);
-    if order == Order::Energy {
-        return;
+    (order != Order::Energy).then_some(PointStress { n_res, m_res, w })
+}
+
+/// Number of frame components `y = (a₁, a₂, x,11, x,22, x,12)` × 3 Cartesian components.
+const NY: usize = 15;
+
+/// Weighted gradient `g` (15) and Hessian `H` (15×15, row-major, exactly symmetric) of the
+/// energy density with respect to the frame components, index `3a + i` for derivative
+/// `a ∈ (,1 ,2 ,11 ,22 ,12)` and Cartesian component i.
+///
+/// They are the residual and tangent of the kernel for five pseudo-functions whose derivative
+/// vectors `(N,1, N,2, N,11, N,22, N,12)` are the unit vectors: every per-DOF quantity is linear in
+/// the function's derivatives, so this is exact.
+struct FrameDerivs {
+    grad: [f64; NY],
+    hess: [f64; NY * NY],
+}
+
+/// Frame DOFs `(a, i)` with `a` a first derivative (`a₁`, `a₂`) come first.
+const NA: usize = 6;
+
+impl FrameDerivs {
+    fn new(cur: &Forms, section: &Section, p: &PointStress, with_hessian: bool) -> Self {
+        let dd = frame_dof_derivs(cur);
+        let grad = std::array::from_fn(|r| p.w * (p.n_res.dot(&dd[r].eps) + p.m_res.dot(&dd[r].kap)));
+        let mut hess = [0.0; NY * NY];
+        if with_hessian {
+            // Indexing instead of `map` avoids copying the (large) derivative array.
+            let cm: [Voigt; NY] = std::array::from_fn(|r| section.membrane * dd[r].eps);
+            let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
+            for r in 0..NY {
+                for s in r..NY {
+                    hess[r * NY + s] = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
+                }
+            }
+            add_frame_stress(cur, &dd, p, &mut hess);
+            for r in 0..NY {
+                for s in r..NY {
+                    hess[r * NY + s] *= p.w;
+                    hess[s * NY + r] = hess[r * NY + s];
+                }
+            }
+        }
+        FrameDerivs { grad, hess }
     }
+
+    /// `R_(I,i) += Σ_a N_I,a g_(a,i)`.
+    fn add_residual(&self, basis: &BasisDerivs, residual: &mut [f64]) {
+        for (k, r) in residual.chunks_exact_mut(3).take(basis.len()).enumerate() {
+            let y = frame_coeffs(basis, k);
+            for (i, ri) in r.iter_mut().enumerate() {
+                *ri += (0..5).map(|a| y[a] * self.grad[3 * a + i]).sum::<f64>();
+            }
+        }
+    }
+
+    /// `K_(I,i)(J,j) += Σ_a N_I,a G_J[a]_ij` with `G_J[a] = Σ_b N_J,b H_ab` (3×3 blocks). Each
+    /// value with I < J is computed once and added at (I,i)(J,j) and (J,j)(I,i); diagonal blocks
+    /// use their upper triangle only, so K stays exactly symmetric. The I < J part of a block
+    /// column J is built in strips of `STRIP` functions so that both writes are contiguous.
+    fn add_tangent(&self, basis: &BasisDerivs, tangent: &mut [f64]) {
+        const STRIP: usize = 8;
+        let ndof = 3 * basis.len();
+        for jf in 0..basis.len() {
+            let yj = frame_coeffs(basis, jf);
+            let g = self.half_contract(&yj);
+            for i0 in (0..jf).step_by(STRIP) {
+                let len = 3 * (jf.min(i0 + STRIP) - i0);
+                // strip[j][q] = K_(I,i)(J,j) for q = 3(I − i0) + i.
+                let mut strip = [[0.0; 3 * STRIP]; 3];
+                for q in (0..len).step_by(3) {
+                    let blk = contract_block(&g, &frame_coeffs(basis, i0 + q / 3));
+                    for (j, row) in strip.iter_mut().enumerate() {
+                        row[q..q + 3].copy_from_slice(&[blk[j], blk[3 + j], blk[6 + j]]);
+                    }
+                }
+                for (j, row) in strip.iter().enumerate() {
+                    let start = (3 * jf + j) * ndof + 3 * i0;
+                    tangent[start..start + len].iter_mut().zip(row).for_each(|(t, v)| *t += v);
+                }
+                for q in 0..len {
+                    let start = (3 * i0 + q) * ndof + 3 * jf;
+                    let col = &mut tangent[start..start + 3];
+                    (0..3).for_each(|j| col[j] += strip[j][q]);
+                }
+            }
+            let blk = contract_block(&g, &yj);
+            for i in 0..3 {
+                for j in i..3 {
+                    tangent[(3 * jf + i) * ndof + 3 * jf + j] += blk[3 * i + j];
+                    if j != i {
+                        tangent[(3 * jf + j) * ndof + 3 * jf + i] += blk[3 * i + j];
+                    }
+                }
+            }
+        }
+    }
+
+    /// `G[a]_ij = Σ_b y_b H_(a,i)(b,j)` for one function's coefficients y. H is symmetric, so
+    /// this reads contiguous rows `H_(b,j)·` (axpys that vectorize) and transposes the result.
+    fn half_contract(&self, y: &[f64; 5]) -> [[f64; 9]; 5] {
+        let mut t = [[0.0; NY]; 3];
+        for (j, tj) in t.iter_mut().enumerate() {
+            for (b, yb) in y.iter().enumerate() {
+                let row = &self.hess[(3 * b + j) * NY..(3 * b + j + 1) * NY];
+                tj.iter_mut().zip(row).for_each(|(x, h)| *x += yb * h);
+            }
+        }
+        std::array::from_fn(|a| std::array::from_fn(|ij| t[ij % 3][3 * a + ij / 3]))
+    }
+}
+
+/// The 3×3 block `Σ_a y_a G[a]` (row-major).
+fn contract_block(g: &[[f64; 9]; 5], y: &[f64; 5]) -> [f64; 9] {
+    let mut blk = [0.0; 9];
+    for (ga, ya) in g.iter().zip(y) {
+        blk.iter_mut().zip(ga).for_each(|(b, v)| *b += ya * v);
+    }
+    blk
+}
+
+/// Adds the geometric part `n:ε,rs + m:κ,rs` (unweighted, upper triangle) of the frame Hessian.
+/// It is [`stress_part`] specialized to the pseudo-functions: the x,αβ-components enter κ only
+/// linearly through `x,αβ·a₃`, so they couple only to the a_α-components, through
+/// `−w_c a₃,s`; the a_α–a_α block carries the membrane stress and `−M·a₃,rs`.
+fn add_frame_stress(cur: &Forms, dd: &[DofDeriv; NY], p: &PointStress, hess: &mut [f64; NY * NY]) {
+    let (wm, m_vec) = moment_vector(cur, &p.m_res);
+    let (a3, inv) = (&cur.normal, 1.0 / cur.jacobian);
+    let m_a3 = m_vec.dot(a3);
+    let m_nt: [f64; NA] = std::array::from_fn(|r| m_vec.dot(&dd[r].nt));
+    // Membrane stress on the a_α–a_β block: n^αβ, Voigt [n¹¹, n²², n¹²].
+    let n_ab = [[p.n_res[0], p.n_res[2]], [p.n_res[2], p.n_res[1]]];
+    for r in 0..NA {
+        let (dr, (al, i)) = (&dd[r], (r / 3, r % 3));
+        for s in r..NA {
+            let (ds, (be, j)) = (&dd[s], (s / 3, s % 3));
+            let mut v = if i == j { n_ab[al][be] } else { 0.0 };
+            // ã₃,rs = (e_i × e_j) for (a₁, a₂) pairs, zero within a₁ or a₂.
+            if al != be {
+                v -= (cross_dot(&m_vec, i, j) - m_a3 * cross_dot(a3, i, j)) * inv;
+            }
+            v += (m_nt[r] * ds.jac + m_nt[s] * dr.jac) * inv * inv + m_a3 * ds.n.dot(&dr.nt) * inv
+                - 2.0 * m_a3 * dr.jac * ds.jac * inv * inv;
+            hess[r * NY + s] += v;
+        }
+        for s in NA..NY {
+            hess[r * NY + s] -= wm[s / 3 - 2] * dr.n[s % 3];
+        }
+    }
+}
+
+/// Derivatives of the current strains for the 15 pseudo-DOFs (unit derivative vectors). For the
+/// x,αβ-components only `κ_αβ,r = −a₃[i]` is nonzero, so they are written out directly.
+fn frame_dof_derivs(cur: &Forms) -> [DofDeriv; NY] {
+    std::array::from_fn(|r| {
+        let (a, i) = (r / 3, r % 3);
+        if a < 2 {
+            return dof_deriv(cur, (a == 0) as u8 as f64, (a == 1) as u8 as f64, [0.0; 3], i);
+        }
+        let mut nn = [0.0; 3];
+        nn[a - 2] = 1.0;
+        let mut kap = Voigt::zeros();
+        kap[a - 2] = if a == 4 { -2.0 } else { -1.0 } * cur.normal[i];
+        DofDeriv { comp: i, nn, kap, ..Default::default() }
+    })
+}
+
+/// The derivatives `(N,1, N,2, N,11, N,22, N,12)` of local function k.
+fn frame_coeffs(basis: &BasisDerivs, k: usize) -> [f64; 5] {
+    [basis.d[0][k], basis.d[1][k], basis.dd[0][k], basis.dd[1][k], basis.dd[2][k]]
+}
+
+/// The original pair-loop kernel, kept as the reference for tests and benchmarks: evaluates
+/// the material and geometric parts of `K_rs` for every DOF pair directly. Same contract as
+/// [`add_point`].
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments)]
+pub fn add_point_reference(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    basis: &BasisDerivs,
+    weight: f64,
+    order: Order,
+    energy: &mut Energy,
+    residual: &mut [f64],
+    tangent: &mut [f64],
+) {
+    let Some(PointStress { n_res, m_res, w }) = point_energy(reference, current, section, natural, weight, energy, order)
+    else {
+        return;
+    };
     let dd = dof_derivs(current, basis);
     for (r, d) in dd.iter().enumerate() {
         residual[r] += w * (n_res.dot(&d.eps) + m_res.dot(&d.kap));
@@ -355,20 +609,13 @@ pub fn add_point(
     if order == Order::Residual {
         return;
     }
-    let ndof = dd.len();
     let cm: Vec<Voigt> = dd.iter().map(|d| section.membrane * d.eps).collect();
     let cb: Vec<Voigt> = dd.iter().map(|d| section.bending * d.kap).collect();
-    let st = StressTerms::new(current, &dd, &m_res);
-    for r in 0..ndof {
-        for s in r..ndof {
-            let mat = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
-            let k = w * (mat + stress_part(current, &st, r, s, &dd[r], &dd[s], &n_res));
-            tangent[r * ndof + s] += k;
-            if s != r {
-                tangent[s * ndof + r] += k;
-            }
-        }
-    }
+    let (wm, m_vec) = moment_vector(current, &m_res);
+    let m_n: Vec<f64> = dd.chunks(3).map(|c| moment_n(&c[0], &wm)).collect();
+    let m_nt: Vec<f64> = dd.iter().map(|d| m_vec.dot(&d.nt)).collect();
+    let st = StressTerms { m_vec, m_a3: m_vec.dot(&current.normal), m_n: &m_n, m_nt: &m_nt };
+    add_pair_tangent(current, &st, &dd, &cm, &cb, &n_res, w, tangent);
 }
 
 /// Current surface derivatives `a = A + Σ_I N_I,· u_I` from the local displacements `u`
