@@ -198,12 +198,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Residual scale for the relative test near parameter p: the effective load, or the
-/// parameter derivative times the parameter range when the load vanishes (p = 0).
-fn scale_at<P: Problem>(pr: &mut P, u: &[f64], p: f64, range: f64) -> Result<f64, ProblemError> {
-    let load = pr.residual_scale(p)?;
-    let rp = norm(&pr.parameter_derivative(u, p)?);
-    Ok(load.max(1e-3 * rp * range).max(f64::MIN_POSITIVE))
+/// Residual scale for the relative test near parameter p (the problem's own scale).
+fn scale_at<P: Problem>(pr: &mut P, _u: &[f64], p: f64, _range: f64) -> Result<f64, ProblemError> {
+    Ok(pr.residual_scale(p)?.max(f64::MIN_POSITIVE))
 }
 
 /// Follows the path from a converged start (`u0` at `p0`, solved here) or from a saved state,
@@ -262,6 +259,17 @@ fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings, range: f64) -> Re
         let attempt = scale_at(pr, &u_pred, p_pred, range).and_then(|scale| {
             let c = correct(pr, state, ds, set, scale)?;
             let t = tangent(pr, &c.u, c.p, Some(state.w), Some((&state.tu, state.tp)), set.direction)?;
+            Ok((c, t))
+        });
+        let attempt = attempt.and_then(|(c, t)| {
+            // Reject steps that jumped: a correction much longer than the step, or a tangent
+            // that turned by more than ~45° (both signal a nearby branch or a fold passed badly).
+            let du: Vec<f64> = c.u.iter().zip(&u_pred).map(|(a, b)| a - b).collect();
+            let correction = wdot(state.w, &du, c.p - p_pred, &du, c.p - p_pred).sqrt();
+            let turn = wdot(state.w, &state.tu, state.tp, &t.0, t.1);
+            if correction > 0.5 * ds || turn < std::f64::consts::FRAC_1_SQRT_2 {
+                return Err(ProblemError::Recoverable(format!("step rejected: correction {:.2}·ds, tangent turned to cos = {turn:.3}", correction / ds)));
+            }
             Ok((c, t))
         });
         match attempt {
@@ -329,7 +337,17 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
     let eval = |pr: &mut P, sigma: f64| -> Result<(State, Point), ProblemError> {
         let scale = scale_at(pr, &a.u, a.p + sigma * a.tp, range)?;
         let c = correct(pr, a, sigma, set, scale)?;
-        let (tu, tp, _, _) = tangent(pr, &c.u, c.p, Some(a.w), Some((&a.tu, a.tp)), set.direction)?;
+        // A tangent solve that fails as singular means K is singular to round-off here: this is
+        // the fold itself (dp/ds = 0); take the secant direction from `a` as its tangent.
+        let (tu, tp) = match tangent(pr, &c.u, c.p, Some(a.w), Some((&a.tu, a.tp)), set.direction) {
+            Ok((tu, tp, _, _)) => (tu, tp),
+            Err(ProblemError::Recoverable(_)) if kind == Kind::Fold => {
+                let du: Vec<f64> = c.u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
+                let len = wdot(a.w, &du, c.p - a.p, &du, c.p - a.p).sqrt();
+                (du.iter().map(|x| x / len).collect(), 0.0)
+            }
+            Err(e) => return Err(e),
+        };
         let st = State { u: c.u, p: c.p, tu, tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
         let pt = Point { state: st.clone(), kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0 };
         Ok((st, pt))

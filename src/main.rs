@@ -1,7 +1,9 @@
 //! `stimshell` command line: validate and run study files.
 
 use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
+use stimshell::runner::{Progress, RunOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -29,6 +31,12 @@ enum Command {
         /// No progress output.
         #[arg(long)]
         quiet: bool,
+        /// Continue the run saved in this directory (needs --from-step).
+        #[arg(long, requires = "from_step")]
+        restart: Option<PathBuf>,
+        /// Step of the restarted run to continue from (its steps 0..=N are kept).
+        #[arg(long, requires = "restart")]
+        from_step: Option<usize>,
     },
 }
 
@@ -44,11 +52,11 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Run { study, out, quiet } => run(&study, &out, quiet),
+        Command::Run { study, out, quiet, restart, from_step } => run(&study, &out, quiet, restart.zip(from_step)),
     }
 }
 
-fn run(study: &PathBuf, out: &PathBuf, quiet: bool) -> ExitCode {
+fn run(study: &PathBuf, out: &PathBuf, quiet: bool, restart: Option<(PathBuf, usize)>) -> ExitCode {
     let loaded = match stimshell::study::load(study) {
         Ok(l) => l,
         Err(e) => {
@@ -56,24 +64,43 @@ fn run(study: &PathBuf, out: &PathBuf, quiet: bool) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let tty = std::io::stderr().is_terminal();
-    let mut log = |line: &str| {
-        if !quiet {
-            // A terminal gets the same lines; a progress bar comes with the continuation driver.
-            let _ = tty;
-            eprintln!("{line}");
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = ProgressBar::new_spinner();
+        b.set_style(ProgressStyle::with_template("{spinner} {elapsed_precise} {msg}").expect("valid template"));
+        b.enable_steady_tick(std::time::Duration::from_millis(200));
+        b
+    });
+    let mut log = |p: &Progress| {
+        let line = format!("step {:>4}  {} = {:.6e}  ds {:.3e}  newton {:>2}  {}", p.step, p.name, p.parameter, p.ds, p.iterations, p.kind);
+        match (&bar, quiet) {
+            (Some(b), _) => {
+                if p.kind != "regular" && p.kind != "step" {
+                    b.println(&line);
+                }
+                b.set_message(line);
+            }
+            (None, false) => eprintln!("{line}"),
+            (None, true) => {}
         }
     };
-    match stimshell::runner::run(&loaded, out, &mut log) {
+    let opts = RunOptions { restart };
+    let result = stimshell::runner::run_with(&loaded, out, &mut log, &opts);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    match result {
         Ok(s) => {
-            log(&format!(
-                "{}: {} steps, {} equations, {:.2} s; results in {}",
-                s.status,
-                s.steps.len(),
-                s.timing.equations,
-                s.timing.total_s,
-                out.join("result.json").display()
-            ));
+            if !quiet {
+                eprintln!(
+                    "{}: {} steps, {} events, {} equations, {:.2} s; results in {}",
+                    s.status,
+                    s.steps.len(),
+                    s.events.len(),
+                    s.timing.equations,
+                    s.timing.total_s,
+                    out.join("result.json").display()
+                );
+            }
             if s.status == "completed" { ExitCode::SUCCESS } else { ExitCode::from(1) }
         }
         Err(e) => {

@@ -24,8 +24,31 @@ pub struct StepRecord {
     pub residual_norm: f64,
     /// Residual scale of the relative test, N.
     pub residual_scale: f64,
-    /// Halvings of the nominal increment that led here.
+    /// Halvings of the nominal increment (or path step) that led here.
     pub step_cuts: usize,
+    /// `start`, `step` (load stepping), `regular`, `fold`, `target` or `bound`.
+    pub kind: String,
+    /// Path length from the start (continuation).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arclength: Option<f64>,
+    /// dp/ds of the unit path tangent (continuation; changes sign at a fold).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dp_ds: Option<f64>,
+}
+
+/// A detected and located event of the path.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct EventRecord {
+    /// `fold` (limit point).
+    pub kind: String,
+    /// Parameter value.
+    pub parameter: f64,
+    /// Outputs at the event.
+    pub values: BTreeMap<String, f64>,
+    /// Index of the event's state in the branch's steps (and in `states.bin`).
+    pub step: usize,
+    /// Branch id.
+    pub branch: usize,
 }
 
 /// Wall-clock costs, s, and problem size.
@@ -57,41 +80,118 @@ pub struct Timing {
 pub struct ResultWriter {
     dir: PathBuf,
     steps: BufWriter<File>,
-    records: Vec<StepRecord>,
+    states: BufWriter<File>,
+    records: Vec<serde_json::Value>,
+    events: Vec<serde_json::Value>,
+}
+
+/// Magic header of `states.bin`.
+const STATES_MAGIC: &[u8; 8] = b"STMSTAT1";
+
+/// The driver state saved with every step in `states.bin` (little-endian f64 / u64 records):
+/// n, steps, then p, dp/ds, ds, s, w, then u (n values) and du/ds (n values).
+pub use crate::continuation::State as SavedState;
+
+fn write_state(w: &mut impl Write, s: &SavedState) -> std::io::Result<()> {
+    w.write_all(&(s.u.len() as u64).to_le_bytes())?;
+    w.write_all(&(s.steps as u64).to_le_bytes())?;
+    for v in [s.p, s.tp, s.ds, s.s, s.w].iter().chain(&s.u).chain(&s.tu) {
+        w.write_all(&v.to_le_bytes())?;
+    }
+    Ok(())
+}
+
+/// Reads all states of a `states.bin` file.
+pub fn read_states(path: &Path) -> std::io::Result<Vec<SavedState>> {
+    let bytes = fs::read(path)?;
+    let bad = |m: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {m}", path.display()));
+    if bytes.len() < 8 || &bytes[..8] != STATES_MAGIC {
+        return Err(bad("not a stimshell states file"));
+    }
+    let mut at = 8;
+    let word = |at: &mut usize| -> Result<[u8; 8], std::io::Error> {
+        let w = bytes.get(*at..*at + 8).ok_or_else(|| bad("truncated record"))?;
+        *at += 8;
+        Ok(w.try_into().unwrap())
+    };
+    let mut out = Vec::new();
+    while at < bytes.len() {
+        let n = u64::from_le_bytes(word(&mut at)?) as usize;
+        let steps = u64::from_le_bytes(word(&mut at)?) as usize;
+        let f = |k: usize, at: &mut usize| -> Result<Vec<f64>, std::io::Error> { (0..k).map(|_| word(at).map(f64::from_le_bytes)).collect() };
+        let head = f(5, &mut at)?;
+        let u = f(n, &mut at)?;
+        let tu = f(n, &mut at)?;
+        out.push(SavedState { u, p: head[0], tp: head[1], ds: head[2], s: head[3], w: head[4], tu, steps });
+    }
+    Ok(out)
 }
 
 impl ResultWriter {
-    /// Creates `dir` (and parents) and a fresh `steps.jsonl`.
+    /// Creates `dir` (and parents) and fresh `steps.jsonl` and `states.bin`.
     pub fn create(dir: &Path) -> std::io::Result<Self> {
         fs::create_dir_all(dir)?;
         let steps = BufWriter::new(File::create(dir.join("steps.jsonl"))?);
-        Ok(ResultWriter { dir: dir.to_path_buf(), steps, records: Vec::new() })
+        let mut states = BufWriter::new(File::create(dir.join("states.bin"))?);
+        states.write_all(STATES_MAGIC)?;
+        Ok(ResultWriter { dir: dir.to_path_buf(), steps, states, records: Vec::new(), events: Vec::new() })
     }
 
-    /// Appends a step to `steps.jsonl` and flushes it to the OS before returning.
-    pub fn push(&mut self, branch: usize, rec: StepRecord) -> std::io::Result<()> {
-        let mut line = serde_json::to_value(&rec)?;
+    /// Appends a step to `steps.jsonl` and its state to `states.bin`, flushing both before
+    /// returning, so that nothing accepted is lost in a crash.
+    pub fn push(&mut self, branch: usize, rec: &StepRecord, state: &SavedState) -> std::io::Result<()> {
+        let mut line = serde_json::to_value(rec)?;
         line["branch"] = branch.into();
         line["step"] = self.records.len().into();
+        self.push_line(line)?;
+        write_state(&mut self.states, state)?;
+        self.states.flush()
+    }
+
+    fn push_line(&mut self, line: serde_json::Value) -> std::io::Result<()> {
         writeln!(self.steps, "{line}")?;
         self.steps.flush()?;
-        self.records.push(rec);
+        self.records.push(line);
         Ok(())
     }
 
-    /// Steps recorded so far.
-    pub fn records(&self) -> &[StepRecord] {
+    /// Records an event (kept for `result.json`).
+    pub fn event(&mut self, e: &EventRecord) -> std::io::Result<()> {
+        self.events.push(serde_json::to_value(e)?);
+        Ok(())
+    }
+
+    /// Copies the first steps (their lines, states and events) of an earlier run, for a restart.
+    pub fn copy_prefix(&mut self, lines: &[serde_json::Value], states: &[SavedState], events: &[serde_json::Value]) -> std::io::Result<()> {
+        for (line, st) in lines.iter().zip(states) {
+            self.push_line(line.clone())?;
+            write_state(&mut self.states, st)?;
+        }
+        self.states.flush()?;
+        self.events.extend(events.iter().cloned());
+        Ok(())
+    }
+
+    /// Steps recorded so far (as written).
+    pub fn records(&self) -> &[serde_json::Value] {
         &self.records
     }
 
     /// Writes `result.json` (via a temporary file and rename, so it is never half-written).
     pub fn finish(&mut self, study: &serde_json::Value, status: &str, timing: &Timing) -> std::io::Result<PathBuf> {
+        let steps: Vec<serde_json::Value> = self.records.iter().map(|r| {
+            let mut r = r.clone();
+            if let Some(o) = r.as_object_mut() {
+                o.remove("branch");
+            }
+            r
+        }).collect();
         let doc = serde_json::json!({
             "stimshell_version": env!("CARGO_PKG_VERSION"),
             "study": study,
             "status": status,
-            "branches": [{"id": 0, "parent_event": null, "steps": &self.records}],
-            "events": [],
+            "branches": [{"id": 0, "parent_event": null, "steps": steps}],
+            "events": &self.events,
             "timing": timing,
         });
         let path = self.dir.join("result.json");

@@ -5,11 +5,12 @@ use crate::linalg::{Inertia, LdltSolver};
 use crate::model::{ModelError, ShellModel};
 use crate::output;
 use crate::problem::{norm, Problem, ProblemError};
-use crate::results::{ResultWriter, StepRecord, Timing};
+use crate::continuation::{self, Point, Settings as ContSettings, Start, Stop};
+use crate::results::{read_states, EventRecord, ResultWriter, SavedState, StepRecord, Timing};
 use crate::shell::Order;
 use crate::solver::{self, NewtonSettings, SteppingSettings};
-use crate::study::{self, LoadedStudy, Study};
-use std::path::Path;
+use crate::study::{self, LoadedStudy, Method, Study};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// How the stepped parameter enters the study.
@@ -54,7 +55,11 @@ impl ShellProblem {
         let stepped_support = p.path.strip_prefix("/supports/").and_then(|r| r.split('/').next()).and_then(|i| i.parse().ok());
         let (study, lf) = bound_study(&loaded.json, &binding, p.start)?;
         let model = ShellModel::new(&study, lf, stepped_support)?;
-        let solver = LdltSolver::new(&model.pattern)?;
+        let mut solver = LdltSolver::new(&model.pattern)?;
+        // Report a singular tangent only when a pivot is at round-off of a single operation:
+        // the path solvers work right next to singular points (folds), where the bordered
+        // block elimination stays accurate with a tiny but non-zero pivot.
+        solver.set_pivot_tolerance(f64::EPSILON);
         let timing = Timing { equations: model.n_equations(), elements: model.mesh.elements.len(), tangent_nnz: model.pattern.nnz(), ..Default::default() };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
         Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, solver, timing })
@@ -113,10 +118,14 @@ impl Problem for ShellProblem {
         self.solver.solve_in_place(b);
     }
 
+    /// The effective load ‖R(0, p)‖, or — where it vanishes, as at zero load or zero stimulus —
+    /// the load a thousandth of the parameter range away, ‖R_p(0, p)‖·|range|/1000, so that the
+    /// relative test never measures round-off against round-off.
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError> {
         let zero = vec![0.0; self.dim()];
-        let r = self.residual(&zero, p)?;
-        Ok(norm(&r))
+        let load = norm(&self.residual(&zero, p)?);
+        let rate = norm(&self.parameter_derivative(&zero, p)?);
+        Ok(load.max(1e-3 * self.step_scale * rate))
     }
 
     fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
@@ -142,53 +151,185 @@ impl Problem for ShellProblem {
 /// Summary of a finished run.
 #[derive(Clone, Debug)]
 pub struct RunSummary {
-    /// Accepted steps.
+    /// Accepted steps (including located events and targets).
     pub steps: Vec<StepRecord>,
+    /// Located events.
+    pub events: Vec<EventRecord>,
     /// Costs.
     pub timing: Timing,
-    /// "completed", or "stopped: REASON" when stepping failed before the end.
+    /// "completed", or "stopped: REASON" when the path ended early.
     pub status: String,
 }
 
-/// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` and writing
-/// `out/result.json` at the end (also when stepping stops early). `log` gets one line per step.
-pub fn run(loaded: &LoadedStudy, out: &Path, log: &mut dyn FnMut(&str)) -> Result<RunSummary, String> {
+/// Where a run starts.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Continue from step N of an earlier run in this directory.
+    pub restart: Option<(PathBuf, usize)>,
+}
+
+/// Collects records and streams them to the result files.
+struct Recorder<'a> {
+    writer: ResultWriter,
+    steps: Vec<StepRecord>,
+    events: Vec<EventRecord>,
+    log: &'a mut dyn FnMut(&Progress),
+    pname: String,
+}
+
+/// One line of progress.
+#[derive(Clone, Debug)]
+pub struct Progress {
+    /// Parameter name.
+    pub name: String,
+    /// Parameter value.
+    pub parameter: f64,
+    /// Step index.
+    pub step: usize,
+    /// Path step length (continuation) or parameter increment.
+    pub ds: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Kind of point.
+    pub kind: String,
+}
+
+impl Recorder<'_> {
+    /// Evaluates outputs at an accepted state and streams it.
+    fn record(&mut self, pr: &mut ShellProblem, state: &SavedState, mut rec: StepRecord) -> Result<(), String> {
+        pr.set_parameter(state.p).map_err(|e| e.to_string())?;
+        let a = pr.model.assemble(&state.u, Order::Energy).map_err(|e| e.to_string())?;
+        rec.values = output::evaluate(&pr.study, &pr.model, &state.u, &a.energy)?;
+        let index = self.writer.records().len();
+        if rec.kind == "fold" {
+            let ev = EventRecord { kind: "fold".into(), parameter: rec.parameter, values: rec.values.clone(), step: index, branch: 0 };
+            self.writer.event(&ev).map_err(|e| e.to_string())?;
+            self.events.push(ev);
+        }
+        (self.log)(&Progress { name: self.pname.clone(), parameter: rec.parameter, step: index, ds: state.ds, iterations: rec.newton_iterations, kind: rec.kind.clone() });
+        self.writer.push(0, &rec, state).map_err(|e| format!("writing results: {e}"))?;
+        self.steps.push(rec);
+        Ok(())
+    }
+}
+
+fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str) -> StepRecord {
+    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, kind: kind.into(), arclength: None, dp_ds: None }
+}
+
+/// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` (and its state to
+/// `out/states.bin`) and writing `out/result.json` at the end, also when the path stops early.
+pub fn run(loaded: &LoadedStudy, out: &Path, log: &mut dyn FnMut(&Progress)) -> Result<RunSummary, String> {
+    run_with(loaded, out, log, &RunOptions::default())
+}
+
+/// [`run`] with options (restart).
+pub fn run_with(loaded: &LoadedStudy, out: &Path, log: &mut dyn FnMut(&Progress), opts: &RunOptions) -> Result<RunSummary, String> {
     let t0 = Instant::now();
-    let mut problem = ShellProblem::new(loaded).map_err(|e| e.to_string())?;
-    let mut writer = ResultWriter::create(out).map_err(|e| format!("cannot write to {}: {e}", out.display()))?;
     let s = &loaded.study;
-    let settings = SteppingSettings {
-        newton: NewtonSettings { tolerance: s.solver.tolerance, max_iterations: if s.solver.linear { 1 } else { s.solver.max_iterations } },
-        max_cuts: s.solver.max_step_cuts,
-        linear: s.solver.linear,
+    let mut problem = ShellProblem::new(loaded).map_err(|e| e.to_string())?;
+    // Read the earlier run before its directory may be rewritten.
+    let prefix = match &opts.restart {
+        Some((dir, n)) => Some(read_prefix(dir, *n)?),
+        None => None,
     };
-    log(&format!("{}: {} equations, {} elements", s.name, problem.dim(), problem.model.mesh.elements.len()));
-    let pname = s.parameter.name.clone();
-    let result = {
-        let mut on_step = |step: &solver::Step, pr: &mut ShellProblem| -> Result<(), String> {
-            pr.set_parameter(step.p).map_err(|e| e.to_string())?;
-            let a = pr.model.assemble(&step.solution.u, Order::Energy).map_err(|e| e.to_string())?;
-            let values = output::evaluate(&pr.study, &pr.model, &step.solution.u, &a.energy)?;
-            let rec = StepRecord {
-                parameter: step.p,
-                values,
-                newton_iterations: step.solution.iterations,
-                residual_norm: step.solution.residual_norm,
-                residual_scale: step.solution.scale,
-                step_cuts: step.cuts,
-            };
-            log(&format!("  {pname} = {:.6e}  newton {}  |R| = {:.2e}", step.p, rec.newton_iterations, rec.residual_norm));
-            writer.push(0, rec).map_err(|e| format!("writing steps.jsonl: {e}"))
-        };
-        let p = &s.parameter;
-        solver::step_parameter(&mut problem, p.start, p.end, p.steps, settings, &mut on_step).map_err(|e| e.to_string())
+    let writer = ResultWriter::create(out).map_err(|e| format!("cannot write to {}: {e}", out.display()))?;
+    let mut rec = Recorder { writer, steps: Vec::new(), events: Vec::new(), log, pname: s.parameter.name.clone() };
+    let stepping = s.solver.linear || s.solver.method == Method::Stepping;
+    let result = match prefix {
+        Some(_) if stepping => Err("a restart needs the continuation method".to_string()),
+        Some((lines, states, events)) => {
+            rec.writer.copy_prefix(&lines, &states, &events).map_err(|e| e.to_string())?;
+            let from = states.last().cloned().expect("prefix has the restart state");
+            run_continuation(&mut problem, s, &mut rec, Start::Restart(from))
+        }
+        None if stepping => run_stepping(&mut problem, s, &mut rec),
+        None => {
+            let zero = vec![0.0; problem.dim()];
+            run_continuation(&mut problem, s, &mut rec, Start::Fresh { u0: zero, p0: s.parameter.start })
+        }
     };
     let status = match &result {
         Ok(()) => "completed".to_string(),
         Err(e) => format!("stopped: {e}"),
     };
     problem.timing.total_s = t0.elapsed().as_secs_f64();
-    writer.finish(&loaded.json, &status, &problem.timing).map_err(|e| format!("writing result.json: {e}"))?;
-    Ok(RunSummary { steps: writer.records().to_vec(), timing: problem.timing.clone(), status })
+    rec.writer.finish(&loaded.json, &status, &problem.timing).map_err(|e| format!("writing result.json: {e}"))?;
+    Ok(RunSummary { steps: rec.steps, events: rec.events, timing: problem.timing.clone(), status })
 }
 
+/// Steps 0..=n of an earlier run: their result lines, states and events.
+fn read_prefix(dir: &Path, n: usize) -> Result<(Vec<serde_json::Value>, Vec<SavedState>, Vec<serde_json::Value>), String> {
+    let text = std::fs::read_to_string(dir.join("steps.jsonl")).map_err(|e| format!("restart: reading {}/steps.jsonl: {e}", dir.display()))?;
+    let lines: Vec<serde_json::Value> = text.lines().map(serde_json::from_str).collect::<Result<_, _>>().map_err(|e| format!("restart: steps.jsonl: {e}"))?;
+    let states = read_states(&dir.join("states.bin")).map_err(|e| format!("restart: {e}"))?;
+    let count = lines.len().min(states.len());
+    if n >= count {
+        return Err(format!("restart: --from-step {n} but {} has steps 0..{}", dir.display(), count.saturating_sub(1)));
+    }
+    let events = std::fs::read_to_string(dir.join("result.json")).ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|r| r["events"].as_array().cloned())
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|e| e["step"].as_u64().is_some_and(|k| k as usize <= n))
+        .collect();
+    Ok((lines[..=n].to_vec(), states[..=n].to_vec(), events))
+}
+
+fn run_stepping(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder) -> Result<(), String> {
+    let settings = SteppingSettings {
+        newton: NewtonSettings { tolerance: s.solver.tolerance, max_iterations: if s.solver.linear { 1 } else { s.solver.max_iterations } },
+        max_cuts: s.solver.max_step_cuts,
+        linear: s.solver.linear,
+    };
+    let p = &s.parameter;
+    let ds = (p.end - p.start) / p.steps as f64;
+    let mut on_step = |step: &solver::Step, pr: &mut ShellProblem| -> Result<(), String> {
+        let st = SavedState { u: step.solution.u.clone(), p: step.p, tu: Vec::new(), tp: 0.0, ds, s: 0.0, w: 0.0, steps: 0 };
+        let kind = if step.p == p.start { "start" } else { "step" };
+        let r = blank(step.p, step.solution.iterations, step.solution.residual_norm, step.solution.scale, step.cuts, kind);
+        rec.record(pr, &st, r)
+    };
+    solver::step_parameter(problem, p.start, p.end, p.steps, settings, &mut on_step).map_err(|e| e.to_string())
+}
+
+/// Continuation settings from the study, with defaults derived from the parameter range.
+pub fn continuation_settings(s: &Study) -> ContSettings {
+    let p = &s.parameter;
+    let c = &s.continuation;
+    let range = (p.end - p.start).abs();
+    let ds = c.ds.unwrap_or(std::f64::consts::SQRT_2 * range / p.steps as f64);
+    ContSettings {
+        ds,
+        ds_min: c.ds_min.unwrap_or(1e-6 * ds),
+        ds_max: c.ds_max.unwrap_or(4.0 * ds).max(ds),
+        max_steps: c.max_steps.unwrap_or(20 * p.steps + 100),
+        max_arclength: c.max_arclength.unwrap_or(f64::INFINITY),
+        bounds: (p.min.unwrap_or(p.start.min(p.end)), p.max.unwrap_or(p.start.max(p.end))),
+        targets: p.targets.clone(),
+        tolerance: s.solver.tolerance,
+        max_iterations: s.solver.max_iterations,
+        target_iterations: c.target_iterations.unwrap_or(4),
+        scale: c.scale,
+        direction: (p.end - p.start).signum(),
+        fold_tolerance: 1e-9,
+    }
+}
+
+fn run_continuation(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder, start: Start) -> Result<(), String> {
+    let set = continuation_settings(s);
+    let mut emit = |pt: &Point, pr: &mut ShellProblem| -> Result<(), String> {
+        let kind = serde_json::to_value(pt.kind).unwrap().as_str().unwrap().to_string();
+        let mut r = blank(pt.state.p, pt.iterations, pt.residual_norm, pt.residual_scale, pt.retries, &kind);
+        r.arclength = Some(pt.state.s);
+        r.dp_ds = Some(pt.state.tp);
+        rec.record(pr, &pt.state, r)
+    };
+    match continuation::follow(problem, start, &set, &mut emit) {
+        Ok(Stop::Bound(_)) => Ok(()),
+        Ok(Stop::MaxSteps) => Err(format!("maximum number of steps ({}) reached", set.max_steps)),
+        Ok(Stop::MaxArclength) => Err(format!("maximum path length ({}) reached", set.max_arclength)),
+        Err(e) => Err(e.to_string()),
+    }
+}

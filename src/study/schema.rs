@@ -41,6 +41,9 @@ pub struct Study {
     /// Newton and stepping settings.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// Path-following settings (method "continuation").
+    #[serde(default)]
+    pub continuation: ContinuationSpec,
     /// Named scalar outputs recorded at every step.
     pub outputs: Vec<OutputSpec>,
 }
@@ -300,8 +303,58 @@ pub struct ParameterSpec {
     pub start: f64,
     /// Last value.
     pub end: f64,
-    /// Number of equal steps from start to end (≥ 1).
+    /// Number of equal steps from start to end (≥ 1); for continuation, the initial step is
+    /// chosen so that its parameter increment is about (end − start)/steps.
     pub steps: usize,
+    /// Parameter values to hit exactly when the path crosses them (continuation).
+    #[serde(default)]
+    pub targets: Vec<f64>,
+    /// Lower bound of the path (continuation); default min(start, end). The path stops where it
+    /// leaves [min, max], hitting the bound exactly.
+    #[serde(default)]
+    pub min: Option<f64>,
+    /// Upper bound of the path (continuation); default max(start, end).
+    #[serde(default)]
+    pub max: Option<f64>,
+}
+
+/// How the parameter is advanced.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Pseudo-arclength continuation (passes folds and snap-backs).
+    #[default]
+    Continuation,
+    /// Equal parameter steps with Newton (cannot pass a fold).
+    Stepping,
+}
+
+/// Pseudo-arclength continuation settings; unset values are derived from the parameter range.
+#[derive(Clone, Debug, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ContinuationSpec {
+    /// Initial path step (weighted norm); default √2·|end − start|/steps.
+    #[serde(default)]
+    pub ds: Option<f64>,
+    /// Smallest step before giving up; default 1e-6·ds.
+    #[serde(default)]
+    pub ds_min: Option<f64>,
+    /// Largest step; default 4·ds.
+    #[serde(default)]
+    pub ds_max: Option<f64>,
+    /// Maximum regular steps; default 20·steps + 100.
+    #[serde(default)]
+    pub max_steps: Option<usize>,
+    /// Maximum path length; default unlimited.
+    #[serde(default)]
+    pub max_arclength: Option<f64>,
+    /// Corrector iterations the step adaptation aims at; default 4.
+    #[serde(default)]
+    pub target_iterations: Option<usize>,
+    /// Weight w of the unknowns in ds² = w²‖Δu‖² + Δp² (1/m for displacements); default
+    /// automatic (the first tangent has equal parts).
+    #[serde(default)]
+    pub scale: Option<f64>,
 }
 
 /// Newton and stepping settings.
@@ -318,6 +371,9 @@ pub struct SolverSpec {
     /// How many times a failed step may be halved before the run stops.
     #[serde(default = "default_cuts")]
     pub max_step_cuts: usize,
+    /// `"continuation"` (default) or `"stepping"`.
+    #[serde(default)]
+    pub method: Method,
     /// Linear analysis: per parameter value one solve with the reference tangent at u = 0
     /// (stimulus prestress included, load stiffness of pressure and moments excluded).
     #[serde(default)]
@@ -336,7 +392,7 @@ fn default_cuts() -> usize {
 
 impl Default for SolverSpec {
     fn default() -> Self {
-        SolverSpec { tolerance: default_tol(), max_iterations: default_iters(), max_step_cuts: default_cuts(), linear: false }
+        SolverSpec { tolerance: default_tol(), max_iterations: default_iters(), max_step_cuts: default_cuts(), method: Method::default(), linear: false }
     }
 }
 

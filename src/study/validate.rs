@@ -32,6 +32,7 @@ pub fn validate(s: &Study, json: &serde_json::Value) -> Vec<FieldError> {
     }
     check_parameter(&s.parameter, json, &mut e);
     check_solver(&s.solver, &mut e);
+    check_continuation(&s.continuation, &mut e);
     check_outputs(s, &mut e);
     e
 }
@@ -315,6 +316,18 @@ fn check_parameter(p: &ParameterSpec, json: &serde_json::Value, e: &mut Errors) 
     if !(p.start.is_finite() && p.end.is_finite()) {
         e.push(FieldError::new("/parameter/start", "start and end must be finite"));
     }
+    for (i, t) in p.targets.iter().enumerate() {
+        if !t.is_finite() {
+            e.push(FieldError::new(format!("/parameter/targets/{i}"), "must be finite"));
+        }
+    }
+    let (lo, hi) = (p.min.unwrap_or(p.start.min(p.end)), p.max.unwrap_or(p.start.max(p.end)));
+    if !(lo <= p.start.min(p.end) && hi >= p.start.max(p.end)) {
+        e.push(FieldError::new("/parameter/min", format!("[min, max] = [{lo}, {hi}] must contain start and end")));
+    }
+    if p.start == p.end {
+        e.push(FieldError::new("/parameter/end", format!("must differ from start ({})", p.start)));
+    }
     if p.steps == 0 || p.steps > 100_000 {
         e.push(FieldError::new("/parameter/steps", format!("must be 1 to 100000, got {}", p.steps)));
     }
@@ -343,6 +356,25 @@ fn check_solver(s: &SolverSpec, e: &mut Errors) {
     }
     if s.max_step_cuts > 40 {
         e.push(FieldError::new("/solver/max_step_cuts", format!("must be at most 40, got {}", s.max_step_cuts)));
+    }
+}
+
+fn check_continuation(c: &ContinuationSpec, e: &mut Errors) {
+    for (name, v) in [("ds", c.ds), ("ds_min", c.ds_min), ("ds_max", c.ds_max), ("max_arclength", c.max_arclength), ("scale", c.scale)] {
+        if let Some(v) = v {
+            positive(v, &format!("/continuation/{name}"), e);
+        }
+    }
+    if let (Some(a), Some(b)) = (c.ds_min, c.ds_max) {
+        if a > b {
+            e.push(FieldError::new("/continuation/ds_min", format!("must not exceed ds_max = {b}, got {a}")));
+        }
+    }
+    if c.max_steps == Some(0) {
+        e.push(FieldError::new("/continuation/max_steps", "must be at least 1"));
+    }
+    if c.target_iterations == Some(0) {
+        e.push(FieldError::new("/continuation/target_iterations", "must be at least 1"));
     }
 }
 

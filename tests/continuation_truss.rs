@@ -1,0 +1,119 @@
+//! The continuation driver on a two-degree-of-freedom model with closed-form path and folds:
+//! a von Mises truss (two bars, half-span L, rise h, axial stiffness k) whose apex is loaded
+//! through a soft spring ks (load λ at the spring's end d). Along the path λ = F(w) =
+//! 2k(l0 − l)(h − w)/l and d = w + λ/ks; λ has folds where F'(w) = 0 and, with ks < |F'(h)|,
+//! d turns back too (snap-back). The driver must pass all turning points and locate both folds.
+
+use stimshell::continuation::{follow, Kind, Point, Settings, Start, Stop};
+use stimshell::linalg::Inertia;
+use stimshell::problem::{Problem, ProblemError};
+
+const L: f64 = 1.0;
+const H: f64 = 0.5;
+const K: f64 = 1.0;
+const KS: f64 = 0.1;
+
+fn l(w: f64) -> f64 {
+    (L * L + (H - w) * (H - w)).sqrt()
+}
+fn l0() -> f64 {
+    (L * L + H * H).sqrt()
+}
+/// λ along the path and its derivative.
+fn force(w: f64) -> f64 {
+    2.0 * K * (l0() - l(w)) * (H - w) / l(w)
+}
+fn dforce(w: f64) -> f64 {
+    let (lw, dl, ddl) = (l(w), -(H - w) / l(w), L * L / l(w).powi(3));
+    2.0 * K * (dl * dl + (lw - l0()) * ddl)
+}
+
+struct Truss {
+    inv: [[f64; 2]; 2],
+}
+
+impl Problem for Truss {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
+        let (w, d) = (u[0], u[1]);
+        let dl = -(H - w) / l(w);
+        Ok(vec![2.0 * K * (l(w) - l0()) * dl - KS * (d - w), KS * (d - w) - p])
+    }
+    fn factorize(&mut self, u: &[f64], _p: f64) -> Result<Inertia, ProblemError> {
+        let kww = dforce(u[0]) + KS;
+        let (a, b, c) = (kww, -KS, KS);
+        let det = a * c - b * b;
+        if det == 0.0 {
+            return Err(ProblemError::Recoverable("singular".into()));
+        }
+        self.inv = [[c / det, -b / det], [-b / det, a / det]];
+        let (tr, disc) = (a + c, ((a - c).powi(2) + 4.0 * b * b).sqrt());
+        let neg = [(tr - disc) / 2.0, (tr + disc) / 2.0].iter().filter(|e| **e < 0.0).count();
+        Ok(Inertia { negative: neg, zero: 0, positive: 2 - neg })
+    }
+    fn solve(&self, b: &mut [f64]) {
+        let x = [self.inv[0][0] * b[0] + self.inv[0][1] * b[1], self.inv[1][0] * b[0] + self.inv[1][1] * b[1]];
+        b.copy_from_slice(&x);
+    }
+    fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
+        Ok(0.1)
+    }
+    fn parameter_derivative(&mut self, _u: &[f64], _p: f64) -> Result<Vec<f64>, ProblemError> {
+        Ok(vec![0.0, -1.0])
+    }
+    fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
+        let (w, d) = (u[0], u[1]);
+        Ok(K * (l(w) - l0()).powi(2) + 0.5 * KS * (d - w).powi(2) - p * d)
+    }
+}
+
+/// Root of F'(w) in [a, b] by bisection: the independent reference for the folds.
+fn fold_of(mut a: f64, mut b: f64) -> f64 {
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if dforce(a) * dforce(m) <= 0.0 { b = m } else { a = m }
+    }
+    0.5 * (a + b)
+}
+
+#[test]
+fn von_mises_truss_path_and_both_folds() {
+    let (w1, w2) = (fold_of(0.0, H), fold_of(H, 2.0 * H));
+    let (lmax, lmin) = (force(w1), force(w2));
+    assert!(lmax > 0.0 && lmin < 0.0 && dforce(H) < -KS, "set-up must snap through and back");
+    let set = Settings {
+        ds: 0.02, ds_min: 1e-8, ds_max: 0.05, max_steps: 2000, max_arclength: f64::INFINITY,
+        bounds: (-2.0 * lmax, 1.5 * lmax), targets: vec![0.5 * lmax], tolerance: 1e-12, max_iterations: 25,
+        target_iterations: 4, scale: None, direction: 1.0, fold_tolerance: 1e-10,
+    };
+    let mut pts: Vec<Point> = Vec::new();
+    let mut emit = |p: &Point, _: &mut Truss| {
+        pts.push(p.clone());
+        Ok(())
+    };
+    let stop = follow(&mut Truss { inv: [[0.0; 2]; 2] }, Start::Fresh { u0: vec![0.0, 0.0], p0: 0.0 }, &set, &mut emit).unwrap();
+    assert_eq!(stop, Stop::Bound(1.5 * lmax));
+    // The whole path lies on the closed form.
+    for p in &pts {
+        let (w, d, lam) = (p.state.u[0], p.state.u[1], p.state.p);
+        assert!((lam - force(w)).abs() < 1e-10, "λ = {lam} vs F(w) = {}", force(w));
+        assert!((d - w - lam / KS).abs() < 1e-9, "d off the path at w = {w}");
+    }
+    let folds: Vec<&Point> = pts.iter().filter(|p| p.kind == Kind::Fold).collect();
+    assert_eq!(folds.len(), 2, "two load folds");
+    for (f, exact) in folds.iter().zip([lmax, lmin]) {
+        let rel = (f.state.p - exact).abs() / exact.abs();
+        eprintln!("fold λ = {:.15} exact {exact:.15} rel {rel:.1e}", f.state.p);
+        assert!(rel < 1e-8, "fold at {} vs {exact}: {rel:e}", f.state.p);
+    }
+    // Snap-back: d (the loaded point) has turning points along the path too.
+    let d: Vec<f64> = pts.iter().map(|p| p.state.u[1]).collect();
+    let turns = d.windows(3).filter(|x| (x[1] - x[0]) * (x[2] - x[1]) < 0.0).count();
+    assert!(turns >= 2, "displacement turning points passed: {turns}");
+    // The target is hit exactly on each of the three crossings of λ = λmax/2.
+    let targets: Vec<f64> = pts.iter().filter(|p| p.kind == Kind::Target).map(|p| p.state.p).collect();
+    assert_eq!(targets.len(), 3);
+    assert!(targets.iter().all(|t| *t == 0.5 * lmax));
+}
