@@ -1,0 +1,115 @@
+//! Continuation on shell studies: agreement with load stepping, snap-through and snap-back
+//! panels, the snap bracelet's fold, and exact restarts.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use stimshell::runner::{self, RunOptions, RunSummary};
+use stimshell::study;
+
+fn doc(name: &str) -> Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn dir(tag: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("stimshell-cont-{tag}-{}", std::process::id()))
+}
+
+fn run(d: &Value, tag: &str, opts: &RunOptions) -> RunSummary {
+    let loaded = study::parse(&d.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
+    runner::run_with(&loaded, &dir(tag), &mut |_| {}, opts).unwrap()
+}
+
+fn assert_converged(s: &RunSummary, tol: f64) {
+    for r in &s.steps {
+        assert!(r.residual_norm <= tol * r.residual_scale, "unconverged {} at p = {}", r.kind, r.parameter);
+    }
+}
+
+#[test]
+fn cantilever_continuation_agrees_with_load_stepping() {
+    let mut d = doc("cantilever_moment.json");
+    d["solver"] = serde_json::json!({"tolerance": 1e-11, "max_iterations": 40, "method": "stepping"});
+    let stepping = run(&d, "cm-step", &RunOptions::default());
+    d["solver"]["method"] = "continuation".into();
+    d["parameter"]["targets"] = serde_json::json!([0.25, 0.5, 0.75]);
+    let cont = run(&d, "cm-cont", &RunOptions::default());
+    assert_eq!(cont.status, "completed");
+    assert_converged(&cont, 1e-11);
+    let mut compared = 0;
+    for t in [0.25, 0.5, 0.75, 1.0] {
+        let a = stepping.steps.iter().find(|r| r.parameter == t).unwrap();
+        let b = cont.steps.iter().find(|r| r.parameter == t && (r.kind == "target" || r.kind == "bound")).unwrap();
+        for k in ["u_tip", "w_tip"] {
+            let diff = (a.values[k] - b.values[k]).abs() / 12.0;
+            assert!(diff < 1e-6, "{k} at {t}: stepping {} vs continuation {}", a.values[k], b.values[k]);
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 8);
+}
+
+fn folds(s: &RunSummary) -> Vec<f64> {
+    s.events.iter().filter(|e| e.kind == "fold").map(|e| e.parameter).collect()
+}
+
+#[test]
+fn panel_snaps_through() {
+    let s = run(&doc("panel_snap_through.json"), "snap-through", &RunOptions::default());
+    assert_eq!(s.status, "completed");
+    assert_converged(&s, 1e-9);
+    let f = folds(&s);
+    assert_eq!(f.len(), 2, "load maximum and minimum: {f:?}");
+    // The load maximum is a maximum: every step before the load minimum has a lower load.
+    let second = s.steps.iter().position(|r| r.kind == "fold" && r.parameter == f[1]).unwrap();
+    assert!(s.steps[..second].iter().filter(|r| r.kind == "regular").all(|r| r.parameter < f[0]));
+    assert!(f[1] < f[0]);
+    let last = s.steps.last().unwrap();
+    assert_eq!(last.parameter, 3.0);
+}
+
+#[test]
+fn panel_snaps_back() {
+    let s = run(&doc("panel_snap_back.json"), "snap-back", &RunOptions::default());
+    assert_eq!(s.status, "completed");
+    assert_converged(&s, 1e-9);
+    assert!(folds(&s).len() >= 2, "load turning points: {:?}", folds(&s));
+    let w: Vec<f64> = s.steps.iter().map(|r| r.values["w_center"]).collect();
+    let turns = w.windows(3).filter(|x| (x[1] - x[0]) * (x[2] - x[1]) < 0.0).count();
+    assert!(turns >= 2, "the central deflection must turn back and forth: {turns}");
+}
+
+#[test]
+fn snap_bracelet_unrolls_and_snaps_near_the_inextensible_threshold() {
+    let mut d = doc("cylinder_natural_curvature.json");
+    d["continuation"] = serde_json::json!({"max_steps": 30});
+    let s = run(&d, "bracelet", &RunOptions::default());
+    assert!(s.status.contains("maximum number of steps"), "{}", s.status);
+    let f = folds(&s);
+    assert!(!f.is_empty(), "the snap (fold) must be found");
+    // Inextensible branch I loses stability at kR = 1/(1+ν) = 2/3; finite length and
+    // stretching shift it a little (0.653 on this mesh).
+    assert!((f[0] - 2.0 / 3.0).abs() < 0.05, "fold at kR = {}", f[0]);
+    // Until the fold it unrolls: the distance between the free edges grows monotonically.
+    let before: Vec<f64> = s.steps.iter().take_while(|r| r.kind != "fold").map(|r| r.values["opening"]).collect();
+    assert!(before.windows(2).all(|x| x[1] > x[0]) && before[0] == 2.0, "opening {before:?}");
+}
+
+#[test]
+fn restart_from_a_middle_step_reproduces_the_later_steps() {
+    let d = doc("panel_snap_through.json");
+    let full = run(&d, "restart-a", &RunOptions::default());
+    let n = 10;
+    let again = run(&d, "restart-b", &RunOptions { restart: Some((dir("restart-a"), n)) });
+    assert_eq!(again.status, "completed");
+    // The restarted run re-emits nothing before step n: its own steps continue from n + 1.
+    assert_eq!(again.steps.len(), full.steps.len() - n - 1);
+    for (a, b) in full.steps[n + 1..].iter().zip(&again.steps) {
+        assert_eq!(a.kind, b.kind);
+        let rel = |x: f64, y: f64| (x - y).abs() / x.abs().max(1e-300);
+        assert!(rel(a.parameter, b.parameter) < 1e-10, "p {} vs {}", a.parameter, b.parameter);
+        assert!(rel(a.values["w_center"], b.values["w_center"]) < 1e-10);
+    }
+    let lines = std::fs::read_to_string(dir("restart-b").join("steps.jsonl")).unwrap().lines().count();
+    assert_eq!(lines, full.steps.len(), "the restarted directory holds the whole path");
+}
