@@ -95,6 +95,8 @@ pub struct Point {
     pub residual_scale: f64,
     /// Failed attempts (halvings of ds) before this step.
     pub retries: usize,
+    /// Converged to round-off rather than by the residual test.
+    pub round_off: bool,
 }
 
 /// Why the path ended.
@@ -158,6 +160,7 @@ struct Corrected {
     iterations: usize,
     residual_norm: f64,
     scale: f64,
+    round_off: bool,
 }
 
 /// Newton on R = 0, w²t_u·(u − u₀) + t_p(p − p₀) = σ, from the predictor at σ.
@@ -165,6 +168,10 @@ fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, sca
     let w = from.w;
     let mut u: Vec<f64> = from.u.iter().zip(&from.tu).map(|(x, t)| x + sigma * t).collect();
     let mut p = from.p + sigma * from.tp;
+    // Length of the last Newton update: at round-off (1e-12 of the step) the point is converged
+    // even when the residual's own round-off exceeds the relative tolerance.
+    let mut last_update = f64::INFINITY;
+    let mut rp: Option<Vec<f64>> = None;
     for it in 0..=set.max_iterations {
         let r = pr.residual(&u, p)?;
         let rn = norm(&r);
@@ -173,8 +180,14 @@ fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, sca
         if !rn.is_finite() {
             return Err(ProblemError::Recoverable(format!("residual not finite after {it} iterations")));
         }
-        if rn <= set.tolerance * scale && n.abs() <= set.tolerance * sigma.abs().max(1e-300) {
-            return Ok(Corrected { u, p, iterations: it, residual_norm: rn, scale });
+        if std::env::var_os("STIMSHELL_TRACE").is_some() {
+            eprintln!("      corrector {it}: |R| = {rn:.3e} (tol {:.3e}), N = {n:.3e} (σ = {sigma:.3e}), p = {p:e}", set.tolerance * scale);
+        }
+        // Round-off acceptance still needs the residual within 1000× the tolerance.
+        let at_round_off = last_update <= 1e-12 * sigma.abs() && rn <= 1e3 * set.tolerance * scale;
+        let by_residual = crate::problem::converged(rn, set.tolerance, scale, pr.residual_floor());
+        if (by_residual || at_round_off) && n.abs() <= set.tolerance * sigma.abs().max(1e-300) {
+            return Ok(Corrected { u, p, iterations: it, residual_norm: rn, scale, round_off: !by_residual });
         }
         if it == set.max_iterations || rn > 1e8 * scale {
             break;
@@ -182,13 +195,20 @@ fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, sca
         pr.factorize(&u, p)?;
         let mut a = r;
         pr.solve(&mut a);
-        let mut b = pr.parameter_derivative(&u, p)?;
+        // R_p varies slowly along a step: one evaluation at the predictor serves every
+        // iteration (a chord in the border column; the converged point is checked on R itself).
+        if rp.is_none() {
+            rp = Some(pr.parameter_derivative(&u, p)?);
+        }
+        let mut b = rp.clone().expect("set above");
         pr.solve(&mut b);
         // a = K⁻¹R, b = K⁻¹R_p: Δu = −a − Δp b, and the constraint row fixes Δp.
         let ta = w * w * dot(&from.tu, &a);
         let tb = w * w * dot(&from.tu, &b);
         let dp = (-n + ta) / (from.tp - tb);
-        u.iter_mut().zip(a.iter().zip(&b)).for_each(|(x, (ai, bi))| *x -= ai + dp * bi);
+        let step: Vec<f64> = a.iter().zip(&b).map(|(ai, bi)| ai + dp * bi).collect();
+        last_update = wdot(w, &step, dp, &step, dp).sqrt();
+        u.iter_mut().zip(&step).for_each(|(x, d)| *x -= d);
         p += dp;
     }
     Err(ProblemError::Recoverable(format!("corrector did not converge in {} iterations", set.max_iterations)))
@@ -244,7 +264,7 @@ fn start_point<P: Problem>(pr: &mut P, u0: Vec<f64>, p0: f64, set: &Settings, ra
     let (tu, tp, w, _) = tangent(pr, &sol.u, p0, set.scale, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
     let state = State { u: sol.u, p: p0, tu, tp, ds: set.ds, s: 0.0, w, steps: 0 };
     let scale = scale_at(pr, &state.u, p0, range).map_err(lift)?;
-    let point = Point { state: state.clone(), kind: Kind::Start, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: scale, retries: 0 };
+    let point = Point { state: state.clone(), kind: Kind::Start, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: scale, retries: 0, round_off: sol.round_off };
     emit(&point, pr).map_err(ContinuationError::Fatal)?;
     Ok(state)
 }
@@ -277,11 +297,14 @@ fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings, range: f64) -> Re
                 let grow = (set.target_iterations as f64 / c.iterations.max(1) as f64).clamp(0.5, 2.0);
                 let next_ds = (ds * grow).clamp(set.ds_min, set.ds_max);
                 let next = State { u: c.u, p: c.p, tu, tp, ds: next_ds, s: state.s + ds, w: state.w, steps: state.steps + 1 };
-                let point = Point { state: next.clone(), kind: Kind::Regular, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries };
+                let point = Point { state: next.clone(), kind: Kind::Regular, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries, round_off: c.round_off };
                 return Ok((next, point));
             }
             Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
             Err(ProblemError::Recoverable(reason)) => {
+                if std::env::var_os("STIMSHELL_TRACE").is_some() {
+                    eprintln!("    retry at p = {}: ds {ds:e}: {reason}", state.p);
+                }
                 ds *= 0.5;
                 retries += 1;
                 if ds < set.ds_min {
@@ -349,7 +372,7 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
             Err(e) => return Err(e),
         };
         let st = State { u: c.u, p: c.p, tu, tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
-        let pt = Point { state: st.clone(), kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0 };
+        let pt = Point { state: st.clone(), kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off };
         Ok((st, pt))
     };
     let (mut lo, mut flo) = (0.0, f(a));
@@ -390,5 +413,5 @@ fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) 
     let sol = newton(pr, &near.state.u, value, ns, false).map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?;
     let (tu, tp, _, _) = tangent(pr, &sol.u, value, Some(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction).map_err(lift)?;
     let state = State { u: sol.u, p: value, tu, tp, ..near.state };
-    Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, ..near })
+    Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, round_off: sol.round_off, ..near })
 }

@@ -57,6 +57,9 @@ pub struct Assembled {
     pub residual: Vec<f64>,
     /// Tangent at the equations (N/m), when asked for.
     pub tangent: Option<SymmetricMatrix>,
+    /// Per equation, the sum of the magnitudes of the contributions to the residual: the
+    /// round-off floor of the residual is a few ε times its norm.
+    pub magnitude: Vec<f64>,
 }
 
 /// Edge load with its Gauss point.
@@ -174,12 +177,13 @@ impl ShellModel {
             .par_chunks(per)
             .map(|els| self.assemble_elements(els, &u, order))
             .collect();
-        let mut total = Assembled { energy: EnergyParts::default(), residual: vec![0.0; neq], tangent: None };
+        let mut total = Assembled { energy: EnergyParts::default(), residual: vec![0.0; neq], tangent: None, magnitude: vec![0.0; neq] };
         for p in parts {
             let p = p?;
             total.energy.strain += p.energy.strain;
             total.energy.work += p.energy.work;
             total.residual.iter_mut().zip(&p.residual).for_each(|(a, b)| *a += b);
+            total.magnitude.iter_mut().zip(&p.magnitude).for_each(|(a, b)| *a += b);
             match (&mut total.tangent, p.tangent) {
                 (Some(t), Some(pt)) => t.add_assign(&pt),
                 (t @ None, pt) => *t = pt,
@@ -195,6 +199,7 @@ impl ShellModel {
             energy: EnergyParts::default(),
             residual: vec![0.0; self.n_equations()],
             tangent: (order == Order::Tangent).then(|| self.pattern.zeros()),
+            magnitude: vec![0.0; self.n_equations()],
         };
         for &e in els {
             let (r, k) = self.element(e, u, order, &mut out.energy)?;
@@ -202,6 +207,7 @@ impl ShellModel {
             for (a, eq) in eqs.iter().enumerate() {
                 if let Some(q) = eq {
                     out.residual[*q] += r[a];
+                    out.magnitude[*q] += r[a].abs();
                 }
             }
             if let Some(t) = out.tangent.as_mut() {
@@ -255,6 +261,7 @@ impl ShellModel {
             for (a, eq) in self.config.dofs.equations_of(&p.functions).iter().enumerate() {
                 if let Some(q) = eq {
                     total.residual[*q] += r[a];
+                    total.magnitude[*q] += r[a].abs();
                 }
             }
         }

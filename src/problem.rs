@@ -29,8 +29,18 @@ pub trait Problem {
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError>;
     /// ∂R/∂p at (u, p): exact where R is linear in p, else a central difference.
     fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError>;
+    /// Round-off floor of the last residual evaluated (a few ε times the magnitude of the
+    /// terms summed into it): a residual below it is converged whatever the tolerance says.
+    fn residual_floor(&self) -> f64 {
+        0.0
+    }
     /// Total potential energy Π(u, p), J (for records; conservative parts only).
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError>;
+}
+
+/// Converged when ‖R‖ is within the relative tolerance of the scale or at round-off.
+pub fn converged(rn: f64, tolerance: f64, scale: f64, floor: f64) -> bool {
+    rn <= tolerance * scale || rn <= floor || rn == 0.0
 }
 
 /// Euclidean norm.

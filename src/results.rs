@@ -26,6 +26,9 @@ pub struct StepRecord {
     pub residual_scale: f64,
     /// Halvings of the nominal increment (or path step) that led here.
     pub step_cuts: usize,
+    /// True when Newton stopped at round-off (updates ≤ 1e-12 relative) with a residual still
+    /// above tolerance × scale: the residual's own round-off floor was higher.
+    pub round_off: bool,
     /// `start`, `step` (load stepping), `regular`, `fold`, `target` or `bound`.
     pub kind: String,
     /// Path length from the start (continuation).

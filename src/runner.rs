@@ -34,6 +34,8 @@ pub struct ShellProblem {
     parameter: f64,
     /// Typical size of the parameter (|end − start|), for difference steps.
     step_scale: f64,
+    /// Round-off floor of the last residual.
+    floor: f64,
     solver: LdltSolver,
     /// Accumulated costs.
     pub timing: Timing,
@@ -62,7 +64,7 @@ impl ShellProblem {
         solver.set_pivot_tolerance(f64::EPSILON);
         let timing = Timing { equations: model.n_equations(), elements: model.mesh.elements.len(), tangent_nnz: model.pattern.nnz(), ..Default::default() };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
-        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, solver, timing })
+        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, floor: 0.0, solver, timing })
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -97,6 +99,7 @@ impl Problem for ShellProblem {
         let a = self.model.assemble(u, Order::Residual).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.residual_evaluations += 1;
+        self.floor = 64.0 * f64::EPSILON * norm(&a.magnitude);
         Ok(a.residual)
     }
 
@@ -140,6 +143,10 @@ impl Problem for ShellProblem {
         let rb = self.residual(u, pb)?;
         self.set_parameter(p).map_err(fatal)?;
         Ok(ra.iter().zip(&rb).map(|(a, b)| (b - a) / (pb - pa)).collect())
+    }
+
+    fn residual_floor(&self) -> f64 {
+        self.floor
     }
 
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
@@ -213,8 +220,8 @@ impl Recorder<'_> {
     }
 }
 
-fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str) -> StepRecord {
-    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, kind: kind.into(), arclength: None, dp_ds: None }
+fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str, round_off: bool) -> StepRecord {
+    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), arclength: None, dp_ds: None }
 }
 
 /// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` (and its state to
@@ -288,7 +295,7 @@ fn run_stepping(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder) -> Re
     let mut on_step = |step: &solver::Step, pr: &mut ShellProblem| -> Result<(), String> {
         let st = SavedState { u: step.solution.u.clone(), p: step.p, tu: Vec::new(), tp: 0.0, ds, s: 0.0, w: 0.0, steps: 0 };
         let kind = if step.p == p.start { "start" } else { "step" };
-        let r = blank(step.p, step.solution.iterations, step.solution.residual_norm, step.solution.scale, step.cuts, kind);
+        let r = blank(step.p, step.solution.iterations, step.solution.residual_norm, step.solution.scale, step.cuts, kind, step.solution.round_off);
         rec.record(pr, &st, r)
     };
     solver::step_parameter(problem, p.start, p.end, p.steps, settings, &mut on_step).map_err(|e| e.to_string())
@@ -310,7 +317,7 @@ pub fn continuation_settings(s: &Study) -> ContSettings {
         targets: p.targets.clone(),
         tolerance: s.solver.tolerance,
         max_iterations: s.solver.max_iterations,
-        target_iterations: c.target_iterations.unwrap_or(4),
+        target_iterations: c.target_iterations.unwrap_or(6),
         scale: c.scale,
         direction: (p.end - p.start).signum(),
         fold_tolerance: 1e-9,
@@ -321,7 +328,7 @@ fn run_continuation(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder, s
     let set = continuation_settings(s);
     let mut emit = |pt: &Point, pr: &mut ShellProblem| -> Result<(), String> {
         let kind = serde_json::to_value(pt.kind).unwrap().as_str().unwrap().to_string();
-        let mut r = blank(pt.state.p, pt.iterations, pt.residual_norm, pt.residual_scale, pt.retries, &kind);
+        let mut r = blank(pt.state.p, pt.iterations, pt.residual_norm, pt.residual_scale, pt.retries, &kind, pt.round_off);
         r.arclength = Some(pt.state.s);
         r.dp_ds = Some(pt.state.tp);
         rec.record(pr, &pt.state, r)

@@ -24,6 +24,9 @@ pub struct Converged {
     pub residual_norm: f64,
     /// Residual scale used for the relative test.
     pub scale: f64,
+    /// Accepted because the update reached round-off (the residual's own round-off exceeded
+    /// tolerance × scale), not by the residual test.
+    pub round_off: bool,
 }
 
 /// Why Newton did not converge.
@@ -52,12 +55,17 @@ pub fn newton(problem: &mut dyn Problem, u0: &[f64], p: f64, s: NewtonSettings, 
     let load = problem.residual_scale(p).map_err(lift)?;
     let scale = if load > 0.0 { load } else { r0 };
     let mut rn = r0;
+    // Relative length of the last update: at 1e-13 the state is at round-off and converged
+    // even when the residual's round-off exceeds the relative tolerance.
+    let mut last_update = f64::INFINITY;
     for it in 0..=s.max_iterations {
         if !rn.is_finite() {
             return Err(fail(format!("residual is not finite after {it} iterations")));
         }
-        if rn <= s.tolerance * scale || rn == 0.0 || (linear && it == 1) {
-            return Ok(Converged { u, iterations: it, residual_norm: rn, scale });
+        let by_residual = crate::problem::converged(rn, s.tolerance, scale, problem.residual_floor());
+        let at_round_off = last_update <= 1e-13 && rn <= 1e3 * s.tolerance * scale;
+        if by_residual || at_round_off || (linear && it == 1) {
+            return Ok(Converged { u, iterations: it, residual_norm: rn, scale, round_off: !by_residual && !linear });
         }
         if it == s.max_iterations {
             break;
@@ -67,6 +75,7 @@ pub fn newton(problem: &mut dyn Problem, u0: &[f64], p: f64, s: NewtonSettings, 
         }
         problem.factorize(&u, p).map_err(lift)?;
         problem.solve(&mut r);
+        last_update = norm(&r) / norm(&u).max(f64::MIN_POSITIVE);
         u.iter_mut().zip(&r).for_each(|(x, d)| *x -= d);
         r = problem.residual(&u, p).map_err(lift)?;
         rn = norm(&r);

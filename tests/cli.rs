@@ -50,7 +50,9 @@ fn run_writes_the_result_contract_and_streams_every_step() {
     }
     let steps = r["branches"][0]["steps"].as_array().unwrap();
     assert_eq!(r["branches"][0]["id"], 0);
-    assert_eq!(steps.len(), 21);
+    assert!(steps.len() >= 21, "continuation steps: {}", steps.len());
+    assert_eq!(steps.last().unwrap()["parameter"], 1.0);
+    assert_eq!(steps.last().unwrap()["kind"], "bound");
     for s in steps {
         for key in ["parameter", "values", "newton_iterations", "residual_norm"] {
             assert!(s.get(key).is_some(), "step lacks {key}");
@@ -69,7 +71,7 @@ fn a_run_that_cannot_continue_keeps_its_steps_and_says_why() {
     let dir = tmp("stop");
     std::fs::create_dir_all(&dir).unwrap();
     let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(studies().join("cantilever_moment.json")).unwrap()).unwrap();
-    doc["solver"] = serde_json::json!({"max_iterations": 2, "max_step_cuts": 0});
+    doc["solver"] = serde_json::json!({"max_iterations": 2, "max_step_cuts": 0, "method": "stepping"});
     let path = dir.join("stop.json");
     std::fs::write(&path, doc.to_string()).unwrap();
     let out = exe().args(["run", "--quiet", "--out"]).arg(&dir).arg(&path).output().unwrap();
@@ -79,4 +81,19 @@ fn a_run_that_cannot_continue_keeps_its_steps_and_says_why() {
     let n = std::fs::read_to_string(dir.join("steps.jsonl")).unwrap().lines().count();
     assert_eq!(n, r["branches"][0]["steps"].as_array().unwrap().len());
     assert!(n >= 1);
+}
+
+#[test]
+fn a_continuation_that_runs_out_of_steps_says_so() {
+    let dir = tmp("maxsteps");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(studies().join("cantilever_moment.json")).unwrap()).unwrap();
+    doc["continuation"] = serde_json::json!({"max_steps": 3});
+    let path = dir.join("short.json");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let out = exe().args(["run", "--quiet", "--out"]).arg(&dir).arg(&path).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    assert_eq!(r["status"], "stopped: maximum number of steps (3) reached");
+    assert!(r["branches"][0]["steps"].as_array().unwrap().len() >= 4);
 }

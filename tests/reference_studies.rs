@@ -21,7 +21,7 @@ fn run(doc: &Value, tag: &str) -> (Vec<(f64, BTreeMap<String, f64>)>, runner::Ru
     let tol = loaded.study.solver.tolerance;
     // A linear analysis makes one solve; its nonlinear residual is not driven to zero.
     for r in s.steps.iter().filter(|_| !loaded.study.solver.linear) {
-        assert!(r.residual_norm <= tol * r.residual_scale || r.residual_norm == 0.0, "{tag}: unconverged step accepted");
+        assert!(r.round_off || r.residual_norm <= tol * r.residual_scale || r.residual_norm == 0.0, "{tag}: unconverged step accepted");
     }
     (s.steps.iter().map(|r| (r.parameter, r.values.clone())).collect(), s)
 }
@@ -87,7 +87,8 @@ fn free_plate_under_natural_curvature_approaches_three_quarters_mean_curvature()
         println!("{n:>8}  {:.4} {:.4}", at(1.0), at(2.0));
         ratios.push(at(2.0));
     }
-    // Bending-dominated (k L²/t = 2000): H/k within 2 % of (1+ν)/2 = 0.75, and the two meshes agree.
+    // Bending-dominated (k L²/t = 2000): H/k within 2 % of (1+ν)/2 = 0.75 (the ±1 % anisotropy
+    // moves the thin limit to 0.7525 and the finite k L²/t adds ~0.004), and the two meshes agree.
     let r = *ratios.last().unwrap();
     assert!((r - 0.75).abs() < 0.02 * 0.75, "H/k = {r}");
     assert!((ratios[0] - ratios[1]).abs() < 5e-3, "mesh dependence {ratios:?}");

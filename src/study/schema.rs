@@ -348,7 +348,7 @@ pub struct ContinuationSpec {
     /// Maximum path length; default unlimited.
     #[serde(default)]
     pub max_arclength: Option<f64>,
-    /// Corrector iterations the step adaptation aims at; default 4.
+    /// Corrector iterations the step adaptation aims at; default 6.
     #[serde(default)]
     pub target_iterations: Option<usize>,
     /// Weight w of the unknowns in ds² = w²‖Δu‖² + Δp² (1/m for displacements); default
