@@ -8,6 +8,7 @@
 //! located by regula falsi on the path length; targets (parameter values) are hit exactly by a
 //! final natural-parameter Newton solve.
 
+use crate::linalg::Inertia;
 use crate::problem::{norm, Problem, ProblemError};
 use crate::solver::{newton, NewtonError, NewtonSettings};
 use serde::{Deserialize, Serialize};
@@ -74,6 +75,8 @@ pub enum Kind {
     Regular,
     /// A located limit point (dp/ds = 0).
     Fold,
+    /// A located bifurcation point (an eigenvalue of K crosses zero with φ·R_p = 0).
+    Bifurcation,
     /// A target parameter value, hit exactly.
     Target,
     /// The end of the parameter range, hit exactly.
@@ -97,6 +100,25 @@ pub struct Point {
     pub retries: usize,
     /// Converged to round-off rather than by the residual test.
     pub round_off: bool,
+    /// Inertia of the tangent at the point (None where it was singular to round-off).
+    pub inertia: Option<Inertia>,
+    /// For folds and bifurcations: the critical mode and its classification.
+    pub critical: Option<Critical>,
+}
+
+/// The critical mode at a located fold or bifurcation.
+#[derive(Clone, Debug)]
+pub struct Critical {
+    /// Eigenvalues crossing zero between the neighbouring steps (change of the unstable count).
+    pub multiplicity: usize,
+    /// Eigenvalue of K φ = ω M φ nearest zero at the located point (inverse iteration).
+    pub eigenvalue: f64,
+    /// |φ·R_p| / (‖φ‖‖R_p‖): O(1) at a fold, 0 at a bifurcation.
+    pub alignment: f64,
+    /// The null vector φ (M-normalized), in the problem's unknowns.
+    pub mode: Vec<f64>,
+    /// Negative eigenvalues just before and just after the point along the path.
+    pub negative: (usize, usize),
 }
 
 /// Why the path ended.
@@ -135,10 +157,18 @@ fn wdot(w: f64, au: &[f64], ap: f64, bu: &[f64], bp: f64) -> f64 {
     w * w * au.iter().zip(bu).map(|(a, b)| a * b).sum::<f64>() + ap * bp
 }
 
+/// A unit path tangent with the inertia of K at its point.
+struct Tangent {
+    tu: Vec<f64>,
+    tp: f64,
+    w: f64,
+    inertia: Inertia,
+}
+
 /// Unit tangent at (u, p): K z = −R_p, t = (z, 1)/‖(z, 1)‖, oriented along `prev` when given,
-/// else along `direction` in p. Returns (t_u, t_p, ‖z‖).
-fn tangent<P: Problem>(pr: &mut P, u: &[f64], p: f64, w: Option<f64>, prev: Option<(&[f64], f64)>, direction: f64) -> Result<(Vec<f64>, f64, f64, f64), ProblemError> {
-    pr.factorize(u, p)?;
+/// else along `direction` in p.
+fn tangent<P: Problem>(pr: &mut P, u: &[f64], p: f64, w: Option<f64>, prev: Option<(&[f64], f64)>, direction: f64) -> Result<Tangent, ProblemError> {
+    let inertia = pr.factorize(u, p)?;
     let mut z = pr.parameter_derivative(u, p)?;
     pr.solve(&mut z);
     z.iter_mut().for_each(|x| *x = -*x);
@@ -150,7 +180,7 @@ fn tangent<P: Problem>(pr: &mut P, u: &[f64], p: f64, w: Option<f64>, prev: Opti
         None => direction.signum(),
     };
     let sign = if sign == 0.0 { 1.0 } else { sign };
-    Ok((z.iter().map(|x| sign * x / len).collect(), sign / len, w, zn))
+    Ok(Tangent { tu: z.iter().map(|x| sign * x / len).collect(), tp: sign / len, w, inertia })
 }
 
 /// Converged corrector result.
@@ -227,8 +257,11 @@ fn scale_at<P: Problem>(pr: &mut P, _u: &[f64], p: f64, _range: f64) -> Result<f
 /// calling `emit` for every point as soon as it is accepted.
 pub fn follow<P: Problem>(pr: &mut P, start: Start, set: &Settings, emit: &mut Emit<P>) -> Result<Stop, ContinuationError> {
     let range = (set.bounds.1 - set.bounds.0).abs().max(f64::MIN_POSITIVE);
-    let mut state = match start {
-        Start::Restart(s) => s,
+    let (mut state, mut negative) = match start {
+        Start::Restart(s) => {
+            let n = pr.factorize(&s.u, s.p).ok().map(|i| i.negative);
+            (s, n)
+        }
         Start::Fresh { u0, p0 } => start_point(pr, u0, p0, set, range, emit)?,
     };
     loop {
@@ -239,11 +272,13 @@ pub fn follow<P: Problem>(pr: &mut P, start: Start, set: &Settings, emit: &mut E
             return Ok(Stop::MaxArclength);
         }
         let (next, point) = step(pr, &state, set, range)?;
-        if let Some(stop) = between(pr, &state, &next, set, range, emit)? {
+        let counts = (negative, point.inertia.map(|i| i.negative));
+        if let Some(stop) = between(pr, &state, &next, counts, set, range, emit)? {
             return Ok(stop);
         }
         emit(&point, pr).map_err(ContinuationError::Fatal)?;
         state = next;
+        negative = counts.1;
     }
 }
 
@@ -255,18 +290,18 @@ pub enum Start {
     Restart(State),
 }
 
-fn start_point<P: Problem>(pr: &mut P, u0: Vec<f64>, p0: f64, set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<State, ContinuationError> {
+fn start_point<P: Problem>(pr: &mut P, u0: Vec<f64>, p0: f64, set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<(State, Option<usize>), ContinuationError> {
     let ns = NewtonSettings { tolerance: set.tolerance, max_iterations: set.max_iterations };
     let sol = newton(pr, &u0, p0, ns, false).map_err(|e| match e {
         NewtonError::Fatal(m) => ContinuationError::Fatal(m),
         e => ContinuationError::Start(e.to_string()),
     })?;
-    let (tu, tp, w, _) = tangent(pr, &sol.u, p0, set.scale, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
-    let state = State { u: sol.u, p: p0, tu, tp, ds: set.ds, s: 0.0, w, steps: 0 };
+    let t = tangent(pr, &sol.u, p0, set.scale, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
+    let state = State { u: sol.u, p: p0, tu: t.tu, tp: t.tp, ds: set.ds, s: 0.0, w: t.w, steps: 0 };
     let scale = scale_at(pr, &state.u, p0, range).map_err(lift)?;
-    let point = Point { state: state.clone(), kind: Kind::Start, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: scale, retries: 0, round_off: sol.round_off };
+    let point = Point { state: state.clone(), kind: Kind::Start, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: scale, retries: 0, round_off: sol.round_off, inertia: Some(t.inertia), critical: None };
     emit(&point, pr).map_err(ContinuationError::Fatal)?;
-    Ok(state)
+    Ok((state, Some(t.inertia.negative)))
 }
 
 /// One accepted step from `state`, halving ds on failure.
@@ -286,18 +321,18 @@ fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings, range: f64) -> Re
             // that turned by more than ~45° (both signal a nearby branch or a fold passed badly).
             let du: Vec<f64> = c.u.iter().zip(&u_pred).map(|(a, b)| a - b).collect();
             let correction = wdot(state.w, &du, c.p - p_pred, &du, c.p - p_pred).sqrt();
-            let turn = wdot(state.w, &state.tu, state.tp, &t.0, t.1);
+            let turn = wdot(state.w, &state.tu, state.tp, &t.tu, t.tp);
             if correction > 0.5 * ds || turn < std::f64::consts::FRAC_1_SQRT_2 {
                 return Err(ProblemError::Recoverable(format!("step rejected: correction {:.2}·ds, tangent turned to cos = {turn:.3}", correction / ds)));
             }
             Ok((c, t))
         });
         match attempt {
-            Ok((c, (tu, tp, _, _))) => {
+            Ok((c, t)) => {
                 let grow = (set.target_iterations as f64 / c.iterations.max(1) as f64).clamp(0.5, 2.0);
                 let next_ds = (ds * grow).clamp(set.ds_min, set.ds_max);
-                let next = State { u: c.u, p: c.p, tu, tp, ds: next_ds, s: state.s + ds, w: state.w, steps: state.steps + 1 };
-                let point = Point { state: next.clone(), kind: Kind::Regular, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries, round_off: c.round_off };
+                let next = State { u: c.u, p: c.p, tu: t.tu, tp: t.tp, ds: next_ds, s: state.s + ds, w: state.w, steps: state.steps + 1 };
+                let point = Point { state: next.clone(), kind: Kind::Regular, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries, round_off: c.round_off, inertia: Some(t.inertia), critical: None };
                 return Ok((next, point));
             }
             Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
@@ -317,12 +352,20 @@ fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings, range: f64) -> Re
 
 /// Emits the folds, targets and bounds crossed between two accepted states, in path order.
 /// Returns Some(stop) when a bound was hit.
-fn between<P: Problem>(pr: &mut P, a: &State, b: &State, set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<Option<Stop>, ContinuationError> {
+#[allow(clippy::too_many_arguments)]
+fn between<P: Problem>(pr: &mut P, a: &State, b: &State, counts: (Option<usize>, Option<usize>), set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<Option<Stop>, ContinuationError> {
     let sigma_b = b.s - a.s;
-    // (estimated σ, what): folds by dp/ds sign change, crossings by p − value sign change.
+    // (estimated σ, what): folds by dp/ds sign change, crossings by p − value sign change,
+    // bifurcations by a change of the unstable count not explained by a fold.
     let mut found: Vec<(f64, Kind, f64)> = Vec::new();
-    if a.tp * b.tp < 0.0 {
+    let fold = a.tp * b.tp < 0.0;
+    if fold {
         found.push((sigma_b * a.tp / (a.tp - b.tp), Kind::Fold, 0.0));
+    }
+    if let (Some(na), Some(nb)) = counts {
+        if na.abs_diff(nb) > fold as usize || (!fold && na != nb) {
+            found.push((0.5 * sigma_b, Kind::Bifurcation, 0.0));
+        }
     }
     let crosses = |v: f64| (a.p - v) * (b.p - v) < 0.0 || (b.p == v && a.p != v);
     for &t in &set.targets {
@@ -338,7 +381,15 @@ fn between<P: Problem>(pr: &mut P, a: &State, b: &State, set: &Settings, range: 
     found.sort_by(|x, y| x.0.total_cmp(&y.0));
     for (_, kind, value) in found {
         let point = match kind {
-            Kind::Fold => locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?,
+            Kind::Fold => {
+                let pt = locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?;
+                classify(pr, pt, counts, 1)?
+            }
+            Kind::Bifurcation => {
+                let (na, nb) = (counts.0.unwrap_or(0), counts.1.unwrap_or(0));
+                let pt = bisect_inertia(pr, a, sigma_b, na, set, range)?;
+                classify(pr, pt, counts, na.abs_diff(nb) - fold as usize)?
+            }
             _ => {
                 let near = locate(pr, a, sigma_b, set, range, |s| s.p - value, value, kind)?;
                 hit_exactly(pr, near, value, set)?
@@ -362,17 +413,17 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
         let c = correct(pr, a, sigma, set, scale)?;
         // A tangent solve that fails as singular means K is singular to round-off here: this is
         // the fold itself (dp/ds = 0); take the secant direction from `a` as its tangent.
-        let (tu, tp) = match tangent(pr, &c.u, c.p, Some(a.w), Some((&a.tu, a.tp)), set.direction) {
-            Ok((tu, tp, _, _)) => (tu, tp),
+        let (tu, tp, inertia) = match tangent(pr, &c.u, c.p, Some(a.w), Some((&a.tu, a.tp)), set.direction) {
+            Ok(t) => (t.tu, t.tp, Some(t.inertia)),
             Err(ProblemError::Recoverable(_)) if kind == Kind::Fold => {
                 let du: Vec<f64> = c.u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
                 let len = wdot(a.w, &du, c.p - a.p, &du, c.p - a.p).sqrt();
-                (du.iter().map(|x| x / len).collect(), 0.0)
+                (du.iter().map(|x| x / len).collect(), 0.0, None)
             }
             Err(e) => return Err(e),
         };
         let st = State { u: c.u, p: c.p, tu, tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
-        let pt = Point { state: st.clone(), kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off };
+        let pt = Point { state: st.clone(), kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia, critical: None };
         Ok((st, pt))
     };
     let (mut lo, mut flo) = (0.0, f(a));
@@ -411,7 +462,76 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
 fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) -> Result<Point, ContinuationError> {
     let ns = NewtonSettings { tolerance: set.tolerance, max_iterations: set.max_iterations };
     let sol = newton(pr, &near.state.u, value, ns, false).map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?;
-    let (tu, tp, _, _) = tangent(pr, &sol.u, value, Some(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction).map_err(lift)?;
-    let state = State { u: sol.u, p: value, tu, tp, ..near.state };
-    Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, round_off: sol.round_off, ..near })
+    let t = tangent(pr, &sol.u, value, Some(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction).map_err(lift)?;
+    let state = State { u: sol.u, p: value, tu: t.tu, tp: t.tp, ..near.state };
+    Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, round_off: sol.round_off, inertia: Some(t.inertia), ..near })
+}
+
+/// Bisection on the path length for the point where the unstable count leaves `na` (a
+/// bifurcation: an eigenvalue crosses zero while p moves on), to the fold tolerance in p.
+fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, na: usize, set: &Settings, range: f64) -> Result<Point, ContinuationError> {
+    let (mut lo, mut hi) = (0.0, sigma_b);
+    let (mut p_lo, mut p_hi) = (a.p, a.p + sigma_b * a.tp);
+    let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
+    let mut best = None;
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        let scale = scale_at(pr, &a.u, a.p + mid * a.tp, range).map_err(lift)?;
+        let c = correct(pr, a, mid, set, scale).map_err(lift)?;
+        let negative = pr.factorize(&c.u, c.p).ok().map(|i| i.negative);
+        let st = State { u: c.u.clone(), p: c.p, tu: a.tu.clone(), tp: a.tp, ds: a.ds, s: a.s + mid, w: a.w, steps: a.steps };
+        let pt = Point { state: st, kind: Kind::Bifurcation, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia: None, critical: None };
+        if negative == Some(na) {
+            lo = mid;
+            p_lo = c.p;
+        } else {
+            hi = mid;
+            p_hi = c.p;
+        }
+        best = Some(pt);
+        if (p_hi - p_lo).abs() <= tol {
+            break;
+        }
+    }
+    let mut pt = best.expect("at least one bisection step");
+    // The tangent at the bifurcation (K singular there only to the bisection's accuracy).
+    if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Some(a.w), Some((&a.tu, a.tp)), set.direction) {
+        pt.state.tu = t.tu;
+        pt.state.tp = t.tp;
+        pt.inertia = Some(t.inertia);
+    }
+    Ok(pt)
+}
+
+/// Critical mode at a located point by inverse iteration (K φ = ω M φ, ω nearest 0) and its
+/// classification by φ·R_p.
+fn classify<P: Problem>(pr: &mut P, mut pt: Point, counts: (Option<usize>, Option<usize>), multiplicity: usize) -> Result<Point, ContinuationError> {
+    let (u, p) = (pt.state.u.clone(), pt.state.p);
+    let n = u.len();
+    if pr.factorize(&u, p).is_err() {
+        // Singular to round-off: shift the point by nothing and keep the secant tangent as mode.
+        pt.critical = Some(Critical { multiplicity, eigenvalue: 0.0, alignment: f64::NAN, mode: pt.state.tu.clone(), negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)) });
+        return Ok(pt);
+    }
+    // A deterministic start with all components (a constant start misses antisymmetric modes).
+    let mut x: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
+    let mut omega = 0.0;
+    let mut mx = vec![0.0; n];
+    for _ in 0..6 {
+        pr.apply_mass(&x, &mut mx);
+        let m_norm = dot(&x, &mx).sqrt();
+        x.iter_mut().for_each(|v| *v /= m_norm);
+        mx.iter_mut().for_each(|v| *v /= m_norm);
+        let mut y = mx.clone();
+        pr.solve(&mut y);
+        omega = 1.0 / dot(&mx, &y);
+        x = y;
+    }
+    pr.apply_mass(&x, &mut mx);
+    let m_norm = dot(&x, &mx).sqrt();
+    x.iter_mut().for_each(|v| *v /= m_norm);
+    let rp = pr.parameter_derivative(&u, p).map_err(lift)?;
+    let alignment = dot(&x, &rp).abs() / (norm(&x) * norm(&rp)).max(f64::MIN_POSITIVE);
+    pt.critical = Some(Critical { multiplicity, eigenvalue: omega, alignment, mode: x, negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)) });
+    Ok(pt)
 }

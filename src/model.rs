@@ -267,6 +267,29 @@ impl ShellModel {
         }
     }
 
+    /// The L² Gram ("mass") matrix of the displacement basis on the equations,
+    /// `M_(I,i)(J,j) = δ_ij ∫ N_I N_J dA` (reference area, m²), in the tangent's pattern.
+    pub fn mass_matrix(&self) -> SymmetricMatrix {
+        let mut m = self.pattern.zeros();
+        for (e, el) in self.mesh.elements.iter().enumerate() {
+            let nd = 3 * el.functions.len();
+            let mut local = vec![0.0; nd * nd];
+            for qp in &self.mesh.points[el.points.clone()] {
+                let n = &qp.basis.n;
+                for a in 0..n.len() {
+                    for b in 0..n.len() {
+                        let v = qp.area * n[a] * n[b];
+                        for i in 0..3 {
+                            local[(3 * a + i) * nd + 3 * b + i] += v;
+                        }
+                    }
+                }
+            }
+            self.pattern.add_element(&mut m, e, &local);
+        }
+        m
+    }
+
     /// Current position and frame at parameters `uv` for full DOFs `u`.
     pub fn current_at(&self, uv: [f64; 2], u: &[f64]) -> (V3, V3) {
         let cell = self.mesh.cell_of(uv);

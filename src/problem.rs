@@ -34,6 +34,11 @@ pub trait Problem {
     fn residual_floor(&self) -> f64 {
         0.0
     }
+    /// y = M x with M the problem's Gram ("mass") matrix of the unknowns, for eigenvalues that
+    /// converge under refinement (THEORY §5); the identity by default.
+    fn apply_mass(&mut self, x: &[f64], y: &mut [f64]) {
+        y.copy_from_slice(x);
+    }
     /// Total potential energy Π(u, p), J (for records; conservative parts only).
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError>;
 }

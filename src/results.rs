@@ -37,6 +37,12 @@ pub struct StepRecord {
     /// dp/ds of the unit path tangent (continuation; changes sign at a fold).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dp_ds: Option<f64>,
+    /// Negative eigenvalues of the constrained tangent (LDLᵀ inertia, Sylvester).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub negative_eigenvalues: Option<usize>,
+    /// Tangent positive definite: the state is stable.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stable: Option<bool>,
 }
 
 /// A detected and located event of the path.
@@ -52,6 +58,21 @@ pub struct EventRecord {
     pub step: usize,
     /// Branch id.
     pub branch: usize,
+    /// Eigenvalues crossing zero there.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub multiplicity: Option<usize>,
+    /// Eigenvalue of K φ = ω M φ nearest zero at the located point.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eigenvalue: Option<f64>,
+    /// |φ·∂R/∂p| / (‖φ‖‖∂R/∂p‖): O(1) at a fold, ~0 at a bifurcation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alignment: Option<f64>,
+    /// Negative eigenvalues before and after the event.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub negative_eigenvalues: Option<[usize; 2]>,
+    /// Mode file, relative to the output directory.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mode: Option<String>,
 }
 
 /// Wall-clock costs, s, and problem size.
@@ -173,6 +194,11 @@ impl ResultWriter {
         self.states.flush()?;
         self.events.extend(events.iter().cloned());
         Ok(())
+    }
+
+    /// The output directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
     }
 
     /// Steps recorded so far (as written).

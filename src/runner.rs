@@ -5,7 +5,7 @@ use crate::linalg::{Inertia, LdltSolver};
 use crate::model::{ModelError, ShellModel};
 use crate::output;
 use crate::problem::{norm, Problem, ProblemError};
-use crate::continuation::{self, Point, Settings as ContSettings, Start, Stop};
+use crate::continuation::{self, Critical, Point, Settings as ContSettings, Start, Stop};
 use crate::results::{read_states, EventRecord, ResultWriter, SavedState, StepRecord, Timing};
 use crate::shell::Order;
 use crate::solver::{self, NewtonSettings, SteppingSettings};
@@ -36,6 +36,8 @@ pub struct ShellProblem {
     step_scale: f64,
     /// Round-off floor of the last residual.
     floor: f64,
+    /// Gram matrix of the unknowns (for eigenvalues), built on first use.
+    mass: Option<crate::linalg::SymmetricMatrix>,
     solver: LdltSolver,
     /// Accumulated costs.
     pub timing: Timing,
@@ -64,7 +66,7 @@ impl ShellProblem {
         solver.set_pivot_tolerance(f64::EPSILON);
         let timing = Timing { equations: model.n_equations(), elements: model.mesh.elements.len(), tangent_nnz: model.pattern.nnz(), ..Default::default() };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
-        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, floor: 0.0, solver, timing })
+        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, floor: 0.0, mass: None, solver, timing })
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -149,6 +151,11 @@ impl Problem for ShellProblem {
         self.floor
     }
 
+    fn apply_mass(&mut self, x: &[f64], y: &mut [f64]) {
+        let m = self.mass.get_or_insert_with(|| self.model.mass_matrix());
+        self.model.pattern.mul_vec(m, x, y);
+    }
+
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
         self.set_parameter(p).map_err(fatal)?;
         Ok(self.model.assemble(u, Order::Energy).map_err(fatal)?.energy.total())
@@ -203,13 +210,34 @@ pub struct Progress {
 
 impl Recorder<'_> {
     /// Evaluates outputs at an accepted state and streams it.
-    fn record(&mut self, pr: &mut ShellProblem, state: &SavedState, mut rec: StepRecord) -> Result<(), String> {
+    /// Writes a critical mode as control-point displacements (JSON) under the output directory.
+    fn write_mode(&self, pr: &ShellProblem, name: &str, c: &Critical, rec: &StepRecord) -> Result<(), String> {
+        let full = pr.model.config.dofs.expand(&c.mode, 0.0);
+        let [nu, nv] = pr.model.mesh.shape();
+        let doc = serde_json::json!({
+            "kind": rec.kind, "parameter": rec.parameter, "eigenvalue": c.eigenvalue, "alignment": c.alignment,
+            "multiplicity": c.multiplicity, "control_net": [nu, nv],
+            "note": "displacement of each field control point (index i + n_u j), M-normalized mode",
+            "displacements": full.chunks(3).collect::<Vec<_>>(),
+        });
+        let path = self.writer.dir().join(name);
+        std::fs::create_dir_all(path.parent().expect("modes dir")).map_err(|e| e.to_string())?;
+        std::fs::write(&path, doc.to_string()).map_err(|e| format!("writing {}: {e}", path.display()))
+    }
+
+    fn record(&mut self, pr: &mut ShellProblem, state: &SavedState, mut rec: StepRecord, critical: Option<&Critical>) -> Result<(), String> {
         pr.set_parameter(state.p).map_err(|e| e.to_string())?;
         let a = pr.model.assemble(&state.u, Order::Energy).map_err(|e| e.to_string())?;
         rec.values = output::evaluate(&pr.study, &pr.model, &state.u, &a.energy)?;
         let index = self.writer.records().len();
-        if rec.kind == "fold" {
-            let ev = EventRecord { kind: "fold".into(), parameter: rec.parameter, values: rec.values.clone(), step: index, branch: 0 };
+        if let Some(c) = critical {
+            let mode = format!("modes/step{index:05}_{}.json", rec.kind);
+            self.write_mode(pr, &mode, c, &rec)?;
+            let ev = EventRecord {
+                kind: rec.kind.clone(), parameter: rec.parameter, values: rec.values.clone(), step: index, branch: 0,
+                multiplicity: Some(c.multiplicity), eigenvalue: Some(c.eigenvalue), alignment: Some(c.alignment),
+                negative_eigenvalues: Some([c.negative.0, c.negative.1]), mode: Some(mode),
+            };
             self.writer.event(&ev).map_err(|e| e.to_string())?;
             self.events.push(ev);
         }
@@ -221,7 +249,7 @@ impl Recorder<'_> {
 }
 
 fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str, round_off: bool) -> StepRecord {
-    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), arclength: None, dp_ds: None }
+    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None }
 }
 
 /// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` (and its state to
@@ -296,7 +324,7 @@ fn run_stepping(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder) -> Re
         let st = SavedState { u: step.solution.u.clone(), p: step.p, tu: Vec::new(), tp: 0.0, ds, s: 0.0, w: 0.0, steps: 0 };
         let kind = if step.p == p.start { "start" } else { "step" };
         let r = blank(step.p, step.solution.iterations, step.solution.residual_norm, step.solution.scale, step.cuts, kind, step.solution.round_off);
-        rec.record(pr, &st, r)
+        rec.record(pr, &st, r, None)
     };
     solver::step_parameter(problem, p.start, p.end, p.steps, settings, &mut on_step).map_err(|e| e.to_string())
 }
@@ -331,7 +359,9 @@ fn run_continuation(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder, s
         let mut r = blank(pt.state.p, pt.iterations, pt.residual_norm, pt.residual_scale, pt.retries, &kind, pt.round_off);
         r.arclength = Some(pt.state.s);
         r.dp_ds = Some(pt.state.tp);
-        rec.record(pr, &pt.state, r)
+        r.negative_eigenvalues = pt.inertia.map(|i| i.negative);
+        r.stable = pt.inertia.map(|i| i.negative == 0 && i.zero == 0);
+        rec.record(pr, &pt.state, r, pt.critical.as_ref())
     };
     match continuation::follow(problem, start, &set, &mut emit) {
         Ok(Stop::Bound(_)) => Ok(()),
