@@ -477,7 +477,13 @@ fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, na: usize, se
     for _ in 0..80 {
         let mid = 0.5 * (lo + hi);
         let scale = scale_at(pr, &a.u, a.p + mid * a.tp, range).map_err(lift)?;
-        let c = correct(pr, a, mid, set, scale).map_err(lift)?;
+        // Right at a pitchfork the corrector's matrix is singular too and Newton stalls at
+        // round-off: the bracket is then as tight as this path can resolve, so stop there.
+        let c = match correct(pr, a, mid, set, scale) {
+            Ok(c) => c,
+            Err(ProblemError::Recoverable(_)) if best.is_some() => break,
+            Err(e) => return Err(lift(e)),
+        };
         let negative = pr.factorize(&c.u, c.p).ok().map(|i| i.negative);
         let st = State { u: c.u.clone(), p: c.p, tu: a.tu.clone(), tp: a.tp, ds: a.ds, s: a.s + mid, w: a.w, steps: a.steps };
         let pt = Point { state: st, kind: Kind::Bifurcation, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia: None, critical: None };

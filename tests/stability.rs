@@ -1,0 +1,85 @@
+//! Stability along the path: inertia tracking, bifurcation detection, location and
+//! classification, against classical buckling loads (THEORY §5, §6).
+
+use serde_json::json;
+use stimshell::runner::{self, RunSummary};
+use stimshell::study;
+
+fn run(doc: &serde_json::Value, tag: &str) -> RunSummary {
+    let loaded = study::parse(&doc.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-stab-{tag}-{}", std::process::id()));
+    runner::run(&loaded, &dir, &mut |_| {}).unwrap()
+}
+
+/// Simply supported square plate (side 1) in uniaxial compression N along x: u_x held on x = 0,
+/// dead compressive edge force on x = 1, w = 0 on all edges, one corner held in y.
+fn ss_plate(elements: usize, n_ref: f64) -> serde_json::Value {
+    json!({
+        "name": "ss_plate", "geometry": {"type": "rectangle", "lx": 1.0, "ly": 1.0},
+        "discretization": {"degree": 3, "elements": [elements, elements]},
+        "material": {"young": 1.0e4, "poisson": 0.3, "thickness": 0.01},
+        "points": {"c": {"uv": [0.0, 0.0]}, "mid": {"uv": [0.5, 0.5]}},
+        "supports": [
+            {"type": "fixed", "at": "u0", "components": ["x", "z"]},
+            {"type": "fixed", "at": "u1", "components": ["z"]},
+            {"type": "fixed", "at": "v0", "components": ["z"]},
+            {"type": "fixed", "at": "v1", "components": ["z"]},
+            {"type": "fixed", "at": "c", "components": ["y"]}
+        ],
+        "loads": [{"type": "edge_force", "at": "u1", "force": [-n_ref, 0.0, 0.0]}],
+        "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 4},
+        "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "z"}]
+    })
+}
+
+#[test]
+fn simply_supported_plate_buckles_at_k_equals_4() {
+    let d = 1.0e4 * 1e-6 / (12.0 * (1.0 - 0.09));
+    let n_c = 4.0 * std::f64::consts::PI.powi(2) * d; // k = 4 for a square (m = 1)
+    println!("SS square plate, uniaxial compression: elements  N_c/(pi^2 D/b^2)  error");
+    let mut errors = Vec::new();
+    for n in [4, 8, 12] {
+        let s = run(&ss_plate(n, 1.5 * n_c), &format!("ss{n}"));
+        assert_eq!(s.status, "completed");
+        let bif: Vec<_> = s.events.iter().filter(|e| e.kind == "bifurcation").collect();
+        assert!(!bif.is_empty(), "no bifurcation detected");
+        let e = bif[0];
+        let k = e.parameter * 1.5 * n_c / (std::f64::consts::PI.powi(2) * d);
+        let err = (k - 4.0) / 4.0;
+        println!("{n:>8}  {k:.6}  {err:+.2e}");
+        // A symmetry-breaking bifurcation of the flat state: the mode is orthogonal to the load.
+        assert!(e.alignment.unwrap() < 1e-6, "alignment {:?}", e.alignment);
+        assert_eq!(e.negative_eigenvalues, Some([0, 1]));
+        assert_eq!(e.multiplicity, Some(1));
+        errors.push(err.abs());
+    }
+    // Degree 3 converges by 8×8 (8 and 12 agree to 2e-5); what remains, 3.6e-4 below the linear
+    // k = 4, is the nonlinear model's prebuckling shortening N_c/(Et) = 3.6e-4 of the plate.
+    let strain = n_c / (1.0e4 * 0.01);
+    assert!(errors[2] < 5e-3, "k = 4 within 0.5 %: {errors:?}");
+    assert!((errors[2] - errors[1]).abs() < 5e-5, "mesh-converged: {errors:?}");
+    assert!(errors[2] < 2.0 * strain, "deviation {} vs prebuckling strain {strain}", errors[2]);
+}
+
+#[test]
+fn plate_under_isotropic_natural_curvature_breaks_symmetry_at_a_bifurcation() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/plate_natural_curvature.json");
+    let mut d: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    d["stimulus"] = json!({"type": "isotropic", "curvature": "k"});
+    d["parameter"]["end"] = 0.05.into();
+    d["parameter"]["targets"] = json!([]);
+    d["continuation"] = json!({"ds": 0.002, "ds_max": 0.01});
+    d["discretization"]["elements"] = json!([8, 8]);
+    let s = run(&d, "plate-iso");
+    assert_eq!(s.status, "completed");
+    let bif: Vec<_> = s.events.iter().filter(|e| e.kind == "bifurcation").collect();
+    assert_eq!(bif.len(), 1, "events {:?}", s.events);
+    let e = bif[0];
+    // The spherical branch loses stability at k L²/t of order 10 (full side L = 1, t = 1e-3).
+    let kl2t = e.parameter / 1e-3;
+    println!("symmetry breaking at k L^2/t = {kl2t:.3}, alignment {:.1e}", e.alignment.unwrap());
+    assert!(kl2t > 5.0 && kl2t < 40.0, "k L²/t = {kl2t}");
+    assert!(e.alignment.unwrap() < 1e-6);
+    // Beyond it the symmetric branch is unstable.
+    assert!(s.steps.last().unwrap().stable == Some(false));
+}
