@@ -262,6 +262,9 @@ pub fn follow<P: Problem>(pr: &mut P, start: Start, set: &Settings, emit: &mut E
             let n = pr.factorize(&s.u, s.p).ok().map(|i| i.negative);
             (s, n)
         }
+        // Leaving a bifurcation point: its own count is ambiguous (K singular there), so the
+        // first segment is not searched for a change of the unstable count.
+        Start::Branch(s) => (s, None),
         Start::Fresh { u0, p0 } => start_point(pr, u0, p0, set, range, emit)?,
     };
     loop {
@@ -288,6 +291,8 @@ pub enum Start {
     Fresh { u0: Vec<f64>, p0: f64 },
     /// Continue from a saved state (restart).
     Restart(State),
+    /// Leave a bifurcation point along a new branch (state with the branch direction as tangent).
+    Branch(State),
 }
 
 fn start_point<P: Problem>(pr: &mut P, u0: Vec<f64>, p0: f64, set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<(State, Option<usize>), ContinuationError> {
@@ -540,4 +545,17 @@ fn classify<P: Problem>(pr: &mut P, mut pt: Point, counts: (Option<usize>, Optio
     let alignment = dot(&x, &rp).abs() / (norm(&x) * norm(&rp)).max(f64::MIN_POSITIVE);
     pt.critical = Some(Critical { multiplicity, eigenvalue: omega, alignment, mode: x, negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)) });
     Ok(pt)
+}
+
+/// The state that leaves a located bifurcation point along its mode φ in direction `sign`
+/// (the new branch of a pitchfork is tangent to φ with dp/ds = 0).
+pub fn branch_start(point: &Point, sign: f64, ds: f64) -> Option<State> {
+    let c = point.critical.as_ref()?;
+    let w = point.state.w;
+    let len = w * norm(&c.mode);
+    if !(len > 0.0) {
+        return None;
+    }
+    let tu = c.mode.iter().map(|x| sign * x / len).collect();
+    Some(State { tu, tp: 0.0, ds, ..point.state.clone() })
 }

@@ -34,6 +34,9 @@ pub struct StepRecord {
     /// Path length from the start (continuation).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arclength: Option<f64>,
+    /// Branch the step belongs to (written as `branch` in steps.jsonl; grouped in result.json).
+    #[serde(skip)]
+    pub branch: usize,
     /// dp/ds of the unit path tangent (continuation; changes sign at a fold).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dp_ds: Option<f64>,
@@ -107,6 +110,8 @@ pub struct ResultWriter {
     states: BufWriter<File>,
     records: Vec<serde_json::Value>,
     events: Vec<serde_json::Value>,
+    /// Branch metadata: id → (parent event, direction, status).
+    branches: BTreeMap<usize, (Option<usize>, f64, String)>,
 }
 
 /// Magic header of `states.bin`.
@@ -158,7 +163,7 @@ impl ResultWriter {
         let steps = BufWriter::new(File::create(dir.join("steps.jsonl"))?);
         let mut states = BufWriter::new(File::create(dir.join("states.bin"))?);
         states.write_all(STATES_MAGIC)?;
-        Ok(ResultWriter { dir: dir.to_path_buf(), steps, states, records: Vec::new(), events: Vec::new() })
+        Ok(ResultWriter { dir: dir.to_path_buf(), steps, states, records: Vec::new(), events: Vec::new(), branches: BTreeMap::new() })
     }
 
     /// Appends a step to `steps.jsonl` and its state to `states.bin`, flushing both before
@@ -196,6 +201,18 @@ impl ResultWriter {
         Ok(())
     }
 
+    /// Declares a new branch switched from event `parent` along `direction` (±1) of its mode.
+    pub fn open_branch(&mut self, id: usize, parent: Option<usize>, direction: f64) {
+        self.branches.insert(id, (parent, direction, "running".into()));
+    }
+
+    /// Records how a branch ended.
+    pub fn close_branch(&mut self, id: usize, status: String) {
+        if let Some(b) = self.branches.get_mut(&id) {
+            b.2 = status;
+        }
+    }
+
     /// The output directory.
     pub fn dir(&self) -> &Path {
         &self.dir
@@ -208,18 +225,28 @@ impl ResultWriter {
 
     /// Writes `result.json` (via a temporary file and rename, so it is never half-written).
     pub fn finish(&mut self, study: &serde_json::Value, status: &str, timing: &Timing) -> std::io::Result<PathBuf> {
-        let steps: Vec<serde_json::Value> = self.records.iter().map(|r| {
-            let mut r = r.clone();
-            if let Some(o) = r.as_object_mut() {
-                o.remove("branch");
-            }
-            r
+        let mut ids: Vec<usize> = self.records.iter().map(|r| r["branch"].as_u64().unwrap_or(0) as usize).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        if ids.is_empty() {
+            ids.push(0);
+        }
+        let branches: Vec<serde_json::Value> = ids.iter().map(|&id| {
+            let steps: Vec<serde_json::Value> = self.records.iter().filter(|r| r["branch"].as_u64().unwrap_or(0) as usize == id).map(|r| {
+                let mut r = r.clone();
+                if let Some(o) = r.as_object_mut() {
+                    o.remove("branch");
+                }
+                r
+            }).collect();
+            let (parent, direction, bstatus) = self.branches.get(&id).cloned().unwrap_or((None, 1.0, status.to_string()));
+            serde_json::json!({"id": id, "parent_event": parent, "direction": direction, "status": bstatus, "steps": steps})
         }).collect();
         let doc = serde_json::json!({
             "stimshell_version": env!("CARGO_PKG_VERSION"),
             "study": study,
             "status": status,
-            "branches": [{"id": 0, "parent_event": null, "steps": steps}],
+            "branches": branches,
             "events": &self.events,
             "timing": timing,
         });

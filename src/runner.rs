@@ -189,6 +189,8 @@ struct Recorder<'a> {
     events: Vec<EventRecord>,
     log: &'a mut dyn FnMut(&Progress),
     pname: String,
+    /// Branch being recorded.
+    branch: usize,
 }
 
 /// One line of progress.
@@ -210,6 +212,19 @@ pub struct Progress {
 
 impl Recorder<'_> {
     /// Evaluates outputs at an accepted state and streams it.
+    /// Starts recording a branch switched from event `parent` in direction `sign` of its mode.
+    fn open_branch(&mut self, id: usize, parent: Option<usize>, sign: f64) {
+        self.writer.open_branch(id, parent, sign);
+        (self.log)(&Progress { name: self.pname.clone(), parameter: f64::NAN, step: self.writer.records().len(), ds: 0.0, iterations: 0, kind: format!("branch {id} from event {}", parent.map_or(-1, |p| p as i64)) });
+    }
+
+    fn close_branch(&mut self, id: usize, status: &Result<(), String>) {
+        self.writer.close_branch(id, match status {
+            Ok(()) => "completed".to_string(),
+            Err(e) => format!("stopped: {e}"),
+        });
+    }
+
     /// Writes a critical mode as control-point displacements (JSON) under the output directory.
     fn write_mode(&self, pr: &ShellProblem, name: &str, c: &Critical, rec: &StepRecord) -> Result<(), String> {
         let full = pr.model.config.dofs.expand(&c.mode, 0.0);
@@ -234,7 +249,7 @@ impl Recorder<'_> {
             let mode = format!("modes/step{index:05}_{}.json", rec.kind);
             self.write_mode(pr, &mode, c, &rec)?;
             let ev = EventRecord {
-                kind: rec.kind.clone(), parameter: rec.parameter, values: rec.values.clone(), step: index, branch: 0,
+                kind: rec.kind.clone(), parameter: rec.parameter, values: rec.values.clone(), step: index, branch: self.branch,
                 multiplicity: Some(c.multiplicity), eigenvalue: Some(c.eigenvalue), alignment: Some(c.alignment),
                 negative_eigenvalues: Some([c.negative.0, c.negative.1]), mode: Some(mode),
             };
@@ -242,14 +257,15 @@ impl Recorder<'_> {
             self.events.push(ev);
         }
         (self.log)(&Progress { name: self.pname.clone(), parameter: rec.parameter, step: index, ds: state.ds, iterations: rec.newton_iterations, kind: rec.kind.clone() });
-        self.writer.push(0, &rec, state).map_err(|e| format!("writing results: {e}"))?;
+        rec.branch = self.branch;
+        self.writer.push(self.branch, &rec, state).map_err(|e| format!("writing results: {e}"))?;
         self.steps.push(rec);
         Ok(())
     }
 }
 
 fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str, round_off: bool) -> StepRecord {
-    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None }
+    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), branch: 0, arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None }
 }
 
 /// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` (and its state to
@@ -269,7 +285,7 @@ pub fn run_with(loaded: &LoadedStudy, out: &Path, log: &mut dyn FnMut(&Progress)
         None => None,
     };
     let writer = ResultWriter::create(out).map_err(|e| format!("cannot write to {}: {e}", out.display()))?;
-    let mut rec = Recorder { writer, steps: Vec::new(), events: Vec::new(), log, pname: s.parameter.name.clone() };
+    let mut rec = Recorder { writer, steps: Vec::new(), events: Vec::new(), log, pname: s.parameter.name.clone(), branch: 0 };
     let stepping = s.solver.linear || s.solver.method == Method::Stepping;
     let result = match prefix {
         Some(_) if stepping => Err("a restart needs the continuation method".to_string()),
@@ -354,6 +370,29 @@ pub fn continuation_settings(s: &Study) -> ContSettings {
 
 fn run_continuation(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder, start: Start) -> Result<(), String> {
     let set = continuation_settings(s);
+    // Bifurcations found on each branch, to switch from: (point, event index, depth).
+    let mut pending: Vec<(Point, usize, usize)> = Vec::new();
+    let main = follow_branch(problem, start, &set, rec, 0, 0, &mut pending);
+    let depth = s.continuation.branch_depth.unwrap_or(0);
+    let mut next = 1;
+    while let Some((point, event, d)) = pending.first().cloned() {
+        pending.remove(0);
+        if d >= depth || point.critical.as_ref().is_none_or(|c| c.multiplicity != 1) {
+            continue;
+        }
+        for sign in [1.0, -1.0] {
+            let Some(state) = continuation::branch_start(&point, sign, set.ds) else { continue };
+            rec.open_branch(next, Some(event), sign);
+            let status = follow_branch(problem, Start::Branch(state), &set, rec, next, d + 1, &mut pending);
+            rec.close_branch(next, &status);
+            next += 1;
+        }
+    }
+    main
+}
+
+/// Follows one branch, recording its points under `branch` and queueing its bifurcations.
+fn follow_branch(problem: &mut ShellProblem, start: Start, set: &ContSettings, rec: &mut Recorder, branch: usize, depth: usize, pending: &mut Vec<(Point, usize, usize)>) -> Result<(), String> {
     let mut emit = |pt: &Point, pr: &mut ShellProblem| -> Result<(), String> {
         let kind = serde_json::to_value(pt.kind).unwrap().as_str().unwrap().to_string();
         let mut r = blank(pt.state.p, pt.iterations, pt.residual_norm, pt.residual_scale, pt.retries, &kind, pt.round_off);
@@ -361,9 +400,14 @@ fn run_continuation(problem: &mut ShellProblem, s: &Study, rec: &mut Recorder, s
         r.dp_ds = Some(pt.state.tp);
         r.negative_eigenvalues = pt.inertia.map(|i| i.negative);
         r.stable = pt.inertia.map(|i| i.negative == 0 && i.zero == 0);
-        rec.record(pr, &pt.state, r, pt.critical.as_ref())
+        rec.branch = branch;
+        rec.record(pr, &pt.state, r, pt.critical.as_ref())?;
+        if pt.kind == continuation::Kind::Bifurcation {
+            pending.push((pt.clone(), rec.events.len() - 1, depth));
+        }
+        Ok(())
     };
-    match continuation::follow(problem, start, &set, &mut emit) {
+    match continuation::follow(problem, start, set, &mut emit) {
         Ok(Stop::Bound(_)) => Ok(()),
         Ok(Stop::MaxSteps) => Err(format!("maximum number of steps ({}) reached", set.max_steps)),
         Ok(Stop::MaxArclength) => Err(format!("maximum path length ({}) reached", set.max_arclength)),

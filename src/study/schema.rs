@@ -351,6 +351,10 @@ pub struct ContinuationSpec {
     /// Corrector iterations the step adaptation aims at; default 6.
     #[serde(default)]
     pub target_iterations: Option<usize>,
+    /// Branch switching at simple bifurcation points: how many levels of new branches to
+    /// follow (each in both directions); default 0 (none).
+    #[serde(default)]
+    pub branch_depth: Option<usize>,
     /// Weight w of the unknowns in ds² = w²‖Δu‖² + Δp² (1/m for displacements); default
     /// automatic (the first tangent has equal parts).
     #[serde(default)]
