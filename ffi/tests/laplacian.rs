@@ -14,15 +14,10 @@ fn exact(k: usize, n: usize) -> f64 {
 
 fn laplacian_mul(x: &[f64], y: &mut [f64]) {
     let n = x.len();
-    for i in 0..n {
-        let mut v = 2.0 * x[i];
-        if i > 0 {
-            v -= x[i - 1];
-        }
-        if i + 1 < n {
-            v -= x[i + 1];
-        }
-        y[i] = v;
+    for (i, yi) in y.iter_mut().enumerate() {
+        let left = if i > 0 { x[i - 1] } else { 0.0 };
+        let right = if i + 1 < n { x[i + 1] } else { 0.0 };
+        *yi = 2.0 * x[i] - left - right;
     }
 }
 
@@ -48,8 +43,8 @@ impl TridiagLdl {
         for i in 1..n {
             x[i] -= self.l[i] * x[i - 1];
         }
-        for i in 0..n {
-            x[i] /= self.d[i];
+        for (xi, di) in x.iter_mut().zip(&self.d) {
+            *xi /= di;
         }
         for i in (0..n - 1).rev() {
             x[i] -= self.l[i + 1] * x[i + 1];
