@@ -19,6 +19,7 @@ pub mod runner;
 pub mod quadrature;
 pub mod shell;
 pub mod solver;
+pub mod stability;
 pub mod spline;
 pub mod stimulus;
 pub mod study;

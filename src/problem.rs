@@ -36,7 +36,7 @@ pub trait Problem {
     }
     /// y = M x with M the problem's Gram ("mass") matrix of the unknowns, for eigenvalues that
     /// converge under refinement (THEORY §5); the identity by default.
-    fn apply_mass(&mut self, x: &[f64], y: &mut [f64]) {
+    fn apply_mass(&self, x: &[f64], y: &mut [f64]) {
         y.copy_from_slice(x);
     }
     /// Total potential energy Π(u, p), J (for records; conservative parts only).

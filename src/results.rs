@@ -46,6 +46,12 @@ pub struct StepRecord {
     /// Tangent positive definite: the state is stable.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stable: Option<bool>,
+    /// Eigenvalues of K_T φ = ω M φ nearest zero, ascending.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lowest_eigenvalues: Option<Vec<f64>>,
+    /// Why the eigenvalues are missing at this step (e.g. K singular at a located point).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub eigen_error: Option<String>,
 }
 
 /// A detected and located event of the path.

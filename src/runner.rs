@@ -9,6 +9,7 @@ use crate::continuation::{self, Critical, Point, Settings as ContSettings, Start
 use crate::results::{read_states, EventRecord, ResultWriter, SavedState, StepRecord, Timing};
 use crate::shell::Order;
 use crate::solver::{self, NewtonSettings, SteppingSettings};
+use crate::stability;
 use crate::study::{self, LoadedStudy, Method, Study};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -36,8 +37,8 @@ pub struct ShellProblem {
     step_scale: f64,
     /// Round-off floor of the last residual.
     floor: f64,
-    /// Gram matrix of the unknowns (for eigenvalues), built on first use.
-    mass: Option<crate::linalg::SymmetricMatrix>,
+    /// Gram matrix of the unknowns (for eigenvalues; the reference never changes).
+    mass: crate::linalg::SymmetricMatrix,
     solver: LdltSolver,
     /// Accumulated costs.
     pub timing: Timing,
@@ -66,7 +67,8 @@ impl ShellProblem {
         solver.set_pivot_tolerance(f64::EPSILON);
         let timing = Timing { equations: model.n_equations(), elements: model.mesh.elements.len(), tangent_nnz: model.pattern.nnz(), ..Default::default() };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
-        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, floor: 0.0, mass: None, solver, timing })
+        let mass = model.mass_matrix();
+        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, floor: 0.0, mass, solver, timing })
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -151,9 +153,8 @@ impl Problem for ShellProblem {
         self.floor
     }
 
-    fn apply_mass(&mut self, x: &[f64], y: &mut [f64]) {
-        let m = self.mass.get_or_insert_with(|| self.model.mass_matrix());
-        self.model.pattern.mul_vec(m, x, y);
+    fn apply_mass(&self, x: &[f64], y: &mut [f64]) {
+        self.model.pattern.mul_vec(&self.mass, x, y);
     }
 
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
@@ -191,6 +192,8 @@ struct Recorder<'a> {
     pname: String,
     /// Branch being recorded.
     branch: usize,
+    /// Warm start for the next eigen-solve.
+    warm: Option<Vec<f64>>,
 }
 
 /// One line of progress.
@@ -225,6 +228,27 @@ impl Recorder<'_> {
         });
     }
 
+    /// Lowest eigenvalues (and the inertia, where the driver did not record it) at the state.
+    fn spectrum(&mut self, pr: &mut ShellProblem, state: &SavedState, rec: &mut StepRecord) {
+        let k = pr.study.stability.eigenvalues;
+        if rec.negative_eigenvalues.is_none() {
+            if let Ok(i) = pr.factorize(&state.u, state.p) {
+                rec.negative_eigenvalues = Some(i.negative);
+                rec.stable = Some(i.negative == 0 && i.zero == 0);
+            }
+        }
+        if k == 0 {
+            return;
+        }
+        match stability::lowest_eigenvalues(pr, &state.u, state.p, k, self.warm.as_deref()) {
+            Ok(s) => {
+                rec.lowest_eigenvalues = Some(s.values);
+                self.warm = Some(s.first_vector);
+            }
+            Err(e) => rec.eigen_error = Some(e),
+        }
+    }
+
     /// Writes a critical mode as control-point displacements (JSON) under the output directory.
     fn write_mode(&self, pr: &ShellProblem, name: &str, c: &Critical, rec: &StepRecord) -> Result<(), String> {
         let full = pr.model.config.dofs.expand(&c.mode, 0.0);
@@ -244,6 +268,7 @@ impl Recorder<'_> {
         pr.set_parameter(state.p).map_err(|e| e.to_string())?;
         let a = pr.model.assemble(&state.u, Order::Energy).map_err(|e| e.to_string())?;
         rec.values = output::evaluate(&pr.study, &pr.model, &state.u, &a.energy)?;
+        self.spectrum(pr, state, &mut rec);
         let index = self.writer.records().len();
         if let Some(c) = critical {
             let mode = format!("modes/step{index:05}_{}.json", rec.kind);
@@ -265,7 +290,7 @@ impl Recorder<'_> {
 }
 
 fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str, round_off: bool) -> StepRecord {
-    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), branch: 0, arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None }
+    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), branch: 0, arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None, lowest_eigenvalues: None, eigen_error: None }
 }
 
 /// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` (and its state to
@@ -285,7 +310,7 @@ pub fn run_with(loaded: &LoadedStudy, out: &Path, log: &mut dyn FnMut(&Progress)
         None => None,
     };
     let writer = ResultWriter::create(out).map_err(|e| format!("cannot write to {}: {e}", out.display()))?;
-    let mut rec = Recorder { writer, steps: Vec::new(), events: Vec::new(), log, pname: s.parameter.name.clone(), branch: 0 };
+    let mut rec = Recorder { writer, steps: Vec::new(), events: Vec::new(), log, pname: s.parameter.name.clone(), branch: 0, warm: None };
     let stepping = s.solver.linear || s.solver.method == Method::Stepping;
     let result = match prefix {
         Some(_) if stepping => Err("a restart needs the continuation method".to_string()),

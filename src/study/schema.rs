@@ -44,6 +44,9 @@ pub struct Study {
     /// Path-following settings (method "continuation").
     #[serde(default)]
     pub continuation: ContinuationSpec,
+    /// Stability output along the path.
+    #[serde(default)]
+    pub stability: StabilitySpec,
     /// Named scalar outputs recorded at every step.
     pub outputs: Vec<OutputSpec>,
 }
@@ -316,6 +319,26 @@ pub struct ParameterSpec {
     /// Upper bound of the path (continuation); default max(start, end).
     #[serde(default)]
     pub max: Option<f64>,
+}
+
+/// Stability output at every accepted step.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StabilitySpec {
+    /// How many eigenvalues of K_T φ = ω M φ nearest zero to record per step (ARPACK,
+    /// shift-invert); 0 records only the inertia. Default 3.
+    #[serde(default = "default_eigenvalues")]
+    pub eigenvalues: usize,
+}
+
+fn default_eigenvalues() -> usize {
+    3
+}
+
+impl Default for StabilitySpec {
+    fn default() -> Self {
+        StabilitySpec { eigenvalues: default_eigenvalues() }
+    }
 }
 
 /// How the parameter is advanced.

@@ -33,6 +33,9 @@ pub fn validate(s: &Study, json: &serde_json::Value) -> Vec<FieldError> {
     check_parameter(&s.parameter, json, &mut e);
     check_solver(&s.solver, &mut e);
     check_continuation(&s.continuation, &mut e);
+    if s.stability.eigenvalues > 50 {
+        e.push(FieldError::new("/stability/eigenvalues", format!("must be at most 50, got {}", s.stability.eigenvalues)));
+    }
     check_outputs(s, &mut e);
     e
 }
