@@ -118,6 +118,8 @@ pub struct ResultWriter {
     events: Vec<serde_json::Value>,
     /// Branch metadata: id → (parent event, direction, status).
     branches: BTreeMap<usize, (Option<usize>, f64, String)>,
+    /// Further top-level sections of result.json (e.g. the linear buckling estimate).
+    extra: BTreeMap<String, serde_json::Value>,
 }
 
 /// Magic header of `states.bin`.
@@ -169,7 +171,7 @@ impl ResultWriter {
         let steps = BufWriter::new(File::create(dir.join("steps.jsonl"))?);
         let mut states = BufWriter::new(File::create(dir.join("states.bin"))?);
         states.write_all(STATES_MAGIC)?;
-        Ok(ResultWriter { dir: dir.to_path_buf(), steps, states, records: Vec::new(), events: Vec::new(), branches: BTreeMap::new() })
+        Ok(ResultWriter { dir: dir.to_path_buf(), steps, states, records: Vec::new(), events: Vec::new(), branches: BTreeMap::new(), extra: BTreeMap::new() })
     }
 
     /// Appends a step to `steps.jsonl` and its state to `states.bin`, flushing both before
@@ -219,6 +221,11 @@ impl ResultWriter {
         }
     }
 
+    /// Adds a top-level section to result.json.
+    pub fn set_extra(&mut self, key: &str, value: serde_json::Value) {
+        self.extra.insert(key.to_string(), value);
+    }
+
     /// The output directory.
     pub fn dir(&self) -> &Path {
         &self.dir
@@ -248,7 +255,7 @@ impl ResultWriter {
             let (parent, direction, bstatus) = self.branches.get(&id).cloned().unwrap_or((None, 1.0, status.to_string()));
             serde_json::json!({"id": id, "parent_event": parent, "direction": direction, "status": bstatus, "steps": steps})
         }).collect();
-        let doc = serde_json::json!({
+        let mut doc = serde_json::json!({
             "stimshell_version": env!("CARGO_PKG_VERSION"),
             "study": study,
             "status": status,
@@ -256,6 +263,9 @@ impl ResultWriter {
             "events": &self.events,
             "timing": timing,
         });
+        for (k, v) in &self.extra {
+            doc[k] = v.clone();
+        }
         let path = self.dir.join("result.json");
         let tmp = self.dir.join("result.json.tmp");
         fs::write(&tmp, serde_json::to_string_pretty(&doc)?)?;

@@ -83,3 +83,64 @@ fn plate_under_isotropic_natural_curvature_breaks_symmetry_at_a_bifurcation() {
     // Beyond it the symmetric branch is unstable.
     assert!(s.steps.last().unwrap().stable == Some(false));
 }
+
+/// The lowest eigenvalues of K_T φ = ω M φ that the runner records agree with a dense
+/// generalized eigen-decomposition (Cholesky of M) of the same assembled matrices.
+#[test]
+fn recorded_lowest_eigenvalues_match_a_dense_generalized_eigensolver() {
+    use nalgebra::{DMatrix, SymmetricEigen};
+    use stimshell::problem::Problem;
+    let d = json!({
+        "name": "eig", "geometry": {"type": "cylindrical_panel", "radius": 2.0, "length": 2.0, "angle_deg": 60.0},
+        "discretization": {"degree": 2, "elements": [3, 3]},
+        "material": {"young": 1.0e3, "poisson": 0.3, "thickness": 0.05},
+        "supports": [{"type": "pinned", "at": "v0"}, {"type": "pinned", "at": "v1"}],
+        "loads": [{"type": "surface_load", "traction": [0.0, 0.0, -0.5]}],
+        "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 2},
+        "stability": {"eigenvalues": 4},
+        "outputs": []
+    });
+    let loaded = study::parse(&d.to_string(), "eig").unwrap();
+    let mut pr = stimshell::runner::ShellProblem::new(&loaded).unwrap();
+    let n = pr.dim();
+    let u: Vec<f64> = (0..n).map(|i| 1e-3 * ((i * 37 % 11) as f64 / 11.0 - 0.5)).collect();
+    let spec = stimshell::stability::lowest_eigenvalues(&mut pr, &u, 0.7, 4, None).unwrap();
+    pr.set_parameter(0.7).unwrap();
+    let a = pr.model.assemble(&u, stimshell::shell::Order::Tangent).unwrap();
+    let k = pr.model.pattern.to_dense(a.tangent.as_ref().unwrap());
+    let m = pr.model.pattern.to_dense(&pr.model.mass_matrix());
+    let km = DMatrix::from_fn(n, n, |i, j| k[i][j]);
+    let mm = DMatrix::from_fn(n, n, |i, j| m[i][j]);
+    let l = mm.cholesky().unwrap().l();
+    let li = l.clone().try_inverse().unwrap();
+    let c = &li * km * li.transpose();
+    let mut w: Vec<f64> = SymmetricEigen::new(0.5 * (&c + c.transpose())).eigenvalues.iter().copied().collect();
+    w.sort_by(|x, y| x.abs().total_cmp(&y.abs()));
+    let mut nearest: Vec<f64> = w[..4].to_vec();
+    nearest.sort_by(f64::total_cmp);
+    for (a, b) in spec.values.iter().zip(&nearest) {
+        assert!((a - b).abs() < 1e-8 * b.abs(), "ARPACK {a} vs dense {b}");
+    }
+}
+
+#[test]
+fn linear_buckling_estimate_of_the_simply_supported_plate() {
+    let d_stiff = 1.0e4 * 1e-6 / (12.0 * (1.0 - 0.09));
+    let n_c = 4.0 * std::f64::consts::PI.powi(2) * d_stiff;
+    let mut d = ss_plate(8, 1.5 * n_c);
+    d["stability"] = json!({"linear_buckling": 2, "eigenvalues": 0});
+    d["continuation"] = json!({"max_steps": 1});
+    let loaded = study::parse(&d.to_string(), "lb").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-stab-lb-{}", std::process::id()));
+    let _ = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    let lb = &r["linear_buckling"];
+    let lambda = lb["critical_parameters"][0].as_f64().unwrap_or_else(|| panic!("{lb}"));
+    let k = lambda * 1.5 * n_c / (std::f64::consts::PI.powi(2) * d_stiff);
+    println!("linear buckling: k = {k:.6}, next {}", lb["critical_parameters"][1]);
+    // Linear theory about the unloaded plate: k = 4 (the discretization error of 8×8 degree 3 is ~1e-5).
+    assert!((k - 4.0).abs() < 0.005 * 4.0, "k = {k}");
+    // The second mode (m = 2): k = (2/1 + 1/2)² = 6.25.
+    let k2 = lb["critical_parameters"][1].as_f64().unwrap() * 1.5 * n_c / (std::f64::consts::PI.powi(2) * d_stiff);
+    assert!((k2 - 6.25).abs() < 0.01 * 6.25, "k2 = {k2}");
+}

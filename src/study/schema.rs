@@ -329,6 +329,10 @@ pub struct StabilitySpec {
     /// shift-invert); 0 records only the inertia. Default 3.
     #[serde(default = "default_eigenvalues")]
     pub eigenvalues: usize,
+    /// Linear buckling estimate about the start (K₀ + λK_G): how many multipliers to report in
+    /// result.json `linear_buckling`; default 0 (none).
+    #[serde(default)]
+    pub linear_buckling: usize,
 }
 
 fn default_eigenvalues() -> usize {
@@ -337,7 +341,7 @@ fn default_eigenvalues() -> usize {
 
 impl Default for StabilitySpec {
     fn default() -> Self {
-        StabilitySpec { eigenvalues: default_eigenvalues() }
+        StabilitySpec { eigenvalues: default_eigenvalues(), linear_buckling: 0 }
     }
 }
 
