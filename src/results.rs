@@ -46,6 +46,9 @@ pub struct StepRecord {
     /// Tangent positive definite: the state is stable.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stable: Option<bool>,
+    /// Total potential energy Π (strain energy − work of the loads), J.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub energy: Option<f64>,
     /// Eigenvalues of K_T φ = ω M φ nearest zero, ascending.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lowest_eigenvalues: Option<Vec<f64>>,

@@ -268,6 +268,7 @@ impl Recorder<'_> {
         pr.set_parameter(state.p).map_err(|e| e.to_string())?;
         let a = pr.model.assemble(&state.u, Order::Energy).map_err(|e| e.to_string())?;
         rec.values = output::evaluate(&pr.study, &pr.model, &state.u, &a.energy)?;
+        rec.energy = Some(a.energy.total());
         self.spectrum(pr, state, &mut rec);
         let index = self.writer.records().len();
         if let Some(c) = critical {
@@ -290,7 +291,7 @@ impl Recorder<'_> {
 }
 
 fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str, round_off: bool) -> StepRecord {
-    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), branch: 0, arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None, lowest_eigenvalues: None, eigen_error: None }
+    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), branch: 0, arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None, energy: None, lowest_eigenvalues: None, eigen_error: None }
 }
 
 /// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` (and its state to
@@ -332,6 +333,10 @@ pub fn run_with(loaded: &LoadedStudy, out: &Path, log: &mut dyn FnMut(&Progress)
             run_continuation(&mut problem, s, &mut rec, Start::Fresh { u0: zero, p0: s.parameter.start })
         }
     };
+    for ev in maxwell_points(&rec.steps) {
+        rec.writer.event(&ev).map_err(|e| e.to_string())?;
+        rec.events.push(ev);
+    }
     let status = match &result {
         Ok(()) => "completed".to_string(),
         Err(e) => format!("stopped: {e}"),
@@ -514,4 +519,69 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
         "critical_parameters": lambdas.iter().map(|l| p0 + l).collect::<Vec<_>>(),
         "method": "K0 + lambda KG, KG = dK/dp along the linear prebuckling path (central difference), ARPACK buckling mode",
     }))
+}
+
+/// Maxwell points: where two stable stretches of the path(s) overlap in p and their total
+/// energies are equal (bistability: the globally stable state switches there). Energies are
+/// interpolated linearly between steps, so the point is as accurate as the step spacing.
+pub fn maxwell_points(steps: &[StepRecord]) -> Vec<EventRecord> {
+    // Stable stretches: runs of consecutive stable steps of one branch, ordered in p.
+    let mut runs: Vec<Vec<(f64, f64, usize)>> = Vec::new();
+    let mut current: Vec<(f64, f64, usize)> = Vec::new();
+    let mut last_branch = usize::MAX;
+    for (i, r) in steps.iter().enumerate() {
+        let ok = r.stable == Some(true) && r.energy.is_some() && r.branch == last_branch;
+        if !ok && current.len() >= 2 {
+            runs.push(std::mem::take(&mut current));
+        } else if !ok {
+            current.clear();
+        }
+        last_branch = r.branch;
+        if r.stable == Some(true) {
+            if let Some(e) = r.energy {
+                current.push((r.parameter, e, i));
+            }
+        }
+    }
+    if current.len() >= 2 {
+        runs.push(current);
+    }
+    for run in &mut runs {
+        run.sort_by(|a, b| a.0.total_cmp(&b.0));
+        run.dedup_by(|a, b| a.0 == b.0);
+    }
+    let interp = |run: &[(f64, f64, usize)], p: f64| -> Option<f64> {
+        let k = run.windows(2).position(|w| w[0].0 <= p && p <= w[1].0)?;
+        let (a, b) = (run[k], run[k + 1]);
+        Some(a.1 + (b.1 - a.1) * (p - a.0) / (b.0 - a.0))
+    };
+    let mut events = Vec::new();
+    for i in 0..runs.len() {
+        for j in i + 1..runs.len() {
+            let (lo, hi) = (runs[i][0].0.max(runs[j][0].0), runs[i].last().unwrap().0.min(runs[j].last().unwrap().0));
+            if !(lo < hi) {
+                continue;
+            }
+            // Differences at all step parameters of both runs inside the overlap.
+            let mut grid: Vec<f64> = runs[i].iter().chain(&runs[j]).map(|x| x.0).filter(|p| *p >= lo && *p <= hi).collect();
+            grid.sort_by(f64::total_cmp);
+            grid.dedup();
+            let diff = |p: f64| Some(interp(&runs[i], p)? - interp(&runs[j], p)?);
+            for w in grid.windows(2) {
+                let (Some(da), Some(db)) = (diff(w[0]), diff(w[1])) else { continue };
+                if da * db < 0.0 {
+                    let p = w[0] - da * (w[1] - w[0]) / (db - da);
+                    let step = runs[i].iter().min_by(|a, b| (a.0 - p).abs().total_cmp(&(b.0 - p).abs())).unwrap().2;
+                    let energies = [interp(&runs[i], p).unwrap_or(f64::NAN), interp(&runs[j], p).unwrap_or(f64::NAN)];
+                    let mut values = std::collections::BTreeMap::new();
+                    values.insert("energy".to_string(), energies[0]);
+                    events.push(EventRecord {
+                        kind: "maxwell".into(), parameter: p, values, step, branch: steps[step].branch,
+                        multiplicity: None, eigenvalue: None, alignment: None, negative_eigenvalues: None, mode: None,
+                    });
+                }
+            }
+        }
+    }
+    events
 }
