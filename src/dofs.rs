@@ -113,7 +113,7 @@ impl DofMap {
                         prescribed[d] = *value;
                     }
                 }
-                SupportSpec::Free { .. } => {}
+                SupportSpec::Free { .. } | SupportSpec::Spring { .. } => {}
             }
         }
         let _ = stepped_support;

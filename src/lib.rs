@@ -22,4 +22,5 @@ pub mod solver;
 pub mod stability;
 pub mod spline;
 pub mod stimulus;
+pub mod vtk;
 pub mod study;

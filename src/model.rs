@@ -69,6 +69,15 @@ struct EdgeItem {
     load: EdgeLoad,
 }
 
+/// Linear spring at a point of an element: energy ½ k Σ_c (u(θ)·e_c)².
+#[derive(Clone, Debug)]
+struct Spring {
+    element: usize,
+    n: Vec<f64>,
+    components: Vec<usize>,
+    stiffness: f64,
+}
+
 /// Point force at an arbitrary point.
 #[derive(Clone, Debug)]
 struct PointLoad {
@@ -94,6 +103,7 @@ pub struct Configuration {
     pub section_model: SectionModel,
     points: Vec<PointLoad>,
     edges: Vec<Vec<EdgeItem>>,
+    springs: Vec<Spring>,
     /// DOF map (prescribed values may depend on the parameter).
     pub dofs: DofMap,
     /// Include the load stiffness of follower pressure and edge moments in the tangent
@@ -244,6 +254,21 @@ impl ShellModel {
                 energy.work += loads::add_pressure(&frame, &x, &qp.basis, lf * c.pressure, qp.param_weight, &mut r, tk);
             }
         }
+        for sp in c.springs.iter().filter(|s| s.element == e) {
+            let w = loads::displacement(&sp.n, &ul);
+            for &comp in &sp.components {
+                // Counted with the loads' potential (total energy), not the shell's strain energy.
+                energy.work -= 0.5 * sp.stiffness * w[comp] * w[comp];
+                for (a, na) in sp.n.iter().enumerate() {
+                    r[3 * a + comp] += sp.stiffness * w[comp] * na;
+                    if order == Order::Tangent {
+                        for (b, nb) in sp.n.iter().enumerate() {
+                            k[(3 * a + comp) * nd + 3 * b + comp] += sp.stiffness * na * nb;
+                        }
+                    }
+                }
+            }
+        }
         for item in &c.edges[e] {
             let b = item.point.basis.derivs();
             let frame = shell::current_frame(&item.point.frame, &b, &ul);
@@ -336,6 +361,7 @@ pub fn configure(mesh: &Mesh, study: &Study, load_factor: f64, stepped_support: 
         section_model,
         points: Vec::new(),
         edges: vec![Vec::new(); mesh.elements.len()],
+        springs: springs(mesh, study),
         dofs,
         load_stiffness: !study.solver.linear,
     };
@@ -343,6 +369,19 @@ pub fn configure(mesh: &Mesh, study: &Study, load_factor: f64, stepped_support: 
         add_load(mesh, study, l, &format!("/loads/{i}"), &mut c)?;
     }
     Ok(c)
+}
+
+/// Springs of the study's supports, attached to the element containing their point.
+fn springs(mesh: &Mesh, study: &Study) -> Vec<Spring> {
+    study.supports.iter().filter_map(|s| match s {
+        crate::study::SupportSpec::Spring { at, stiffness, components } => {
+            let uv = study.points[at].uv;
+            let cell = mesh.cell_of(uv);
+            let (_, b) = mesh.basis_in(cell, uv);
+            Some(Spring { element: mesh.element_index(cell), n: b.n, components: components.iter().map(|c| c.index()).collect(), stiffness: *stiffness })
+        }
+        _ => None,
+    }).collect()
 }
 
 fn add_load(mesh: &Mesh, study: &Study, l: &LoadSpec, path: &str, c: &mut Configuration) -> Result<(), ModelError> {

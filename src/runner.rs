@@ -250,7 +250,7 @@ impl Recorder<'_> {
     }
 
     /// Writes a critical mode as control-point displacements (JSON) under the output directory.
-    fn write_mode(&self, pr: &ShellProblem, name: &str, c: &Critical, rec: &StepRecord) -> Result<(), String> {
+    fn write_mode(&self, pr: &ShellProblem, name: &str, c: &Critical, rec: &StepRecord, state_u: &[f64]) -> Result<(), String> {
         let full = pr.model.config.dofs.expand(&c.mode, 0.0);
         let [nu, nv] = pr.model.mesh.shape();
         let doc = serde_json::json!({
@@ -261,7 +261,12 @@ impl Recorder<'_> {
         });
         let path = self.writer.dir().join(name);
         std::fs::create_dir_all(path.parent().expect("modes dir")).map_err(|e| e.to_string())?;
-        std::fs::write(&path, doc.to_string()).map_err(|e| format!("writing {}: {e}", path.display()))
+        std::fs::write(&path, doc.to_string()).map_err(|e| format!("writing {}: {e}", path.display()))?;
+        // The deformed surface at the event with the mode as point data, for ParaView.
+        let state = pr.model.full(state_u);
+        let grid = crate::vtk::grid(&pr.model, 4);
+        let vts = path.with_extension("vts");
+        crate::vtk::write_vts(&vts, &pr.model, &grid, &state, &[("mode", &full)]).map_err(|e| format!("writing {}: {e}", vts.display()))
     }
 
     fn record(&mut self, pr: &mut ShellProblem, state: &SavedState, mut rec: StepRecord, critical: Option<&Critical>) -> Result<(), String> {
@@ -273,7 +278,7 @@ impl Recorder<'_> {
         let index = self.writer.records().len();
         if let Some(c) = critical {
             let mode = format!("modes/step{index:05}_{}.json", rec.kind);
-            self.write_mode(pr, &mode, c, &rec)?;
+            self.write_mode(pr, &mode, c, &rec, &state.u)?;
             let ev = EventRecord {
                 kind: rec.kind.clone(), parameter: rec.parameter, values: rec.values.clone(), step: index, branch: self.branch,
                 multiplicity: Some(c.multiplicity), eigenvalue: Some(c.eigenvalue), alignment: Some(c.alignment),

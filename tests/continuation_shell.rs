@@ -66,6 +66,33 @@ fn panel_snaps_through() {
     assert!(f[1] < f[0]);
     let last = s.steps.last().unwrap();
     assert_eq!(last.parameter, 3.0);
+    // Folds are limit points (mode not orthogonal to the load); the asymmetric modes found on
+    // the unstable stretch are bifurcations (φ·R_p = 0 by symmetry).
+    let maxwell: Vec<f64> = s.events.iter().filter(|e| e.kind == "maxwell").map(|e| e.parameter).collect();
+    // Bistable between the load minimum and maximum: the two stable stretches' energies cross once.
+    assert_eq!(maxwell.len(), 1, "{maxwell:?}");
+    assert!(maxwell[0] > f[1] && maxwell[0] < f[0]);
+    for e in s.events.iter().filter(|e| e.kind != "maxwell") {
+        let a = e.alignment.unwrap();
+        match e.kind.as_str() {
+            "fold" => assert!(a > 1e-2, "fold alignment {a}"),
+            "bifurcation" => assert!(a < 1e-5, "bifurcation alignment {a}"),
+            k => panic!("unexpected event {k}"),
+        }
+        // Each event's mode is written as JSON and as a VTK grid whose points parse back.
+        let mode = dir("snap-through").join(e.mode.as_ref().unwrap());
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&mode).unwrap()).unwrap();
+        assert_eq!(json["displacements"].as_array().unwrap().len(), 11 * 11);
+        let vts = std::fs::read_to_string(mode.with_extension("vts")).unwrap();
+        let points = vts.split("Name=\"Points\"").nth(1).unwrap().split('>').nth(1).unwrap().split('<').next().unwrap();
+        let coords: Vec<f64> = points.split_whitespace().map(|x| x.parse().unwrap()).collect();
+        assert_eq!(coords.len(), 3 * 33 * 33, "4 samples per element on 8×8 elements");
+        assert!(vts.contains("Name=\"mode\""));
+    }
+    // The located critical points have a zero eigenvalue of (K_T, M).
+    for e in s.events.iter().filter(|e| e.kind != "maxwell") {
+        assert!(e.eigenvalue.unwrap().abs() < 1e-8, "eigenvalue {:?}", e.eigenvalue);
+    }
 }
 
 #[test]

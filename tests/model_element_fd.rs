@@ -109,7 +109,8 @@ fn assembled_system_with_supports_and_point_forces() {
         "stimulus": {"type": "isotropic", "stretch": 1.02, "curvature": 0.1},
         "points": {"p": {"uv": [0.37, 0.61]}, "c": {"uv": [1.0, 1.0]}},
         "supports": [{"type": "symmetry", "at": "u0", "normal": "x"}, {"type": "pinned", "at": "v0"},
-                     {"type": "displacement", "at": "c", "component": "z", "value": 0.05}],
+                     {"type": "displacement", "at": "c", "component": "z", "value": 0.05},
+                     {"type": "spring", "at": "p", "stiffness": 30.0, "components": ["x", "z"]}],
         "loads": [{"type": "point_force", "at": "p", "force": [0.3, -0.2, 2.0]}, {"type": "surface_load", "traction": [0.0, 0.0, -1.0]},
                   {"type": "edge_moment", "at": "u1", "moment": 0.5, "axis": [0.0, 1.0, 0.0]}],
         "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1}, "outputs": []}"#;

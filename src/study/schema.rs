@@ -260,6 +260,10 @@ pub enum SupportSpec {
     Displacement { at: String, component: Component, value: f64 },
     /// Explicitly free (no constraint); for documentation.
     Free { at: String },
+    /// Linear spring (N/m) on chosen displacement components at any named point (also on closed
+    /// patches): holds a free shell against rigid-body motion without constraining its shape
+    /// when the loads are self-equilibrated (stimuli), and models elastic supports.
+    Spring { at: String, stiffness: f64, components: Vec<Component> },
 }
 
 impl SupportSpec {
@@ -271,6 +275,7 @@ impl SupportSpec {
             | SupportSpec::Fixed { at, .. }
             | SupportSpec::Symmetry { at, .. }
             | SupportSpec::Displacement { at, .. }
+            | SupportSpec::Spring { at, .. }
             | SupportSpec::Free { at } => at,
         }
     }

@@ -244,6 +244,16 @@ fn check_at(s: &Study, at: &str, closed: [bool; 2], path: &str, e: &mut Errors) 
 fn check_support(s: &Study, sup: &SupportSpec, closed: [bool; 2], base: &str, e: &mut Errors) {
     let path = format!("{base}/at");
     let Some(is_edge) = check_at(s, sup.at(), closed, &path, e) else { return };
+    if let SupportSpec::Spring { stiffness, components, .. } = sup {
+        if is_edge {
+            e.push(FieldError::new(path, "a spring acts at a named point, not an edge"));
+        }
+        positive(*stiffness, &format!("{base}/stiffness"), e);
+        if components.is_empty() {
+            e.push(FieldError::new(format!("{base}/components"), "must list at least one of \"x\", \"y\", \"z\""));
+        }
+        return;
+    }
     if !is_edge {
         match sup {
             SupportSpec::Fixed { .. } | SupportSpec::Displacement { .. } | SupportSpec::Free { .. } => {
