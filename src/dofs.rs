@@ -116,7 +116,7 @@ impl DofMap {
                 SupportSpec::Free { .. } | SupportSpec::Spring { .. } => {}
             }
         }
-        let _ = stepped_support;
+        tie_poles(mesh, &mut ties);
         Ok(number(ties, prescribed, stepped_support.is_none()))
     }
 
@@ -141,6 +141,33 @@ impl DofMap {
     /// Equation numbers of a list of functions' DOFs (local order `3 a + i`).
     pub fn equations_of(&self, functions: &[usize]) -> Vec<Option<usize>> {
         functions.iter().flat_map(|f| (0..3).map(move |i| self.equation[3 * f + i])).collect()
+    }
+}
+
+/// A degenerate edge (the centre of a disc, the pole of a cap) is a single point: its whole
+/// control-point row must move as one, so each displacement component of the row is tied.
+fn tie_poles(mesh: &Mesh, ties: &mut Ties) {
+    for edge in [Edge::U0, Edge::U1, Edge::V0, Edge::V1] {
+        let (across, fixed) = edge.across();
+        if mesh.patch.closed[across] {
+            continue;
+        }
+        let along = 1 - across;
+        let length: f64 = (0..=8).map(|k| {
+            let mut uv = [0.0; 2];
+            uv[across] = fixed;
+            uv[along] = k as f64 / 8.0;
+            mesh.reference_frame(uv).a[along].norm()
+        }).sum();
+        let size = mesh.reference_frame([0.5, 0.5]).a[across].norm();
+        if length <= 1e-12 * size {
+            let row = edge_row(mesh, edge, 0);
+            for c in 0..3 {
+                for f in &row[1..] {
+                    ties.tie(3 * row[0] + c, 3 * f + c);
+                }
+            }
+        }
     }
 }
 

@@ -29,6 +29,10 @@ pub enum Slot {
 /// Names of the position variables, in the order of [`PointVars::values`].
 pub const POINT_VARS: [&str; 7] = ["x", "y", "z", "r", "theta", "u", "v"];
 
+/// Names an expression reads as built-in constants (exmex's): a study constant with one of
+/// these names would be silently shadowed, so study validation rejects them.
+pub const BUILTIN_CONSTANTS: [&str; 6] = ["PI", "π", "E", "e", "TAU", "τ"];
+
 /// Position variables at one point.
 #[derive(Clone, Copy, Debug)]
 pub struct PointVars {

@@ -154,8 +154,13 @@ pub fn natural_forms(reference: &Forms, c: &[[f64; 2]; 2], lam: [f64; 2], kap: [
         let f = |a: usize, b: usize| w[0] * c[0][a] * c[0][b] + w[1] * c[1][a] * c[1][b];
         V3::new(f(0, 0), f(1, 1), f(0, 1))
     };
-    let abar = sym([lam[0] * lam[0], lam[1] * lam[1]]);
-    let bbar = reference.curvature * (lam[0] * lam[1]).sqrt() + sym([lam[0] * lam[0] * kap[0], lam[1] * lam[1] * kap[1]]);
+    // Equal principal values make the frame irrelevant: use the metric itself, so that an
+    // inactive stimulus (λ̄ = 1, k̄ = 0) reproduces A and B exactly, not to round-off.
+    let a2 = [lam[0] * lam[0], lam[1] * lam[1]];
+    let abar = if a2[0] == a2[1] { reference.metric * a2[0] } else { sym(a2) };
+    let k2 = [a2[0] * kap[0], a2[1] * kap[1]];
+    let kbar = if k2[0] == k2[1] { reference.metric * k2[0] } else { sym(k2) };
+    let bbar = if lam[0] == lam[1] { reference.curvature * lam[0] } else { reference.curvature * (lam[0] * lam[1]).sqrt() } + kbar;
     (abar, bbar)
 }
 

@@ -103,4 +103,7 @@ fn expressions_are_compiled_and_unknown_variables_named() {
     assert!(study::parse(&stim("0.5*(1 + x^2) - sin(theta)"), "t").is_ok());
     expect_error(&stim("2*kappa"), "/stimulus/curvature", "unknown variable `kappa`");
     expect_error(&stim("2*(x"), "/stimulus/curvature", "cannot parse");
+    // `e` is Euler's number inside expressions: a constant named so would be shadowed silently.
+    let shadow = variant("/constants", Some(serde_json::json!({"e": 0.1})));
+    expect_error(&shadow, "/constants/e", "built-in");
 }

@@ -12,6 +12,15 @@ pub fn validate(s: &Study, json: &serde_json::Value) -> Vec<FieldError> {
     if s.name.trim().is_empty() {
         e.push(FieldError::new("/name", "must not be empty"));
     }
+    for name in s.constants.keys() {
+        let reserved = crate::expr::BUILTIN_CONSTANTS.contains(&name.as_str()) || crate::expr::POINT_VARS.contains(&name.as_str());
+        let ident = name.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_') && name.chars().all(|c| c.is_alphanumeric() || c == '_');
+        if reserved || !ident {
+            e.push(FieldError::new(format!("/constants/{name}"), format!(
+                "`{name}` cannot name a constant: it must be an identifier other than the built-in constants ({}) and the position variables ({})",
+                crate::expr::BUILTIN_CONSTANTS.join(", "), crate::expr::POINT_VARS.join(", "))));
+        }
+    }
     check_geometry(&s.geometry, &mut e);
     check_discretization(&s.discretization, &mut e);
     check_material(&s.material, &mut e);

@@ -54,8 +54,19 @@
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-/// Default polynomial degree of the Ritz basis.
+/// Minimum polynomial degree of the Ritz basis used by [`critical_thickness`].
 pub const DEFAULT_DEGREE: usize = 32;
+
+/// Degree used by [`critical_thickness`]: the mode and the integrands are analytic inside the
+/// Bernstein ellipse of [a, b] through the pole r = 0, with parameter ρ = (b+a)/(b−a) +
+/// √(((b+a)/(b−a))² − 1); the eigenvalue error decays like ρ^(−2P), so take ρ^(−2P) ≈ 1e-18
+/// (P = 32 for a/b ≥ 0.1, P ≈ 104 for a/b = 0.01), capped at 160.
+pub fn default_degree(a: f64, b: f64) -> usize {
+    let q = (b + a) / (b - a);
+    let rho = q + (q * q - 1.0).sqrt();
+    let p = (18.0 * 10f64.ln() / (2.0 * rho.ln())).ceil() as usize + 4;
+    p.clamp(DEFAULT_DEGREE, 160)
+}
 
 /// Gauss–Legendre nodes and weights on [−1, 1].
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
@@ -120,7 +131,7 @@ pub fn basis_xi(xi: f64, degree: usize) -> Vec<[f64; 3]> {
     for m in 0..=degree - 2 {
         let f = match m {
             0 => [0.5 * (xi * xi - 1.0), xi, 1.0],
-            1 => [(xi * xi * xi - xi) / 6.0, 0.5 * (xi * xi - 1.0), xi],
+            1 => [(xi * xi * xi - xi) / 6.0, 0.5 * xi * xi - 1.0 / 6.0, xi],
             _ => {
                 let mf = m as f64;
                 let v = ((p[m + 2] - p[m]) / (2.0 * mf + 3.0) - (p[m] - p[m - 2]) / (2.0 * mf - 1.0))
@@ -305,7 +316,7 @@ pub fn critical_thickness_with_degree(
 /// Critical thickness t_c(n) (m) of the free annulus with the spherical-metric prestress, for
 /// circumferential wavenumber n; None when that n does not buckle.
 pub fn critical_thickness(a: f64, b: f64, k_gauss: f64, young: f64, nu: f64, n: usize) -> Option<f64> {
-    critical_thickness_with_degree(a, b, k_gauss, young, nu, n, DEFAULT_DEGREE)
+    critical_thickness_with_degree(a, b, k_gauss, young, nu, n, default_degree(a, b))
 }
 
 /// (n, t_c) maximizing t_c over n in 0..=n_max. Returns (0, 0.0) if no n buckles.
