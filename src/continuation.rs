@@ -215,7 +215,7 @@ fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, sca
         }
         // Round-off acceptance still needs the residual within 1000× the tolerance.
         let at_round_off = last_update <= 1e-12 * sigma.abs() && rn <= 1e3 * set.tolerance * scale;
-        let by_residual = crate::problem::converged(rn, set.tolerance, scale, pr.residual_floor());
+        let by_residual = crate::problem::converged(rn, set.tolerance, scale, pr.internal_force_norm());
         if (by_residual || at_round_off) && n.abs() <= set.tolerance * sigma.abs().max(1e-300) {
             return Ok(Corrected { u, p, iterations: it, residual_norm: rn, scale, round_off: !by_residual });
         }
@@ -301,7 +301,16 @@ fn start_point<P: Problem>(pr: &mut P, u0: Vec<f64>, p0: f64, set: &Settings, ra
         NewtonError::Fatal(m) => ContinuationError::Fatal(m),
         e => ContinuationError::Start(e.to_string()),
     })?;
-    let t = tangent(pr, &sol.u, p0, set.scale, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
+    // Automatic scale: equal parts of u and p in the first tangent, unless du/dp is below a
+    // thousandth of the model size over the parameter range (a trivial branch, u ≈ 0), where
+    // the rate would only be round-off.
+    let scale = set.scale.or_else(|| {
+        let mut z = pr.parameter_derivative(&sol.u, p0).ok()?;
+        pr.factorize(&sol.u, p0).ok()?;
+        pr.solve(&mut z);
+        Some(1.0 / norm(&z).max(1e-3 * pr.length_scale() / range))
+    });
+    let t = tangent(pr, &sol.u, p0, scale, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
     let state = State { u: sol.u, p: p0, tu: t.tu, tp: t.tp, ds: set.ds, s: 0.0, w: t.w, steps: 0 };
     let scale = scale_at(pr, &state.u, p0, range).map_err(lift)?;
     let point = Point { state: state.clone(), kind: Kind::Start, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: scale, retries: 0, round_off: sol.round_off, inertia: Some(t.inertia), critical: None };
@@ -360,42 +369,41 @@ fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings, range: f64) -> Re
 #[allow(clippy::too_many_arguments)]
 fn between<P: Problem>(pr: &mut P, a: &State, b: &State, counts: (Option<usize>, Option<usize>), set: &Settings, range: f64, emit: &mut Emit<P>) -> Result<Option<Stop>, ContinuationError> {
     let sigma_b = b.s - a.s;
-    // (estimated σ, what): folds by dp/ds sign change, crossings by p − value sign change,
-    // bifurcations by a change of the unstable count not explained by a fold.
-    let mut found: Vec<(f64, Kind, f64)> = Vec::new();
+    // (σ, kind, value, located point): folds by a dp/ds sign change, targets and bounds by a
+    // sign change of p − value (σ estimated, located when emitted), bifurcations by a change of
+    // the unstable count not explained by a fold (located first, so they sort by their σ).
+    let mut found: Vec<(f64, Kind, f64, Option<Point>)> = Vec::new();
     let fold = a.tp * b.tp < 0.0;
     if fold {
-        found.push((sigma_b * a.tp / (a.tp - b.tp), Kind::Fold, 0.0));
+        found.push((sigma_b * a.tp / (a.tp - b.tp), Kind::Fold, 0.0, None));
     }
     if let (Some(na), Some(nb)) = counts {
-        if na.abs_diff(nb) > fold as usize || (!fold && na != nb) {
-            found.push((0.5 * sigma_b, Kind::Bifurcation, 0.0));
+        if na.abs_diff(nb) > fold as usize {
+            for pt in bifurcations(pr, a, sigma_b, (na, nb), fold, set, range)? {
+                found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(pt)));
+            }
         }
     }
     let crosses = |v: f64| (a.p - v) * (b.p - v) < 0.0 || (b.p == v && a.p != v);
     for &t in &set.targets {
         if crosses(t) {
-            found.push((sigma_b * (t - a.p) / (b.p - a.p), Kind::Target, t));
+            found.push((sigma_b * (t - a.p) / (b.p - a.p), Kind::Target, t, None));
         }
     }
     for v in [set.bounds.0, set.bounds.1] {
         if crosses(v) {
-            found.push((sigma_b * (v - a.p) / (b.p - a.p), Kind::Bound, v));
+            found.push((sigma_b * (v - a.p) / (b.p - a.p), Kind::Bound, v, None));
         }
     }
     found.sort_by(|x, y| x.0.total_cmp(&y.0));
-    for (_, kind, value) in found {
-        let point = match kind {
-            Kind::Fold => {
+    for (_, kind, value, located) in found {
+        let point = match (kind, located) {
+            (_, Some(pt)) => pt,
+            (Kind::Fold, None) => {
                 let pt = locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?;
                 classify(pr, pt, counts, 1)?
             }
-            Kind::Bifurcation => {
-                let (na, nb) = (counts.0.unwrap_or(0), counts.1.unwrap_or(0));
-                let pt = bisect_inertia(pr, a, sigma_b, na, set, range)?;
-                classify(pr, pt, counts, na.abs_diff(nb) - fold as usize)?
-            }
-            _ => {
+            (_, None) => {
                 let near = locate(pr, a, sigma_b, set, range, |s| s.p - value, value, kind)?;
                 hit_exactly(pr, near, value, set)?
             }
@@ -406,6 +414,23 @@ fn between<P: Problem>(pr: &mut P, a: &State, b: &State, counts: (Option<usize>,
         }
     }
     Ok(None)
+}
+
+/// Every change of the unstable count along a segment, located and classified one after the
+/// other (a long step can pass several eigenvalues crossing zero).
+#[allow(clippy::too_many_arguments)]
+fn bifurcations<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, (na, nb): (usize, usize), fold: bool, set: &Settings, range: f64) -> Result<Vec<Point>, ContinuationError> {
+    let (mut n_cur, mut lo, mut out) = (na, 0.0, Vec::new());
+    for _ in 0..16 {
+        let Some((pt, n_after, hi)) = bisect_inertia(pr, a, lo, sigma_b, n_cur, set, range)? else { break };
+        out.push(classify(pr, pt, (Some(n_cur), Some(n_after)), n_cur.abs_diff(n_after))?);
+        n_cur = n_after;
+        lo = hi;
+        if n_cur == nb || fold {
+            break;
+        }
+    }
+    Ok(out)
 }
 
 /// Regula falsi (Illinois) on the path length σ ∈ (0, σ_b) from `a` for f(state) = 0, each
@@ -472,46 +497,54 @@ fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) 
     Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, round_off: sol.round_off, inertia: Some(t.inertia), ..near })
 }
 
-/// Bisection on the path length for the point where the unstable count leaves `na` (a
-/// bifurcation: an eigenvalue crosses zero while p moves on), to the fold tolerance in p.
-fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, na: usize, set: &Settings, range: f64) -> Result<Point, ContinuationError> {
-    let (mut lo, mut hi) = (0.0, sigma_b);
-    let (mut p_lo, mut p_hi) = (a.p, a.p + sigma_b * a.tp);
+/// Bisection on the path length in (σ_lo, σ_hi) from `a` for the first point where the unstable
+/// count leaves `na` (an eigenvalue crosses zero while p moves on), to the fold tolerance in p.
+/// Returns the point, the count just after it and the σ just after it; None when the count at
+/// σ_hi is `na` (nothing to find).
+#[allow(clippy::too_many_arguments)]
+fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_lo: f64, sigma_hi: f64, na: usize, set: &Settings, range: f64) -> Result<Option<(Point, usize, f64)>, ContinuationError> {
+    let eval = |pr: &mut P, sigma: f64| -> Result<Option<(Point, Option<usize>)>, ContinuationError> {
+        let scale = scale_at(pr, &a.u, a.p + sigma * a.tp, range).map_err(lift)?;
+        // Right at a pitchfork the corrector's matrix is singular too and Newton stalls at
+        // round-off: the caller then stops refining.
+        let c = match correct(pr, a, sigma, set, scale) {
+            Ok(c) => c,
+            Err(ProblemError::Recoverable(_)) => return Ok(None),
+            Err(e) => return Err(lift(e)),
+        };
+        let negative = pr.factorize(&c.u, c.p).ok().map(|i| i.negative);
+        let st = State { u: c.u, p: c.p, tu: a.tu.clone(), tp: a.tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
+        let pt = Point { state: st, kind: Kind::Bifurcation, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia: None, critical: None };
+        Ok(Some((pt, negative)))
+    };
+    let Some((_, n_hi)) = eval(pr, sigma_hi)? else { return Ok(None) };
+    let Some(mut n_after) = n_hi.filter(|n| *n != na) else { return Ok(None) };
+    let (mut lo, mut hi) = (sigma_lo, sigma_hi);
     let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
     let mut best = None;
     for _ in 0..80 {
         let mid = 0.5 * (lo + hi);
-        let scale = scale_at(pr, &a.u, a.p + mid * a.tp, range).map_err(lift)?;
-        // Right at a pitchfork the corrector's matrix is singular too and Newton stalls at
-        // round-off: the bracket is then as tight as this path can resolve, so stop there.
-        let c = match correct(pr, a, mid, set, scale) {
-            Ok(c) => c,
-            Err(ProblemError::Recoverable(_)) if best.is_some() => break,
-            Err(e) => return Err(lift(e)),
-        };
-        let negative = pr.factorize(&c.u, c.p).ok().map(|i| i.negative);
-        let st = State { u: c.u.clone(), p: c.p, tu: a.tu.clone(), tp: a.tp, ds: a.ds, s: a.s + mid, w: a.w, steps: a.steps };
-        let pt = Point { state: st, kind: Kind::Bifurcation, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia: None, critical: None };
+        let Some((pt, negative)) = eval(pr, mid)? else { break };
+        let p_mid = pt.state.p;
         if negative == Some(na) {
             lo = mid;
-            p_lo = c.p;
         } else {
             hi = mid;
-            p_hi = c.p;
+            n_after = negative.unwrap_or(n_after);
         }
+        let done = best.as_ref().is_some_and(|b: &Point| (b.state.p - p_mid).abs() <= tol);
         best = Some(pt);
-        if (p_hi - p_lo).abs() <= tol {
+        if done {
             break;
         }
     }
-    let mut pt = best.expect("at least one bisection step");
-    // The tangent at the bifurcation (K singular there only to the bisection's accuracy).
+    let Some(mut pt) = best else { return Ok(None) };
     if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Some(a.w), Some((&a.tu, a.tp)), set.direction) {
         pt.state.tu = t.tu;
         pt.state.tp = t.tp;
         pt.inertia = Some(t.inertia);
     }
-    Ok(pt)
+    Ok(Some((pt, n_after, hi)))
 }
 
 /// Critical mode at a located point by inverse iteration (K φ = ω M φ, ω nearest 0) and its

@@ -57,8 +57,8 @@ pub struct Assembled {
     pub residual: Vec<f64>,
     /// Tangent at the equations (N/m), when asked for.
     pub tangent: Option<SymmetricMatrix>,
-    /// Per equation, the sum of the magnitudes of the contributions to the residual: the
-    /// round-off floor of the residual is a few ε times its norm.
+    /// Per equation, the sum of the magnitudes of the element contributions to the residual
+    /// (its norm is the internal force scale of the convergence test).
     pub magnitude: Vec<f64>,
 }
 

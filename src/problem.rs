@@ -29,9 +29,15 @@ pub trait Problem {
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError>;
     /// ∂R/∂p at (u, p): exact where R is linear in p, else a central difference.
     fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError>;
-    /// Round-off floor of the last residual evaluated (a few ε times the magnitude of the
-    /// terms summed into it): a residual below it is converged whatever the tolerance says.
-    fn residual_floor(&self) -> f64 {
+    /// A characteristic size of the unknowns (m for displacements: the model's size), used to
+    /// keep the automatic path scaling sane on trivial branches where du/dp ≈ 0.
+    fn length_scale(&self) -> f64 {
+        1.0
+    }
+    /// Norm of the internal forces summed into the last residual (per equation the sum of the
+    /// magnitudes of its contributions). Prestressed states whose net load nearly cancels
+    /// (a uniformly stretched clamped film) need it as the scale of the relative test.
+    fn internal_force_norm(&self) -> f64 {
         0.0
     }
     /// y = M x with M the problem's Gram ("mass") matrix of the unknowns, for eigenvalues that
@@ -43,9 +49,9 @@ pub trait Problem {
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError>;
 }
 
-/// Converged when ‖R‖ is within the relative tolerance of the scale or at round-off.
-pub fn converged(rn: f64, tolerance: f64, scale: f64, floor: f64) -> bool {
-    rn <= tolerance * scale || rn <= floor || rn == 0.0
+/// Converged when ‖R‖ ≤ tolerance · max(load scale, internal force norm).
+pub fn converged(rn: f64, tolerance: f64, scale: f64, internal: f64) -> bool {
+    rn <= tolerance * scale.max(internal) || rn == 0.0
 }
 
 /// Euclidean norm.

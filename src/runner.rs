@@ -35,8 +35,10 @@ pub struct ShellProblem {
     parameter: f64,
     /// Typical size of the parameter (|end − start|), for difference steps.
     pub step_scale: f64,
-    /// Round-off floor of the last residual.
-    floor: f64,
+    /// Internal force norm of the last residual (N).
+    internal: f64,
+    /// Size of the reference surface (bounding-box diagonal of its Gauss points), m.
+    size: f64,
     /// Gram matrix of the unknowns (for eigenvalues; the reference never changes).
     mass: crate::linalg::SymmetricMatrix,
     solver: LdltSolver,
@@ -68,7 +70,8 @@ impl ShellProblem {
         let timing = Timing { equations: model.n_equations(), elements: model.mesh.elements.len(), tangent_nnz: model.pattern.nnz(), ..Default::default() };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
         let mass = model.mass_matrix();
-        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, floor: 0.0, mass, solver, timing })
+        let size = bounding_diagonal(&model);
+        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, internal: 0.0, size, mass, solver, timing })
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -82,6 +85,19 @@ impl ShellProblem {
         self.parameter = p;
         Ok(())
     }
+}
+
+/// Diagonal of the bounding box of the reference Gauss points, m.
+fn bounding_diagonal(model: &ShellModel) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for q in &model.mesh.points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(q.x[k]);
+            hi[k] = hi[k].max(q.x[k]);
+        }
+    }
+    (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt()
 }
 
 /// The study and load factor at parameter value `p`.
@@ -103,7 +119,7 @@ impl Problem for ShellProblem {
         let a = self.model.assemble(u, Order::Residual).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.residual_evaluations += 1;
-        self.floor = 64.0 * f64::EPSILON * norm(&a.magnitude);
+        self.internal = norm(&a.magnitude);
         Ok(a.residual)
     }
 
@@ -149,8 +165,12 @@ impl Problem for ShellProblem {
         Ok(ra.iter().zip(&rb).map(|(a, b)| (b - a) / (pb - pa)).collect())
     }
 
-    fn residual_floor(&self) -> f64 {
-        self.floor
+    fn internal_force_norm(&self) -> f64 {
+        self.internal
+    }
+
+    fn length_scale(&self) -> f64 {
+        self.size
     }
 
     fn apply_mass(&self, x: &[f64], y: &mut [f64]) {

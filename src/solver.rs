@@ -62,7 +62,7 @@ pub fn newton(problem: &mut dyn Problem, u0: &[f64], p: f64, s: NewtonSettings, 
         if !rn.is_finite() {
             return Err(fail(format!("residual is not finite after {it} iterations")));
         }
-        let by_residual = crate::problem::converged(rn, s.tolerance, scale, problem.residual_floor());
+        let by_residual = crate::problem::converged(rn, s.tolerance, scale, problem.internal_force_norm());
         let at_round_off = last_update <= 1e-13 && rn <= 1e3 * s.tolerance * scale;
         if by_residual || at_round_off || (linear && it == 1) {
             return Ok(Converged { u, iterations: it, residual_norm: rn, scale, round_off: !by_residual && !linear });

@@ -144,3 +144,46 @@ fn linear_buckling_estimate_of_the_simply_supported_plate() {
     let k2 = lb["critical_parameters"][1].as_f64().unwrap() * 1.5 * n_c / (std::f64::consts::PI.powi(2) * d_stiff);
     assert!((k2 - 6.25).abs() < 0.01 * 6.25, "k2 = {k2}");
 }
+
+fn shipped(name: &str) -> serde_json::Value {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn clamped_circular_plate_under_radial_compression() {
+    let d = shipped("clamped_disc_compression.json");
+    let loaded = study::parse(&d.to_string(), "disc").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-stab-disc-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert_eq!(s.status, "completed");
+    // N = E t e/(1 − ν) against N_c = 14.682 D/R² (j₁,₁², axisymmetric, simple).
+    let dd = 1.0 * 1e-6 / (12.0 * (1.0 - 0.09));
+    let k_of = |e: f64| 1.0 * 0.01 * e / (1.0 - 0.3) / dd;
+    let bif: Vec<_> = s.events.iter().filter(|e| e.kind == "bifurcation").collect();
+    assert_eq!(bif.len(), 1, "{:?}", s.events);
+    let k = k_of(bif[0].parameter);
+    println!("clamped disc: k = {k:.5} (14.682), multiplicity {:?}", bif[0].multiplicity);
+    assert!((k - 14.682).abs() < 0.01 * 14.682, "k = {k}");
+    assert_eq!(bif[0].multiplicity, Some(1));
+    // The linear buckling estimate agrees: the flat prestressed state is the prebuckling state.
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    let lb = r["linear_buckling"]["critical_parameters"][0].as_f64().unwrap();
+    assert!((k_of(lb) - 14.682).abs() < 0.01 * 14.682, "linear buckling k = {}", k_of(lb));
+}
+
+#[test]
+fn dielectric_film_buckles_at_the_critical_voltage() {
+    let d = shipped("dielectric_film.json");
+    let loaded = study::parse(&d.to_string(), "film").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-stab-film-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert_eq!(s.status, "completed");
+    // THEORY §6: V_c = (t²/R) √(k E / (9 ε₀ε_r)), k = 14.682, for an incompressible film.
+    let (t, r, e, eps): (f64, f64, f64, f64) = (0.01, 1.0, 1.0e6, 3.5416e-11);
+    let vc = t * t / r * (14.682 * e / (9.0 * eps)).sqrt();
+    let bif: Vec<_> = s.events.iter().filter(|e| e.kind == "bifurcation").collect();
+    assert!(!bif.is_empty(), "{:?}", s.events);
+    println!("dielectric film: V_c = {:.1} V, formula {vc:.1} V", bif[0].parameter);
+    assert!((bif[0].parameter - vc).abs() < 0.01 * vc);
+}
