@@ -202,6 +202,7 @@ fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, sca
     // even when the residual's own round-off exceeds the relative tolerance.
     let mut last_update = f64::INFINITY;
     let mut rp: Option<Vec<f64>> = None;
+    let mut stagnation = crate::problem::Stagnation::default();
     for it in 0..=set.max_iterations {
         let r = pr.residual(&u, p)?;
         let rn = norm(&r);
@@ -214,8 +215,9 @@ fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, sca
             eprintln!("      corrector {it}: |R| = {rn:.3e} (tol {:.3e}), N = {n:.3e} (σ = {sigma:.3e}), p = {p:e}", set.tolerance * scale);
         }
         // Round-off acceptance still needs the residual within 1000× the tolerance.
-        let at_round_off = last_update <= 1e-12 * sigma.abs() && rn <= 1e3 * set.tolerance * scale;
-        let by_residual = crate::problem::converged(rn, set.tolerance, scale, pr.internal_force_norm());
+        let stalled = stagnation.at_round_off(rn, scale, pr.internal_force_norm());
+        let at_round_off = (last_update <= 1e-12 * sigma.abs() && rn <= 1e3 * set.tolerance * scale) || stalled;
+        let by_residual = crate::problem::converged(rn, set.tolerance, scale);
         if (by_residual || at_round_off) && n.abs() <= set.tolerance * sigma.abs().max(1e-300) {
             return Ok(Corrected { u, p, iterations: it, residual_norm: rn, scale, round_off: !by_residual });
         }

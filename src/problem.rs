@@ -49,9 +49,31 @@ pub trait Problem {
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError>;
 }
 
-/// Converged when ‖R‖ ≤ tolerance · max(load scale, internal force norm).
-pub fn converged(rn: f64, tolerance: f64, scale: f64, internal: f64) -> bool {
-    rn <= tolerance * scale.max(internal) || rn == 0.0
+/// Converged by the residual test: ‖R‖ ≤ tolerance · load scale.
+pub fn converged(rn: f64, tolerance: f64, scale: f64) -> bool {
+    rn <= tolerance * scale || rn == 0.0
+}
+
+/// Tracks Newton's residuals to recognize round-off: quadratic convergence that stopped
+/// decreasing (two iterations in a row without halving ‖R‖) while ‖R‖ is already below 1e-6 of
+/// the larger of the load scale and the internal force norm. Prestressed states whose net load
+/// cancels (a uniformly stretched clamped film) can only converge this way.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Stagnation {
+    previous: Option<f64>,
+    stalled: usize,
+}
+
+impl Stagnation {
+    /// Records ‖R‖ of an iteration; true when the iteration has reached round-off.
+    pub fn at_round_off(&mut self, rn: f64, scale: f64, internal: f64) -> bool {
+        self.stalled = match self.previous {
+            Some(p) if rn > 0.5 * p => self.stalled + 1,
+            _ => 0,
+        };
+        self.previous = Some(rn);
+        self.stalled >= 2 && rn <= 1e-6 * scale.max(internal)
+    }
 }
 
 /// Euclidean norm.

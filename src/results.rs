@@ -22,7 +22,7 @@ pub struct StepRecord {
     pub newton_iterations: usize,
     /// Final residual norm, N.
     pub residual_norm: f64,
-    /// Residual scale of the relative test, N.
+    /// Residual scale of the relative test, N: max(effective load, internal force norm).
     pub residual_scale: f64,
     /// Halvings of the nominal increment (or path step) that led here.
     pub step_cuts: usize,

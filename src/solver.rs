@@ -58,12 +58,14 @@ pub fn newton(problem: &mut dyn Problem, u0: &[f64], p: f64, s: NewtonSettings, 
     // Relative length of the last update: at 1e-13 the state is at round-off and converged
     // even when the residual's round-off exceeds the relative tolerance.
     let mut last_update = f64::INFINITY;
+    let mut stagnation = crate::problem::Stagnation::default();
     for it in 0..=s.max_iterations {
         if !rn.is_finite() {
             return Err(fail(format!("residual is not finite after {it} iterations")));
         }
-        let by_residual = crate::problem::converged(rn, s.tolerance, scale, problem.internal_force_norm());
-        let at_round_off = last_update <= 1e-13 && rn <= 1e3 * s.tolerance * scale;
+        let by_residual = crate::problem::converged(rn, s.tolerance, scale);
+        let stalled = stagnation.at_round_off(rn, scale, problem.internal_force_norm());
+        let at_round_off = (last_update <= 1e-13 && rn <= 1e3 * s.tolerance * scale) || stalled;
         if by_residual || at_round_off || (linear && it == 1) {
             return Ok(Converged { u, iterations: it, residual_norm: rn, scale, round_off: !by_residual && !linear });
         }
