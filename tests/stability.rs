@@ -187,3 +187,36 @@ fn dielectric_film_buckles_at_the_critical_voltage() {
     println!("dielectric film: V_c = {:.1} V, formula {vc:.1} V", bif[0].parameter);
     assert!((bif[0].parameter - vc).abs() < 0.01 * vc);
 }
+
+#[test]
+fn branch_switching_reaches_the_cylindrical_plate_without_imposed_anisotropy() {
+    let mut d = shipped("plate_natural_curvature.json");
+    d["stimulus"] = json!({"type": "isotropic", "curvature": "k"});
+    d["parameter"]["end"] = 0.2.into();
+    d["parameter"]["targets"] = json!([]);
+    d["continuation"] = json!({"ds": 0.002, "ds_max": 0.02, "branch_depth": 1});
+    d["discretization"]["elements"] = json!([8, 8]);
+    d["stability"] = json!({"eigenvalues": 0});
+    let loaded = study::parse(&d.to_string(), "switch").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-stab-switch-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert_eq!(s.status, "completed");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    let branches = r["branches"].as_array().unwrap();
+    assert_eq!(branches.len(), 3, "the spherical branch and the two new directions");
+    let last = |b: &serde_json::Value| b["steps"].as_array().unwrap().last().unwrap().clone();
+    // The symmetric (spherical-cap) branch goes on unstable with both curvatures alike.
+    assert_eq!(last(&branches[0])["stable"], false);
+    for b in &branches[1..] {
+        assert_eq!(b["parent_event"], 0);
+        assert_eq!(b["status"], "completed");
+        let st = last(b);
+        let k = st["parameter"].as_f64().unwrap();
+        let h = st["values"]["mean_curvature"].as_f64().unwrap() / k;
+        let g = st["values"]["gaussian_curvature"].as_f64().unwrap() / (k * k);
+        println!("branch {}: k = {k}, H/k = {h:.4}, K/k^2 = {g:.4}, stable {}", b["id"], st["stable"]);
+        // Cylindrical: stable, H/k near (1+ν)/2 = 0.75 (k L²/t = 200 here), Gaussian curvature small.
+        assert_eq!(st["stable"], true);
+        assert!((h - 0.75).abs() < 0.05 && g < 0.2, "H/k = {h}, K/k² = {g}");
+    }
+}
