@@ -649,19 +649,29 @@ pub fn eigs_shift_invert(
     solve_shifted: &mut dyn FnMut(&mut [f64]),
     apply_m: &mut dyn FnMut(&[f64], &mut [f64]),
 ) -> Result<Eigenpairs, ArpackError> {
-    let setup = Setup { n, bmat: b'G', which: Which::LargestMagnitude, mode: 3, sigma };
+    // OP x = (K − σM)⁻¹ M x, B = M.
+    drive_shifted(Setup { n, bmat: b'G', which: Which::LargestMagnitude, mode: 3, sigma }, opts, solve_shifted, apply_m)
+}
+
+/// Reverse communication shared by the shift-invert (3) and buckling (4) modes: both apply
+/// OP x = (A − σB)⁻¹ B x with the caller's solve, and B x with `apply_b`.
+fn drive_shifted(
+    setup: Setup,
+    opts: &Options,
+    solve_shifted: &mut dyn FnMut(&mut [f64]),
+    apply_b: &mut dyn FnMut(&[f64], &mut [f64]),
+) -> Result<Eigenpairs, ArpackError> {
     drive(setup, opts, &mut |req| {
         match req {
-            // OP x = (K − σM)⁻¹ M x.
             Request::Op { x, y } => {
-                apply_m(x, y);
+                apply_b(x, y);
                 solve_shifted(y);
             }
             Request::OpWithBx { bx, y } => {
                 y.copy_from_slice(bx);
                 solve_shifted(y);
             }
-            Request::B { x, y } => apply_m(x, y),
+            Request::B { x, y } => apply_b(x, y),
         }
         Ok(())
     })
@@ -680,22 +690,8 @@ pub fn eigs_buckling(
     solve_shifted: &mut dyn FnMut(&mut [f64]),
     apply_k: &mut dyn FnMut(&[f64], &mut [f64]),
 ) -> Result<Eigenpairs, ArpackError> {
-    let setup = Setup { n, bmat: b'G', which: Which::LargestMagnitude, mode: 4, sigma };
-    drive(setup, opts, &mut |req| {
-        match req {
-            // OP x = (K₀ − σK_G)⁻¹ K₀ x, B = K₀.
-            Request::Op { x, y } => {
-                apply_k(x, y);
-                solve_shifted(y);
-            }
-            Request::OpWithBx { bx, y } => {
-                y.copy_from_slice(bx);
-                solve_shifted(y);
-            }
-            Request::B { x, y } => apply_k(x, y),
-        }
-        Ok(())
-    })
+    // OP x = (K₀ − σK_G)⁻¹ K₀ x, B = K₀.
+    drive_shifted(Setup { n, bmat: b'G', which: Which::LargestMagnitude, mode: 4, sigma }, opts, solve_shifted, apply_k)
 }
 
 /// Standard problem A x = λ x (mode 1, `bmat = 'I'`) for the `nev` eigenvalues selected by
