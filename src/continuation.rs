@@ -42,6 +42,8 @@ pub struct Settings {
     pub direction: f64,
     /// Relative accuracy of located folds in p.
     pub fold_tolerance: f64,
+    /// End the path at the first located fold or bifurcation (critical curves).
+    pub stop_at_event: bool,
 }
 
 /// The driver's complete state at an accepted point (enough to restart exactly).
@@ -130,6 +132,8 @@ pub enum Stop {
     MaxSteps,
     /// Maximum path length.
     MaxArclength,
+    /// A fold or bifurcation was located and `stop_at_event` is set.
+    Event(f64),
 }
 
 /// Errors that end a path early.
@@ -413,6 +417,9 @@ fn between<P: Problem>(pr: &mut P, a: &State, b: &State, counts: (Option<usize>,
         emit(&point, pr).map_err(ContinuationError::Fatal)?;
         if kind == Kind::Bound {
             return Ok(Some(Stop::Bound(value)));
+        }
+        if set.stop_at_event && matches!(kind, Kind::Fold | Kind::Bifurcation) {
+            return Ok(Some(Stop::Event(point.state.p)));
         }
     }
     Ok(None)

@@ -86,7 +86,7 @@ fn von_mises_truss_path_and_both_folds() {
     let set = Settings {
         ds: 0.02, ds_min: 1e-8, ds_max: 0.05, max_steps: 2000, max_arclength: f64::INFINITY,
         bounds: (-2.0 * lmax, 1.5 * lmax), targets: vec![0.5 * lmax], tolerance: 1e-12, max_iterations: 25,
-        target_iterations: 4, scale: None, direction: 1.0, fold_tolerance: 1e-10,
+        target_iterations: 4, scale: None, direction: 1.0, fold_tolerance: 1e-10, stop_at_event: false,
     };
     let mut pts: Vec<Point> = Vec::new();
     let mut emit = |p: &Point, _: &mut Truss| {

@@ -220,3 +220,28 @@ fn branch_switching_reaches_the_cylindrical_plate_without_imposed_anisotropy() {
         assert!((h - 0.75).abs() < 0.05 && g < 0.2, "H/k = {h}, K/k² = {g}");
     }
 }
+
+#[test]
+fn critical_voltage_against_thickness_follows_t_squared() {
+    let mut d = shipped("dielectric_film.json");
+    d["parameter"]["end"] = 100000.0.into();
+    d["stability"] = json!({"eigenvalues": 0});
+    d["continuation"] = json!({"max_steps": 12});
+    d["critical_curve"] = json!({"path": "/material/thickness", "values": [0.01, 0.02]});
+    d["discretization"]["elements"] = json!([6, 12]);
+    let loaded = study::parse(&d.to_string(), "curve").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-stab-curve-{}", std::process::id()));
+    let _ = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let curve: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("critical_curve.json")).unwrap()).unwrap();
+    let pts = curve["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 2);
+    let (e, eps): (f64, f64) = (1.0e6, 3.5416e-11);
+    for p in pts {
+        let t = p["value"].as_f64().unwrap();
+        let v = p["critical"].as_f64().unwrap_or_else(|| panic!("{p}"));
+        let formula = t * t * (14.682 * e / (9.0 * eps)).sqrt();
+        println!("t = {t}: V_c = {v:.1} V, formula {formula:.1} V");
+        assert!((v - formula).abs() < 0.01 * formula, "{p}");
+        assert_eq!(p["kind"], "bifurcation");
+    }
+}

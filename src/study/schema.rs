@@ -47,6 +47,9 @@ pub struct Study {
     /// Stability output along the path.
     #[serde(default)]
     pub stability: StabilitySpec,
+    /// A critical curve: the first critical point of the path for each value of a second parameter.
+    #[serde(default)]
+    pub critical_curve: Option<CriticalCurveSpec>,
     /// Named scalar outputs recorded at every step.
     pub outputs: Vec<OutputSpec>,
 }
@@ -324,6 +327,18 @@ pub struct ParameterSpec {
     /// Upper bound of the path (continuation); default max(start, end).
     #[serde(default)]
     pub max: Option<f64>,
+}
+
+/// Critical curve: for each value of a second study number (JSON pointer `path`, e.g.
+/// `/material/thickness`), the path is followed from the start to its first located fold or
+/// bifurcation, giving p_c as a function of that number (written to `critical_curve.json`).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CriticalCurveSpec {
+    /// JSON pointer of the second parameter.
+    pub path: String,
+    /// Its values.
+    pub values: Vec<f64>,
 }
 
 /// Stability output at every accepted step.

@@ -42,6 +42,16 @@ pub fn validate(s: &Study, json: &serde_json::Value) -> Vec<FieldError> {
     check_parameter(&s.parameter, json, &mut e);
     check_solver(&s.solver, &mut e);
     check_continuation(&s.continuation, &mut e);
+    if let Some(c) = &s.critical_curve {
+        if c.values.is_empty() || c.values.iter().any(|v| !v.is_finite()) {
+            e.push(FieldError::new("/critical_curve/values", "must be a non-empty list of finite numbers"));
+        }
+        if c.path == s.parameter.path {
+            e.push(FieldError::new("/critical_curve/path", "must differ from the stepped parameter's path"));
+        } else if FIXED_SECTIONS.iter().any(|f| c.path.starts_with(f)) || !json.pointer(&c.path).is_some_and(|v| v.is_number()) {
+            e.push(FieldError::new("/critical_curve/path", format!("`{}` must point to a steppable number in the study", c.path)));
+        }
+    }
     if s.stability.eigenvalues > 50 {
         e.push(FieldError::new("/stability/eigenvalues", format!("must be at most 50, got {}", s.stability.eigenvalues)));
     }
