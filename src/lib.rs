@@ -3,6 +3,7 @@
 //!
 //! Conventions follow `../shared/THEORY.md`.
 
+pub mod bench;
 pub mod continuation;
 pub mod dofs;
 pub mod expr;

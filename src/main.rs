@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use stimshell::runner::{Progress, RunOptions};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -20,6 +20,15 @@ enum Command {
     Check {
         /// Study file (JSON).
         study: PathBuf,
+    },
+    /// Speed against error on reference problems (Scordelis-Lo roof, clamped-disc buckling).
+    Bench {
+        /// Scratch and result directory (bench.json is written there).
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+        /// Only the two coarsest meshes of each problem.
+        #[arg(long)]
+        quick: bool,
     },
     /// Run a study: DIR/steps.jsonl is streamed, DIR/result.json written at the end.
     Run {
@@ -53,10 +62,35 @@ fn main() -> ExitCode {
             }
         },
         Command::Run { study, out, quiet, restart, from_step } => run(&study, &out, quiet, restart.zip(from_step)),
+        Command::Bench { out, quick } => bench(&out, quick),
     }
 }
 
-fn run(study: &PathBuf, out: &PathBuf, quiet: bool, restart: Option<(PathBuf, usize)>) -> ExitCode {
+fn bench(out: &Path, quick: bool) -> ExitCode {
+    println!("{:<24} {:>9} {:>9} {:>9} {:>10} {:>10} {:>14} {:>11}", "problem", "elements", "unknowns", "wall s", "assembly s", "factor s", "value", "rel. error");
+    let mut print = |r: &stimshell::bench::Row| {
+        println!(
+            "{:<24} {:>9} {:>9} {:>9.3} {:>10.3} {:>10.3} {:>14.8} {:>+11.2e}",
+            r.problem, format!("{}x{}", r.elements[0], r.elements[1]), r.equations, r.wall_s, r.assembly_s, r.factorization_s, r.value, r.relative_error
+        );
+    };
+    match stimshell::bench::run(out, quick, &mut print) {
+        Ok(rows) => {
+            let text = serde_json::to_string_pretty(&rows).expect("rows serialize");
+            if let Err(e) = std::fs::write(out.join("bench.json"), text) {
+                eprintln!("error: writing bench.json: {e}");
+                return ExitCode::from(1);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, usize)>) -> ExitCode {
     let loaded = match stimshell::study::load(study) {
         Ok(l) => l,
         Err(e) => {

@@ -97,3 +97,21 @@ fn a_continuation_that_runs_out_of_steps_says_so() {
     assert_eq!(r["status"], "stopped: maximum number of steps (3) reached");
     assert!(r["branches"][0]["steps"].as_array().unwrap().len() >= 4);
 }
+
+#[test]
+fn bench_reports_speed_against_error() {
+    let dir = tmp("bench");
+    let out = exe().args(["bench", "--quick", "--out"]).arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 4, "two meshes of two problems");
+    for r in rows {
+        assert!(r["equations"].as_u64().unwrap() > 0 && r["wall_s"].as_f64().unwrap() > 0.0);
+        // Errors against the references (Scordelis-Lo 0.3006; disc 14.682) fall under refinement.
+        assert!(r["relative_error"].as_f64().unwrap().abs() < 0.1, "{r}");
+    }
+    for pair in rows.chunks(2) {
+        assert!(pair[1]["relative_error"].as_f64().unwrap().abs() < pair[0]["relative_error"].as_f64().unwrap().abs());
+    }
+}
