@@ -124,7 +124,8 @@ fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, usize)>)
     }
     match result {
         Ok(s) => {
-            if !quiet {
+            // A run that stopped early says why even with --quiet.
+            if !quiet || s.status != "completed" {
                 eprintln!(
                     "{}: {} steps, {} events, {} equations, {:.2} s; results in {}",
                     s.status,
