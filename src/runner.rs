@@ -130,7 +130,14 @@ impl Problem for ShellProblem {
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let k = a.tangent.expect("tangent requested");
-        let inertia = self.solver.factorize(&self.model.pattern, &k).map_err(|e| ProblemError::Recoverable(e.to_string()))?;
+        let inertia = self.solver.factorize(&self.model.pattern, &k).map_err(|e| {
+            let hint = if matches!(e, crate::linalg::LinalgError::Singular { .. }) {
+                " (a singular tangent: check that the supports remove every rigid-body motion, unless the state is a critical point)"
+            } else {
+                ""
+            };
+            ProblemError::Recoverable(format!("{e}{hint}"))
+        })?;
         self.timing.factorization_s += t.elapsed().as_secs_f64();
         self.timing.factorizations += 1;
         self.timing.factor_nnz = self.solver.factor_nnz();
