@@ -156,14 +156,14 @@ impl ShellModel {
         Ok(ShellModel { mesh, pattern, config })
     }
 
-    /// Replaces the parameter-dependent data (same discretization and supports).
-    pub fn reconfigure(&mut self, study: &Study, load_factor: f64, stepped_support: Option<usize>) -> Result<(), ModelError> {
+    /// Replaces the parameter-dependent data (same discretization and supports); returns the
+    /// previous configuration (callers may keep it for reuse).
+    pub fn reconfigure(&mut self, study: &Study, load_factor: f64, stepped_support: Option<usize>) -> Result<Configuration, ModelError> {
         let c = configure(&self.mesh, study, load_factor, stepped_support)?;
         if c.dofs.equation != self.config.dofs.equation {
             return Err(FieldError::new("/parameter/path", "the parameter changes the supports' DOF structure").into());
         }
-        self.config = c;
-        Ok(())
+        Ok(std::mem::replace(&mut self.config, c))
     }
 
     /// Number of unknowns.

@@ -37,6 +37,8 @@ pub struct ShellProblem {
     pub step_scale: f64,
     /// Internal force norm of the last residual (N).
     internal: f64,
+    /// Recently used configurations by parameter value (oldest first).
+    cache: Vec<(f64, crate::model::Configuration, Study)>,
     /// Size of the reference surface (bounding-box diagonal of its Gauss points), m.
     size: f64,
     /// Gram matrix of the unknowns (for eigenvalues; the reference never changes).
@@ -71,7 +73,7 @@ impl ShellProblem {
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
         let mass = model.mass_matrix();
         let size = bounding_diagonal(&model);
-        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, internal: 0.0, size, mass, solver, timing })
+        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, internal: 0.0, cache: Vec::new(), size, mass, solver, timing })
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -79,9 +81,22 @@ impl ShellProblem {
         if p == self.parameter {
             return Ok(());
         }
-        let (study, lf) = bound_study(&self.json, &self.binding, p)?;
-        self.model.reconfigure(&study, lf, self.stepped_support)?;
-        self.study = study;
+        // Path solvers alternate between a few values (p ± h for ∂R/∂p, then p): reuse the
+        // configurations built for them instead of rebuilding every point's data.
+        let (config, study) = match self.cache.iter().position(|c| c.0 == p) {
+            Some(i) => {
+                let (_, config, study) = self.cache.remove(i);
+                (std::mem::replace(&mut self.model.config, config), std::mem::replace(&mut self.study, study))
+            }
+            None => {
+                let (study, lf) = bound_study(&self.json, &self.binding, p)?;
+                (self.model.reconfigure(&study, lf, self.stepped_support)?, std::mem::replace(&mut self.study, study))
+            }
+        };
+        self.cache.push((self.parameter, config, study));
+        if self.cache.len() > 3 {
+            self.cache.remove(0);
+        }
         self.parameter = p;
         Ok(())
     }
