@@ -342,17 +342,6 @@ fn hermite_fem_tc(a: f64, b: f64, k: f64, e: f64, nu: f64, n: usize, ne: usize) 
 }
 
 #[test]
-#[ignore]
-fn fem_sweep() {
-    for ne in [20, 40, 60, 80, 100, 140, 200] {
-        let f = hermite_fem_tc(0.3, 1.0, 0.01, 1.0, 0.3, 0, ne).unwrap();
-        let g = hermite_fem_tc(0.3, 1.0, 0.01, 1.0, 0.3, 3, ne).unwrap();
-        println!("ne={ne}: n=0 {:.3e}  n=3 {:.3e}", f / critical_thickness(0.3, 1.0, 0.01, 1.0, 0.3, 0).unwrap() - 1.0,
-            g / critical_thickness(0.3, 1.0, 0.01, 1.0, 0.3, 3).unwrap() - 1.0);
-    }
-}
-
-#[test]
 fn ritz_matches_independent_hermite_fem() {
     for &(ar, nu) in &[(0.3, 0.3), (0.1, 0.5)] {
         for n in 0..=6usize {
@@ -376,21 +365,3 @@ fn ritz_matches_independent_hermite_fem() {
     }
 }
 
-/// Informational: small-hole trend (not asserted). Run with `--ignored --nocapture`.
-#[test]
-#[ignore]
-fn small_hole_trend() {
-    for &nu in &[0.3, 0.5] {
-        for &ar in &[0.5, 0.3, 0.1, 0.03, 0.01] {
-            let row: Vec<String> = (0..=3usize)
-                .map(|n| {
-                    let pd = default_degree(ar, 1.0);
-                    let p = critical_thickness(ar, 1.0, 0.01, 1.0, nu, n).unwrap() / 0.1;
-                    let q = critical_thickness_with_degree(ar, 1.0, 0.01, 1.0, nu, n, pd + 24).unwrap() / 0.1;
-                    format!("n={n}: {p:.9} (P{pd} vs +24: {:.0e})", rel(p, q))
-                })
-                .collect();
-            println!("nu={nu} a/b={ar}: c = {}", row.join("  "));
-        }
-    }
-}
