@@ -245,3 +245,24 @@ fn critical_voltage_against_thickness_follows_t_squared() {
         assert_eq!(p["kind"], "bifurcation");
     }
 }
+
+#[test]
+fn snap_bracelet_stability_limit_approaches_the_inextensible_value_as_it_thins() {
+    // Branch I (unrolling, same generators) of the open half tube loses stability at
+    // kR = 1/(1+ν) = 2/3 in the inextensible limit (THEORY §6, here with the outward-normal
+    // sign). Thicker shells stretch and lose it earlier; as t/R falls the limit rises toward
+    // 2/3. (On this 8×8 mesh t/R = 0.005 is no longer resolved: its boundary layer √(tR) is
+    // below the element size, so the sweep stops at 0.01.)
+    let mut d = shipped("cylinder_natural_curvature.json");
+    d["stability"] = json!({"eigenvalues": 0});
+    d["continuation"] = json!({"max_steps": 60});
+    d["parameter"]["end"] = 0.8.into();
+    d["critical_curve"] = json!({"path": "/material/thickness", "values": [0.04, 0.02, 0.01]});
+    let loaded = study::parse(&d.to_string(), "bracelet-trend").unwrap();
+    let curve = runner::critical_curve(&loaded, loaded.study.critical_curve.as_ref().unwrap(), &mut |_| {});
+    let k: Vec<f64> = curve["points"].as_array().unwrap().iter().map(|p| p["critical"].as_f64().unwrap_or_else(|| panic!("{p}"))).collect();
+    println!("bracelet stability limit kR at t/R = 0.04, 0.02, 0.01: {k:?} (inextensible 2/3)");
+    assert!(k[0] < k[1] && k[1] < k[2], "monotone toward 2/3: {k:?}");
+    assert!(k.iter().all(|x| *x < 2.0 / 3.0 + 1e-3));
+    assert!((k[2] - 2.0 / 3.0).abs() < 0.03, "thinnest within 0.03 of 2/3: {k:?}");
+}
