@@ -169,15 +169,27 @@ struct Tangent {
     inertia: Inertia,
 }
 
+/// Weight of the unknowns in the path norm.
+#[derive(Clone, Copy, Debug)]
+enum Weight {
+    /// A given weight.
+    Fixed(f64),
+    /// Equal parts of u and p in this tangent: w = 1/max(‖du/dp‖, floor).
+    Auto { floor: f64 },
+}
+
 /// Unit tangent at (u, p): K z = −R_p, t = (z, 1)/‖(z, 1)‖, oriented along `prev` when given,
 /// else along `direction` in p.
-fn tangent<P: Problem>(pr: &mut P, u: &[f64], p: f64, w: Option<f64>, prev: Option<(&[f64], f64)>, direction: f64) -> Result<Tangent, ProblemError> {
+fn tangent<P: Problem>(pr: &mut P, u: &[f64], p: f64, w: Weight, prev: Option<(&[f64], f64)>, direction: f64) -> Result<Tangent, ProblemError> {
     let inertia = pr.factorize(u, p)?;
     let mut z = pr.parameter_derivative(u, p)?;
     pr.solve(&mut z);
     z.iter_mut().for_each(|x| *x = -*x);
     let zn = norm(&z);
-    let w = w.unwrap_or(if zn > 0.0 { 1.0 / zn } else { 1.0 });
+    let w = match w {
+        Weight::Fixed(w) => w,
+        Weight::Auto { floor } => 1.0 / zn.max(floor).max(f64::MIN_POSITIVE),
+    };
     let len = (w * w * zn * zn + 1.0).sqrt();
     let sign = match prev {
         Some((tu, tp)) => wdot(w, tu, tp, &z, 1.0).signum(),
@@ -254,8 +266,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Residual scale for the relative test near parameter p (the problem's own scale).
-fn scale_at<P: Problem>(pr: &mut P, _u: &[f64], p: f64, _range: f64) -> Result<f64, ProblemError> {
+/// Residual scale for the relative test at parameter p (the problem's own scale).
+fn scale_at<P: Problem>(pr: &mut P, p: f64) -> Result<f64, ProblemError> {
     Ok(pr.residual_scale(p)?.max(f64::MIN_POSITIVE))
 }
 
@@ -280,7 +292,7 @@ pub fn follow<P: Problem>(pr: &mut P, start: Start, set: &Settings, emit: &mut E
         if state.s >= set.max_arclength {
             return Ok(Stop::MaxArclength);
         }
-        let (next, point) = step(pr, &state, set, range)?;
+        let (next, point) = step(pr, &state, set)?;
         let counts = (negative, point.inertia.map(|i| i.negative));
         if let Some(stop) = between(pr, &state, &next, counts, set, range, emit)? {
             return Ok(stop);
@@ -310,30 +322,25 @@ fn start_point<P: Problem>(pr: &mut P, u0: Vec<f64>, p0: f64, set: &Settings, ra
     // Automatic scale: equal parts of u and p in the first tangent, unless du/dp is below a
     // thousandth of the model size over the parameter range (a trivial branch, u ≈ 0), where
     // the rate would only be round-off.
-    let scale = set.scale.or_else(|| {
-        let mut z = pr.parameter_derivative(&sol.u, p0).ok()?;
-        pr.factorize(&sol.u, p0).ok()?;
-        pr.solve(&mut z);
-        Some(1.0 / norm(&z).max(1e-3 * pr.length_scale() / range))
-    });
-    let t = tangent(pr, &sol.u, p0, scale, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
+    let weight = set.scale.map_or(Weight::Auto { floor: 1e-3 * pr.length_scale() / range }, Weight::Fixed);
+    let t = tangent(pr, &sol.u, p0, weight, None, set.direction).map_err(|e| ContinuationError::Start(e.to_string()))?;
     let state = State { u: sol.u, p: p0, tu: t.tu, tp: t.tp, ds: set.ds, s: 0.0, w: t.w, steps: 0 };
-    let scale = scale_at(pr, &state.u, p0, range).map_err(lift)?;
+    let scale = scale_at(pr, p0).map_err(lift)?;
     let point = Point { state: state.clone(), kind: Kind::Start, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: scale, retries: 0, round_off: sol.round_off, inertia: Some(t.inertia), critical: None };
     emit(&point, pr).map_err(ContinuationError::Fatal)?;
     Ok((state, Some(t.inertia.negative)))
 }
 
 /// One accepted step from `state`, halving ds on failure.
-fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings, range: f64) -> Result<(State, Point), ContinuationError> {
+fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings) -> Result<(State, Point), ContinuationError> {
     let mut ds = state.ds;
     let mut retries = 0;
     loop {
         let p_pred = state.p + ds * state.tp;
         let u_pred: Vec<f64> = state.u.iter().zip(&state.tu).map(|(x, t)| x + ds * t).collect();
-        let attempt = scale_at(pr, &u_pred, p_pred, range).and_then(|scale| {
+        let attempt = scale_at(pr, p_pred).and_then(|scale| {
             let c = correct(pr, state, ds, set, scale)?;
-            let t = tangent(pr, &c.u, c.p, Some(state.w), Some((&state.tu, state.tp)), set.direction)?;
+            let t = tangent(pr, &c.u, c.p, Weight::Fixed(state.w), Some((&state.tu, state.tp)), set.direction)?;
             Ok((c, t))
         });
         let attempt = attempt.and_then(|(c, t)| {
@@ -448,11 +455,11 @@ fn bifurcations<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, (na, nb): (usiz
 #[allow(clippy::too_many_arguments)]
 fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range: f64, f: impl Fn(&State) -> f64, value: f64, kind: Kind) -> Result<Point, ContinuationError> {
     let eval = |pr: &mut P, sigma: f64| -> Result<(State, Point), ProblemError> {
-        let scale = scale_at(pr, &a.u, a.p + sigma * a.tp, range)?;
+        let scale = scale_at(pr, a.p + sigma * a.tp)?;
         let c = correct(pr, a, sigma, set, scale)?;
         // A tangent solve that fails as singular means K is singular to round-off here: this is
         // the fold itself (dp/ds = 0); take the secant direction from `a` as its tangent.
-        let (tu, tp, inertia) = match tangent(pr, &c.u, c.p, Some(a.w), Some((&a.tu, a.tp)), set.direction) {
+        let (tu, tp, inertia) = match tangent(pr, &c.u, c.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
             Ok(t) => (t.tu, t.tp, Some(t.inertia)),
             Err(ProblemError::Recoverable(_)) if kind == Kind::Fold => {
                 let du: Vec<f64> = c.u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
@@ -461,9 +468,8 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
             }
             Err(e) => return Err(e),
         };
-        let st = State { u: c.u, p: c.p, tu, tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
-        let pt = Point { state: st.clone(), kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia, critical: None };
-        Ok((st, pt))
+        let pt = segment_point(a, sigma, c, (tu, tp), inertia, kind);
+        Ok((pt.state.clone(), pt))
     };
     let (mut lo, mut flo) = (0.0, f(a));
     let (mut hi, mut fhi) = (sigma_b, f(&eval(pr, sigma_b).map_err(lift)?.0));
@@ -497,11 +503,17 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
     Err(ContinuationError::Fatal(format!("could not locate the {kind:?} point between p = {} and p = {}", a.p, a.p + sigma_b * a.tp)))
 }
 
+/// A point corrected at path length σ from `a` (inside a segment: located events, bisection).
+fn segment_point(a: &State, sigma: f64, c: Corrected, (tu, tp): (Vec<f64>, f64), inertia: Option<Inertia>, kind: Kind) -> Point {
+    let state = State { u: c.u, p: c.p, tu, tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
+    Point { state, kind, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia, critical: None }
+}
+
 /// A natural-parameter Newton solve at exactly p = value from a nearby located point.
 fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) -> Result<Point, ContinuationError> {
     let ns = NewtonSettings { tolerance: set.tolerance, max_iterations: set.max_iterations };
     let sol = newton(pr, &near.state.u, value, ns, false).map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?;
-    let t = tangent(pr, &sol.u, value, Some(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction).map_err(lift)?;
+    let t = tangent(pr, &sol.u, value, Weight::Fixed(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction).map_err(lift)?;
     let state = State { u: sol.u, p: value, tu: t.tu, tp: t.tp, ..near.state };
     Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, round_off: sol.round_off, inertia: Some(t.inertia), ..near })
 }
@@ -513,7 +525,7 @@ fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) 
 #[allow(clippy::too_many_arguments)]
 fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_lo: f64, sigma_hi: f64, na: usize, set: &Settings, range: f64) -> Result<Option<(Point, usize, f64)>, ContinuationError> {
     let eval = |pr: &mut P, sigma: f64| -> Result<Option<(Point, Option<usize>)>, ContinuationError> {
-        let scale = scale_at(pr, &a.u, a.p + sigma * a.tp, range).map_err(lift)?;
+        let scale = scale_at(pr, a.p + sigma * a.tp).map_err(lift)?;
         // Right at a pitchfork the corrector's matrix is singular too and Newton stalls at
         // round-off: the caller then stops refining.
         let c = match correct(pr, a, sigma, set, scale) {
@@ -522,8 +534,7 @@ fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_lo: f64, sigma_hi: f6
             Err(e) => return Err(lift(e)),
         };
         let negative = pr.factorize(&c.u, c.p).ok().map(|i| i.negative);
-        let st = State { u: c.u, p: c.p, tu: a.tu.clone(), tp: a.tp, ds: a.ds, s: a.s + sigma, w: a.w, steps: a.steps };
-        let pt = Point { state: st, kind: Kind::Bifurcation, iterations: c.iterations, residual_norm: c.residual_norm, residual_scale: c.scale, retries: 0, round_off: c.round_off, inertia: None, critical: None };
+        let pt = segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation);
         Ok(Some((pt, negative)))
     };
     let Some((_, n_hi)) = eval(pr, sigma_hi)? else { return Ok(None) };
@@ -548,7 +559,7 @@ fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_lo: f64, sigma_hi: f6
         }
     }
     let Some(mut pt) = best else { return Ok(None) };
-    if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Some(a.w), Some((&a.tu, a.tp)), set.direction) {
+    if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
         pt.state.tu = t.tu;
         pt.state.tp = t.tp;
         pt.inertia = Some(t.inertia);

@@ -299,6 +299,12 @@ impl Mesh {
     }
 }
 
+/// The displacement DOFs (`3 I + i`) of the given field functions, gathered from the full
+/// DOF vector `u`, in local order `3 a + i`.
+pub fn gather(functions: &[usize], u: &[f64]) -> Vec<f64> {
+    functions.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect()
+}
+
 /// Field basis in direction `d`: each geometry span split into equal elements.
 fn field_basis(patch: &Patch, d: usize, degree: usize, elements: usize) -> Result<BsplineBasis, MeshError> {
     let geo = patch.breakpoints(d);

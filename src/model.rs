@@ -7,7 +7,7 @@ use crate::geometry::{self, Patch};
 use crate::linalg::{SymmetricMatrix, SymmetricPattern};
 use crate::loads::{self, EdgeLoad};
 use crate::material::SectionModel;
-use crate::mesh::{Edge, EdgePoint, Mesh, MeshError};
+use crate::mesh::{gather, Edge, EdgePoint, Mesh, MeshError};
 use crate::shell::{self, Energy, Forms, Natural, Order, Section, V3};
 use crate::stimulus::Stimulus;
 use crate::study::{FieldError, GeometrySpec, LoadSpec, Study};
@@ -230,7 +230,7 @@ impl ShellModel {
     /// Local residual and tangent (row-major, unsymmetrized) of element `e` at full DOFs `u`.
     pub fn element(&self, e: usize, u: &[f64], order: Order, energy: &mut EnergyParts) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
         let el = &self.mesh.elements[e];
-        let ul: Vec<f64> = el.functions.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect();
+        let ul = gather(&el.functions, u);
         let nd = ul.len();
         let mut r = vec![0.0; nd];
         let mut k = vec![0.0; if order == Order::Tangent { nd * nd } else { 0 }];
@@ -280,7 +280,7 @@ impl ShellModel {
 
     fn add_point_loads(&self, u: &[f64], total: &mut Assembled) {
         for p in &self.config.points {
-            let ul: Vec<f64> = p.functions.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect();
+            let ul = gather(&p.functions, u);
             let mut r = vec![0.0; ul.len()];
             total.energy.work += loads::add_dead(&p.n, &p.force, &ul, self.config.load_factor, &mut r);
             for (a, eq) in self.config.dofs.equations_of(&p.functions).iter().enumerate() {
@@ -319,7 +319,7 @@ impl ShellModel {
     pub fn current_at(&self, uv: [f64; 2], u: &[f64]) -> (V3, V3) {
         let cell = self.mesh.cell_of(uv);
         let (f, b) = self.mesh.basis_in(cell, uv);
-        let ul: Vec<f64> = f.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect();
+        let ul = gather(&f, u);
         let x0 = self.mesh.patch.surface.eval(uv[0], uv[1]);
         let w = loads::displacement(&b.n, &ul);
         (x0 + w, w)

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 pub fn average_curvatures(model: &ShellModel, u: &[f64]) -> Result<(f64, f64), String> {
     let (mut h, mut k, mut area) = (0.0, 0.0, 0.0);
     for el in &model.mesh.elements {
-        let ul: Vec<f64> = el.functions.iter().flat_map(|f| (0..3).map(move |i| u[3 * f + i])).collect();
+        let ul = crate::mesh::gather(&el.functions, u);
         for qp in &model.mesh.points[el.points.clone()] {
             let frame = shell::current_frame(&qp.reference.frame, &qp.basis.derivs(), &ul);
             let cur = Forms::new(frame).map_err(|e| e.to_string())?;

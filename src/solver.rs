@@ -140,10 +140,7 @@ pub fn step_parameter<P: Problem>(
                     prev = Some(std::mem::replace(&mut cur, (p, step.solution.u)));
                     cuts = cuts.saturating_sub(1);
                 }
-                Err(NewtonError::NotConverged { reason, .. }) if cuts < s.max_cuts => {
-                    cuts += 1;
-                    let _ = reason;
-                }
+                Err(NewtonError::NotConverged { .. }) if cuts < s.max_cuts => cuts += 1,
                 Err(e) => return Err(e),
             }
         }

@@ -29,7 +29,6 @@ fn annulus_critical_thickness_matches_the_plate_eigen_solution() {
     let mode: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join(bif[0].mode.as_ref().unwrap())).unwrap()).unwrap();
     let [nu_cp, nv_cp] = [mode["control_net"][0].as_u64().unwrap() as usize, mode["control_net"][1].as_u64().unwrap() as usize];
     let w: Vec<f64> = (0..nv_cp).map(|j| mode["displacements"][nu_cp * j][2].as_f64().unwrap()).collect();
-    let _ = nu_cp;
     let mean = w.iter().sum::<f64>() / w.len() as f64;
     let spread = w.iter().map(|x| (x - mean).abs()).fold(0.0, f64::max);
     let n_shell = if spread < 1e-3 * mean.abs() { 0 } else { w.windows(2).filter(|x| (x[0] - mean) * (x[1] - mean) < 0.0).count() / 2 };

@@ -47,9 +47,9 @@ fn scordelis_lo_roof_converges_to_the_kirchhoff_love_reference() {
 }
 
 fn elastica(m_over_mmax: f64) -> (f64, f64) {
-    let (l, ei) = (12.0, 100.0);
+    // κ = M/EI with M = (M/Mmax)·2πEI/L.
+    let l = 12.0;
     let k = m_over_mmax * 2.0 * std::f64::consts::PI / l;
-    let _ = ei;
     (-(l - (k * l).sin() / k), (1.0 - (k * l).cos()) / k)
 }
 
