@@ -49,6 +49,12 @@ pub struct StepRecord {
     /// Total potential energy Π (strain energy − work of the loads), J.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub energy: Option<f64>,
+    /// Membrane (stretching) strain energy, J.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stretching_energy: Option<f64>,
+    /// Bending strain energy, J.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bending_energy: Option<f64>,
     /// Eigenvalues of K_T φ = ω M φ nearest zero, ascending.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lowest_eigenvalues: Option<Vec<f64>>,

@@ -316,6 +316,8 @@ impl Recorder<'_> {
         let a = pr.model.assemble(&state.u, Order::Energy).map_err(|e| e.to_string())?;
         rec.values = output::evaluate(&pr.study, &pr.model, &state.u, &a.energy)?;
         rec.energy = Some(a.energy.total());
+        rec.stretching_energy = Some(a.energy.strain.stretching);
+        rec.bending_energy = Some(a.energy.strain.bending);
         self.spectrum(pr, state, &mut rec);
         let index = self.writer.records().len();
         if let Some(c) = critical {
@@ -338,7 +340,7 @@ impl Recorder<'_> {
 }
 
 fn blank(p: f64, iterations: usize, residual_norm: f64, residual_scale: f64, cuts: usize, kind: &str, round_off: bool) -> StepRecord {
-    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), branch: 0, arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None, energy: None, lowest_eigenvalues: None, eigen_error: None }
+    StepRecord { parameter: p, values: Default::default(), newton_iterations: iterations, residual_norm, residual_scale, step_cuts: cuts, round_off, kind: kind.into(), branch: 0, arclength: None, dp_ds: None, negative_eigenvalues: None, stable: None, energy: None, stretching_energy: None, bending_energy: None, lowest_eigenvalues: None, eigen_error: None }
 }
 
 /// Runs a loaded study, streaming each accepted step to `out/steps.jsonl` (and its state to
