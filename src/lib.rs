@@ -7,6 +7,7 @@ pub mod bench;
 pub mod continuation;
 pub mod dofs;
 pub mod expr;
+pub mod fonts;
 pub mod geometry;
 pub mod linalg;
 pub mod loads;
