@@ -121,6 +121,27 @@ pub struct Critical {
     pub mode: Vec<f64>,
     /// Negative eigenvalues just before and just after the point along the path.
     pub negative: (usize, usize),
+    /// How the point was located.
+    pub located_by: Location,
+    /// Error estimate of the located parameter: the last Newton update of the augmented system,
+    /// or the bracket width in p of bisection and regula falsi.
+    pub parameter_error: f64,
+}
+
+/// The method that located a critical point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Location {
+    /// Newton on the minimally augmented system ([`crate::critical`]): simple folds.
+    MinimallyAugmented,
+    /// Zero of the minimally augmented test function g along the path (regula falsi on the path
+    /// length): simple bifurcations, where Newton on the full system is singular.
+    TestFunction,
+    /// Bisection of the unstable count along the path (multiple crossings, or when the
+    /// augmented Newton failed).
+    Bisection,
+    /// Regula falsi on dp/ds along the path (a fold where the augmented Newton failed).
+    RegulaFalsi,
 }
 
 /// Why the path ended.
@@ -413,11 +434,12 @@ fn between<P: Problem>(pr: &mut P, a: &State, b: &State, counts: (Option<usize>,
         let point = match (kind, located) {
             (_, Some(pt)) => pt,
             (Kind::Fold, None) => {
-                let pt = locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?;
-                classify(pr, pt, counts, 1)?
+                let (pt, p_error) = locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?;
+                let rough = classify(pr, pt, counts, 1, (Location::RegulaFalsi, p_error), None)?;
+                refine(pr, &rough, set, range, segment_bounds(a, sigma_b))?.unwrap_or(rough)
             }
             (_, None) => {
-                let near = locate(pr, a, sigma_b, set, range, |s| s.p - value, value, kind)?;
+                let (near, _) = locate(pr, a, sigma_b, set, range, |s| s.p - value, value, kind)?;
                 hit_exactly(pr, near, value, set)?
             }
         };
@@ -433,15 +455,33 @@ fn between<P: Problem>(pr: &mut P, a: &State, b: &State, counts: (Option<usize>,
 }
 
 /// Every change of the unstable count along a segment, located and classified one after the
-/// other (a long step can pass several eigenvalues crossing zero).
+/// other (a long step can pass several eigenvalues crossing zero). Each is bracketed by
+/// bisection to √(fold tolerance), then located on the path by the augmented test function when
+/// simple; else bisection goes on to the fold tolerance.
 #[allow(clippy::too_many_arguments)]
 fn bifurcations<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, (na, nb): (usize, usize), fold: bool, set: &Settings, range: f64) -> Result<Vec<Point>, ContinuationError> {
     let (mut n_cur, mut lo, mut out) = (na, 0.0, Vec::new());
+    let tol = |t: f64| t * a.p.abs().max(range * 1e-3);
     for _ in 0..16 {
-        let Some((pt, n_after, hi)) = bisect_inertia(pr, a, lo, sigma_b, n_cur, set, range)? else { break };
-        out.push(classify(pr, pt, (Some(n_cur), Some(n_after)), n_cur.abs_diff(n_after))?);
-        n_cur = n_after;
-        lo = hi;
+        let Some(br) = bisect_inertia(pr, a, lo, sigma_b, n_cur, set, tol(set.fold_tolerance.sqrt()))? else { break };
+        let counts = (Some(n_cur), Some(br.after));
+        let multiplicity = n_cur.abs_diff(br.after);
+        let rough = classify(pr, br.point.clone(), counts, multiplicity, (Location::Bisection, br.p_error), None)?;
+        let phi = rough.critical.as_ref().filter(|c| multiplicity == 1 && c.alignment.is_finite()).map(|c| c.mode.clone());
+        let on_path = match phi {
+            Some(phi) => bifurcation_on_path(pr, a, &br, &phi, set, tol(set.fold_tolerance))?,
+            None => None,
+        };
+        let point = match on_path {
+            Some((pt, moved)) => classify(pr, pt, counts, multiplicity, (Location::TestFunction, moved), rough_mode(&rough))?,
+            None => match bisect_inertia(pr, a, br.lo, br.hi, n_cur, set, tol(set.fold_tolerance))? {
+                Some(fine) => classify(pr, fine.point, counts, multiplicity, (Location::Bisection, fine.p_error), rough_mode(&rough))?,
+                None => rough,
+            },
+        };
+        out.push(point);
+        n_cur = br.after;
+        lo = br.hi;
         if n_cur == nb || fold {
             break;
         }
@@ -451,10 +491,11 @@ fn bifurcations<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, (na, nb): (usiz
 
 /// Regula falsi (Illinois) on the path length σ ∈ (0, σ_b) from `a` for f(state) = 0, each
 /// evaluation a corrector solve plus a tangent; stops when p moves by less than the fold
-/// tolerance between iterates (p is stationary at a fold, so this is fast).
+/// tolerance between iterates (p is stationary at a fold, so this is fast). Returns the point and
+/// that last change of p.
 #[allow(clippy::too_many_arguments)]
-fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range: f64, f: impl Fn(&State) -> f64, value: f64, kind: Kind) -> Result<Point, ContinuationError> {
-    let eval = |pr: &mut P, sigma: f64| -> Result<(State, Point), ProblemError> {
+fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range: f64, f: impl Fn(&State) -> f64, value: f64, kind: Kind) -> Result<(Point, f64), ContinuationError> {
+    let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
         let scale = scale_at(pr, a.p + sigma * a.tp)?;
         let c = correct(pr, a, sigma, set, scale)?;
         // A tangent solve that fails as singular means K is singular to round-off here: this is
@@ -469,21 +510,29 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
             Err(e) => return Err(e),
         };
         let pt = segment_point(a, sigma, c, (tu, tp), inertia, kind);
-        Ok((pt.state.clone(), pt))
+        Ok((f(&pt.state), pt))
     };
-    let (mut lo, mut flo) = (0.0, f(a));
-    let (mut hi, mut fhi) = (sigma_b, f(&eval(pr, sigma_b).map_err(lift)?.0));
+    let hi = eval(pr, sigma_b).map_err(lift)?.0;
+    let tol = set.fold_tolerance * value.abs().max(a.p.abs()).max(range * 1e-3);
+    illinois(pr, (0.0, f(a)), (sigma_b, hi), tol, &mut eval).map_err(lift)?
+        .ok_or_else(|| ContinuationError::Fatal(format!("could not locate the {kind:?} point between p = {} and p = {}", a.p, a.p + sigma_b * a.tp)))
+}
+
+/// Illinois regula falsi on σ for a sign change of f(σ) between (lo, f_lo) and (hi, f_hi), where
+/// `eval` corrects the point at σ and returns (f, point). Stops when p moves by ≤ `tol` between
+/// iterates; returns the point and that last change of p (None after 60 iterations).
+fn illinois<P: Problem>(pr: &mut P, (mut lo, mut flo): (f64, f64), (mut hi, mut fhi): (f64, f64), tol: f64, eval: &mut impl FnMut(&mut P, f64) -> Result<(f64, Point), ProblemError>) -> Result<Option<(Point, f64)>, ProblemError> {
+    let width = (hi - lo).abs();
     let mut last_p = f64::NAN;
     let mut side = 0;
-    let tol = set.fold_tolerance * value.abs().max(a.p.abs()).max(range * 1e-3);
     for _ in 0..60 {
         let sigma = (lo * fhi - hi * flo) / (fhi - flo);
-        let (st, pt) = eval(pr, sigma).map_err(lift)?;
-        let fm = f(&st);
-        if (st.p - last_p).abs() <= tol || fm == 0.0 || (hi - lo).abs() < 1e-14 * sigma_b {
-            return Ok(pt);
+        let (fm, pt) = eval(pr, sigma)?;
+        let moved = (pt.state.p - last_p).abs();
+        if moved <= tol || fm == 0.0 || (hi - lo).abs() < 1e-14 * width {
+            return Ok(Some((pt, if moved.is_finite() { moved } else { 0.0 })));
         }
-        last_p = st.p;
+        last_p = pt.state.p;
         if fm * flo > 0.0 {
             lo = sigma;
             flo = fm;
@@ -500,7 +549,42 @@ fn locate<P: Problem>(pr: &mut P, a: &State, sigma_b: f64, set: &Settings, range
             side = 1;
         }
     }
-    Err(ContinuationError::Fatal(format!("could not locate the {kind:?} point between p = {} and p = {}", a.p, a.p + sigma_b * a.tp)))
+    Ok(None)
+}
+
+/// A simple bifurcation inside the bracket (σ_lo, σ_hi) from `a`, located on the path as the zero
+/// of the minimally augmented test function g(σ) (border φ, the rough point's mode) by regula
+/// falsi to the fold tolerance in p. Newton on the full augmented system is singular at a
+/// symmetric pitchfork (the energy is even in the mode's amplitude, so g_u·φ = 0); on the path
+/// the zero of g is simple. None when g does not change sign or the iteration fails.
+fn bifurcation_on_path<P: Problem>(pr: &mut P, a: &State, br: &Bracket, phi: &[f64], set: &Settings, tol: f64) -> Result<Option<(Point, f64)>, ContinuationError> {
+    let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
+        let scale = scale_at(pr, a.p + sigma * a.tp)?;
+        let c = correct(pr, a, sigma, set, scale)?;
+        // Singular to round-off: this is the point.
+        let g = crate::critical::test_function(pr, &c.u, c.p, phi)?.unwrap_or(0.0);
+        Ok((g, segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
+    };
+    // A corrector that fails near the singular point ends this method: bisection takes over.
+    let found = (|| -> Result<Option<(Point, f64)>, ProblemError> {
+        let (g_lo, _) = eval(pr, br.lo)?;
+        let (g_hi, _) = eval(pr, br.hi)?;
+        if !(g_lo * g_hi <= 0.0) {
+            return Ok(None);
+        }
+        illinois(pr, (br.lo, g_lo), (br.hi, g_hi), tol, &mut eval)
+    })();
+    let (mut pt, moved) = match found {
+        Ok(Some(x)) => x,
+        Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
+        Err(e) => return Err(lift(e)),
+    };
+    if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
+        pt.state.tu = t.tu;
+        pt.state.tp = t.tp;
+        pt.inertia = Some(t.inertia);
+    }
+    Ok(Some((pt, moved)))
 }
 
 /// A point corrected at path length σ from `a` (inside a segment: located events, bisection).
@@ -518,12 +602,24 @@ fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) 
     Ok(Point { state, iterations: sol.iterations, residual_norm: sol.residual_norm, residual_scale: sol.scale, round_off: sol.round_off, inertia: Some(t.inertia), ..near })
 }
 
+/// A change of the unstable count bracketed by bisection on the path length.
+struct Bracket {
+    /// The last bisection point (the change lies within `p_error` of its p).
+    point: Point,
+    /// Unstable count just after the change.
+    after: usize,
+    /// Path lengths from `a` on either side of the change.
+    lo: f64,
+    hi: f64,
+    /// Change of p between the last two bisection points.
+    p_error: f64,
+}
+
 /// Bisection on the path length in (σ_lo, σ_hi) from `a` for the first point where the unstable
-/// count leaves `na` (an eigenvalue crosses zero while p moves on), to the fold tolerance in p.
-/// Returns the point, the count just after it and the σ just after it; None when the count at
-/// σ_hi is `na` (nothing to find).
+/// count leaves `na` (an eigenvalue crosses zero while p moves on), until p moves by less than
+/// `tol`. None when the count at σ_hi is `na` (nothing to find).
 #[allow(clippy::too_many_arguments)]
-fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_lo: f64, sigma_hi: f64, na: usize, set: &Settings, range: f64) -> Result<Option<(Point, usize, f64)>, ContinuationError> {
+fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_lo: f64, sigma_hi: f64, na: usize, set: &Settings, tol: f64) -> Result<Option<Bracket>, ContinuationError> {
     let eval = |pr: &mut P, sigma: f64| -> Result<Option<(Point, Option<usize>)>, ContinuationError> {
         let scale = scale_at(pr, a.p + sigma * a.tp).map_err(lift)?;
         // Right at a pitchfork the corrector's matrix is singular too and Newton stalls at
@@ -538,66 +634,115 @@ fn bisect_inertia<P: Problem>(pr: &mut P, a: &State, sigma_lo: f64, sigma_hi: f6
         Ok(Some((pt, negative)))
     };
     let Some((_, n_hi)) = eval(pr, sigma_hi)? else { return Ok(None) };
-    let Some(mut n_after) = n_hi.filter(|n| *n != na) else { return Ok(None) };
+    let Some(mut after) = n_hi.filter(|n| *n != na) else { return Ok(None) };
     let (mut lo, mut hi) = (sigma_lo, sigma_hi);
-    let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
-    let mut best = None;
+    let mut best: Option<Point> = None;
+    let mut p_error = f64::INFINITY;
     for _ in 0..80 {
         let mid = 0.5 * (lo + hi);
         let Some((pt, negative)) = eval(pr, mid)? else { break };
-        let p_mid = pt.state.p;
         if negative == Some(na) {
             lo = mid;
         } else {
             hi = mid;
-            n_after = negative.unwrap_or(n_after);
+            after = negative.unwrap_or(after);
         }
-        let done = best.as_ref().is_some_and(|b: &Point| (b.state.p - p_mid).abs() <= tol);
+        if let Some(b) = &best {
+            p_error = (b.state.p - pt.state.p).abs();
+        }
         best = Some(pt);
-        if done {
+        if p_error <= tol {
             break;
         }
     }
-    let Some(mut pt) = best else { return Ok(None) };
-    if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
-        pt.state.tu = t.tu;
-        pt.state.tp = t.tp;
-        pt.inertia = Some(t.inertia);
+    let Some(mut point) = best else { return Ok(None) };
+    if let Ok(t) = tangent(pr, &point.state.u, point.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
+        point.state.tu = t.tu;
+        point.state.tp = t.tp;
+        point.inertia = Some(t.inertia);
     }
-    Ok(Some((pt, n_after, hi)))
+    Ok(Some(Bracket { point, after, lo, hi, p_error }))
+}
+
+/// Newton on the minimally augmented system from a roughly located and classified simple
+/// critical point. None when the point is not simple or Newton fails: the caller keeps (or
+/// improves) the rough location.
+fn refine<P: Problem>(pr: &mut P, pt: &Point, set: &Settings, range: f64, bounds: (f64, f64)) -> Result<Option<Point>, ContinuationError> {
+    let Some(c) = pt.critical.as_ref().filter(|c| c.multiplicity == 1 && c.alignment.is_finite()) else { return Ok(None) };
+    let aset = crate::critical::AugmentedSettings {
+        tolerance: set.tolerance,
+        parameter_tolerance: 0.1 * set.fold_tolerance,
+        parameter_scale: pt.state.p.abs().max(range * 1e-3),
+        max_iterations: 10,
+        bounds,
+    };
+    let l = match crate::critical::locate(pr, &pt.state.u, pt.state.p, &c.mode, &aset) {
+        Ok(l) => l,
+        Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
+        Err(ProblemError::Recoverable(why)) => {
+            if std::env::var_os("STIMSHELL_TRACE").is_some() {
+                eprintln!("    augmented location failed at p = {}: {why}", pt.state.p);
+            }
+            return Ok(None);
+        }
+    };
+    // The mode M-normalized, signed like the rough one.
+    let mut mv = vec![0.0; l.null_vector.len()];
+    pr.apply_mass(&l.null_vector, &mut mv);
+    let sign = dot(&l.null_vector, &c.mode).signum();
+    let m = sign / dot(&l.null_vector, &mv).sqrt();
+    let mode: Vec<f64> = l.null_vector.iter().map(|x| m * x).collect();
+    let rp = pr.parameter_derivative(&l.u, l.p).map_err(lift)?;
+    let alignment = dot(&mode, &rp).abs() / (norm(&mode) * norm(&rp)).max(f64::MIN_POSITIVE);
+    let critical = Critical { eigenvalue: l.eigenvalue, alignment, mode, located_by: Location::MinimallyAugmented, parameter_error: l.parameter_error, ..c.clone() };
+    let state = State { u: l.u, p: l.p, ..pt.state.clone() };
+    Ok(Some(Point { state, iterations: l.iterations, residual_norm: l.residual_norm, residual_scale: l.residual_scale, round_off: false, critical: Some(critical), ..pt.clone() }))
+}
+
+/// p-interval in which the augmented Newton may look for a critical point of the segment from
+/// `a` of length σ_b (|dp/ds| ≤ 1, so p stays within σ_b of the segment's ends).
+fn segment_bounds(a: &State, sigma_b: f64) -> (f64, f64) {
+    let b = a.p + sigma_b * a.tp;
+    (a.p.min(b) - sigma_b, a.p.max(b) + sigma_b)
 }
 
 /// Critical mode at a located point by inverse iteration (K φ = ω M φ, ω nearest 0) and its
-/// classification by φ·R_p.
-fn classify<P: Problem>(pr: &mut P, mut pt: Point, counts: (Option<usize>, Option<usize>), multiplicity: usize) -> Result<Point, ContinuationError> {
+/// classification by φ·R_p. Where K is singular to round-off the point is critical to machine
+/// precision: ω = 0 and the mode is `guess` (a nearby point's mode), else the path tangent (the
+/// null vector at a fold).
+fn classify<P: Problem>(pr: &mut P, mut pt: Point, counts: (Option<usize>, Option<usize>), multiplicity: usize, (located_by, parameter_error): (Location, f64), guess: Option<&[f64]>) -> Result<Point, ContinuationError> {
     let (u, p) = (pt.state.u.clone(), pt.state.p);
     let n = u.len();
-    if pr.factorize(&u, p).is_err() {
-        // Singular to round-off: shift the point by nothing and keep the secant tangent as mode.
-        pt.critical = Some(Critical { multiplicity, eigenvalue: 0.0, alignment: f64::NAN, mode: pt.state.tu.clone(), negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)) });
-        return Ok(pt);
-    }
-    // A deterministic start with all components (a constant start misses antisymmetric modes).
-    let mut x: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
-    let mut omega = 0.0;
     let mut mx = vec![0.0; n];
-    for _ in 0..6 {
-        pr.apply_mass(&x, &mut mx);
-        let m_norm = dot(&x, &mx).sqrt();
-        x.iter_mut().for_each(|v| *v /= m_norm);
-        mx.iter_mut().for_each(|v| *v /= m_norm);
-        let mut y = mx.clone();
-        pr.solve(&mut y);
-        omega = 1.0 / dot(&mx, &y);
-        x = y;
-    }
+    let (mut x, omega) = if pr.factorize(&u, p).is_ok() {
+        // A deterministic start with all components (a constant start misses antisymmetric modes).
+        let mut x: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
+        let mut omega = 0.0;
+        for _ in 0..6 {
+            pr.apply_mass(&x, &mut mx);
+            let m_norm = dot(&x, &mx).sqrt();
+            x.iter_mut().for_each(|v| *v /= m_norm);
+            mx.iter_mut().for_each(|v| *v /= m_norm);
+            let mut y = mx.clone();
+            pr.solve(&mut y);
+            omega = 1.0 / dot(&mx, &y);
+            x = y;
+        }
+        (x, omega)
+    } else {
+        (guess.unwrap_or(&pt.state.tu).to_vec(), 0.0)
+    };
     pr.apply_mass(&x, &mut mx);
     let m_norm = dot(&x, &mx).sqrt();
     x.iter_mut().for_each(|v| *v /= m_norm);
     let rp = pr.parameter_derivative(&u, p).map_err(lift)?;
     let alignment = dot(&x, &rp).abs() / (norm(&x) * norm(&rp)).max(f64::MIN_POSITIVE);
-    pt.critical = Some(Critical { multiplicity, eigenvalue: omega, alignment, mode: x, negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)) });
+    pt.critical = Some(Critical { multiplicity, eigenvalue: omega, alignment, mode: x, negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)), located_by, parameter_error });
     Ok(pt)
+}
+
+fn rough_mode(pt: &Point) -> Option<&[f64]> {
+    pt.critical.as_ref().map(|c| c.mode.as_slice())
 }
 
 /// The state that leaves a located bifurcation point along its mode φ in direction `sign`

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod continuation;
+pub mod critical;
 pub mod dofs;
 pub mod expr;
 pub mod fonts;

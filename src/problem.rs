@@ -25,6 +25,11 @@ pub trait Problem {
     fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError>;
     /// Solves K x = b in place with the last factorization.
     fn solve(&self, b: &mut [f64]);
+    /// y = K x with the tangent of the last [`Problem::factorize`] call (also when that
+    /// factorization failed as singular); false when the problem cannot form products.
+    fn apply_tangent(&self, _x: &[f64], _y: &mut [f64]) -> bool {
+        false
+    }
     /// Scale of the residual at p for relative tolerances (e.g. ‖R(0, p)‖, the effective load).
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError>;
     /// ∂R/∂p at (u, p): exact where R is linear in p, else a central difference.

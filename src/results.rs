@@ -88,6 +88,12 @@ pub struct EventRecord {
     /// Negative eigenvalues before and after the event.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub negative_eigenvalues: Option<[usize; 2]>,
+    /// How the point was located: `minimally_augmented`, `bisection` or `regula_falsi`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub located_by: Option<crate::continuation::Location>,
+    /// Error estimate of `parameter` (absolute, in the parameter's unit).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parameter_error: Option<f64>,
     /// Mode file, relative to the output directory.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mode: Option<String>,

@@ -37,6 +37,8 @@ pub struct ShellProblem {
     pub step_scale: f64,
     /// Internal force norm of the last residual (N).
     internal: f64,
+    /// The last factorized tangent (for products with K, e.g. iterative refinement).
+    tangent: Option<crate::linalg::SymmetricMatrix>,
     /// Recently used configurations by parameter value (oldest first).
     cache: Vec<(f64, crate::model::Configuration, Study)>,
     /// Size of the reference surface (bounding-box diagonal of its Gauss points), m.
@@ -73,7 +75,7 @@ impl ShellProblem {
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
         let mass = model.mass_matrix();
         let size = bounding_diagonal(&model);
-        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, internal: 0.0, cache: Vec::new(), size, mass, solver, timing })
+        Ok(ShellProblem { model, study, json: loaded.json.clone(), binding, stepped_support, parameter: p.start, step_scale, internal: 0.0, tangent: None, cache: Vec::new(), size, mass, solver, timing })
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -145,7 +147,9 @@ impl Problem for ShellProblem {
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let k = a.tangent.expect("tangent requested");
-        let inertia = self.solver.factorize(&self.model.pattern, &k).map_err(|e| {
+        let factorized = self.solver.factorize(&self.model.pattern, &k);
+        self.tangent = Some(k);
+        let inertia = factorized.map_err(|e| {
             let hint = if matches!(e, crate::linalg::LinalgError::Singular { .. }) {
                 " (a singular tangent: check that the supports remove every rigid-body motion, unless the state is a critical point)"
             } else {
@@ -161,6 +165,12 @@ impl Problem for ShellProblem {
 
     fn solve(&self, b: &mut [f64]) {
         self.solver.solve_in_place(b);
+    }
+
+    fn apply_tangent(&self, x: &[f64], y: &mut [f64]) -> bool {
+        let Some(k) = &self.tangent else { return false };
+        self.model.pattern.mul_vec(k, x, y);
+        true
     }
 
     /// The effective load ‖R(0, p)‖, or — where it vanishes, as at zero load or zero stimulus —
@@ -326,7 +336,7 @@ impl Recorder<'_> {
             let ev = EventRecord {
                 kind: rec.kind.clone(), parameter: rec.parameter, values: rec.values.clone(), step: index, branch: self.branch,
                 multiplicity: Some(c.multiplicity), eigenvalue: Some(c.eigenvalue), alignment: Some(c.alignment),
-                negative_eigenvalues: Some([c.negative.0, c.negative.1]), mode: Some(mode),
+                negative_eigenvalues: Some([c.negative.0, c.negative.1]), located_by: Some(c.located_by), parameter_error: Some(c.parameter_error), mode: Some(mode),
             };
             self.writer.event(&ev).map_err(|e| e.to_string())?;
             self.events.push(ev);
@@ -633,7 +643,7 @@ pub fn maxwell_points(steps: &[StepRecord]) -> Vec<EventRecord> {
                     values.insert("energy".to_string(), energies[0]);
                     events.push(EventRecord {
                         kind: "maxwell".into(), parameter: p, values, step, branch: steps[step].branch,
-                        multiplicity: None, eigenvalue: None, alignment: None, negative_eigenvalues: None, mode: None,
+                        multiplicity: None, eigenvalue: None, alignment: None, negative_eigenvalues: None, located_by: None, parameter_error: None, mode: None,
                     });
                 }
             }

@@ -89,6 +89,11 @@ fn panel_snaps_through() {
         assert_eq!(coords.len(), 3 * 33 * 33, "4 samples per element on 8×8 elements");
         assert!(vts.contains("Name=\"mode\""));
     }
+    // Folds are refined by Newton on the minimally augmented system, to |Δp| ≤ 1e-8 relative.
+    for e in s.events.iter().filter(|e| e.kind == "fold") {
+        assert_eq!(e.located_by, Some(stimshell::continuation::Location::MinimallyAugmented), "{e:?}");
+        assert!(e.parameter_error.unwrap() <= 1e-8 * e.parameter.abs(), "{e:?}");
+    }
     // The located critical points have a zero eigenvalue of (K_T, M).
     for e in s.events.iter().filter(|e| e.kind != "maxwell") {
         assert!(e.eigenvalue.unwrap().abs() < 1e-8, "eigenvalue {:?}", e.eigenvalue);

@@ -4,7 +4,7 @@
 //! 2k(l0 − l)(h − w)/l and d = w + λ/ks; λ has folds where F'(w) = 0 and, with ks < |F'(h)|,
 //! d turns back too (snap-back). The driver must pass all turning points and locate both folds.
 
-use stimshell::continuation::{follow, Kind, Point, Settings, Start, Stop};
+use stimshell::continuation::{follow, Kind, Location, Point, Settings, Start, Stop};
 use stimshell::linalg::Inertia;
 use stimshell::problem::{Problem, ProblemError};
 
@@ -107,6 +107,13 @@ fn von_mises_truss_path_and_both_folds() {
         let rel = (f.state.p - exact).abs() / exact.abs();
         eprintln!("fold λ = {:.15} exact {exact:.15} rel {rel:.1e}", f.state.p);
         assert!(rel < 1e-8, "fold at {} vs {exact}: {rel:e}", f.state.p);
+        // Refined by Newton on the minimally augmented system: the state too is the fold's.
+        let c = f.critical.as_ref().unwrap();
+        assert_eq!(c.located_by, Location::MinimallyAugmented);
+        assert!(c.parameter_error <= 1e-8 * exact.abs(), "error estimate {}", c.parameter_error);
+    }
+    for (f, w_exact) in folds.iter().zip([w1, w2]) {
+        assert!((f.state.u[0] - w_exact).abs() < 1e-8, "fold apex w = {} vs {w_exact}", f.state.u[0]);
     }
     // Snap-back: d (the loaded point) has turning points along the path too.
     let d: Vec<f64> = pts.iter().map(|p| p.state.u[1]).collect();
@@ -116,4 +123,76 @@ fn von_mises_truss_path_and_both_folds() {
     let targets: Vec<f64> = pts.iter().filter(|p| p.kind == Kind::Target).map(|p| p.state.p).collect();
     assert_eq!(targets.len(), 3);
     assert!(targets.iter().all(|t| *t == 0.5 * lmax));
+}
+
+/// A pitchfork with a coupled, non-trivial primary path: Π = ½(a(p) x² ) + x⁴/4 + ½(y − p)² − c x² y
+/// gives R = [a x + x³ − 2c x y, y − p − c x²]; on x = 0 (y = p) K = diag(a − 2c p, 1), singular at
+/// p* where 1 − p*(1 + 2c) = 0 for a(p) = 1 − p; φ = (1, 0) and φ·R_p = 0 there.
+struct Pitchfork {
+    inv: [[f64; 2]; 2],
+}
+
+const C: f64 = 0.3;
+
+impl Problem for Pitchfork {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
+        let (x, y) = (u[0], u[1]);
+        Ok(vec![(1.0 - p) * x + x * x * x - 2.0 * C * x * y, y - p - C * x * x])
+    }
+    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
+        let (x, y) = (u[0], u[1]);
+        let (a, b, c) = (1.0 - p + 3.0 * x * x - 2.0 * C * y, -2.0 * C * x, 1.0);
+        let det = a * c - b * b;
+        if det == 0.0 {
+            return Err(ProblemError::Recoverable("singular".into()));
+        }
+        self.inv = [[c / det, -b / det], [-b / det, a / det]];
+        let (tr, disc) = (a + c, ((a - c).powi(2) + 4.0 * b * b).sqrt());
+        let neg = [(tr - disc) / 2.0, (tr + disc) / 2.0].iter().filter(|e| **e < 0.0).count();
+        Ok(Inertia { negative: neg, zero: 0, positive: 2 - neg })
+    }
+    fn solve(&self, b: &mut [f64]) {
+        let x = [self.inv[0][0] * b[0] + self.inv[0][1] * b[1], self.inv[1][0] * b[0] + self.inv[1][1] * b[1]];
+        b.copy_from_slice(&x);
+    }
+    fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
+        Ok(1.0)
+    }
+    fn parameter_derivative(&mut self, u: &[f64], _p: f64) -> Result<Vec<f64>, ProblemError> {
+        Ok(vec![-u[0], -1.0])
+    }
+    fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
+        let (x, y) = (u[0], u[1]);
+        Ok(0.5 * (1.0 - p) * x * x + 0.25 * x.powi(4) + 0.5 * (y - p).powi(2) - C * x * x * y)
+    }
+}
+
+#[test]
+fn pitchfork_is_located_by_the_augmented_test_function_to_round_off() {
+    let exact = 1.0 / (1.0 + 2.0 * C);
+    let set = Settings {
+        ds: 0.13, ds_min: 1e-8, ds_max: 0.2, max_steps: 100, max_arclength: f64::INFINITY,
+        bounds: (0.0, 1.0), targets: vec![], tolerance: 1e-12, max_iterations: 25,
+        target_iterations: 4, scale: Some(1.0), direction: 1.0, fold_tolerance: 1e-9, stop_at_event: false,
+    };
+    let mut pts: Vec<Point> = Vec::new();
+    let mut emit = |p: &Point, _: &mut Pitchfork| {
+        pts.push(p.clone());
+        Ok(())
+    };
+    follow(&mut Pitchfork { inv: [[0.0; 2]; 2] }, Start::Fresh { u0: vec![0.0, 0.0], p0: 0.0 }, &set, &mut emit).unwrap();
+    let bif: Vec<&Point> = pts.iter().filter(|p| p.kind == Kind::Bifurcation).collect();
+    assert_eq!(bif.len(), 1);
+    let c = bif[0].critical.as_ref().unwrap();
+    let err = (bif[0].state.p - exact).abs() / exact;
+    eprintln!("pitchfork p = {:.15} exact {exact:.15}: rel {err:.1e}, estimate {:.1e}, alignment {:.1e}", bif[0].state.p, c.parameter_error, c.alignment);
+    // Newton on the full augmented system is singular at this symmetric pitchfork: located on the
+    // path by the augmented test function; the error is round-off, far below the 1e-8 asked for.
+    assert_eq!(c.located_by, Location::TestFunction);
+    assert!(err < 1e-12, "relative error {err:e}");
+    assert!(c.alignment < 1e-12, "φ·R_p must vanish at a pitchfork: {}", c.alignment);
+    assert!(c.mode[0].abs() > 0.999 * (c.mode[0].powi(2) + c.mode[1].powi(2)).sqrt(), "mode {:?}", c.mode);
 }

@@ -78,6 +78,12 @@ fn plate_under_isotropic_natural_curvature_breaks_symmetry_at_a_bifurcation() {
     // The spherical branch loses stability at k L²/t of order 10 (full side L = 1, t = 1e-3).
     let kl2t = e.parameter / 1e-3;
     println!("symmetry breaking at k L^2/t = {kl2t:.3}, alignment {:.1e}", e.alignment.unwrap());
+    // Here the attainable accuracy is set by the round-off of K itself: the thin plate's
+    // membrane stiffness is ~1e9 of its bending stiffness, so ω is known only to ~1e-15 (the
+    // value ARPACK finds at the located point, against ω ≈ 2e-8 at the start), i.e. to ~4e-8 in p
+    // with dω/dp ≈ −2.5e-6; the corrector fails that close to the singular point and bisection
+    // finishes the location.
+    assert_location_accurate(&s, e, None, 1e-7);
     assert!(kl2t > 5.0 && kl2t < 40.0, "k L²/t = {kl2t}");
     assert!(e.alignment.unwrap() < 1e-6);
     // Beyond it the symmetric branch is unstable.
@@ -145,6 +151,24 @@ fn linear_buckling_estimate_of_the_simply_supported_plate() {
     assert!((k2 - 6.25).abs() < 0.01 * 6.25, "k2 = {k2}");
 }
 
+/// A simple bifurcation located to |Δp| ≤ `rel` relative (by `method` when given), checked
+/// independently: the lowest eigenvalue ARPACK records at the event, divided by its slope
+/// dω/dp between the neighbouring steps, is the distance to the true critical point.
+fn assert_location_accurate(s: &RunSummary, e: &stimshell::results::EventRecord, method: Option<stimshell::continuation::Location>, rel: f64) {
+    if let Some(m) = method {
+        assert_eq!(e.located_by, Some(m), "{e:?}");
+    }
+    let tol = rel * e.parameter.abs();
+    assert!(e.parameter_error.unwrap() <= tol, "error estimate {:?}", e.parameter_error);
+    let steps = &s.steps;
+    let omega = |i: usize| steps[i].lowest_eigenvalues.as_ref().map(|w| w[0]).unwrap();
+    let (i, j) = (e.step - 1, e.step + 1);
+    let slope = (omega(j) - omega(i)) / (steps[j].parameter - steps[i].parameter);
+    let distance = omega(e.step) / slope;
+    println!("  located by {:?}: estimate {:.1e}, ω/(dω/dp) = {distance:.1e} (p = {:.6e})", e.located_by, e.parameter_error.unwrap(), e.parameter);
+    assert!(distance.abs() <= tol, "ω = {} at the event: {distance:e} from the critical point", omega(e.step));
+}
+
 fn shipped(name: &str) -> serde_json::Value {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -166,6 +190,7 @@ fn clamped_circular_plate_under_radial_compression() {
     println!("clamped disc: k = {k:.5} (14.682), multiplicity {:?}", bif[0].multiplicity);
     assert!((k - 14.682).abs() < 0.01 * 14.682, "k = {k}");
     assert_eq!(bif[0].multiplicity, Some(1));
+    assert_location_accurate(&s, bif[0], Some(stimshell::continuation::Location::TestFunction), 1e-8);
     // The linear buckling estimate agrees: the flat prestressed state is the prebuckling state.
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
     let lb = r["linear_buckling"]["critical_parameters"][0].as_f64().unwrap();
