@@ -47,6 +47,48 @@ enum Command {
         #[arg(long, requires = "restart")]
         from_step: Option<usize>,
     },
+    // --- shapes and VTK (branch `shape`) ---
+    /// Write DIR/vtk/step_NNNN.vts for every recorded step, branch_B.pvd time series and the modes.
+    Vtk {
+        /// Run directory (states.bin, steps.jsonl, result.json).
+        dir: PathBuf,
+        /// Sampling intervals per element and direction.
+        #[arg(long, default_value_t = 4)]
+        per_element: usize,
+        /// Study file, for a run that did not finish (no result.json).
+        #[arg(long)]
+        study: Option<PathBuf>,
+    },
+    /// Draw deformed shapes (and event modes) beside the reference shape as PNG pictures.
+    Shape {
+        /// Run directory (states.bin, steps.jsonl, result.json).
+        dir: PathBuf,
+        /// Steps to draw: comma-separated global step indices or `last` (default: last).
+        #[arg(long)]
+        steps: Option<String>,
+        /// Also draw each event's critical mode (DIR/modes/*.json).
+        #[arg(long)]
+        events: bool,
+        /// Named view.
+        #[arg(long, value_parser = ["iso", "top", "front", "side"], conflicts_with_all = ["azimuth", "elevation"])]
+        view: Option<String>,
+        /// Viewer azimuth about +z from +x, degrees (with --elevation).
+        #[arg(long, requires = "elevation", allow_hyphen_values = true)]
+        azimuth: Option<f64>,
+        /// Viewer elevation above the x-y plane, degrees (with --azimuth).
+        #[arg(long, requires = "azimuth", allow_hyphen_values = true)]
+        elevation: Option<f64>,
+        /// Output PNG (several pictures: FILE's stem gets _step_NNNN / _mode_NNNNN_KIND); default DIR/shape/.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Sampling intervals per element and direction.
+        #[arg(long, default_value_t = 4)]
+        per_element: usize,
+        /// Study file, for a run that did not finish (no result.json).
+        #[arg(long)]
+        study: Option<PathBuf>,
+    },
+    // --- end shapes and VTK ---
 }
 
 fn main() -> ExitCode {
@@ -63,6 +105,12 @@ fn main() -> ExitCode {
         },
         Command::Run { study, out, quiet, restart, from_step } => run(&study, &out, quiet, restart.zip(from_step)),
         Command::Bench { out, quick } => bench(&out, quick),
+        // --- shapes and VTK (branch `shape`) ---
+        Command::Vtk { dir, per_element, study } => shapes::vtk(&dir, per_element, study.as_deref()),
+        Command::Shape { dir, steps, events, view, azimuth, elevation, out, per_element, study } => {
+            shapes::shape(&dir, shapes::ShapeArgs { steps, events, view, azimuth, elevation, out, per_element }, study.as_deref())
+        }
+        // --- end shapes and VTK ---
     }
 }
 
@@ -144,3 +192,71 @@ fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, usize)>)
         }
     }
 }
+
+// --- shapes and VTK (branch `shape`) ---
+/// `vtk` and `shape`: post-processing of a run directory (exit 2 for bad input, 1 for failures).
+mod shapes {
+    use std::path::{Path, PathBuf};
+    use std::process::ExitCode;
+    use stimshell::render::View;
+    use stimshell::rundir::{PostError, RunDir};
+    use stimshell::shape::{self, ShapeOptions};
+
+    /// The `shape` options as parsed.
+    pub struct ShapeArgs {
+        pub steps: Option<String>,
+        pub events: bool,
+        pub view: Option<String>,
+        pub azimuth: Option<f64>,
+        pub elevation: Option<f64>,
+        pub out: Option<PathBuf>,
+        pub per_element: usize,
+    }
+
+    fn open(dir: &Path, study: Option<&Path>) -> Result<RunDir, PostError> {
+        let run = RunDir::open(dir, study)?;
+        for w in &run.warnings {
+            eprintln!("warning: {w}");
+        }
+        Ok(run)
+    }
+
+    fn finish(r: Result<(), PostError>) -> ExitCode {
+        match r {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(e.exit_code())
+            }
+        }
+    }
+
+    pub fn vtk(dir: &Path, per_element: usize, study: Option<&Path>) -> ExitCode {
+        finish((|| {
+            let run = open(dir, study)?;
+            let s = stimshell::series::write_series(&run, per_element)?;
+            println!("{} step files, {} mode files in {}", s.steps, s.modes, s.dir.display());
+            for (b, path, axis) in &s.branches {
+                println!("branch {b}: {} (time = {:?})", path.display(), axis);
+            }
+            Ok(())
+        })())
+    }
+
+    pub fn shape(dir: &Path, a: ShapeArgs, study: Option<&Path>) -> ExitCode {
+        finish((|| {
+            let view = match (a.azimuth, a.elevation) {
+                (Some(azimuth_deg), Some(elevation_deg)) => View { azimuth_deg, elevation_deg },
+                _ => View::named(a.view.as_deref().unwrap_or("iso")).ok_or_else(|| PostError::Input("unknown --view".into()))?,
+            };
+            let steps = a.steps.as_deref().map(shape::parse_steps).transpose().map_err(PostError::Input)?;
+            let run = open(dir, study)?;
+            let opts = ShapeOptions { steps, events: a.events, view, out: a.out, per_element: a.per_element };
+            for p in shape::render(&run, &opts)? {
+                println!("{}", p.display());
+            }
+            Ok(())
+        })())
+    }
+}
+// --- end shapes and VTK ---

@@ -324,6 +324,18 @@ impl ShellModel {
         let w = loads::displacement(&b.n, &ul);
         (x0 + w, w)
     }
+
+    /// Reference and current fundamental forms at parameters `uv` for full DOFs `u`: the
+    /// kernel's kinematics ([`shell::current_frame`], [`Forms::new`]) at any point, e.g. for
+    /// post-processing (a point on an element boundary uses the upper element, like
+    /// [`ShellModel::current_at`]).
+    pub fn forms_at(&self, uv: [f64; 2], u: &[f64]) -> Result<(Forms, Forms), shell::ShellError> {
+        let cell = self.mesh.cell_of(uv);
+        let (f, b) = self.mesh.basis_in(cell, uv);
+        let reference = self.mesh.reference_frame(uv);
+        let current = shell::current_frame(&reference, &b.derivs(), &gather(&f, u));
+        Ok((Forms::new(reference)?, Forms::new(current)?))
+    }
 }
 
 /// `½(K + Kᵀ)`: the global load stiffness of a follower pressure is symmetric up to boundary

@@ -147,8 +147,18 @@ fn write_state(w: &mut impl Write, s: &SavedState) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Reads all states of a `states.bin` file.
+/// Reads all states of a `states.bin` file (an error if the last record is incomplete).
 pub fn read_states(path: &Path) -> std::io::Result<Vec<SavedState>> {
+    let (states, tail) = read_states_prefix(path)?;
+    match tail {
+        Some(e) => Err(e),
+        None => Ok(states),
+    }
+}
+
+/// Reads the complete records of a `states.bin` file; the second value is the error of an
+/// incomplete last record (a run killed while writing it), so post-processing can use the rest.
+pub fn read_states_prefix(path: &Path) -> std::io::Result<(Vec<SavedState>, Option<std::io::Error>)> {
     let bytes = fs::read(path)?;
     let bad = |m: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {m}", path.display()));
     if bytes.len() < 8 || &bytes[..8] != STATES_MAGIC {
@@ -160,17 +170,23 @@ pub fn read_states(path: &Path) -> std::io::Result<Vec<SavedState>> {
         *at += 8;
         Ok(w.try_into().unwrap())
     };
+    let record = |at: &mut usize| -> Result<SavedState, std::io::Error> {
+        let n = u64::from_le_bytes(word(at)?) as usize;
+        let steps = u64::from_le_bytes(word(at)?) as usize;
+        let f = |k: usize, at: &mut usize| -> Result<Vec<f64>, std::io::Error> { (0..k).map(|_| word(at).map(f64::from_le_bytes)).collect() };
+        let head = f(5, at)?;
+        let u = f(n, at)?;
+        let tu = f(n, at)?;
+        Ok(SavedState { u, p: head[0], tp: head[1], ds: head[2], s: head[3], w: head[4], tu, steps })
+    };
     let mut out = Vec::new();
     while at < bytes.len() {
-        let n = u64::from_le_bytes(word(&mut at)?) as usize;
-        let steps = u64::from_le_bytes(word(&mut at)?) as usize;
-        let f = |k: usize, at: &mut usize| -> Result<Vec<f64>, std::io::Error> { (0..k).map(|_| word(at).map(f64::from_le_bytes)).collect() };
-        let head = f(5, &mut at)?;
-        let u = f(n, &mut at)?;
-        let tu = f(n, &mut at)?;
-        out.push(SavedState { u, p: head[0], tp: head[1], ds: head[2], s: head[3], w: head[4], tu, steps });
+        match record(&mut at) {
+            Ok(s) => out.push(s),
+            Err(e) => return Ok((out, Some(e))),
+        }
     }
-    Ok(out)
+    Ok((out, None))
 }
 
 impl ResultWriter {

@@ -1,5 +1,6 @@
-//! VTK XML structured-grid files (`.vts`) of the shell surface for ParaView: the surface sampled
-//! on a regular grid in the patch parameters, with vector fields as point data.
+//! VTK XML files for ParaView: structured grids (`.vts`) of the shell surface sampled on a
+//! regular grid in the patch parameters, with scalar, pair and vector point data, and
+//! collections (`.pvd`) of them as time series. The single VTK writer of the crate.
 
 use crate::model::ShellModel;
 use crate::shell::V3;
@@ -35,27 +36,94 @@ pub fn sample(model: &ShellModel, g: &Grid, field: &[f64]) -> Vec<V3> {
 /// Writes `path` with points at reference + `displacement` and the named vector fields.
 pub fn write_vts(path: &Path, model: &ShellModel, g: &Grid, displacement: &[f64], fields: &[(&str, &[f64])]) -> std::io::Result<()> {
     let pos: Vec<V3> = g.uv.iter().map(|&uv| model.current_at(uv, displacement).0).collect();
-    let [nx, ny] = g.size;
+    let mut all = vec![PointArray::vectors("displacement", &sample(model, g, displacement))];
+    all.extend(fields.iter().map(|(n, f)| PointArray::vectors(n, &sample(model, g, f))));
+    write_grid(path, g.size, &pos, &[], &all)
+}
+
+/// A point-data array: `components` values per point, point after point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointArray {
+    /// Array name shown in ParaView.
+    pub name: String,
+    /// Values per point (1: scalar, 2: pair, 3: vector).
+    pub components: usize,
+    /// All values, point-major.
+    pub values: Vec<f64>,
+}
+
+impl PointArray {
+    /// A 3-component array from vectors.
+    pub fn vectors(name: &str, v: &[V3]) -> Self {
+        PointArray { name: name.into(), components: 3, values: v.iter().flat_map(|x| [x[0], x[1], x[2]]).collect() }
+    }
+
+    /// A 1-component array.
+    pub fn scalars(name: &str, v: Vec<f64>) -> Self {
+        PointArray { name: name.into(), components: 1, values: v }
+    }
+
+    /// A 2-component array (e.g. principal values, larger first).
+    pub fn pairs(name: &str, v: &[[f64; 2]]) -> Self {
+        PointArray { name: name.into(), components: 2, values: v.iter().flatten().copied().collect() }
+    }
+}
+
+/// Writes a structured grid of `size` points (u fastest) at positions `points` (m) with global
+/// scalars `field_data` (e.g. the parameter value) and `arrays` as point data. The first
+/// 3-component array is marked as the vectors, the first 1-component one as the scalars.
+/// Values are written with 17 significant digits, so they read back exactly.
+pub fn write_grid(path: &Path, size: [usize; 2], points: &[V3], field_data: &[(&str, f64)], arrays: &[PointArray]) -> std::io::Result<()> {
+    let [nx, ny] = size;
     let mut s = String::new();
     let _ = writeln!(s, r#"<?xml version="1.0"?>"#);
     let _ = writeln!(s, r#"<VTKFile type="StructuredGrid" version="1.0" byte_order="LittleEndian">"#);
-    let _ = writeln!(s, r#"<StructuredGrid WholeExtent="0 {} 0 {} 0 0"><Piece Extent="0 {} 0 {} 0 0">"#, nx - 1, ny - 1, nx - 1, ny - 1);
-    let _ = writeln!(s, "<PointData Vectors=\"displacement\">");
-    let mut all: Vec<(&str, Vec<V3>)> = vec![("displacement", sample(model, g, displacement))];
-    all.extend(fields.iter().map(|(n, f)| (*n, sample(model, g, f))));
-    for (name, vals) in &all {
-        write_array(&mut s, name, vals);
+    let _ = writeln!(s, r#"<StructuredGrid WholeExtent="0 {} 0 {} 0 0">"#, nx - 1, ny - 1);
+    if !field_data.is_empty() {
+        let _ = writeln!(s, "<FieldData>");
+        for (name, v) in field_data {
+            let _ = writeln!(s, r#"<DataArray type="Float64" Name="{name}" NumberOfTuples="1" format="ascii">{v:.17e}</DataArray>"#);
+        }
+        let _ = writeln!(s, "</FieldData>");
+    }
+    let _ = writeln!(s, r#"<Piece Extent="0 {} 0 {} 0 0">"#, nx - 1, ny - 1);
+    let _ = write!(s, "<PointData");
+    for (attr, k) in [("Vectors", 3), ("Scalars", 1)] {
+        if let Some(a) = arrays.iter().find(|a| a.components == k) {
+            let _ = write!(s, r#" {attr}="{}""#, a.name);
+        }
+    }
+    let _ = writeln!(s, ">");
+    for a in arrays {
+        write_array(&mut s, &a.name, a.components, &a.values);
     }
     let _ = writeln!(s, "</PointData><Points>");
-    write_array(&mut s, "Points", &pos);
+    let flat: Vec<f64> = points.iter().flat_map(|x| [x[0], x[1], x[2]]).collect();
+    write_array(&mut s, "Points", 3, &flat);
     let _ = writeln!(s, "</Points></Piece></StructuredGrid></VTKFile>");
     std::fs::write(path, s)
 }
 
-fn write_array(s: &mut String, name: &str, vals: &[V3]) {
-    let _ = writeln!(s, r#"<DataArray type="Float64" Name="{name}" NumberOfComponents="3" format="ascii">"#);
-    for v in vals {
-        let _ = writeln!(s, "{:.17e} {:.17e} {:.17e}", v[0], v[1], v[2]);
+fn write_array(s: &mut String, name: &str, components: usize, vals: &[f64]) {
+    let _ = writeln!(s, r#"<DataArray type="Float64" Name="{name}" NumberOfComponents="{components}" format="ascii">"#);
+    for row in vals.chunks(components) {
+        let line: Vec<String> = row.iter().map(|v| format!("{v:.17e}")).collect();
+        let _ = writeln!(s, "{}", line.join(" "));
     }
     let _ = writeln!(s, "</DataArray>");
+}
+
+/// Writes a ParaView collection (`.pvd`) of `(time, file)` entries, files relative to the
+/// collection's directory. ParaView needs strictly increasing times; the caller chooses them.
+pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> {
+    let mut s = String::new();
+    let _ = writeln!(s, r#"<?xml version="1.0"?>"#);
+    let _ = writeln!(s, r#"<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">"#);
+    let _ = writeln!(s, "<Collection>");
+    for (t, file) in entries {
+        let _ = writeln!(s, r#"<DataSet timestep="{t:.17e}" group="" part="0" file="{file}"/>"#);
+    }
+    let _ = writeln!(s, "</Collection>");
+    let _ = writeln!(s, "</VTKFile>");
+    std::fs::write(path, s)
 }
