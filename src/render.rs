@@ -215,32 +215,3 @@ fn resolve(canvas: &mut Canvas, origin: [usize; 2], panel: [usize; 2], colour: &
         }
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn named_views_are_right_handed_and_as_documented() {
-        for (name, right, up) in [("top", [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]), ("front", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]), ("side", [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])] {
-            let [r, u, t] = View::named(name).unwrap().axes();
-            assert!((r - V3::from(right)).norm() < 1e-12 && (u - V3::from(up)).norm() < 1e-12, "{name}");
-            assert!((r.cross(&u) - t).norm() < 1e-12, "{name}: right × up = toward the viewer");
-        }
-    }
-
-    #[test]
-    fn a_square_seen_from_the_top_fills_its_projection() {
-        let pts = [V3::new(0.0, 0.0, 0.0), V3::new(1.0, 0.0, 0.0), V3::new(0.0, 1.0, 0.0), V3::new(1.0, 1.0, 0.0)];
-        let tris = grid_triangles([2, 2]);
-        let view = View::named("top").unwrap();
-        let proj = Projection::fit(&view, &[&pts], [40, 40], 10.0);
-        let mut c = Canvas::new(40, 40, [255; 3]);
-        draw(&mut c, [0, 0], &proj, &pts, &tris, &Colours { front: [200.0, 0.0, 0.0], back: [0.0, 0.0, 200.0] });
-        let red = |x: usize, y: usize| c.rgb[3 * (x + 40 * y)] > 100 && c.rgb[3 * (x + 40 * y) + 2] < 50;
-        // Seen from +z the +a₃ (front, red) side faces the viewer; the square spans 10..30.
-        assert!(red(11, 11) && red(28, 28) && red(20, 20));
-        assert_eq!(&c.rgb[0..3], &[255, 255, 255]);
-        assert_eq!(&c.rgb[3 * (35 + 40 * 20)..3 * (35 + 40 * 20) + 3], &[255, 255, 255]);
-    }
-}

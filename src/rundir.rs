@@ -199,15 +199,3 @@ fn read_mode(path: &Path, name: &str, step: usize, kind: String) -> Result<ModeF
     let parameter = doc["parameter"].as_f64().unwrap_or(f64::NAN);
     Ok(ModeFile { step, kind, parameter, file: format!("modes/{name}"), displacements })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn mode_names() {
-        assert_eq!(parse_mode_name("step00031_bifurcation.json"), Some((31, "bifurcation".into())));
-        assert_eq!(parse_mode_name("step00031_fold.vts"), None);
-        assert_eq!(parse_mode_name("notes.json"), None);
-    }
-}

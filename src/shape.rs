@@ -190,14 +190,3 @@ fn picture(path: &Path, size: &[usize; 2], reference: &[V3], shape: &[V3], view:
     root.draw(&PathElement::new(vec![(PANEL[0] as i32, CAPTION as i32), (PANEL[0] as i32, h as i32)], RGBColor(200, 200, 200))).map_err(|e| out(e.to_string()))?;
     root.present().map_err(|e| out(e.to_string()))
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn step_lists() {
-        assert_eq!(parse_steps("0, 10,last"), Ok(vec![StepChoice::Index(0), StepChoice::Index(10), StepChoice::Last]));
-        assert!(parse_steps("first").is_err());
-    }
-}

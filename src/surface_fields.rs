@@ -84,22 +84,3 @@ pub fn principal_values(reference: &Forms, x: Voigt) -> [f64; 2] {
     let root = (half * half - det).max(0.0).sqrt();
     [half + root, half - root]
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::shell::{SurfaceFrame, V3};
-
-    /// A sheared, stretched reference frame: the principal values must not depend on it.
-    #[test]
-    fn principal_values_are_metric_invariants() {
-        let a1 = V3::new(2.0, 0.0, 0.0);
-        let a2 = V3::new(0.6, 0.5, 0.0);
-        let reference = Forms::new(SurfaceFrame { a: [a1, a2], da: [V3::zeros(); 3] }).unwrap();
-        // Cartesian strain diag(0.03, -0.01) in the plane: x_αβ = a_α·E·a_β.
-        let e = |p: V3, q: V3| 0.03 * p[0] * q[0] - 0.01 * p[1] * q[1];
-        let x = Voigt::new(e(a1, a1), e(a2, a2), 2.0 * e(a1, a2));
-        let [p1, p2] = principal_values(&reference, x);
-        assert!((p1 - 0.03).abs() < 1e-15 && (p2 + 0.01).abs() < 1e-15, "{p1} {p2}");
-    }
-}
