@@ -291,3 +291,56 @@ fn snap_bracelet_stability_limit_approaches_the_inextensible_value_as_it_thins()
     assert!(k.iter().all(|x| *x < 2.0 / 3.0 + 1e-3));
     assert!((k[2] - 2.0 / 3.0).abs() < 0.03, "thinnest within 0.03 of 2/3: {k:?}");
 }
+
+/// Stretches of consecutive stable steps along a branch: (first p, last p).
+fn stable_stretches(steps: &[stimshell::results::StepRecord]) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    let mut open = false;
+    for r in steps.iter().filter(|r| r.branch == 0) {
+        match (r.stable == Some(true), open) {
+            (true, false) => out.push((r.parameter, r.parameter)),
+            (true, true) => out.last_mut().unwrap().1 = r.parameter,
+            _ => {}
+        }
+        open = r.stable == Some(true);
+    }
+    out
+}
+
+#[test]
+fn snap_bracelet_bistable_window_and_maxwell_point_widen_toward_the_inextensible_values() {
+    // The whole S-shaped path of the open half tube from the unrolling branch I (k = 0) to the
+    // rolled-the-other-way branch II (k up to 1.5): stable, unstable, stable. The bistable window
+    // is where both are stable; inextensibly it is 1/3 < kR < 2/3 for ν = ½ with the energies
+    // equal at kR = 1/2 (THEORY §6, outward-normal sign). Stretching narrows the window for
+    // thicker shells: as t/R falls from 0.04 to 0.02 both ends move out toward 1/3 and 2/3
+    // (measured: [0.462, 0.530] → [0.445, 0.566]), and the Maxwell point stays within 0.01 of
+    // 1/2 (0.497, 0.509). (t/R = 0.01 is under-resolved on this mesh for the II → I front.)
+    let mut windows = Vec::new();
+    for t in [0.04, 0.02] {
+        let mut d = shipped("cylinder_natural_curvature.json");
+        d["material"]["thickness"] = t.into();
+        d["stability"] = json!({"eigenvalues": 0});
+        let s = run(&d, &format!("bracelet-window-{t}"));
+        assert_eq!(s.status, "completed");
+        let runs = stable_stretches(&s.steps);
+        assert_eq!(runs.len(), 2, "branch I and branch II: {runs:?}");
+        let (one, two) = (runs[0], runs[1]);
+        assert_eq!(one.0, 0.0);
+        assert_eq!(two.1, 1.5, "branch II reaches the end of the range");
+        // The snap: a fold ends each stable stretch (branch I loses stability, branch II when
+        // followed back).
+        let folds: Vec<f64> = s.events.iter().filter(|e| e.kind == "fold").map(|e| e.parameter).collect();
+        assert!(folds.iter().any(|f| (f - one.1).abs() < 1e-3), "fold at the end of branch I {one:?}: {folds:?}");
+        let window = (two.0, one.1);
+        assert!(window.0 < window.1, "bistable: {window:?}");
+        let maxwell: Vec<f64> = s.events.iter().filter(|e| e.kind == "maxwell").map(|e| e.parameter).collect();
+        println!("t/R = {t}: stable {runs:?}, window {window:?}, Maxwell {maxwell:?}");
+        assert_eq!(maxwell.len(), 1);
+        assert!(maxwell[0] > window.0 && maxwell[0] < window.1);
+        assert!((maxwell[0] - 0.5).abs() < 0.015, "Maxwell point {} vs 1/2", maxwell[0]);
+        windows.push(window);
+    }
+    assert!(windows[1].0 < windows[0].0 && windows[0].0 > 1.0 / 3.0, "lower end falls toward 1/3: {windows:?}");
+    assert!(windows[1].1 > windows[0].1 && windows[1].1 < 2.0 / 3.0, "upper end rises toward 2/3: {windows:?}");
+}
