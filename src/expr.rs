@@ -99,3 +99,47 @@ impl Field {
         matches!(self, Field::Constant(_)) || matches!(self, Field::Expr { slots, .. } if slots.iter().all(|s| matches!(s, Slot::Value(_))))
     }
 }
+
+/// An expression of one scalar parameter `p` and the study's constants: an analytic reference
+/// curve y(p) of a study's `plot` section (e.g. `"0.7525*p"`).
+#[derive(Clone, Debug)]
+pub struct ParameterExpr {
+    text: String,
+    expr: FlatEx<f64>,
+    /// For each exmex variable: `None` for the parameter, else a constant's value.
+    slots: Vec<Option<f64>>,
+}
+
+/// Name of the parameter variable in a [`ParameterExpr`].
+pub const PARAMETER_VAR: &str = "p";
+
+impl ParameterExpr {
+    /// Compiles `text`. `p` is the parameter; so is `alias` (the stepped constant's own name,
+    /// when the study parameter is `/constants/NAME`, so that it does not read its start value).
+    /// Other variables must be study constants.
+    pub fn compile(text: &str, alias: Option<&str>, constants: &BTreeMap<String, f64>) -> Result<Self, String> {
+        let expr = exmex::parse::<f64>(text).map_err(|e| format!("cannot parse expression \"{text}\": {e}"))?;
+        let mut slots = Vec::new();
+        for name in expr.var_names() {
+            if name == PARAMETER_VAR || Some(name.as_str()) == alias {
+                slots.push(None);
+            } else if let Some(c) = constants.get(name) {
+                slots.push(Some(*c));
+            } else {
+                return Err(format!("expression \"{text}\" uses unknown variable `{name}` (known: {PARAMETER_VAR}, the parameter, and the study's constants)"));
+            }
+        }
+        Ok(ParameterExpr { text: text.to_string(), expr, slots })
+    }
+
+    /// Value at parameter `p`; NaN where the expression is undefined (a plot skips it).
+    pub fn eval(&self, p: f64) -> f64 {
+        let vals: Vec<f64> = self.slots.iter().map(|s| s.unwrap_or(p)).collect();
+        self.expr.eval(&vals).unwrap_or(f64::NAN)
+    }
+
+    /// The expression as written.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+}

@@ -15,6 +15,7 @@ pub mod material;
 pub mod mesh;
 pub mod model;
 pub mod output;
+pub mod plot;
 pub mod problem;
 pub mod results;
 pub mod runner;

@@ -1,4 +1,4 @@
-//! `stimshell` command line: validate and run study files.
+//! `stimshell` command line: validate and run study files, plot and export their results.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -29,6 +29,43 @@ enum Command {
         /// Only the two coarsest meshes of each problem.
         #[arg(long)]
         quick: bool,
+    },
+    /// Figures from DIR/result.json (or DIR/bench.json for --kind bench), PNG or SVG.
+    Plot {
+        /// Result directory of a run (or of `stimshell bench`).
+        dir: PathBuf,
+        /// What to show.
+        #[arg(long, value_enum, default_value = "diagram")]
+        kind: stimshell::plot::Kind,
+        /// x quantity: `parameter` (default), an output name, or for bench `wall_s` / `equations`.
+        #[arg(long)]
+        x: Option<String>,
+        /// y quantities, one figure each (default: every output; every energy for --kind energy).
+        #[arg(long, num_args = 1..)]
+        y: Vec<String>,
+        /// x axis label (default: name and unit inferred from the study).
+        #[arg(long)]
+        xlabel: Option<String>,
+        /// y axis label.
+        #[arg(long)]
+        ylabel: Option<String>,
+        /// Output format (default: from --out's extension, else png).
+        #[arg(long, value_enum)]
+        format: Option<stimshell::plot::Format>,
+        /// Output file (default DIR/plots/<kind>_<y>.<format>); with several y, `_<y>` is appended to its stem.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// CSV of a branch (or of every branch, with a `branch` column) of DIR/result.json.
+    Export {
+        /// Result directory of a run.
+        dir: PathBuf,
+        /// Only this branch id.
+        #[arg(long)]
+        branch: Option<usize>,
+        /// Output file (default DIR/branches.csv, or DIR/branch_N.csv with --branch; `-` for stdout).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Run a study: DIR/steps.jsonl is streamed, DIR/result.json written at the end.
     Run {
@@ -63,6 +100,51 @@ fn main() -> ExitCode {
         },
         Command::Run { study, out, quiet, restart, from_step } => run(&study, &out, quiet, restart.zip(from_step)),
         Command::Bench { out, quick } => bench(&out, quick),
+        Command::Plot { dir, kind, x, y, xlabel, ylabel, format, out } => {
+            let req = stimshell::plot::Request { kind, x, y, xlabel, ylabel, format, out };
+            plot(&dir, &req)
+        }
+        Command::Export { dir, branch, out } => export(&dir, branch, out),
+    }
+}
+
+fn plot(dir: &Path, req: &stimshell::plot::Request) -> ExitCode {
+    match stimshell::plot::plot(dir, req) {
+        Ok(figs) => {
+            for f in figs {
+                println!("{}", f.path.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn export(dir: &Path, branch: Option<usize>, out: Option<PathBuf>) -> ExitCode {
+    let text = match stimshell::plot::export(dir, branch) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(e.exit_code());
+        }
+    };
+    let out = out.unwrap_or_else(|| dir.join(branch.map_or("branches.csv".into(), |b| format!("branch_{b}.csv"))));
+    if out.as_os_str() == "-" {
+        print!("{text}");
+        return ExitCode::SUCCESS;
+    }
+    match std::fs::write(&out, text) {
+        Ok(()) => {
+            println!("{}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: writing {}: {e}", out.display());
+            ExitCode::from(1)
+        }
     }
 }
 

@@ -52,6 +52,33 @@ pub struct Study {
     pub critical_curve: Option<CriticalCurveSpec>,
     /// Named scalar outputs recorded at every step.
     pub outputs: Vec<OutputSpec>,
+    /// Figures (`stimshell plot`): analytic reference curves drawn with the results.
+    #[serde(default)]
+    pub plot: Option<PlotSpec>,
+}
+
+/// What `stimshell plot` adds to the computed curves.
+#[derive(Clone, Debug, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PlotSpec {
+    /// Analytic reference curves y(p), drawn thin and grey on the bifurcation diagram of `y`.
+    #[serde(default)]
+    pub references: Vec<ReferenceSpec>,
+}
+
+/// An analytic reference curve of one output against the study parameter.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// Legend text, e.g. `"thin-plate limit"`.
+    pub label: String,
+    /// The output (a name in `outputs`) the curve is a reference for.
+    pub y: String,
+    /// Expression of the parameter `p` (and the study's constants), in the output's units.
+    pub expression: String,
+    /// Parameter interval `[from, to]` to draw over; default `[start, end]` of the parameter.
+    #[serde(default)]
+    pub range: Option<[f64; 2]>,
 }
 
 /// Reference surface constructors (THEORY §1 sign note: each says where its normal points).

@@ -56,7 +56,33 @@ pub fn validate(s: &Study, json: &serde_json::Value) -> Vec<FieldError> {
         e.push(FieldError::new("/stability/eigenvalues", format!("must be at most 50, got {}", s.stability.eigenvalues)));
     }
     check_outputs(s, &mut e);
+    if let Some(plot) = &s.plot {
+        check_plot(s, plot, &mut e);
+    }
     e
+}
+
+/// Reference curves: a known output, an expression of `p` that compiles, a finite range.
+fn check_plot(s: &Study, plot: &PlotSpec, e: &mut Errors) {
+    let alias = s.parameter.path.strip_prefix("/constants/");
+    for (i, r) in plot.references.iter().enumerate() {
+        let base = format!("/plot/references/{i}");
+        if r.label.trim().is_empty() {
+            e.push(FieldError::new(format!("{base}/label"), "must not be empty"));
+        }
+        if !s.outputs.iter().any(|o| o.name == r.y) {
+            let names: Vec<&str> = s.outputs.iter().map(|o| o.name.as_str()).collect();
+            e.push(FieldError::new(format!("{base}/y"), format!("`{}` is not an output of the study (outputs: {})", r.y, names.join(", "))));
+        }
+        if let Err(msg) = crate::expr::ParameterExpr::compile(&r.expression, alias, &s.constants) {
+            e.push(FieldError::new(format!("{base}/expression"), msg));
+        }
+        if let Some([a, b]) = r.range {
+            if !(a.is_finite() && b.is_finite() && a < b) {
+                e.push(FieldError::new(format!("{base}/range"), format!("must be [from, to] with finite from < to, got [{a}, {b}]")));
+            }
+        }
+    }
 }
 
 /// Which parameter directions of the geometry are closed (periodic).
