@@ -1,7 +1,7 @@
 //! Colours and sizes shared by every figure, so that a branch has the same colour everywhere.
 //!
-//! Sizes are pixels of a 1200 × 800 canvas; at 3.5 in column width 34 px tick labels print at
-//! about 7 pt.
+//! Sizes are pixels of a 1200 × 800 canvas; at 3.5 in column width 36 px text prints at about
+//! 7.5 pt. (plotters writes SVG `font-size` as the size / 1.24, so 36 px becomes 29.)
 
 use plotters::style::RGBColor;
 
@@ -28,11 +28,11 @@ pub const REFERENCE: RGBColor = RGBColor(128, 128, 128);
 /// Canvas size, px.
 pub const SIZE: (u32, u32) = (1200, 800);
 /// Axis label text, px.
-pub const LABEL_PX: u32 = 38;
+pub const LABEL_PX: u32 = 40;
 /// Tick label text, px.
-pub const TICK_PX: u32 = 34;
+pub const TICK_PX: u32 = 36;
 /// Legend and event label text, px.
-pub const LEGEND_PX: u32 = 30;
+pub const LEGEND_PX: u32 = 36;
 /// Stroke of computed curves, px.
 pub const LINE_PX: u32 = 4;
 /// Stroke of reference curves and the zero line, px.
