@@ -11,11 +11,29 @@ const BLUE: [u8; 3] = [0, 114, 178];
 const VERMILLION: [u8; 3] = [213, 94, 0];
 const GREY: [u8; 3] = [128, 128, 128];
 
-fn tmp(tag: &str) -> PathBuf {
+/// A scratch directory, removed when the test passes (kept for inspection when it fails).
+struct Tmp(PathBuf);
+
+impl std::ops::Deref for Tmp {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Tmp {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn tmp(tag: &str) -> Tmp {
     let d = std::env::temp_dir().join(format!("stimshell-plot-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Tmp(d)
 }
 
 /// A step of a synthetic result: parameter p, outputs, stability, energies, eigenvalues.
@@ -274,8 +292,8 @@ fn bench_is_log_log_with_one_series_per_problem() {
     let out = render(&dir, &Request::new(Kind::Bench));
     let f = &out[0].frame;
     assert!(f.log);
-    // Whole decades: 10⁻² … 10² s, 10⁻⁶ … 10⁻¹.
-    assert_eq!((f.x, f.y), ((-2.0, 2.0), (-6.0, -1.0)));
+    // Whole decades, no point on the frame: 10⁻³ … 10² s (0.01 … 11.3), 10⁻⁶ … 10⁻¹ (4.6e-6 … 0.069).
+    assert_eq!((f.x, f.y), ((-3.0, 2.0), (-6.0, -1.0)));
     let img = Image::open(&out[0].path);
     for (t, e, c) in [(0.01, 0.069, BLUE), (0.21, 5.3e-5, BLUE), (5.5, 3.2e-5, VERMILLION), (11.3, 4.6e-6, VERMILLION)] {
         assert!(img.near(f.to_pixel(t, e), 2, c), "no point at ({t}, {e})");

@@ -87,15 +87,15 @@ fn to_axes(fig: &Figure) -> Figure {
     f
 }
 
-/// Axis range covering `values` with 4 % margins; whole decades on log axes.
+/// Axis range covering `values` with 4 % margins (whole decades on log axes).
 fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
     if log {
-        let (a, b) = (lo.floor(), hi.ceil());
-        return if a == b { (a - 1.0, b + 1.0) } else { (a, b) };
+        // Whole decades, with room so that no point sits on the frame.
+        return ((lo - 0.1).floor(), (hi + 0.1).ceil());
     }
     // A constant curve still gets a readable axis around its value.
     let span = if hi > lo { hi - lo } else { lo.abs().max(1e-12) * 0.2 };
@@ -225,10 +225,28 @@ where
             add_entry(&mut legend, text, Glyph::Marker(m.shape, m.colour));
         }
     }
-    let data: Vec<BackendCoord> = f.points().filter(|(x, y)| x.is_finite() && y.is_finite()).map(|p| chart.backend_coord(&p)).collect();
+    let data = occupied(&chart, &f);
     let (cols, rows) = chart.plotting_area().get_pixel_range();
     draw_legend(root, &legend, (cols.clone(), rows.clone()), &data)?;
     Ok(Frame { size: SIZE, columns: (cols.start, cols.end), rows: (rows.start, rows.end), x, y, log: f.log })
+}
+
+/// Pixels the figure's curves and markers cover (curves sampled every few pixels), for
+/// placing the legend where it hides least.
+fn occupied<DB: DrawingBackend>(chart: &Chart<'_, DB>, f: &Figure) -> Vec<BackendCoord> {
+    let px = |p: &(f64, f64)| chart.backend_coord(p);
+    let mut out: Vec<BackendCoord> = f.markers.iter().filter(|m| m.at.0.is_finite() && m.at.1.is_finite()).map(|m| px(&m.at)).collect();
+    for c in &f.curves {
+        for run in finite_runs(&c.points) {
+            out.extend(run.first().map(px));
+            for w in run.windows(2) {
+                let (a, b) = (px(&w[0]), px(&w[1]));
+                let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) / 4).max(1);
+                out.extend((1..=n).map(|k| (a.0 + (b.0 - a.0) * k / n, a.1 + (b.1 - a.1) * k / n)));
+            }
+        }
+    }
+    out
 }
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
@@ -309,7 +327,9 @@ where
     let (cols, rows) = area;
     let pad = 14;
     let corners = [(cols.start + pad, rows.start + pad), (cols.end - pad - w, rows.start + pad), (cols.start + pad, rows.end - pad - h), (cols.end - pad - w, rows.end - pad - h)];
-    let hidden = |(x0, y0): BackendCoord| data.iter().filter(|(x, y)| (x0..x0 + w).contains(x) && (y0..y0 + h).contains(y)).count();
+    // A marker hides under the box when its centre is within its size of the box.
+    let m = MARKER_PX;
+    let hidden = |(x0, y0): BackendCoord| data.iter().filter(|(x, y)| (x0 - m..x0 + w + m).contains(x) && (y0 - m..y0 + h + m).contains(y)).count();
     let (x0, y0) = corners.into_iter().min_by_key(|c| hidden(*c)).expect("four corners");
     root.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], WHITE.mix(0.9).filled())).map_err(drawing)?;
     root.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], RGBColor(160, 160, 160).stroke_width(2))).map_err(drawing)?;
