@@ -212,7 +212,7 @@ fn diagram_svg_has_solid_and_dashed_polylines_markers_and_text() {
     for want in ["k", "w (m)", "branch 0", "branch 1 (from B0)", "unstable", "bifurcation", "target", "line w = 0.5 p", "B0"] {
         assert!(t.iter().any(|x| x == want), "SVG lacks text {want}: {t:?}");
     }
-    assert!(svg.contains("<text") && svg.contains("font-family=\"sans-serif\""));
+    assert!(svg.contains("<text") && svg.contains("font-family=\"DejaVu Sans, sans-serif\""));
     // Markers: the target ring (branch colour, unfilled) and the bifurcation square (black).
     assert!(svg.contains("<circle") && svg.contains("stroke=\"#0072B2\""));
     assert!(svg.split("<rect").skip(1).any(|r| r.contains("fill=\"#000000\"")), "no bifurcation square");

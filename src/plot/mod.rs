@@ -123,6 +123,9 @@ pub struct Rendered {
 /// The figures of a request with the tag each file is named by (`None`: one figure per kind).
 fn figures(dir: &Path, req: &Request) -> Result<Vec<(Option<String>, figure::Figure)>, PlotError> {
     if req.kind == Kind::Bench {
+        if !req.y.is_empty() {
+            return Err(PlotError::Input("--y does not apply to --kind bench (it shows |relative error|)".into()));
+        }
         let rows = data::read_bench(dir)?;
         return Ok(vec![(None, kinds::bench(&rows, req.x.as_deref().unwrap_or("wall_s"))?)]);
     }
