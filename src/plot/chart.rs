@@ -1,18 +1,21 @@
 //! Drawing a [`Figure`] with plotters, to PNG (bitmap) or SVG (vector, text kept as `<text>`).
 //!
-//! Why markers are drawn in pixel coordinates on the root area: plotters' legend closures get
-//! pixel coordinates, so one function draws a marker both on the chart and in the legend.
+//! Curves go through plotters' series (clipped to the plotting area, dashes by
+//! `DashedLineSeries`); markers and the legend are drawn in pixel coordinates on the root area,
+//! so that one function draws a marker both on the chart and in the legend (plotters' own
+//! legend needs closures that outlive the backend, which borrows the output path).
 
 use super::figure::{Curve, Figure, Marker, Shape, Stroke};
 use super::style::*;
 use super::{Format, PlotError};
 use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::Path;
+
 /// Pixel coordinates (plotters-backend's `BackendCoord`, not re-exported by plotters).
 type BackendCoord = (i32, i32);
-use plotters::element::DashedPathElement;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters::prelude::*;
-use std::path::Path;
 
 /// Where the plotting area landed on the canvas and which data range it shows, so that callers
 /// (and tests) can map data to pixels.
