@@ -587,6 +587,14 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
     }))
 }
 
+/// Outputs of a stable stretch (p, energy, step index) interpolated linearly at parameter p.
+fn outputs_at(steps: &[StepRecord], run: &[(f64, f64, usize)], p: f64) -> std::collections::BTreeMap<String, f64> {
+    let Some(k) = run.windows(2).position(|w| w[0].0 <= p && p <= w[1].0) else { return Default::default() };
+    let (a, b) = (&steps[run[k].2], &steps[run[k + 1].2]);
+    let t = if run[k + 1].0 > run[k].0 { (p - run[k].0) / (run[k + 1].0 - run[k].0) } else { 0.0 };
+    a.values.iter().filter_map(|(name, va)| Some((name.clone(), va + t * (b.values.get(name)? - va)))).collect()
+}
+
 /// Maxwell points: where two stable stretches of the path(s) overlap in p and their total
 /// energies are equal (bistability: the globally stable state switches there). Energies are
 /// interpolated linearly between steps, so the point is as accurate as the step spacing.
@@ -638,9 +646,10 @@ pub fn maxwell_points(steps: &[StepRecord]) -> Vec<EventRecord> {
                 if da * db < 0.0 {
                     let p = w[0] - da * (w[1] - w[0]) / (db - da);
                     let step = runs[i].iter().min_by(|a, b| (a.0 - p).abs().total_cmp(&(b.0 - p).abs())).unwrap().2;
-                    let energies = [interp(&runs[i], p).unwrap_or(f64::NAN), interp(&runs[j], p).unwrap_or(f64::NAN)];
-                    let mut values = std::collections::BTreeMap::new();
-                    values.insert("energy".to_string(), energies[0]);
+                    // The outputs on the first stretch at p (interpolated like the energies), so
+                    // that the point can be drawn on a bifurcation diagram.
+                    let mut values = outputs_at(steps, &runs[i], p);
+                    values.insert("energy".to_string(), interp(&runs[i], p).unwrap_or(f64::NAN));
                     events.push(EventRecord {
                         kind: "maxwell".into(), parameter: p, values, step, branch: steps[step].branch,
                         multiplicity: None, eigenvalue: None, alignment: None, negative_eigenvalues: None, located_by: None, parameter_error: None, mode: None,

@@ -339,6 +339,12 @@ fn snap_bracelet_bistable_window_and_maxwell_point_widen_toward_the_inextensible
         assert_eq!(maxwell.len(), 1);
         assert!(maxwell[0] > window.0 && maxwell[0] < window.1);
         assert!((maxwell[0] - 0.5).abs() < 0.015, "Maxwell point {} vs 1/2", maxwell[0]);
+        // It carries the outputs of branch I there (for diagrams), between its neighbours'.
+        let ev = s.events.iter().find(|e| e.kind == "maxwell").unwrap();
+        let opening = ev.values["opening"];
+        let near: Vec<f64> = s.steps.iter().filter(|r| r.branch == 0 && r.stable == Some(true) && r.parameter <= one.1 && (r.parameter - maxwell[0]).abs() < 0.1).map(|r| r.values["opening"]).collect();
+        let (lo, hi) = near.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+        assert!(opening >= lo && opening <= hi, "opening {opening} outside branch I's values {lo}..{hi} near the Maxwell point");
         windows.push(window);
     }
     assert!(windows[1].0 < windows[0].0 && windows[0].0 > 1.0 / 3.0, "lower end falls toward 1/3: {windows:?}");
