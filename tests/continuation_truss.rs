@@ -196,3 +196,35 @@ fn pitchfork_is_located_by_the_augmented_test_function_to_round_off() {
     assert!(c.alignment < 1e-12, "φ·R_p must vanish at a pitchfork: {}", c.alignment);
     assert!(c.mode[0].abs() > 0.999 * (c.mode[0].powi(2) + c.mode[1].powi(2)).sqrt(), "mode {:?}", c.mode);
 }
+
+/// Maxwell point of two stable stretches with closed-form energies Π₁ = p² and Π₂ = 1 − p,
+/// sampled every 0.1: the energies cross at p* = (√5 − 1)/2. The quadratic refinement is exact
+/// for these energies; linear interpolation alone is off by O(h²) and that change is reported.
+#[test]
+fn maxwell_point_of_sampled_stable_stretches() {
+    use stimshell::results::StepRecord;
+    let record = |branch: usize, p: f64, energy: f64| StepRecord {
+        parameter: p, values: [("y".to_string(), 2.0 * p)].into(), newton_iterations: 0, residual_norm: 0.0, residual_scale: 1.0,
+        step_cuts: 0, round_off: false, kind: "regular".into(), arclength: None, branch, dp_ds: None, negative_eigenvalues: Some(0),
+        stable: Some(true), energy: Some(energy), stretching_energy: None, bending_energy: None, lowest_eigenvalues: None, eigen_error: None,
+    };
+    let grid = |a: f64| (0..=10).map(move |k| a + 0.1 * k as f64);
+    let mut steps: Vec<StepRecord> = grid(0.0).map(|p| record(0, p, p * p)).collect();
+    steps.extend(grid(0.05).map(|p| record(1, p, 1.0 - p)));
+    let events = stimshell::runner::maxwell_points(&steps);
+    assert_eq!(events.len(), 1);
+    let exact = (5f64.sqrt() - 1.0) / 2.0;
+    let e = &events[0];
+    let linear = {
+        // The linear bracket of the crossing between the steps at 0.6 and 0.65.
+        let d = |p: f64, e1: f64| e1 - (1.0 - p);
+        let (a, b) = (0.6, 0.65);
+        let (da, db) = (d(a, 0.36), d(b, 0.36 + (0.49 - 0.36) * 0.5));
+        a - da * (b - a) / (db - da)
+    };
+    println!("Maxwell p = {:.15} exact {exact:.15}, estimate {:?}, linear error {:.2e}", e.parameter, e.parameter_error, (linear - exact).abs());
+    assert!((e.parameter - exact).abs() < 1e-12, "{}", e.parameter);
+    let est = e.parameter_error.unwrap();
+    assert!((est - (linear - exact).abs()).abs() < 1e-12, "estimate {est} is the linear error");
+    assert!((e.values["y"] - 2.0 * exact).abs() < 1e-12, "outputs interpolated at the point");
+}
