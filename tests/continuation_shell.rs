@@ -114,6 +114,7 @@ fn panel_snaps_back() {
 #[test]
 fn snap_bracelet_unrolls_and_snaps_near_the_inextensible_threshold() {
     let mut d = doc("cylinder_natural_curvature.json");
+    d["material"]["thickness"] = 0.01.into();
     d["continuation"] = serde_json::json!({"max_steps": 30});
     let s = run(&d, "bracelet", &RunOptions::default());
     assert!(s.status.contains("maximum number of steps"), "{}", s.status);
