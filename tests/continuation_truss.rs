@@ -28,8 +28,34 @@ fn dforce(w: f64) -> f64 {
     2.0 * K * (dl * dl + (lw - l0()) * ddl)
 }
 
-struct Truss {
+/// The inverse and inertia of a symmetric 2×2 tangent [a b; b c] (both test problems).
+#[derive(Clone, Copy, Default)]
+struct Sym2 {
     inv: [[f64; 2]; 2],
+    inertia: Inertia,
+}
+
+impl Sym2 {
+    fn factorize(a: f64, b: f64, c: f64) -> Result<Self, ProblemError> {
+        let det = a * c - b * b;
+        if det == 0.0 {
+            return Err(ProblemError::Recoverable("singular".into()));
+        }
+        let (tr, disc) = (a + c, ((a - c).powi(2) + 4.0 * b * b).sqrt());
+        let neg = [(tr - disc) / 2.0, (tr + disc) / 2.0].iter().filter(|e| **e < 0.0).count();
+        let inertia = Inertia { negative: neg, zero: 0, positive: 2 - neg };
+        Ok(Sym2 { inv: [[c / det, -b / det], [-b / det, a / det]], inertia })
+    }
+
+    fn solve(&self, b: &mut [f64]) {
+        let m = &self.inv;
+        let x = [m[0][0] * b[0] + m[0][1] * b[1], m[1][0] * b[0] + m[1][1] * b[1]];
+        b.copy_from_slice(&x);
+    }
+}
+
+struct Truss {
+    inv: Sym2,
 }
 
 impl Problem for Truss {
@@ -44,18 +70,11 @@ impl Problem for Truss {
     fn factorize(&mut self, u: &[f64], _p: f64) -> Result<Inertia, ProblemError> {
         let kww = dforce(u[0]) + KS;
         let (a, b, c) = (kww, -KS, KS);
-        let det = a * c - b * b;
-        if det == 0.0 {
-            return Err(ProblemError::Recoverable("singular".into()));
-        }
-        self.inv = [[c / det, -b / det], [-b / det, a / det]];
-        let (tr, disc) = (a + c, ((a - c).powi(2) + 4.0 * b * b).sqrt());
-        let neg = [(tr - disc) / 2.0, (tr + disc) / 2.0].iter().filter(|e| **e < 0.0).count();
-        Ok(Inertia { negative: neg, zero: 0, positive: 2 - neg })
+        self.inv = Sym2::factorize(a, b, c)?;
+        Ok(self.inv.inertia)
     }
     fn solve(&self, b: &mut [f64]) {
-        let x = [self.inv[0][0] * b[0] + self.inv[0][1] * b[1], self.inv[1][0] * b[0] + self.inv[1][1] * b[1]];
-        b.copy_from_slice(&x);
+        self.inv.solve(b);
     }
     fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
         Ok(0.1)
@@ -93,7 +112,7 @@ fn von_mises_truss_path_and_both_folds() {
         pts.push(p.clone());
         Ok(())
     };
-    let stop = follow(&mut Truss { inv: [[0.0; 2]; 2] }, Start::Fresh { u0: vec![0.0, 0.0], p0: 0.0 }, &set, &mut emit).unwrap();
+    let stop = follow(&mut Truss { inv: Sym2::default() }, Start::Fresh { u0: vec![0.0, 0.0], p0: 0.0 }, &set, &mut emit).unwrap();
     assert_eq!(stop, Stop::Bound(1.5 * lmax));
     // The whole path lies on the closed form.
     for p in &pts {
@@ -129,7 +148,7 @@ fn von_mises_truss_path_and_both_folds() {
 /// gives R = [a x + x³ − 2c x y, y − p − c x²]; on x = 0 (y = p) K = diag(a − 2c p, 1), singular at
 /// p* where 1 − p*(1 + 2c) = 0 for a(p) = 1 − p; φ = (1, 0) and φ·R_p = 0 there.
 struct Pitchfork {
-    inv: [[f64; 2]; 2],
+    inv: Sym2,
 }
 
 const C: f64 = 0.3;
@@ -145,18 +164,11 @@ impl Problem for Pitchfork {
     fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
         let (x, y) = (u[0], u[1]);
         let (a, b, c) = (1.0 - p + 3.0 * x * x - 2.0 * C * y, -2.0 * C * x, 1.0);
-        let det = a * c - b * b;
-        if det == 0.0 {
-            return Err(ProblemError::Recoverable("singular".into()));
-        }
-        self.inv = [[c / det, -b / det], [-b / det, a / det]];
-        let (tr, disc) = (a + c, ((a - c).powi(2) + 4.0 * b * b).sqrt());
-        let neg = [(tr - disc) / 2.0, (tr + disc) / 2.0].iter().filter(|e| **e < 0.0).count();
-        Ok(Inertia { negative: neg, zero: 0, positive: 2 - neg })
+        self.inv = Sym2::factorize(a, b, c)?;
+        Ok(self.inv.inertia)
     }
     fn solve(&self, b: &mut [f64]) {
-        let x = [self.inv[0][0] * b[0] + self.inv[0][1] * b[1], self.inv[1][0] * b[0] + self.inv[1][1] * b[1]];
-        b.copy_from_slice(&x);
+        self.inv.solve(b);
     }
     fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
         Ok(1.0)
@@ -183,7 +195,7 @@ fn pitchfork_is_located_by_the_augmented_test_function_to_round_off() {
         pts.push(p.clone());
         Ok(())
     };
-    follow(&mut Pitchfork { inv: [[0.0; 2]; 2] }, Start::Fresh { u0: vec![0.0, 0.0], p0: 0.0 }, &set, &mut emit).unwrap();
+    follow(&mut Pitchfork { inv: Sym2::default() }, Start::Fresh { u0: vec![0.0, 0.0], p0: 0.0 }, &set, &mut emit).unwrap();
     let bif: Vec<&Point> = pts.iter().filter(|p| p.kind == Kind::Bifurcation).collect();
     assert_eq!(bif.len(), 1);
     let c = bif[0].critical.as_ref().unwrap();
