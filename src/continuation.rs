@@ -9,7 +9,7 @@
 //! final natural-parameter Newton solve.
 
 use crate::linalg::Inertia;
-use crate::problem::{norm, Problem, ProblemError};
+use crate::problem::{dot, norm, Problem, ProblemError};
 use crate::solver::{newton, NewtonError, NewtonSettings};
 use serde::{Deserialize, Serialize};
 
@@ -283,9 +283,6 @@ fn correct<P: Problem>(pr: &mut P, from: &State, sigma: f64, set: &Settings, sca
     Err(ProblemError::Recoverable(format!("corrector did not converge in {} iterations", set.max_iterations)))
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
 
 /// Residual scale for the relative test at parameter p (the problem's own scale).
 fn scale_at<P: Problem>(pr: &mut P, p: f64) -> Result<f64, ProblemError> {
@@ -686,14 +683,9 @@ fn refine<P: Problem>(pr: &mut P, pt: &Point, set: &Settings, range: f64, bounds
             return Ok(None);
         }
     };
-    // The mode M-normalized, signed like the rough one.
-    let mut mv = vec![0.0; l.null_vector.len()];
-    pr.apply_mass(&l.null_vector, &mut mv);
+    // The mode signed like the rough one.
     let sign = dot(&l.null_vector, &c.mode).signum();
-    let m = sign / dot(&l.null_vector, &mv).sqrt();
-    let mode: Vec<f64> = l.null_vector.iter().map(|x| m * x).collect();
-    let rp = pr.parameter_derivative(&l.u, l.p).map_err(lift)?;
-    let alignment = dot(&mode, &rp).abs() / (norm(&mode) * norm(&rp)).max(f64::MIN_POSITIVE);
+    let (mode, alignment) = normalized_mode(pr, l.null_vector.iter().map(|x| sign * x).collect(), &l.u, l.p)?;
     let critical = Critical { eigenvalue: l.eigenvalue, alignment, mode, located_by: Location::MinimallyAugmented, parameter_error: l.parameter_error, ..c.clone() };
     let state = State { u: l.u, p: l.p, ..pt.state.clone() };
     Ok(Some(Point { state, iterations: l.iterations, residual_norm: l.residual_norm, residual_scale: l.residual_scale, round_off: false, critical: Some(critical), ..pt.clone() }))
@@ -714,7 +706,7 @@ fn classify<P: Problem>(pr: &mut P, mut pt: Point, counts: (Option<usize>, Optio
     let (u, p) = (pt.state.u.clone(), pt.state.p);
     let n = u.len();
     let mut mx = vec![0.0; n];
-    let (mut x, omega) = if pr.factorize(&u, p).is_ok() {
+    let (x, omega) = if pr.factorize(&u, p).is_ok() {
         // A deterministic start with all components (a constant start misses antisymmetric modes).
         let mut x: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
         let mut omega = 0.0;
@@ -732,13 +724,20 @@ fn classify<P: Problem>(pr: &mut P, mut pt: Point, counts: (Option<usize>, Optio
     } else {
         (guess.unwrap_or(&pt.state.tu).to_vec(), 0.0)
     };
+    let (x, alignment) = normalized_mode(pr, x, &u, p)?;
+    pt.critical = Some(Critical { multiplicity, eigenvalue: omega, alignment, mode: x, negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)), located_by, parameter_error });
+    Ok(pt)
+}
+
+/// A mode M-normalized, with its alignment |φ·R_p| / (‖φ‖‖R_p‖) at (u, p).
+fn normalized_mode<P: Problem>(pr: &mut P, mut x: Vec<f64>, u: &[f64], p: f64) -> Result<(Vec<f64>, f64), ContinuationError> {
+    let mut mx = vec![0.0; x.len()];
     pr.apply_mass(&x, &mut mx);
     let m_norm = dot(&x, &mx).sqrt();
     x.iter_mut().for_each(|v| *v /= m_norm);
-    let rp = pr.parameter_derivative(&u, p).map_err(lift)?;
+    let rp = pr.parameter_derivative(u, p).map_err(lift)?;
     let alignment = dot(&x, &rp).abs() / (norm(&x) * norm(&rp)).max(f64::MIN_POSITIVE);
-    pt.critical = Some(Critical { multiplicity, eigenvalue: omega, alignment, mode: x, negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)), located_by, parameter_error });
-    Ok(pt)
+    Ok((x, alignment))
 }
 
 fn rough_mode(pt: &Point) -> Option<&[f64]> {

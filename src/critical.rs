@@ -15,7 +15,7 @@
 //! g_p = −v·(R_p(u + hv) − R_p(u − hv))/2h. They only set the rate of convergence; the located
 //! point is defined by R and g themselves, which are exact.
 
-use crate::problem::{converged, norm, Problem, ProblemError};
+use crate::problem::{converged, dot, norm, Problem, ProblemError};
 
 /// Settings of the augmented Newton iteration.
 #[derive(Clone, Copy, Debug)]
@@ -180,8 +180,4 @@ fn border_gradient<P: Problem>(pr: &mut P, u: &[f64], p: f64, v: &[f64], r0: &[f
     let kp_minus = pr.parameter_derivative(&um, p)?;
     let gp = -(0..u.len()).map(|i| v[i] * (kp_plus[i] - kp_minus[i])).sum::<f64>() / (2.0 * h);
     Ok((gu, gp))
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
