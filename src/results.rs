@@ -184,10 +184,31 @@ pub struct Timing {
     pub tangent_nnz: usize,
     /// Non-zeros of the factor.
     pub factor_nnz: usize,
-    /// Residual assemblies.
+    /// Residual assemblies (a pass over the Gauss points for R alone).
     pub residual_evaluations: usize,
-    /// Factorizations.
+    /// Tangent assemblies (a pass for R and K together).
+    pub tangent_assemblies: usize,
+    /// Numeric factorizations.
     pub factorizations: usize,
+    /// Factorizations asked for at a state already factorized and served from it.
+    pub factorizations_reused: usize,
+    /// ∂R/∂p evaluations: `exact` (the load vector, or the kernel's rate in the same pass as a
+    /// residual) and by central difference (two residuals each).
+    pub rates_exact: usize,
+    /// ∂R/∂p evaluations by difference of residuals.
+    pub rates_differenced: usize,
+    /// Solves with a factorization (each right-hand side counts once).
+    pub solves: usize,
+    /// Symbolic analysis (ordering and elimination tree), s.
+    pub symbolic_s: f64,
+    /// Eigen solves (ARPACK or inverse iteration) and their operator applications.
+    pub eigen_solves: usize,
+    /// Operator applications ((K − σM)⁻¹M x or K x) inside the eigen solves.
+    pub eigen_operator_applications: usize,
+    /// Time in eigen solves (including their triangular solves), s.
+    pub eigen_s: f64,
+    /// Time writing results (records, VTK, figures), s.
+    pub output_s: f64,
 }
 
 /// Reads a JSON-lines file: the records of its complete lines, and a warning when its last line
