@@ -594,3 +594,56 @@ fn edge_moment(mesh: &Mesh, edge: Edge, moment: f64, axis: V3, path: &str) -> Re
         length,
     })
 }
+
+impl ShellModel {
+    /// ∂R/∂λ at the unknowns `q`, λ the load factor, N per unit factor: the loads alone at unit
+    /// factor (the shell's internal forces and the springs do not depend on λ), with the
+    /// follower loads at the current state. Exact and without the kernel; with prescribed
+    /// displacements (which scale with λ) R is not affine in λ and this is not its derivative.
+    pub fn load_rate(&self, q: &[f64]) -> Vec<f64> {
+        let u = self.full(q);
+        let c = &self.config;
+        let mut rate = vec![0.0; self.n_equations()];
+        let mut add = |functions: &[usize], r: &[f64]| {
+            for (a, eq) in c.dofs.equations_of(functions).iter().enumerate() {
+                if let Some(e) = eq {
+                    rate[*e] += r[a];
+                }
+            }
+        };
+        let mut r = Vec::new();
+        for (e, el) in self.mesh.elements.iter().enumerate() {
+            if c.traction == V3::zeros() && c.pressure == 0.0 && c.edges[e].is_empty() {
+                continue;
+            }
+            let ul = gather(&el.functions, &u);
+            r.clear();
+            r.resize(ul.len(), 0.0);
+            for qp in &self.mesh.points[el.points.clone()] {
+                if c.traction != V3::zeros() {
+                    loads::add_dead(&qp.basis.n, &c.traction, &ul, qp.area, &mut r);
+                }
+                if c.pressure != 0.0 {
+                    let frame = shell::current_frame(&qp.reference.frame, &qp.basis.derivs(), &ul);
+                    let x = qp.x + loads::displacement(&qp.basis.n, &ul);
+                    loads::add_pressure(&frame, &x, &qp.basis, c.pressure, qp.param_weight, &mut r, None);
+                }
+            }
+            for item in &c.edges[e] {
+                loads::add_edge(&item.point, &item.load, &ul, 1.0, &mut r);
+            }
+            add(&el.functions, &r);
+        }
+        for p in &c.points {
+            let mut r = vec![0.0; 3 * p.functions.len()];
+            loads::add_dead(&p.n, &p.force, &gather(&p.functions, &u), 1.0, &mut r);
+            add(&p.functions, &r);
+        }
+        for m in &c.moments {
+            let mut r = vec![0.0; 3 * m.functions.len()];
+            m.add(&gather(&m.functions, &u), 1.0, &mut r, None);
+            add(&m.functions, &r);
+        }
+        rate
+    }
+}

@@ -137,6 +137,9 @@ pub struct EventRecord {
     /// Error estimate of `parameter` (absolute, in the parameter's unit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parameter_error: Option<f64>,
+    /// Numeric factorizations spent locating and classifying the point (its cost).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factorizations: Option<usize>,
     /// Mode file, relative to the output directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mode: Option<String>,
