@@ -989,7 +989,11 @@ fn bifurcation_by_secant<P: Problem>(
             let c = correct_from(pr, a, on_plane, guess.clone(), &short, load, Chord::At(&last.0, last.1))?;
             // Polished on the chord (residuals only) a thousand times tighter where it contracts.
             let polish = Settings { tolerance: 1e-3 * set.tolerance, max_iterations: 6, ..set.clone() };
-            let c = correct_from(pr, a, on_plane, (c.u.clone(), c.p), &polish, load, Chord::Held).unwrap_or(c);
+            let c = match correct_from(pr, a, on_plane, (c.u.clone(), c.p), &polish, load, Chord::Held) {
+                // Recorded against the path's tolerance, which it meets a thousand times over.
+                Ok(tight) => Corrected { limit: set.tolerance * tight.scale, ..tight },
+                Err(_) => c,
+            };
             let du: Vec<f64> = c.u.iter().zip(&guess.0).map(|(x, y)| x - y).collect();
             if wdot(a.w, &du, c.p - guess.1, &du, c.p - guess.1).sqrt() > 0.2 * h {
                 return Err(ProblemError::Recoverable("an iterate left the step's interpolation".into()));
