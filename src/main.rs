@@ -24,14 +24,32 @@ enum Command {
         #[arg(long)]
         allow_large_memory: bool,
     },
-    /// Speed against error on reference problems (Scordelis-Lo roof, clamped-disc buckling).
+    /// Speed against error on reference problems: Scordelis-Lo roof, snap-through roof,
+    /// clamped-disc and dielectric-film buckling, and one Newton iteration from 10^3 to 10^5
+    /// unknowns (2*10^5 with --large).
+    ///
+    /// Each case runs in its own child process (peak memory per case) and the results go to
+    /// OUT/bench.json, a Markdown report OUT/bench.md and figures OUT/plots/bench*.png. The
+    /// default (full) plan takes several minutes on 2 cores; --quick is a smoke run of every
+    /// kind of case (< 1 min); --large adds the 256x256 Newton iterations (~2*10^5 unknowns,
+    /// about 3 GB). Cases are run directly, without the memory admission of `run` (their
+    /// estimate is reported beside the measured peak).
     Bench {
         /// Scratch and result directory (bench.json is written there).
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
-        /// Only the two coarsest meshes of each problem.
-        #[arg(long)]
+        /// A smoke run: the coarse meshes of each problem and small Newton iterations.
+        #[arg(long, conflicts_with = "large")]
         quick: bool,
+        /// Also the largest Newton iterations (~2*10^5 unknowns).
+        #[arg(long)]
+        large: bool,
+        /// Only these cases (PROBLEM/pDEGREE/NUxNV, comma-separated, e.g. scordelis_lo/p3/16x16).
+        #[arg(long, value_delimiter = ',', conflicts_with_all = ["quick", "large"])]
+        cases: Vec<String>,
+        /// Run one case in this process and print its result line (used by the parent run).
+        #[arg(long, hide = true)]
+        one: Option<String>,
     },
     /// Figures from DIR/result.json (or DIR/bench.json for --kind bench), PNG or SVG.
     Plot {
@@ -157,7 +175,10 @@ fn main() -> ExitCode {
         Command::Run { study, out, quiet, restart, from_step, allow_large_memory } => {
             run(&study, &out, quiet, restart.map(|r| (r, from_step)), allow_large_memory)
         }
-        Command::Bench { out, quick } => bench(&out, quick),
+        Command::Bench { out, quick, large, cases, one } => match one {
+            Some(case) => bench_one(&case, &out),
+            None => bench(&out, quick, large, cases),
+        },
         // --- shapes and VTK (branch `shape`) ---
         Command::Vtk { dir, per_element, study } => shapes::vtk(&dir, per_element, study.as_deref()),
         Command::Shape { dir, steps, events, view, azimuth, elevation, out, per_element, study } => shapes::shape(
@@ -214,37 +235,118 @@ fn export(dir: &Path, branch: Option<usize>, out: Option<PathBuf>) -> ExitCode {
     }
 }
 
-fn bench(out: &Path, quick: bool) -> ExitCode {
-    println!(
-        "{:<24} {:>9} {:>9} {:>9} {:>10} {:>10} {:>14} {:>11}",
-        "problem", "elements", "unknowns", "wall s", "assembly s", "factor s", "value", "rel. error"
-    );
-    let mut print = |r: &stimshell::bench::Row| {
-        println!(
-            "{:<24} {:>9} {:>9} {:>9.3} {:>10.3} {:>10.3} {:>14.8} {:>+11.2e}",
-            r.problem,
-            format!("{}x{}", r.elements[0], r.elements[1]),
-            r.equations,
-            r.wall_s,
-            r.assembly_s,
-            r.factorization_s,
-            r.value,
-            r.relative_error
-        );
-    };
-    match stimshell::bench::run(out, quick, &mut print) {
-        Ok(rows) => {
-            let text = serde_json::to_string_pretty(&rows).expect("rows serialize");
-            if let Err(e) = std::fs::write(out.join("bench.json"), text) {
-                eprintln!("error: writing bench.json: {e}");
-                return ExitCode::from(1);
-            }
+fn bench_one(case: &str, out: &Path) -> ExitCode {
+    match stimshell::bench::run_one(case, out) {
+        Ok(m) => {
+            println!("{}{}", stimshell::bench::ROW_MARKER, serde_json::to_string(&m).expect("rows serialize"));
             ExitCode::SUCCESS
         }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(1)
         }
+    }
+}
+
+fn bench(out: &Path, quick: bool, large: bool, cases: Vec<String>) -> ExitCode {
+    use stimshell::bench::{self, Measured, Plan};
+    let plan = if !cases.is_empty() {
+        Plan::Cases
+    } else if quick {
+        Plan::Quick
+    } else if large {
+        Plan::Large
+    } else {
+        Plan::Full
+    };
+    let cases = if plan == Plan::Cases { cases } else { bench::plan(plan) };
+    for c in &cases {
+        if let Err(e) = bench::Case::parse(c) {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    if let Err(e) = std::fs::create_dir_all(out) {
+        eprintln!("error: {}: {e}", out.display());
+        return ExitCode::from(1);
+    }
+    let exe = match std::env::current_exe() {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("error: cannot find this executable: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let command: Vec<String> = std::env::args().collect();
+    let t0 = std::time::Instant::now();
+    println!(
+        "{:<34} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>7}  value (rel. error)",
+        "case", "unknowns", "wall s", "CPU s", "asm s", "fact s", "ms/it", "peak MB"
+    );
+    let mut progress = |case: &str, r: &Result<Measured, String>| match r {
+        Ok(Measured::Study(r)) => println!(
+            "{:<34} {:>8} {:>8.3} {:>8.2} {:>8.3} {:>8.3} {:>6.2} {:>7.0}  {:.7} ({})",
+            case,
+            r.equations,
+            r.wall_s,
+            r.cpu_s,
+            r.assembly_s,
+            r.factorization_s,
+            r.cpu_ms_per_iteration,
+            r.peak_mb,
+            r.value,
+            r.relative_error.map_or("no reference".into(), |e| format!("{e:+.2e}"))
+        ),
+        Ok(Measured::Newton(n)) => println!(
+            "{:<34} {:>8} {:>8} {:>8} {:>8.3} {:>8.3} {:>6} {:>7.0}  symbolic {:.3} s, solve {:.4} s, factor nnz {}",
+            case,
+            n.equations,
+            "",
+            "",
+            n.assembly_s,
+            n.default.numeric_s,
+            "",
+            n.peak_mb,
+            n.default.symbolic_s,
+            n.default.solve_s,
+            n.default.factor_nnz
+        ),
+        Err(e) => println!("{case:<34} failed: {e}"),
+    };
+    let (rows, newton, failures) = bench::run_children(&exe, out, &cases, &mut progress);
+    let report = bench::Report {
+        command: command.join(" "),
+        plan,
+        machine: bench::measure::machine(),
+        wall_s: t0.elapsed().as_secs_f64(),
+        rates: bench::report::rates(&rows),
+        rows,
+        newton,
+        failures,
+    };
+    let text = serde_json::to_string_pretty(&report).expect("rows serialize");
+    let md = bench::report::markdown(&report);
+    for (name, text) in [("bench.json", &text), ("bench.md", &md)] {
+        if let Err(e) = std::fs::write(out.join(name), text) {
+            eprintln!("error: writing {name}: {e}");
+            return ExitCode::from(1);
+        }
+    }
+    println!("{}", out.join("bench.json").display());
+    println!("{}", out.join("bench.md").display());
+    use stimshell::plot::{Kind, Request};
+    for (kind, x) in [(Kind::Bench, "cpu_s"), (Kind::BenchScaling, "equations"), (Kind::BenchPhases, "equations")] {
+        let req = Request { x: Some(x.into()), ..Request::new(kind) };
+        match stimshell::plot::plot(out, &req) {
+            Ok(figs) => figs.iter().for_each(|f| println!("{}", f.path.display())),
+            Err(e) => eprintln!("warning: figure {}: {e}", kind.name()),
+        }
+    }
+    if report.failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("error: {} case(s) failed (listed in bench.json and bench.md)", report.failures.len());
+        ExitCode::from(1)
     }
 }
 

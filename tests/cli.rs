@@ -130,16 +130,23 @@ fn bench_reports_speed_against_error() {
     let dir = tmp("bench");
     let out = exe().args(["bench", "--quick", "--out"]).arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let rows: serde_json::Value =
+    let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
-    let rows = rows.as_array().unwrap();
-    assert_eq!(rows.len(), 4, "two meshes of two problems");
+    let rows = report["rows"].as_array().unwrap();
     for r in rows {
-        assert!(r["equations"].as_u64().unwrap() > 0 && r["wall_s"].as_f64().unwrap() > 0.0);
-        // Errors against the references (Scordelis-Lo 0.3006; disc 14.682) fall under refinement.
-        assert!(r["relative_error"].as_f64().unwrap().abs() < 0.1, "{r}");
+        assert!(r["equations"].as_u64().unwrap() > 0 && r["wall_s"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(r["peak_mb"].as_f64().unwrap() > 0.0, "{r}");
     }
-    for pair in rows.chunks(2) {
-        assert!(pair[1]["relative_error"].as_f64().unwrap().abs() < pair[0]["relative_error"].as_f64().unwrap().abs());
+    // Errors against the references (Scordelis-Lo 0.3006; disc j11^2) fall under refinement.
+    for problem in ["scordelis_lo", "clamped_disc"] {
+        let e: Vec<f64> = rows
+            .iter()
+            .filter(|r| r["problem"] == problem)
+            .map(|r| r["relative_error"].as_f64().unwrap().abs())
+            .collect();
+        assert_eq!(e.len(), 2, "two meshes of {problem}");
+        assert!(e[0] < 0.1 && e[1] < e[0], "{problem}: {e:?}");
     }
+    assert!(!report["newton"].as_array().unwrap().is_empty());
+    assert!(dir.join("bench.md").exists() && dir.join("plots").join("bench.png").exists());
 }

@@ -52,14 +52,49 @@ pub struct Inertia {
     pub positive: usize,
 }
 
-/// Options of [`LdltSolver::with_options`]; the default is AMD with the default tolerance.
+/// Options of [`LdltSolver::with_options`]; the default is AMD with the default tolerance and
+/// [`Parallelism::Auto`].
 #[derive(Clone, Debug, Default)]
 pub struct LdltOptions {
     /// Relative pivot tolerance τ (see the module docs); `None` = [`default_pivot_tolerance`]`(n)`.
     pub pivot_tolerance: Option<f64>,
     /// Fill-reducing ordering: `None` = AMD; `Some(perm)` = custom, where `perm[k]` is the original
-    /// equation eliminated k-th (e.g. METIS nested dissection).
+    /// equation eliminated k-th (e.g. a nested dissection).
     pub ordering: Option<Vec<usize>>,
+    /// Threads of the numeric factorization.
+    pub parallel: Parallelism,
+}
+
+/// Threads of the numeric factorization (faer's `Par`). faer's supernodal Bunch–Kaufman visits
+/// the supernodes one after another; threads only split the dense updates and dense pivoted
+/// factorizations inside a supernode, which pays for large supernodes only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Parallelism {
+    /// One thread.
+    Seq,
+    /// rayon with this many threads (0: rayon's current pool size).
+    Rayon(usize),
+    /// [`Parallelism::Seq`] for fewer than [`PARALLEL_FACTOR_NNZ`] factor entries, else
+    /// `Rayon(0)` — chosen after the symbolic analysis from the factor size (see
+    /// docs/benchmarks.md for the measurements behind the threshold).
+    #[default]
+    Auto,
+}
+
+/// Factor entries from which [`Parallelism::Auto`] factorizes with threads (see
+/// docs/benchmarks.md, `stimshell bench`, table "LDLᵀ options").
+pub const PARALLEL_FACTOR_NNZ: usize = usize::MAX;
+
+impl Parallelism {
+    /// faer's `Par` for a factor of `factor_nnz` entries.
+    fn resolve(self, factor_nnz: usize) -> Par {
+        match self {
+            Parallelism::Seq => Par::Seq,
+            Parallelism::Rayon(n) => Par::rayon(n),
+            Parallelism::Auto if factor_nnz >= PARALLEL_FACTOR_NNZ => Par::rayon(0),
+            Parallelism::Auto => Par::Seq,
+        }
+    }
 }
 
 /// Diagnostics of the last numeric factorization.
@@ -97,6 +132,8 @@ pub struct LdltSolver {
     piv_inv: Vec<usize>,
     /// Workspace of the numeric factorization, allocated once.
     work: MemBuffer,
+    /// Threads of the numeric factorization.
+    par: Par,
     numeric: Option<Numeric>,
 }
 
@@ -129,9 +166,11 @@ impl LdltSolver {
                 )?
             }
         };
-        let req = symbolic.factorize_numeric_intranode_lblt_scratch::<f64>(Par::Seq, lblt_params());
+        let par = opts.parallel.resolve(symbolic_factor_nnz(&symbolic));
+        let req = symbolic.factorize_numeric_intranode_lblt_scratch::<f64>(par, lblt_params());
         let work = MemBuffer::try_new(req).map_err(|_| LinalgError::OutOfMemory)?;
         Ok(Self {
+            par,
             pattern_id: pattern.id(),
             n,
             pivot_tolerance: opts.pivot_tolerance.unwrap_or_else(|| default_pivot_tolerance(n)),
@@ -165,7 +204,7 @@ impl LdltSolver {
             &mut self.piv_inv,
             pattern.as_faer_lower(m),
             Side::Lower,
-            Par::Seq,
+            self.par,
             MemStack::new(&mut self.work),
             lblt_params(),
         );
@@ -224,14 +263,12 @@ impl LdltSolver {
     /// Non-zeros of L (strict lower triangle of the supernodal factor plus the unit diagonal), for
     /// benchmarks. Structural: explicit zeros from supernode amalgamation are included.
     pub fn factor_nnz(&self) -> usize {
-        let sn = self.supernodal();
-        let (begin, end) = (sn.supernode_begin(), sn.supernode_end());
-        (0..sn.n_supernodes())
-            .map(|s| {
-                let w = end[s] - begin[s];
-                w * (w + 1) / 2 + sn.supernode(s).pattern().len() * w
-            })
-            .sum()
+        symbolic_factor_nnz(&self.symbolic)
+    }
+
+    /// Whether the numeric factorization uses threads (after [`Parallelism::Auto`]'s choice).
+    pub fn is_parallel(&self) -> bool {
+        self.par != Par::Seq
     }
 
     /// Number of supernodes of the symbolic factorization.
@@ -299,6 +336,18 @@ impl LdltSolver {
         }
         scan
     }
+}
+
+/// Non-zeros of L of a (supernodal) symbolic factorization, see [`LdltSolver::factor_nnz`].
+fn symbolic_factor_nnz(symbolic: &SymbolicCholesky<usize>) -> usize {
+    let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() else { unreachable!("supernodal path is forced") };
+    let (begin, end) = (sn.supernode_begin(), sn.supernode_end());
+    (0..sn.n_supernodes())
+        .map(|s| {
+            let w = end[s] - begin[s];
+            w * (w + 1) / 2 + sn.supernode(s).pattern().len() * w
+        })
+        .sum()
 }
 
 /// Accumulator of [`LdltSolver::scan_pivots`].

@@ -12,5 +12,7 @@ mod ldlt;
 mod pattern;
 
 pub use error::LinalgError;
-pub use ldlt::{default_pivot_tolerance, FactorStats, Inertia, LdltOptions, LdltSolver};
+pub use ldlt::{
+    default_pivot_tolerance, FactorStats, Inertia, LdltOptions, LdltSolver, Parallelism, PARALLEL_FACTOR_NNZ,
+};
 pub use pattern::{SymmetricMatrix, SymmetricPattern};

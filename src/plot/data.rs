@@ -147,18 +147,95 @@ pub struct CriticalPoint {
     pub error: Option<String>,
 }
 
-/// One row of `bench.json` (see `bench::Row`).
+/// One study row of `bench.json` (see `bench::Row`; older files have fewer fields).
 #[derive(Clone, Debug, Deserialize)]
 pub struct BenchRow {
     /// Problem name.
     pub problem: String,
+    /// Degree (absent in files of earlier versions).
+    #[serde(default)]
+    pub degree: Option<usize>,
     /// Unknowns.
     pub equations: usize,
     /// Wall time of the whole run, s.
+    #[serde(deserialize_with = "nan_if_null")]
     pub wall_s: f64,
+    /// CPU time of the whole run, s.
+    #[serde(default)]
+    pub cpu_s: Option<f64>,
     /// (value − reference)/reference; null when the value was not finite.
     #[serde(default)]
     pub relative_error: Option<f64>,
+    /// Phase times, s (0 when absent).
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub assembly_s: f64,
+    /// Symbolic analysis, s.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub symbolic_s: f64,
+    /// Numeric factorizations, s.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub factorization_s: f64,
+    /// Solves, s.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub solve_s: f64,
+    /// Eigen solves, s.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub eigen_s: f64,
+    /// Writing results, s.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub output_s: f64,
+    /// The rest of the wall time, s.
+    #[serde(default, deserialize_with = "nan_if_null")]
+    pub other_s: f64,
+}
+
+/// One factorization of a Newton-iteration row of `bench.json`.
+#[derive(Clone, Debug, Deserialize)]
+pub struct BenchFactorization {
+    /// Symbolic analysis, s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub symbolic_s: f64,
+    /// Numeric factorization, s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub numeric_s: f64,
+    /// One solve, s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub solve_s: f64,
+}
+
+/// One Newton-iteration row of `bench.json` (see `bench::NewtonRow`).
+#[derive(Clone, Debug, Deserialize)]
+pub struct BenchNewton {
+    /// Degree.
+    pub degree: usize,
+    /// Unknowns.
+    pub equations: usize,
+    /// Tangent assembly, s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub assembly_s: f64,
+    /// The default factorization.
+    pub default: BenchFactorization,
+}
+
+/// `bench.json`: the rows of study runs and the Newton-iteration series (an array of rows in
+/// files of earlier versions).
+#[derive(Clone, Debug, Default)]
+pub struct Bench {
+    /// Study runs.
+    pub rows: Vec<BenchRow>,
+    /// Newton iterations.
+    pub newton: Vec<BenchNewton>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum BenchFile {
+    Rows(Vec<BenchRow>),
+    Report {
+        rows: Vec<BenchRow>,
+        #[serde(default)]
+        newton: Vec<BenchNewton>,
+    },
 }
 
 /// Reads and parses a JSON file; a missing or malformed file is an input error.
@@ -175,8 +252,11 @@ pub fn read_result(dir: &Path) -> Result<ResultFile, PlotError> {
 }
 
 /// `DIR/bench.json`.
-pub fn read_bench(dir: &Path) -> Result<Vec<BenchRow>, PlotError> {
-    read_json(&dir.join("bench.json"))
+pub fn read_bench(dir: &Path) -> Result<Bench, PlotError> {
+    Ok(match read_json(&dir.join("bench.json"))? {
+        BenchFile::Rows(rows) => Bench { rows, newton: Vec::new() },
+        BenchFile::Report { rows, newton } => Bench { rows, newton },
+    })
 }
 
 impl ResultFile {
@@ -208,4 +288,9 @@ impl ResultFile {
 /// Last segment of a JSON pointer (`/material/thickness` → `thickness`).
 pub fn last_segment(path: &str) -> &str {
     path.rsplit('/').find(|s| !s.is_empty() && s.parse::<usize>().is_err()).unwrap_or(path)
+}
+
+/// A number of bench.json, where `null` stands for NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }

@@ -1,6 +1,6 @@
 //! The figure kinds: what each shows, built from result.json / bench.json into [`Figure`]s.
 
-use super::data::{BenchRow, Branch, ResultFile, Step};
+use super::data::{BenchNewton, BenchRow, Branch, ResultFile, Step};
 use super::figure::{Curve, Figure, Marker, Shape, Stroke};
 use super::labels;
 use super::style::{colour, INK, REFERENCE};
@@ -232,38 +232,111 @@ pub fn critical(r: &ResultFile) -> Result<Figure, PlotError> {
     })
 }
 
-/// Speed against error: |relative error| against wall time (`x = "wall_s"`) or unknowns
-/// (`x = "equations"`), log-log, one series per problem.
+/// Series name of a bench row: its problem, and its degree when known (`scordelis_lo p3`).
+fn bench_series(r: &BenchRow) -> String {
+    match r.degree {
+        Some(p) => format!("{} p{p}", r.problem),
+        None => r.problem.clone(),
+    }
+}
+
+/// Speed against error: |relative error| against wall time (`x = "wall_s"`), CPU time
+/// (`"cpu_s"`) or unknowns (`"equations"`), log-log, one series per problem and degree.
 pub fn bench(rows: &[BenchRow], x: &str) -> Result<Figure, PlotError> {
     let xof = |r: &BenchRow| match x {
         "equations" => r.equations as f64,
+        "cpu_s" => r.cpu_s.unwrap_or(f64::NAN),
         _ => r.wall_s,
     };
     let xlabel = match x {
         "wall_s" => "wall time (s)",
+        "cpu_s" => "CPU time (s)",
         "equations" => "unknowns",
-        _ => return Err(PlotError::Input(format!("unknown bench x `{x}`; available: wall_s, equations"))),
+        _ => return Err(PlotError::Input(format!("unknown bench x `{x}`; available: wall_s, cpu_s, equations"))),
     };
-    let mut problems: Vec<&str> = Vec::new();
+    let mut series: Vec<String> = Vec::new();
     for r in rows {
-        if !problems.contains(&r.problem.as_str()) {
-            problems.push(&r.problem);
+        if !series.contains(&bench_series(r)) {
+            series.push(bench_series(r));
         }
     }
-    if problems.is_empty() {
+    if series.is_empty() {
         return Err(PlotError::Input("bench.json has no rows".into()));
     }
-    let curves = problems
+    let curves = series
         .iter()
         .enumerate()
         .map(|(i, p)| {
             let points = rows
                 .iter()
-                .filter(|r| r.problem == *p)
+                .filter(|r| bench_series(r) == *p)
                 .map(|r| (xof(r), r.relative_error.map_or(f64::NAN, f64::abs)))
                 .collect();
             Curve { points, colour: colour(i), stroke: Stroke::Points, legend: Some(p.to_string()) }
         })
         .collect();
     Ok(Figure { xlabel: xlabel.into(), ylabel: "|relative error|".into(), log: true, curves, ..Figure::default() })
+}
+
+/// One Newton iteration's phases (tangent assembly, symbolic analysis, numeric factorization,
+/// solve) against unknowns, log-log, one series per phase and degree.
+pub fn bench_scaling(rows: &[BenchNewton]) -> Result<Figure, PlotError> {
+    if rows.is_empty() {
+        return Err(PlotError::Input("bench.json has no Newton-iteration rows".into()));
+    }
+    let mut degrees: Vec<usize> = rows.iter().map(|r| r.degree).collect();
+    degrees.sort_unstable();
+    degrees.dedup();
+    let phases: [(&str, fn(&BenchNewton) -> f64); 4] = [
+        ("assembly", |r| r.assembly_s),
+        ("symbolic", |r| r.default.symbolic_s),
+        ("numeric", |r| r.default.numeric_s),
+        ("solve", |r| r.default.solve_s),
+    ];
+    let mut curves = Vec::new();
+    for (k, (name, f)) in phases.iter().enumerate() {
+        for (d, p) in degrees.iter().enumerate() {
+            let mut points: Vec<(f64, f64)> =
+                rows.iter().filter(|r| r.degree == *p).map(|r| (r.equations as f64, f(r))).collect();
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // Degrees of one phase share its colour; the second degree is dashed.
+            let stroke = if d == 0 { Stroke::Points } else { Stroke::Dashed };
+            curves.push(Curve { points, colour: colour(k), stroke, legend: Some(format!("{name} p{p}")) });
+        }
+    }
+    Ok(Figure { xlabel: "unknowns".into(), ylabel: "time (s)".into(), log: true, curves, ..Figure::default() })
+}
+
+/// Share of each phase of the wall time of `problem`'s study runs against unknowns, log-log.
+pub fn bench_phases(rows: &[BenchRow], problem: &str) -> Result<Figure, PlotError> {
+    let mut mine: Vec<&BenchRow> = rows.iter().filter(|r| r.problem == problem).collect();
+    if mine.is_empty() {
+        return Err(PlotError::Input(format!("bench.json has no rows of problem `{problem}`")));
+    }
+    mine.sort_by_key(|r| r.equations);
+    let phases: [(&str, fn(&BenchRow) -> f64); 6] = [
+        ("assembly", |r| r.assembly_s),
+        ("factorization", |r| r.symbolic_s + r.factorization_s),
+        ("solves", |r| r.solve_s),
+        ("eigen", |r| r.eigen_s),
+        ("output", |r| r.output_s),
+        ("other", |r| r.other_s),
+    ];
+    let curves = phases
+        .iter()
+        .enumerate()
+        .map(|(k, (name, f))| Curve {
+            points: mine.iter().map(|r| (r.equations as f64, f(r) / r.wall_s)).collect(),
+            colour: colour(k),
+            stroke: Stroke::Points,
+            legend: Some(name.to_string()),
+        })
+        .collect();
+    Ok(Figure {
+        xlabel: format!("unknowns ({problem})"),
+        ylabel: "share of wall time".into(),
+        log: true,
+        curves,
+        ..Figure::default()
+    })
 }

@@ -51,6 +51,11 @@ pub enum Kind {
     Critical,
     /// Speed against error from bench.json (log-log).
     Bench,
+    /// Time of each phase of one Newton iteration against unknowns from bench.json (log-log).
+    BenchScaling,
+    /// Share of each phase of the study runs' wall time against unknowns, one figure per
+    /// problem (log-log).
+    BenchPhases,
 }
 
 impl Kind {
@@ -62,6 +67,8 @@ impl Kind {
             Kind::Energy => "energy",
             Kind::Critical => "critical",
             Kind::Bench => "bench",
+            Kind::BenchScaling => "bench_scaling",
+            Kind::BenchPhases => "bench_phases",
         }
     }
 }
@@ -122,12 +129,30 @@ pub struct Rendered {
 
 /// The figures of a request with the tag each file is named by (`None`: one figure per kind).
 fn figures(dir: &Path, req: &Request) -> Result<Vec<(Option<String>, figure::Figure)>, PlotError> {
-    if req.kind == Kind::Bench {
-        if !req.y.is_empty() {
-            return Err(PlotError::Input("--y does not apply to --kind bench (it shows |relative error|)".into()));
+    match req.kind {
+        Kind::Bench if !req.y.is_empty() => {
+            return Err(PlotError::Input("--y does not apply to --kind bench (it shows |relative error|)".into()))
         }
-        let rows = data::read_bench(dir)?;
-        return Ok(vec![(None, kinds::bench(&rows, req.x.as_deref().unwrap_or("wall_s"))?)]);
+        Kind::Bench => {
+            let b = data::read_bench(dir)?;
+            return Ok(vec![(None, kinds::bench(&b.rows, req.x.as_deref().unwrap_or("wall_s"))?)]);
+        }
+        Kind::BenchScaling if !req.y.is_empty() => {
+            return Err(PlotError::Input("--y does not apply to --kind bench-scaling (it shows every phase)".into()))
+        }
+        Kind::BenchScaling => return Ok(vec![(None, kinds::bench_scaling(&data::read_bench(dir)?.newton)?)]),
+        Kind::BenchPhases => {
+            let b = data::read_bench(dir)?;
+            let mut problems: Vec<String> = Vec::new();
+            for r in &b.rows {
+                if !problems.contains(&r.problem) {
+                    problems.push(r.problem.clone());
+                }
+            }
+            let problems = if req.y.is_empty() { problems } else { req.y.clone() };
+            return problems.iter().map(|p| Ok((Some(p.clone()), kinds::bench_phases(&b.rows, p)?))).collect();
+        }
+        _ => {}
     }
     let r = data::read_result(dir)?;
     if r.branches.iter().all(|b| b.steps.is_empty()) {
@@ -157,7 +182,7 @@ fn figures(dir: &Path, req: &Request) -> Result<Vec<(Option<String>, figure::Fig
         Kind::Diagram | Kind::Energy => ys.iter().map(|y| Ok((Some(y.clone()), kinds::diagram(&r, &x, y)?))).collect(),
         Kind::Eigenvalues => Ok(vec![(None, kinds::eigenvalues(&r, &x)?)]),
         Kind::Critical => Ok(vec![(None, kinds::critical(&r)?)]),
-        Kind::Bench => unreachable!("handled above"),
+        Kind::Bench | Kind::BenchScaling | Kind::BenchPhases => unreachable!("handled above"),
     }
 }
 
