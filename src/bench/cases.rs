@@ -123,6 +123,9 @@ pub struct Row {
 /// What a problem reads from its run, with the rate theory expects at degree p.
 type Read = fn(&RunSummary) -> Vec<f64>;
 
+/// A compared quantity: name, reference (None: none), the rate theory expects at degree p.
+pub type Compared = (&'static str, Option<f64>, fn(usize) -> f64);
+
 /// A reference study, how it is run and what its runs are compared with.
 pub struct Problem {
     /// Name (the first part of a case name).
@@ -132,7 +135,7 @@ pub struct Problem {
     /// `stability` replacing the study's (None: as shipped).
     pub stability: Option<&'static str>,
     /// Compared quantities: name, reference, theory rate at degree p.
-    pub quantities: Vec<(&'static str, Option<f64>, fn(usize) -> f64)>,
+    pub quantities: Vec<Compared>,
     /// Values of the quantities from a run.
     pub read: Read,
 }
@@ -182,9 +185,12 @@ fn dielectric_reference() -> f64 {
     t * t / r * (CLAMPED_K * e / (9.0 * eps)).sqrt()
 }
 
-/// Limit loads of the snap-through roof (kN), computed here (no published table gives them):
-/// `stimshell bench --one panel_snap_through/p4/32x32`, see docs/benchmarks.md.
-pub const SNAP_REFERENCE: [f64; 2] = [f64::NAN, f64::NAN];
+/// Limit loads of the snap-through roof (kN), computed here: Sze, Liu & Lo (2004) publish the
+/// load–deflection curve, not its limit loads, so the reference is this code's degree-4 run on
+/// 32×32 elements (`stimshell bench --cases panel_snap_through/p4/32x32`), which differs from
+/// the 24×24 one by 5.7e-6 (P_max) and 3.8e-5 (P_min) relative: errors below those are not
+/// resolved by it.
+pub const SNAP_REFERENCE: [f64; 2] = [2.225_359_816, 0.510_862_858];
 
 /// The problems, by name.
 pub fn problems() -> Vec<Problem> {

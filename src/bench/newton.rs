@@ -6,7 +6,7 @@
 
 use super::measure::{self, timed};
 use super::ordering;
-use crate::linalg::{LdltOptions, LdltSolver, Parallelism};
+use crate::linalg::{LdltOptions, LdltSolver, Parallelism, AUTO_THREADS};
 use crate::model::ShellModel;
 use crate::shell::Order;
 use crate::study;
@@ -43,12 +43,16 @@ pub struct NewtonRow {
     pub default: Factorization,
     /// AMD, one thread.
     pub amd_seq: Factorization,
-    /// AMD, rayon's pool.
+    /// AMD, split [`AUTO_THREADS`] ways on rayon's pool.
     pub amd_par: Factorization,
     /// Nested dissection on the control net, one thread (None on a closed patch).
     pub nd_seq: Option<Factorization>,
     /// Whether the one-thread and rayon solutions (AMD) are bitwise equal.
     pub par_bitwise_equal: bool,
+    /// CRC-32 of the one-thread solution's bytes (compare runs with other thread counts).
+    pub seq_crc32: String,
+    /// CRC-32 of the threaded solution's bytes.
+    pub par_crc32: String,
     /// Largest |difference| between the one-thread and rayon solutions over max |x|.
     #[serde(deserialize_with = "super::measure::nan_if_null")]
     pub par_max_relative_difference: f64,
@@ -106,6 +110,15 @@ fn fastest<T>(mut f: impl FnMut() -> T) -> (T, f64, f64) {
     (out, wall, cpu)
 }
 
+/// CRC-32 of the bytes of `x`, hexadecimal.
+fn crc(x: &[f64]) -> String {
+    let mut h = crc32fast::Hasher::new();
+    for v in x {
+        h.update(&v.to_le_bytes());
+    }
+    format!("{:08x}", h.finalize())
+}
+
 fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
@@ -155,7 +168,7 @@ pub fn run(case: &str, p: usize, n: usize) -> Result<NewtonRow, String> {
     let (default, _) = factorize(&model, &k, &r, LdltOptions::default())?;
     let seq = LdltOptions { parallel: Parallelism::Seq, ..Default::default() };
     let (amd_seq, x_seq) = factorize(&model, &k, &r, seq)?;
-    let par = LdltOptions { parallel: Parallelism::Rayon(0), ..Default::default() };
+    let par = LdltOptions { parallel: Parallelism::Rayon(AUTO_THREADS), ..Default::default() };
     let (amd_par, x_par) = factorize(&model, &k, &r, par)?;
     let scale = x_seq.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
     let par_max_relative_difference = x_seq.iter().zip(&x_par).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale;
@@ -181,6 +194,8 @@ pub fn run(case: &str, p: usize, n: usize) -> Result<NewtonRow, String> {
         amd_par,
         nd_seq,
         par_bitwise_equal,
+        seq_crc32: crc(&x_seq),
+        par_crc32: crc(&x_par),
         par_max_relative_difference,
         peak_mb: measure::peak_rss_mb().unwrap_or(f64::NAN),
         threads: rayon::current_num_threads(),

@@ -67,32 +67,38 @@ pub struct LdltOptions {
 
 /// Threads of the numeric factorization (faer's `Par`). faer's supernodal Bunch–Kaufman visits
 /// the supernodes one after another; threads only split the dense updates and dense pivoted
-/// factorizations inside a supernode, which pays for large supernodes only.
+/// factorizations inside a supernode, which pays for large supernodes only. A threaded
+/// factorization differs from the one-thread one in the last bits (measured: up to 1e-12
+/// relative in the solution), so results depend on the choice.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Parallelism {
     /// One thread.
     Seq,
-    /// rayon with this many threads (0: rayon's current pool size).
+    /// faer splits the work `n` ways on rayon's pool (0: rayon's current pool size).
     Rayon(usize),
-    /// [`Parallelism::Seq`] for fewer than [`PARALLEL_FACTOR_NNZ`] factor entries, else
-    /// `Rayon(0)` — chosen after the symbolic analysis from the factor size (see
-    /// docs/benchmarks.md for the measurements behind the threshold).
+    /// One thread below [`PARALLEL_FACTOR_NNZ`] factor entries, [`AUTO_THREADS`]-way above
+    /// (a fixed split, not the pool size), chosen after the symbolic analysis.
     #[default]
     Auto,
 }
 
-/// Factor entries from which [`Parallelism::Auto`] factorizes with threads (see
-/// docs/benchmarks.md, `stimshell bench`, table "LDLᵀ options").
-pub const PARALLEL_FACTOR_NNZ: usize = usize::MAX;
+/// Factor entries from which [`Parallelism::Auto`] factorizes with threads; `None`: never.
+/// On the 2-core machine measured (`stimshell bench`, docs/benchmarks.md, "LDLᵀ options")
+/// two threads were slower than one at every size from 10³ to 2·10⁵ unknowns, so `Auto` is
+/// one thread there.
+pub const PARALLEL_FACTOR_NNZ: Option<usize> = None;
+
+/// The split of [`Parallelism::Auto`] above the threshold.
+pub const AUTO_THREADS: usize = 2;
 
 impl Parallelism {
     /// faer's `Par` for a factor of `factor_nnz` entries.
     fn resolve(self, factor_nnz: usize) -> Par {
-        match self {
-            Parallelism::Seq => Par::Seq,
-            Parallelism::Rayon(n) => Par::rayon(n),
-            Parallelism::Auto if factor_nnz >= PARALLEL_FACTOR_NNZ => Par::rayon(0),
-            Parallelism::Auto => Par::Seq,
+        match (self, PARALLEL_FACTOR_NNZ) {
+            (Parallelism::Seq, _) => Par::Seq,
+            (Parallelism::Rayon(n), _) => Par::rayon(n),
+            (Parallelism::Auto, Some(t)) if factor_nnz >= t => Par::rayon(AUTO_THREADS),
+            (Parallelism::Auto, _) => Par::Seq,
         }
     }
 }

@@ -278,6 +278,9 @@ pub fn bench(rows: &[BenchRow], x: &str) -> Result<Figure, PlotError> {
     Ok(Figure { xlabel: xlabel.into(), ylabel: "|relative error|".into(), log: true, curves, ..Figure::default() })
 }
 
+/// A phase of a bench figure: its name and its time in a row, s.
+type Phase<R> = (&'static str, fn(&R) -> f64);
+
 /// One Newton iteration's phases (tangent assembly, symbolic analysis, numeric factorization,
 /// solve) against unknowns, log-log, one series per phase and degree.
 pub fn bench_scaling(rows: &[BenchNewton]) -> Result<Figure, PlotError> {
@@ -287,7 +290,7 @@ pub fn bench_scaling(rows: &[BenchNewton]) -> Result<Figure, PlotError> {
     let mut degrees: Vec<usize> = rows.iter().map(|r| r.degree).collect();
     degrees.sort_unstable();
     degrees.dedup();
-    let phases: [(&str, fn(&BenchNewton) -> f64); 4] = [
+    let phases: [Phase<BenchNewton>; 4] = [
         ("assembly", |r| r.assembly_s),
         ("symbolic", |r| r.default.symbolic_s),
         ("numeric", |r| r.default.numeric_s),
@@ -314,7 +317,7 @@ pub fn bench_phases(rows: &[BenchRow], problem: &str) -> Result<Figure, PlotErro
         return Err(PlotError::Input(format!("bench.json has no rows of problem `{problem}`")));
     }
     mine.sort_by_key(|r| r.equations);
-    let phases: [(&str, fn(&BenchRow) -> f64); 6] = [
+    let phases: [Phase<BenchRow>; 6] = [
         ("assembly", |r| r.assembly_s),
         ("factorization", |r| r.symbolic_s + r.factorization_s),
         ("solves", |r| r.solve_s),
