@@ -151,6 +151,13 @@ fn energy_rate(p: usize) -> f64 {
     2.0 * (p as f64 - 1.0)
 }
 
+/// Rate of the limit loads of a roof under a point force: the deflection under a point load is
+/// only in H^{3−ε} (w ~ r² ln r), so the energy-norm error is O(h^{1−ε}) whatever the degree and
+/// energy-like quantities converge like h^{min(2(p−1), 2)}.
+fn point_load_rate(p: usize) -> f64 {
+    energy_rate(p).min(2.0)
+}
+
 fn scordelis(s: &RunSummary) -> Vec<f64> {
     let last = s.steps.last();
     ["w_mid_free_edge", "strain_energy"]
@@ -207,8 +214,8 @@ pub fn problems() -> Vec<Problem> {
             study: include_str!("../../studies/panel_snap_through.json"),
             stability: None,
             quantities: vec![
-                ("P_max", Some(SNAP_REFERENCE[0]), energy_rate),
-                ("P_min", Some(SNAP_REFERENCE[1]), energy_rate),
+                ("P_max", Some(SNAP_REFERENCE[0]), point_load_rate),
+                ("P_min", Some(SNAP_REFERENCE[1]), point_load_rate),
             ],
             read: snap,
         },
