@@ -32,7 +32,7 @@ enum Command {
     /// OUT/bench.json, a Markdown report OUT/bench.md and figures OUT/plots/bench*.png. The
     /// default (full) plan takes several minutes on 2 cores; --quick is a smoke run of every
     /// kind of case (< 1 min); --large adds the 256x256 Newton iterations (~2*10^5 unknowns,
-    /// about 3 GB). Cases are run directly, without the memory admission of `run` (their
+    /// up to 4.1 GB measured). Cases are run directly, without the memory admission of `run` (their
     /// estimate is reported beside the measured peak).
     Bench {
         /// Scratch and result directory (bench.json is written there).
