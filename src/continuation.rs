@@ -975,6 +975,7 @@ fn bifurcation_by_secant<P: Problem>(
     // Next to the singular point the corrector leaves an error along the mode of about the
     // residual over the small eigenvalue, which moves the zero of g (a chord's last residual is
     // just below the tolerance, Newton's far below): each iterate is polished.
+    let mut near_mode: Option<Vec<f64>> = None;
     let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
         let Some(g_b) = crate::critical::test_function(pr, &b.u, b.p, &phi)? else { return Ok(None) };
         let Some(g_a) = crate::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
@@ -982,6 +983,7 @@ fn bifurcation_by_secant<P: Problem>(
             return Ok(None);
         }
         let mut last: (Vec<f64>, f64) = (a.u.clone(), a.p);
+        let near = &mut near_mode;
         let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
             let (guess, on_plane) = hermite_point(a, b, sigma / h);
             let load = load_at(pr, guess.1)?;
@@ -999,7 +1001,17 @@ fn bifurcation_by_secant<P: Problem>(
                 return Err(ProblemError::Recoverable("an iterate left the step's interpolation".into()));
             }
             // Singular to machine precision: g = 0 to round-off, this is the point.
-            let g = crate::critical::test_function(pr, &c.u, c.p, &phi)?.unwrap_or(0.0);
+            let g = match crate::critical::test_function(pr, &c.u, c.p, &phi)? {
+                Some(g) => {
+                    // Close to the point: its mode from this factorization (solves only), the
+                    // mode recorded should the point itself be singular to round-off.
+                    if g.abs() < 1e-6 * g_a.abs() {
+                        *near = Some(inverse_iteration(pr, c.u.len(), 0.0).0);
+                    }
+                    g
+                }
+                None => 0.0,
+            };
             last = (c.u.clone(), c.p);
             Ok((g, segment_point(a, on_plane, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
         };
@@ -1016,7 +1028,8 @@ fn bifurcation_by_secant<P: Problem>(
         pt.inertia = Some(t.inertia);
     }
     let counts = (Some(na), Some(nb));
-    let mut pt = classify(pr, pt, counts, 1, (Location::TestFunction, moved), Some(&phi))?;
+    let guess = near_mode.unwrap_or(phi);
+    let mut pt = classify(pr, pt, counts, 1, (Location::TestFunction, moved), Some(&guess))?;
     if let (Some(c), Some(why)) = (pt.critical.as_mut(), stalled) {
         c.notes.push(format!(
             "the secant on g stopped at its most accurate iterate: the next one's corrector failed next to the branch point, where the arclength system is singular ({why}); the error is that iterate's secant estimate"
