@@ -6,7 +6,7 @@ use crate::shell::{SurfaceFrame, V3};
 use nalgebra::Matrix3;
 
 /// A load acting at an edge Gauss point.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum EdgeLoad {
     /// Dead force per reference length, N/m.
     Force(V3),
@@ -21,7 +21,7 @@ pub enum EdgeLoad {
 /// layer becomes a spurious instability at a load that falls as the mesh is refined (measured
 /// on the cantilever rolled into a circle: 0.938, 0.934, 0.926 of the full-circle moment on 32,
 /// 64, 128 elements, a mode of lateral deflection and twist).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct EdgeMoment {
     /// Field functions whose across-edge derivative is nonzero on the edge.
     pub functions: Vec<usize>,

@@ -32,7 +32,7 @@ pub enum MeshError {
 }
 
 /// Basis values and derivatives of an element's local functions at one point.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct LocalBasis {
     /// `N`.
     pub n: Vec<f64>,
@@ -132,7 +132,7 @@ impl Edge {
 }
 
 /// A quadrature point on an edge, belonging to one element.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct EdgePoint {
     /// Element the point belongs to (its local basis is that element's).
     pub element: usize,

@@ -1,5 +1,30 @@
 //! A shell model on one patch: mesh, DOFs, per-point section and natural strains, loads; the
-//! assembly of energy, residual and tangent from the shell kernel.
+//! assembly of energy, residual, tangent and parameter rate from the shell kernel.
+//!
+//! Entry points: [`ShellModel::new`] builds the discretization (mesh, DOF structure, tangent
+//! pattern and scatter map, once) and a [`Configuration`] (the parameter-dependent data);
+//! [`ShellModel::assemble`] / [`ShellModel::assemble_with_rate`] evaluate a state. A study
+//! parameter is applied by rebuilding the configuration ([`configure`], or only the
+//! [`Parts`] it changes with [`Configuration::update`] / [`ShellModel::reconfigure_parts`]).
+//! For a stimulus or material parameter, [`point_rates`] turns the configurations at p ± h into
+//! per-Gauss-point rates of the section and natural data, and the assembly then returns the
+//! exact `∂R/∂p` of those rates in the same pass as the residual:
+//!
+//! ```no_run
+//! # use stimshell::model::*; use stimshell::shell::Order; use stimshell::study::Study;
+//! # fn f(mut model: ShellModel, at: impl Fn(f64) -> Study, p: f64, q: &[f64]) -> Result<(), ModelError> {
+//! let h = 1e-6 * p.abs().max(1.0);
+//! let parts = Parts::for_pointer("/stimulus/curvature");
+//! let mut minus = model.config.clone();
+//! minus.update(&model.mesh, &at(p - h), parts)?;
+//! let mut plus = model.config.clone();
+//! plus.update(&model.mesh, &at(p + h), parts)?;
+//! model.reconfigure_parts(&at(p), parts)?;
+//! let rates = point_rates(&minus, &plus, h); // None: the parameter also changes loads or supports
+//! let a = model.assemble_with_rate(q, Order::Tangent, rates.as_ref())?;
+//! let dr_dp = a.rate; // Some(∂R/∂p) when `rates` was Some
+//! # Ok(()) }
+//! ```
 
 use crate::dofs::DofMap;
 use crate::expr::PointVars;
@@ -8,10 +33,11 @@ use crate::linalg::{SymmetricMatrix, SymmetricPattern};
 use crate::loads::{self, EdgeLoad};
 use crate::material::SectionModel;
 use crate::mesh::{gather, Edge, EdgePoint, Mesh, MeshError};
-use crate::shell::{self, Energy, Forms, Natural, Order, Section, V3};
+use crate::shell::{self, Energy, Forms, Natural, NaturalRate, Order, RateRequest, Section, SectionRate, V3};
 use crate::stimulus::Stimulus;
 use crate::study::{FieldError, GeometrySpec, LoadSpec, Study};
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Errors building or evaluating a model.
 #[derive(Debug, thiserror::Error)]
@@ -60,17 +86,101 @@ pub struct Assembled {
     /// Per equation, the sum of the magnitudes of the element contributions to the residual
     /// (its norm is the internal force scale of the convergence test).
     pub magnitude: Vec<f64>,
+    /// `∂R/∂p` at the equations (N per unit of p) for the [`PointRates`] given to
+    /// [`ShellModel::assemble_with_rate`] (None without them, or for `Order::Energy`).
+    pub rate: Option<Vec<f64>>,
+}
+
+/// Rates with respect to a scalar parameter p of the per-Gauss-point data of a
+/// [`Configuration`] (index as [`Mesh::points`]), for [`ShellModel::assemble_with_rate`]: all
+/// else (loads, supports, load factor) is taken as independent of p. Built by [`point_rates`],
+/// or directly where the dependence is known analytically.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointRates {
+    /// `∂(section)/∂p` per Gauss point.
+    pub sections: Vec<SectionRate>,
+    /// `∂(natural data)/∂p` per Gauss point.
+    pub naturals: Vec<NaturalRate>,
+}
+
+/// The per-point rates `(plus − minus)/(2h)` of the configurations at p − h and p + h: a central
+/// difference of the section and natural data only (O(points) work, no kernel, no assembly;
+/// truncation O(h²), exact where they are linear in p). None when anything else differs between
+/// the two (loads, traction, pressure, point and edge loads, edge moments, springs, DOF map and
+/// prescribed values, load factor, load-stiffness flag) or the point counts differ: then `∂R/∂p`
+/// has parts these rates do not carry and the caller keeps the difference of two residuals.
+pub fn point_rates(minus: &Configuration, plus: &Configuration, h: f64) -> Option<PointRates> {
+    let same_rest = minus.traction == plus.traction
+        && minus.pressure == plus.pressure
+        && minus.load_factor == plus.load_factor
+        && minus.load_stiffness == plus.load_stiffness
+        && minus.points == plus.points
+        && minus.edges == plus.edges
+        && minus.moments == plus.moments
+        && minus.springs == plus.springs
+        && minus.dofs == plus.dofs;
+    let same_size = minus.sections.len() == plus.sections.len() && minus.naturals.len() == plus.naturals.len();
+    if !(same_rest && same_size && h > 0.0 && h.is_finite()) {
+        return None;
+    }
+    Some(PointRates {
+        sections: minus.sections.iter().zip(&plus.sections).map(|(a, b)| SectionRate::central(a, b, h)).collect(),
+        naturals: minus.naturals.iter().zip(&plus.naturals).map(|(a, b)| NaturalRate::central(a, b, h)).collect(),
+    })
+}
+
+/// Which parts of a [`Configuration`] to rebuild ([`Configuration::update`]). Each names the
+/// study fields it depends on; a parameter needs the parts its field feeds
+/// ([`Parts::for_pointer`]). The load factor is not a part: set [`Configuration::load_factor`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Parts {
+    /// The section per Gauss point and the section model: `/material` (thickness, Young's
+    /// modulus, Poisson's ratio, layers).
+    pub sections: bool,
+    /// The natural strains and density ratio per Gauss point: `/stimulus`, `/constants` (the
+    /// stimulus expressions) and `/material` (a `layers` stimulus's equivalent monolayer and a
+    /// dielectric stretch depend on the section model).
+    pub naturals: bool,
+    /// Surface traction, pressure, point forces, edge forces and edge moments, and whether the
+    /// tangent carries load stiffness: `/loads`, `/points` (where point forces act),
+    /// `/solver/linear`.
+    pub loads: bool,
+    /// The supports: DOF map with prescribed values, and springs: `/supports`, `/points`
+    /// (supported corners, spring points). The equation structure must stay that of the model.
+    pub dofs: bool,
+}
+
+impl Parts {
+    /// Everything (what [`configure`] builds).
+    pub const ALL: Parts = Parts { sections: true, naturals: true, loads: true, dofs: true };
+
+    /// The parts a study field at JSON pointer `pointer` can change: `/stimulus/…`, `/constants/…`
+    /// → naturals; `/material/…` → sections and naturals; `/loads/…` → loads; `/supports/…` →
+    /// dofs; `/points/…` → loads and dofs; `load_factor` → none; anything else → all.
+    pub fn for_pointer(pointer: &str) -> Parts {
+        let none = Parts::default();
+        let head = pointer.split('/').nth(1).unwrap_or("");
+        match (pointer, head) {
+            ("load_factor", _) => none,
+            (_, "stimulus" | "constants") => Parts { naturals: true, ..none },
+            (_, "material") => Parts { sections: true, naturals: true, ..none },
+            (_, "loads") => Parts { loads: true, ..none },
+            (_, "supports") => Parts { dofs: true, ..none },
+            (_, "points") => Parts { loads: true, dofs: true, ..none },
+            _ => Parts::ALL,
+        }
+    }
 }
 
 /// Edge load with its Gauss point.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 struct EdgeItem {
     point: EdgePoint,
     load: EdgeLoad,
 }
 
 /// Linear spring at a point of an element: energy ½ k Σ_c (u(θ)·e_c)².
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 struct Spring {
     element: usize,
     n: Vec<f64>,
@@ -79,7 +189,7 @@ struct Spring {
 }
 
 /// Point force at an arbitrary point.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 struct PointLoad {
     functions: Vec<usize>,
     n: Vec<f64>,
@@ -93,19 +203,75 @@ pub const WAVE: usize = 256;
 /// Elements per parallel task (fewer, larger tasks keep rayon's overhead small).
 const TASK: usize = 8;
 
-/// One element's energy, residual and symmetrized local tangent (row-major), before scattering.
+/// One element's energy, residual, local tangent (row-major; symmetric as the pattern reads
+/// it) and parameter rate before scattering, and its gathered displacements: buffers reused
+/// across elements and assemblies.
 #[derive(Debug)]
 struct Local {
     energy: EnergyParts,
+    ul: Vec<f64>,
     r: Vec<f64>,
     k: Vec<f64>,
+    rate: Vec<f64>,
     status: Result<(), ModelError>,
 }
 
 impl Default for Local {
     fn default() -> Self {
-        Local { energy: EnergyParts::default(), r: Vec::new(), k: Vec::new(), status: Ok(()) }
+        Local {
+            energy: EnergyParts::default(),
+            ul: Vec::new(),
+            r: Vec::new(),
+            k: Vec::new(),
+            rate: Vec::new(),
+            status: Ok(()),
+        }
     }
+}
+
+/// The buffers of [`ShellModel::assemble_with_rate`]: one [`Local`] per element of a wave, one
+/// for the serial loads (edge moments, point forces).
+#[derive(Debug, Default)]
+struct Scratch {
+    wave: Vec<Local>,
+    serial: Local,
+}
+
+/// Equations of the local DOFs (`3 a + i`, None when prescribed) of every element, then of every
+/// edge-moment pseudo-element (index `elements + k`, as in the tangent's pattern): computed once
+/// at model build, since the equation structure of a model is fixed.
+#[derive(Clone, Debug)]
+struct ScatterMap {
+    ptr: Vec<usize>,
+    eq: Vec<Option<usize>>,
+}
+
+impl ScatterMap {
+    fn new(element_dofs: &[Vec<Option<usize>>]) -> Self {
+        let mut ptr = vec![0];
+        ptr.extend(element_dofs.iter().scan(0, |n, d| {
+            *n += d.len();
+            Some(*n)
+        }));
+        ScatterMap { ptr, eq: element_dofs.concat() }
+    }
+
+    fn of(&self, e: usize) -> &[Option<usize>] {
+        &self.eq[self.ptr[e]..self.ptr[e + 1]]
+    }
+}
+
+/// `out = [u[3f + i] for f in functions for i in 0..3]`, reusing `out`'s allocation.
+fn gather_into(functions: &[usize], u: &[f64], out: &mut Vec<f64>) {
+    out.clear();
+    out.extend(functions.iter().flat_map(|f| u[3 * f..3 * f + 3].iter().copied()));
+}
+
+/// `v` resized to `n` zeros, keeping its allocation.
+fn zeroed(v: &mut Vec<f64>, n: usize) -> &mut [f64] {
+    v.clear();
+    v.resize(n, 0.0);
+    &mut v[..]
 }
 
 /// Parameter-dependent data: sections, natural strains, loads.
@@ -134,6 +300,8 @@ pub struct Configuration {
     /// Include the load stiffness of follower pressure and edge moments in the tangent
     /// (false for a linear analysis, whose operator is the unloaded reference stiffness).
     pub load_stiffness: bool,
+    /// The support whose value is the stepped parameter (see [`DofMap::new`]).
+    stepped_support: Option<usize>,
 }
 
 /// A shell model: discretization fixed, configuration set per parameter value.
@@ -144,8 +312,10 @@ pub struct ShellModel {
     pub pattern: SymmetricPattern,
     /// Current configuration.
     pub config: Configuration,
-    /// Per-element buffers of one assembly wave, reused across assemblies.
-    scratch: std::sync::Mutex<Vec<Local>>,
+    /// Element-local to equation indices.
+    scatter: ScatterMap,
+    /// Buffers of one assembly, reused across assemblies.
+    scratch: Mutex<Scratch>,
 }
 
 /// Builds the reference patch of a study.
@@ -190,7 +360,8 @@ impl ShellModel {
             mesh.elements.iter().map(|e| config.dofs.equations_of(&e.functions)).collect();
         element_dofs.extend(config.moments.iter().map(|m| config.dofs.equations_of(&m.functions)));
         let pattern = SymmetricPattern::new(config.dofs.n_equations, &element_dofs)?;
-        Ok(ShellModel { mesh, pattern, config, scratch: Default::default() })
+        let scatter = ScatterMap::new(&element_dofs);
+        Ok(ShellModel { mesh, pattern, config, scatter, scratch: Default::default() })
     }
 
     /// Replaces the parameter-dependent data (same discretization and supports); returns the
@@ -202,7 +373,23 @@ impl ShellModel {
         stepped_support: Option<usize>,
     ) -> Result<Configuration, ModelError> {
         let c = configure(&self.mesh, study, load_factor, stepped_support)?;
-        if c.dofs.equation != self.config.dofs.equation {
+        self.replace_config(c)
+    }
+
+    /// [`ShellModel::reconfigure`] rebuilding only `parts` of the current configuration from
+    /// `study` (same load factor and stepped support); returns the previous configuration.
+    pub fn reconfigure_parts(&mut self, study: &Study, parts: Parts) -> Result<Configuration, ModelError> {
+        let mut c = self.config.clone();
+        c.update(&self.mesh, study, parts)?;
+        self.replace_config(c)
+    }
+
+    /// Installs `c` after checking that it keeps the model's equation structure and load items
+    /// (the pattern and scatter map were built for them).
+    fn replace_config(&mut self, c: Configuration) -> Result<Configuration, ModelError> {
+        let same_moments = c.moments.len() == self.config.moments.len()
+            && c.moments.iter().zip(&self.config.moments).all(|(a, b)| a.functions == b.functions);
+        if c.dofs.equation != self.config.dofs.equation || !same_moments {
             return Err(FieldError::new("/parameter/path", "the parameter changes the supports' DOF structure").into());
         }
         Ok(std::mem::replace(&mut self.config, c))
@@ -218,14 +405,38 @@ impl ShellModel {
         self.config.dofs.expand(q, self.config.load_factor)
     }
 
-    /// Energy, residual and (for `Order::Tangent`) tangent at the unknowns `q`.
+    /// Energy, residual and (for `Order::Tangent`) tangent at the unknowns `q`
+    /// ([`ShellModel::assemble_with_rate`] without rates).
+    pub fn assemble(&self, q: &[f64], order: Order) -> Result<Assembled, ModelError> {
+        self.assemble_with_rate(q, order, None)
+    }
+
+    /// Energy, residual, (for `Order::Tangent`) tangent and, given the per-point `rates` of the
+    /// configuration's data with respect to a parameter p, `∂R/∂p` ([`Assembled::rate`]; not
+    /// for `Order::Energy`), all in one pass over the elements at the unknowns `q`.
     ///
     /// Deterministic for any thread count: element contributions are computed in parallel in
     /// waves of [`WAVE`] elements into buffers owned by the model, then added in element order
     /// by one thread, so every sum has the same operands in the same order whatever the number
     /// of threads. (The buffers are reused: allocating them per element on the workers and
     /// freeing them here cost 30 % of the assembly time through glibc's per-thread arenas.)
-    pub fn assemble(&self, q: &[f64], order: Order) -> Result<Assembled, ModelError> {
+    /// Nothing is allocated per element or Gauss point; the local tangent is scattered through
+    /// the pattern's precomputed map, and symmetrized only where a follower pressure adds its
+    /// non-symmetric load stiffness (the shell kernel's and the springs' are exactly symmetric).
+    ///
+    /// # Panics
+    /// If `rates` does not have one entry per Gauss point.
+    pub fn assemble_with_rate(
+        &self,
+        q: &[f64],
+        order: Order,
+        rates: Option<&PointRates>,
+    ) -> Result<Assembled, ModelError> {
+        if let Some(r) = rates {
+            let n = self.mesh.points.len();
+            assert!(r.sections.len() == n && r.naturals.len() == n, "assemble_with_rate: {n} point rates expected");
+        }
+        let rates = rates.filter(|_| order != Order::Energy);
         let u = self.full(q);
         let neq = self.n_equations();
         let mut total = Assembled {
@@ -233,18 +444,20 @@ impl ShellModel {
             residual: vec![0.0; neq],
             tangent: (order == Order::Tangent).then(|| self.pattern.zeros()),
             magnitude: vec![0.0; neq],
+            rate: rates.map(|_| vec![0.0; neq]),
         };
         let n_el = self.mesh.elements.len();
+        let symmetrize_local = self.pressure_stiffness(order);
         let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        scratch.resize_with(WAVE.min(n_el), Local::default);
+        let Scratch { wave: locals, serial } = &mut *scratch;
+        locals.resize_with(WAVE.min(n_el), Local::default);
         for first in (0..n_el).step_by(WAVE) {
-            let wave = &mut scratch[..WAVE.min(n_el - first)];
+            let wave = &mut locals[..WAVE.min(n_el - first)];
             wave.par_chunks_mut(TASK).enumerate().for_each(|(t, task)| {
                 for (i, l) in task.iter_mut().enumerate() {
                     let e = first + t * TASK + i;
-                    l.energy = EnergyParts::default();
-                    l.status = self.element_into(e, &u, order, &mut l.energy, &mut l.r, &mut l.k);
-                    if order == Order::Tangent && l.status.is_ok() {
+                    l.status = self.element_into(e, &u, order, rates, l);
+                    if symmetrize_local && l.status.is_ok() {
                         symmetrize(&mut l.k);
                     }
                 }
@@ -254,30 +467,32 @@ impl ShellModel {
                 self.scatter(first + i, l, &mut total);
             }
         }
-        drop(scratch);
-        self.add_point_loads(&u, &mut total);
-        self.add_edge_moments(&u, order, &mut total);
+        self.add_point_loads(&u, serial, &mut total);
+        self.add_edge_moments(&u, order, serial, &mut total);
         Ok(total)
     }
 
+    /// True when the element tangents of `order` carry a follower pressure's load stiffness.
+    fn pressure_stiffness(&self, order: Order) -> bool {
+        order == Order::Tangent && self.config.load_stiffness && self.config.pressure != 0.0
+    }
+
     /// The edge moments' residual, load stiffness and work (one pseudo-element each).
-    fn add_edge_moments(&self, u: &[f64], order: Order, total: &mut Assembled) {
+    fn add_edge_moments(&self, u: &[f64], order: Order, l: &mut Local, total: &mut Assembled) {
         let c = &self.config;
+        let n_el = self.mesh.elements.len();
         for (k, m) in c.moments.iter().enumerate() {
-            let ul = gather(&m.functions, u);
-            let mut r = vec![0.0; ul.len()];
-            let mut kl = vec![0.0; if order == Order::Tangent && c.load_stiffness { ul.len() * ul.len() } else { 0 }];
-            let tk = (!kl.is_empty()).then_some(&mut kl[..]);
-            total.energy.work += m.add(&ul, c.load_factor, &mut r, tk).0;
-            for (a, eq) in c.dofs.equations_of(&m.functions).iter().enumerate() {
-                if let Some(q) = eq {
-                    total.residual[*q] += r[a];
-                    total.magnitude[*q] += r[a].abs();
-                }
-            }
-            if let (Some(t), false) = (total.tangent.as_mut(), kl.is_empty()) {
-                symmetrize(&mut kl);
-                self.pattern.add_element(t, self.mesh.elements.len() + k, &kl);
+            gather_into(&m.functions, u, &mut l.ul);
+            let nd = l.ul.len();
+            let with_k = order == Order::Tangent && c.load_stiffness;
+            let r = zeroed(&mut l.r, nd);
+            let kl = zeroed(&mut l.k, if with_k { nd * nd } else { 0 });
+            total.energy.work += m.add(&l.ul, c.load_factor, r, with_k.then_some(&mut *kl)).0;
+            add_vector(self.scatter.of(n_el + k), r, &mut total.residual, Some(&mut total.magnitude));
+            if let (Some(t), true) = (total.tangent.as_mut(), with_k) {
+                // The rotation's Hessian is not symmetric: the symmetric solver uses ½(K + Kᵀ).
+                symmetrize(kl);
+                self.pattern.add_element(t, n_el + k, kl);
             }
         }
     }
@@ -286,12 +501,10 @@ impl ShellModel {
     fn scatter(&self, e: usize, l: &Local, total: &mut Assembled) {
         total.energy.strain += l.energy.strain;
         total.energy.work += l.energy.work;
-        let eqs = self.config.dofs.equations_of(&self.mesh.elements[e].functions);
-        for (a, eq) in eqs.iter().enumerate() {
-            if let Some(q) = eq {
-                total.residual[*q] += l.r[a];
-                total.magnitude[*q] += l.r[a].abs();
-            }
+        let eqs = self.scatter.of(e);
+        add_vector(eqs, &l.r, &mut total.residual, Some(&mut total.magnitude));
+        if let Some(rate) = total.rate.as_mut() {
+            add_vector(eqs, &l.rate, rate, None);
         }
         if let Some(t) = total.tangent.as_mut() {
             self.pattern.add_element(t, e, &l.k);
@@ -306,37 +519,50 @@ impl ShellModel {
         order: Order,
         energy: &mut EnergyParts,
     ) -> Result<(Vec<f64>, Vec<f64>), ModelError> {
-        let (mut r, mut k) = (Vec::new(), Vec::new());
-        self.element_into(e, u, order, energy, &mut r, &mut k)?;
-        Ok((r, k))
+        let mut l = Local::default();
+        self.element_into(e, u, order, None, &mut l)?;
+        energy.strain += l.energy.strain;
+        energy.work += l.energy.work;
+        Ok((l.r, l.k))
     }
 
-    /// [`ShellModel::element`] into reused buffers (resized and zeroed here).
+    /// Local `∂R/∂p` of element `e` at full DOFs `u` for the per-point `rates` (the element's
+    /// part of [`Assembled::rate`], local order `3 a + i`).
+    pub fn element_rate(&self, e: usize, u: &[f64], rates: &PointRates) -> Result<Vec<f64>, ModelError> {
+        let mut l = Local::default();
+        self.element_into(e, u, Order::Residual, Some(rates), &mut l)?;
+        Ok(l.rate)
+    }
+
+    /// Element `e`'s energy, residual, tangent (row-major, unsymmetrized; for `Order::Tangent`)
+    /// and rate (given `rates`) at full DOFs `u` into the buffers of `l` (resized and zeroed here).
     fn element_into(
         &self,
         e: usize,
         u: &[f64],
         order: Order,
-        energy: &mut EnergyParts,
-        r: &mut Vec<f64>,
-        k: &mut Vec<f64>,
+        rates: Option<&PointRates>,
+        l: &mut Local,
     ) -> Result<(), ModelError> {
         let el = &self.mesh.elements[e];
-        let ul = gather(&el.functions, u);
-        let nd = ul.len();
-        r.clear();
-        r.resize(nd, 0.0);
-        k.clear();
-        k.resize(if order == Order::Tangent { nd * nd } else { 0 }, 0.0);
-        let (r, k) = (&mut r[..], &mut k[..]);
+        gather_into(&el.functions, u, &mut l.ul);
+        let nd = l.ul.len();
+        let rates = rates.filter(|_| order != Order::Energy);
+        l.energy = EnergyParts::default();
+        let Local { energy, ul, r, k, rate, .. } = l;
+        let (ul, r) = (&ul[..], zeroed(r, nd));
+        let k = zeroed(k, if order == Order::Tangent { nd * nd } else { 0 });
+        let rate = zeroed(rate, if rates.is_some() { nd } else { 0 });
         let c = &self.config;
         for qi in el.points.clone() {
             let qp = &self.mesh.points[qi];
             let b = qp.basis.derivs();
-            let frame = shell::current_frame(&qp.reference.frame, &b, &ul);
+            let frame = shell::current_frame(&qp.reference.frame, &b, ul);
             let cur = Forms::new(frame)
                 .map_err(|err| ModelError::Inadmissible(format!("element {e} at (u, v) = {:?}: {err}", qp.uv)))?;
-            shell::add_point(
+            let request =
+                rates.map(|p| RateRequest { section: &p.sections[qi], natural: &p.naturals[qi], out: &mut *rate });
+            shell::add_point_with_rate(
                 &qp.reference,
                 &cur,
                 &c.sections[qi],
@@ -347,50 +573,58 @@ impl ShellModel {
                 &mut energy.strain,
                 r,
                 k,
+                request,
             );
             if order == Order::Energy {
                 continue;
             }
             let lf = c.load_factor;
             if c.traction != V3::zeros() {
-                energy.work += loads::add_dead(&qp.basis.n, &c.traction, &ul, lf * qp.area, r);
+                energy.work += loads::add_dead(&qp.basis.n, &c.traction, ul, lf * qp.area, r);
             }
             if c.pressure != 0.0 {
-                let x = qp.x + loads::displacement(&qp.basis.n, &ul);
+                let x = qp.x + loads::displacement(&qp.basis.n, ul);
                 let tk = (order == Order::Tangent && c.load_stiffness).then_some(&mut *k);
                 energy.work += loads::add_pressure(&frame, &x, &qp.basis, lf * c.pressure, qp.param_weight, r, tk);
             }
         }
         for sp in c.springs.iter().filter(|s| s.element == e) {
-            let w = loads::displacement(&sp.n, &ul);
+            let w = loads::displacement(&sp.n, ul);
             for &comp in &sp.components {
                 // Counted with the loads' potential (total energy), not the shell's strain energy.
                 energy.work -= 0.5 * sp.stiffness * w[comp] * w[comp];
                 for (a, na) in sp.n.iter().enumerate() {
                     r[3 * a + comp] += sp.stiffness * w[comp] * na;
                     if order == Order::Tangent {
-                        for (b, nb) in sp.n.iter().enumerate() {
-                            k[(3 * a + comp) * nd + 3 * b + comp] += sp.stiffness * na * nb;
+                        // Each pair once, written to both places: exactly symmetric.
+                        for (b, nb) in sp.n.iter().enumerate().skip(a) {
+                            let v = sp.stiffness * na * nb;
+                            k[(3 * a + comp) * nd + 3 * b + comp] += v;
+                            if b != a {
+                                k[(3 * b + comp) * nd + 3 * a + comp] += v;
+                            }
                         }
                     }
                 }
             }
         }
         for item in &c.edges[e] {
-            energy.work += loads::add_edge(&item.point, &item.load, &ul, c.load_factor, r);
+            energy.work += loads::add_edge(&item.point, &item.load, ul, c.load_factor, r);
         }
         Ok(())
     }
 
-    fn add_point_loads(&self, u: &[f64], total: &mut Assembled) {
-        for p in &self.config.points {
-            let ul = gather(&p.functions, u);
-            let mut r = vec![0.0; ul.len()];
-            total.energy.work += loads::add_dead(&p.n, &p.force, &ul, self.config.load_factor, &mut r);
-            for (a, eq) in self.config.dofs.equations_of(&p.functions).iter().enumerate() {
+    fn add_point_loads(&self, u: &[f64], l: &mut Local, total: &mut Assembled) {
+        let c = &self.config;
+        for p in &c.points {
+            gather_into(&p.functions, u, &mut l.ul);
+            let r = zeroed(&mut l.r, l.ul.len());
+            total.energy.work += loads::add_dead(&p.n, &p.force, &l.ul, c.load_factor, r);
+            let eqs = p.functions.iter().flat_map(|f| &c.dofs.equation[3 * f..3 * f + 3]);
+            for (eq, ra) in eqs.zip(r.iter()) {
                 if let Some(q) = eq {
-                    total.residual[*q] += r[a];
-                    total.magnitude[*q] += r[a].abs();
+                    total.residual[*q] += ra;
+                    total.magnitude[*q] += ra.abs();
                 }
             }
         }
@@ -466,6 +700,18 @@ impl ShellModel {
     }
 }
 
+/// `global[eqs[a]] += local[a]` (and `magnitude[eqs[a]] += |local[a]|`) over the free local DOFs.
+fn add_vector(eqs: &[Option<usize>], local: &[f64], global: &mut [f64], mut magnitude: Option<&mut Vec<f64>>) {
+    for (eq, v) in eqs.iter().zip(local) {
+        if let Some(q) = eq {
+            global[*q] += v;
+            if let Some(m) = magnitude.as_deref_mut() {
+                m[*q] += v.abs();
+            }
+        }
+    }
+}
+
 /// `½(K + Kᵀ)`: the global load stiffness of a follower pressure is symmetric up to boundary
 /// terms that vanish where the boundary is held (THEORY §4), so the symmetric solver uses this part.
 fn symmetrize(k: &mut [f64]) {
@@ -479,41 +725,91 @@ fn symmetrize(k: &mut [f64]) {
     }
 }
 
-/// Parameter-dependent data of a study on a mesh.
+/// Parameter-dependent data of a study on a mesh: every [`Parts`] built from `study`, at load
+/// factor `load_factor`, with `stepped_support` the support whose value is the stepped parameter.
 pub fn configure(
     mesh: &Mesh,
     study: &Study,
     load_factor: f64,
     stepped_support: Option<usize>,
 ) -> Result<Configuration, ModelError> {
-    let section_model = SectionModel::from_spec(&study.material);
-    let stimulus = Stimulus::from_study(study, &section_model).map_err(|m| FieldError::new("/stimulus", m))?;
-    let mut sections = Vec::with_capacity(mesh.points.len());
-    let mut naturals = Vec::with_capacity(mesh.points.len());
-    for qp in &mesh.points {
-        sections.push(section_model.section(&qp.reference));
-        let at = PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv);
-        naturals.push(stimulus.natural(&qp.reference, &at).map_err(|m| FieldError::new("/stimulus", m))?);
-    }
-    let dofs = DofMap::new(mesh, study, stepped_support)?;
     let mut c = Configuration {
-        sections,
-        naturals,
+        sections: Vec::new(),
+        naturals: Vec::new(),
         traction: V3::zeros(),
         pressure: 0.0,
         load_factor,
-        section_model,
+        section_model: SectionModel::from_spec(&study.material),
         points: Vec::new(),
-        edges: vec![Vec::new(); mesh.elements.len()],
+        edges: Vec::new(),
         moments: Vec::new(),
-        springs: springs(mesh, study),
-        dofs,
+        springs: Vec::new(),
+        dofs: DofMap::new(mesh, study, stepped_support)?,
         load_stiffness: !study.solver.linear,
+        stepped_support,
     };
-    for (i, l) in study.loads.iter().enumerate() {
-        add_load(mesh, study, l, &format!("/loads/{i}"), &mut c)?;
-    }
+    c.update(mesh, study, Parts { dofs: false, ..Parts::ALL })?;
+    c.springs = springs(mesh, study);
     Ok(c)
+}
+
+impl Configuration {
+    /// Rebuilds `parts` from `study` on `mesh`, keeping everything else (the load factor and the
+    /// stepped support too). With [`Parts::ALL`] the result equals [`configure`]'s; a part left
+    /// out keeps its data even where `study` changed the fields it depends on (see [`Parts`]).
+    /// The section model is always taken from `study` (O(layers)).
+    ///
+    /// Errors: a stimulus that cannot be evaluated (`/stimulus`), a support or load that is
+    /// inconsistent (its path). On an error `self` may be partly updated.
+    pub fn update(&mut self, mesh: &Mesh, study: &Study, parts: Parts) -> Result<(), ModelError> {
+        self.section_model = SectionModel::from_spec(&study.material);
+        if parts.sections {
+            self.update_sections(mesh);
+        }
+        if parts.naturals {
+            self.update_naturals(mesh, study)?;
+        }
+        if parts.loads {
+            self.update_loads(mesh, study)?;
+        }
+        if parts.dofs {
+            self.dofs = DofMap::new(mesh, study, self.stepped_support)?;
+            self.springs = springs(mesh, study);
+        }
+        Ok(())
+    }
+
+    /// Sections per Gauss point from the section model (`/material`).
+    fn update_sections(&mut self, mesh: &Mesh) {
+        self.sections.clear();
+        self.sections.extend(mesh.points.iter().map(|qp| self.section_model.section(&qp.reference)));
+    }
+
+    /// Natural data per Gauss point from `/stimulus`, `/constants` and the section model.
+    fn update_naturals(&mut self, mesh: &Mesh, study: &Study) -> Result<(), ModelError> {
+        let stimulus = Stimulus::from_study(study, &self.section_model).map_err(|m| FieldError::new("/stimulus", m))?;
+        self.naturals.clear();
+        for qp in &mesh.points {
+            let at = PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv);
+            self.naturals.push(stimulus.natural(&qp.reference, &at).map_err(|m| FieldError::new("/stimulus", m))?);
+        }
+        Ok(())
+    }
+
+    /// Loads from `/loads` (at the points of `/points`) and the load-stiffness flag from
+    /// `/solver/linear`.
+    fn update_loads(&mut self, mesh: &Mesh, study: &Study) -> Result<(), ModelError> {
+        self.traction = V3::zeros();
+        self.pressure = 0.0;
+        self.points.clear();
+        self.edges = vec![Vec::new(); mesh.elements.len()];
+        self.moments.clear();
+        self.load_stiffness = !study.solver.linear;
+        for (i, l) in study.loads.iter().enumerate() {
+            add_load(mesh, study, l, &format!("/loads/{i}"), self)?;
+        }
+        Ok(())
+    }
 }
 
 /// Springs of the study's supports, attached to the element containing their point.

@@ -29,7 +29,7 @@ pub enum ShellError {
 }
 
 /// Surface derivatives at a point: `x,1`, `x,2` and `x,11`, `x,22`, `x,12`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfaceFrame {
     /// Covariant base vectors `a_α = x,α`.
     pub a: [V3; 2],
@@ -107,7 +107,7 @@ pub fn lame_plane_stress(young: f64, poisson: f64) -> (f64, f64) {
 
 /// Section stiffness at a point in Voigt form: membrane `t Cᵐ` (N/m) and bending
 /// `(t³/12) Cᵇ` (N·m); the two differ for a multilayer's equivalent monolayer (THEORY §3).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Section {
     /// `t Cᵐ`, N/m.
     pub membrane: Matrix3<f64>,
@@ -159,6 +159,69 @@ impl Natural {
             density_ratio,
         }
     }
+}
+
+/// Rate of a point's [`Section`] with respect to a scalar parameter p: `∂(t Cᵐ)/∂p` (N/m per
+/// unit of p) and `∂((t³/12) Cᵇ)/∂p` (N·m per unit of p).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SectionRate {
+    /// `∂(t Cᵐ)/∂p`.
+    pub membrane: Matrix3<f64>,
+    /// `∂((t³/12) Cᵇ)/∂p`.
+    pub bending: Matrix3<f64>,
+}
+
+impl SectionRate {
+    /// A section that does not depend on p.
+    pub fn zero() -> Self {
+        SectionRate { membrane: Matrix3::zeros(), bending: Matrix3::zeros() }
+    }
+
+    /// Central difference `(plus − minus) / (2h)` of the sections at p − h and p + h.
+    pub fn central(minus: &Section, plus: &Section, h: f64) -> Self {
+        let s = 0.5 / h;
+        SectionRate { membrane: (plus.membrane - minus.membrane) * s, bending: (plus.bending - minus.bending) * s }
+    }
+}
+
+/// Rate of a point's [`Natural`] data with respect to a scalar parameter p: `∂ε̄/∂p`, `∂κ̄/∂p`
+/// (strain Voigt form, per unit of p) and `∂ρ_r/∂p`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NaturalRate {
+    /// `∂ε̄/∂p`, `[ε̄₁₁, ε̄₂₂, 2ε̄₁₂]` per unit of p.
+    pub strain: Voigt,
+    /// `∂κ̄/∂p` (1/m per unit of p in arc-length coordinates).
+    pub bending: Voigt,
+    /// `∂ρ_r/∂p`.
+    pub density_ratio: f64,
+}
+
+impl NaturalRate {
+    /// Natural data that do not depend on p.
+    pub fn zero() -> Self {
+        NaturalRate { strain: Voigt::zeros(), bending: Voigt::zeros(), density_ratio: 0.0 }
+    }
+
+    /// Central difference `(plus − minus) / (2h)` of the natural data at p − h and p + h.
+    pub fn central(minus: &Natural, plus: &Natural, h: f64) -> Self {
+        let s = 0.5 / h;
+        NaturalRate {
+            strain: (plus.strain - minus.strain) * s,
+            bending: (plus.bending - minus.bending) * s,
+            density_ratio: (plus.density_ratio - minus.density_ratio) * s,
+        }
+    }
+}
+
+/// The p-derivative request of [`add_point_with_rate`]: the rates of the point's data and the
+/// local array (length 3n) that `∂R/∂p` of the point is added to.
+pub struct RateRequest<'a> {
+    /// `∂(section)/∂p`.
+    pub section: &'a SectionRate,
+    /// `∂(natural data)/∂p`.
+    pub natural: &'a NaturalRate,
+    /// Local `∂R_r/∂p`, accumulated.
+    pub out: &'a mut [f64],
 }
 
 /// Membrane strain `[ε₁₁, ε₂₂, 2ε₁₂]` and bending strain `[κ₁₁, κ₂₂, 2κ₁₂]` of the current
@@ -361,8 +424,9 @@ pub enum Order {
 /// `y = (a₁, a₂, x,11, x,22, x,12)`, each linear in u with coefficient `N_I,a`. Hence
 /// `R_(I,i) = Σ_a N_I,a g_(a,i)` and `K_(I,i)(J,j) = Σ_ab N_I,a N_J,b H_(a,i)(b,j)` with g, H the
 /// gradient and Hessian of the density in y; these are computed once per point (see
-/// [`FrameDerivs`]) and contracted with the basis, which is O(n²) with a small constant instead of
-/// evaluating the full pair formula for every DOF pair.
+/// [`FrameHessian`]) and contracted with the basis, which is O(n²) with a small constant instead of
+/// evaluating the full pair formula for every DOF pair. The tangent is exactly symmetric (every
+/// pair value is computed once and written to both places).
 #[allow(clippy::too_many_arguments)]
 pub fn add_point(
     reference: &Forms,
@@ -376,21 +440,87 @@ pub fn add_point(
     residual: &mut [f64],
     tangent: &mut [f64],
 ) {
+    add_point_with_rate(reference, current, section, natural, basis, weight, order, energy, residual, tangent, None);
+}
+
+/// [`add_point`] that, given `rate`, also adds the point's parameter derivative `∂R_r/∂p` to
+/// `rate.out` (ignored for `Order::Energy`), in the same pass: the frame derivatives of the
+/// current forms, the expensive part, are shared with the residual.
+///
+/// The residual is linear in the weighted effective resultants `w n`, `w m` (w = weight·ρ_r) at
+/// fixed displacements, so `∂R/∂p` is the residual's contraction with
+///
+///     (w n)' = weight ρ_r' n + w (Cᵐ' (ε − ε̄) − Cᵐ ε̄'),   (w m)' = weight ρ_r' m + w (Cᵇ' (κ − κ̄) − Cᵇ κ̄')
+///
+/// (primes: ∂/∂p; the strains ε, κ and their variations do not depend on p).
+#[allow(clippy::too_many_arguments)]
+pub fn add_point_with_rate(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    basis: &BasisDerivs,
+    weight: f64,
+    order: Order,
+    energy: &mut Energy,
+    residual: &mut [f64],
+    tangent: &mut [f64],
+    rate: Option<RateRequest>,
+) {
     let Some(point) = point_energy(reference, current, section, natural, weight, energy, order) else {
         return;
     };
-    let frame = FrameDerivs::new(current, section, &point, order == Order::Tangent);
-    frame.add_residual(basis, residual);
+    let dd = frame_dof_derivs(current);
+    add_frame_residual(&frame_gradient(&dd, &point.n_res, &point.m_res, point.w), basis, residual);
+    if let Some(req) = rate {
+        let (n_p, m_p) = point.rate_resultants(section, req.section, req.natural, weight);
+        add_frame_residual(&frame_gradient(&dd, &n_p, &m_p, 1.0), basis, req.out);
+    }
     if order == Order::Tangent {
-        frame.add_tangent(basis, tangent);
+        FrameHessian::new(current, section, &point, &dd).add_tangent(basis, tangent);
     }
 }
 
-/// Effective resultants and the stress weight `weight·ρ_r` at a point.
+/// The point's parameter derivative `∂R_r/∂p` (length 3n, accumulated into `rate`) alone, for
+/// the rates `section_rate`, `natural_rate` of its data; see [`add_point_with_rate`], which
+/// computes it together with the residual and tangent.
+#[allow(clippy::too_many_arguments)]
+pub fn add_point_rate(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    section_rate: &SectionRate,
+    natural_rate: &NaturalRate,
+    basis: &BasisDerivs,
+    weight: f64,
+    rate: &mut [f64],
+) {
+    let mut energy = Energy::default();
+    let point = point_energy(reference, current, section, natural, weight, &mut energy, Order::Residual)
+        .expect("residual order yields the resultants");
+    let (n_p, m_p) = point.rate_resultants(section, section_rate, natural_rate, weight);
+    add_frame_residual(&frame_gradient(&frame_dof_derivs(current), &n_p, &m_p, 1.0), basis, rate);
+}
+
+/// Effective resultants, the strains they come from and the stress weight `weight·ρ_r` at a point.
 struct PointStress {
     n_res: Voigt,
     m_res: Voigt,
+    /// `ε − ε̄` and `κ − κ̄`.
+    de: Voigt,
+    dk: Voigt,
     w: f64,
+}
+
+impl PointStress {
+    /// The weighted resultant rates `((w n)', (w m)')` of [`add_point_with_rate`].
+    fn rate_resultants(&self, section: &Section, sr: &SectionRate, nr: &NaturalRate, weight: f64) -> (Voigt, Voigt) {
+        let wr = weight * nr.density_ratio;
+        let n_p = self.n_res * wr + (sr.membrane * self.de - section.membrane * nr.strain) * self.w;
+        let m_p = self.m_res * wr + (sr.bending * self.dk - section.bending * nr.bending) * self.w;
+        (n_p, m_p)
+    }
 }
 
 /// Adds the point's energy; returns the resultants unless only the energy is wanted.
@@ -409,60 +539,60 @@ fn point_energy(
     let (n_res, m_res) = (section.membrane * de, section.bending * dk);
     energy.stretching += 0.5 * w * de.dot(&n_res);
     energy.bending += 0.5 * w * dk.dot(&m_res);
-    (order != Order::Energy).then_some(PointStress { n_res, m_res, w })
+    (order != Order::Energy).then_some(PointStress { n_res, m_res, de, dk, w })
 }
 
 /// Number of frame components `y = (a₁, a₂, x,11, x,22, x,12)` × 3 Cartesian components.
 const NY: usize = 15;
 
-/// Weighted gradient `g` (15) and Hessian `H` (15×15, row-major, exactly symmetric) of the
-/// energy density with respect to the frame components, index `3a + i` for derivative
-/// `a ∈ (,1 ,2 ,11 ,22 ,12)` and Cartesian component i.
-///
-/// They are the residual and tangent of the kernel for five pseudo-functions whose derivative
-/// vectors `(N,1, N,2, N,11, N,22, N,12)` are the unit vectors: every per-DOF quantity is linear in
-/// the function's derivatives, so this is exact.
-struct FrameDerivs {
-    grad: [f64; NY],
-    hess: [f64; NY * NY],
-}
-
 /// Frame DOFs `(a, i)` with `a` a first derivative (`a₁`, `a₂`) come first.
 const NA: usize = 6;
 
-impl FrameDerivs {
-    fn new(cur: &Forms, section: &Section, p: &PointStress, with_hessian: bool) -> Self {
-        let dd = frame_dof_derivs(cur);
-        let grad = std::array::from_fn(|r| p.w * (p.n_res.dot(&dd[r].eps) + p.m_res.dot(&dd[r].kap)));
-        let mut hess = [0.0; NY * NY];
-        if with_hessian {
-            // Indexing instead of `map` avoids copying the (large) derivative array.
-            let cm: [Voigt; NY] = std::array::from_fn(|r| section.membrane * dd[r].eps);
-            let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
-            for r in 0..NY {
-                for s in r..NY {
-                    hess[r * NY + s] = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
-                }
-            }
-            add_frame_stress(cur, &dd, p, &mut hess);
-            for r in 0..NY {
-                for s in r..NY {
-                    hess[r * NY + s] *= p.w;
-                    hess[s * NY + r] = hess[r * NY + s];
-                }
-            }
-        }
-        FrameDerivs { grad, hess }
-    }
+/// Gradient `g_(a,i) = w (n·ε,(a,i) + m·κ,(a,i))` (15) of the energy density with respect to the
+/// frame components, index `3a + i` for derivative `a ∈ (,1 ,2 ,11 ,22 ,12)` and Cartesian
+/// component i: the residual of the kernel for five pseudo-functions whose derivative vectors
+/// `(N,1, N,2, N,11, N,22, N,12)` are the unit vectors (every per-DOF quantity is linear in the
+/// function's derivatives, so this is exact). With the rate resultants of
+/// [`add_point_with_rate`] (and w = 1) it is the frame gradient of `∂R/∂p`.
+fn frame_gradient(dd: &[DofDeriv; NY], n: &Voigt, m: &Voigt, w: f64) -> [f64; NY] {
+    std::array::from_fn(|r| w * (n.dot(&dd[r].eps) + m.dot(&dd[r].kap)))
+}
 
-    /// `R_(I,i) += Σ_a N_I,a g_(a,i)`.
-    fn add_residual(&self, basis: &BasisDerivs, residual: &mut [f64]) {
-        for (k, r) in residual.chunks_exact_mut(3).take(basis.len()).enumerate() {
-            let y = frame_coeffs(basis, k);
-            for (i, ri) in r.iter_mut().enumerate() {
-                *ri += (0..5).map(|a| y[a] * self.grad[3 * a + i]).sum::<f64>();
+/// `R_(I,i) += Σ_a N_I,a g_(a,i)`.
+fn add_frame_residual(grad: &[f64; NY], basis: &BasisDerivs, residual: &mut [f64]) {
+    for (k, r) in residual.chunks_exact_mut(3).take(basis.len()).enumerate() {
+        let y = frame_coeffs(basis, k);
+        for (i, ri) in r.iter_mut().enumerate() {
+            *ri += (0..5).map(|a| y[a] * grad[3 * a + i]).sum::<f64>();
+        }
+    }
+}
+
+/// Weighted Hessian `H` (15×15, row-major, exactly symmetric) of the energy density with respect
+/// to the frame components (indices as in [`frame_gradient`]).
+struct FrameHessian {
+    hess: [f64; NY * NY],
+}
+
+impl FrameHessian {
+    fn new(cur: &Forms, section: &Section, p: &PointStress, dd: &[DofDeriv; NY]) -> Self {
+        let mut hess = [0.0; NY * NY];
+        // Indexing instead of `map` avoids copying the (large) derivative array.
+        let cm: [Voigt; NY] = std::array::from_fn(|r| section.membrane * dd[r].eps);
+        let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
+        for r in 0..NY {
+            for s in r..NY {
+                hess[r * NY + s] = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
             }
         }
+        add_frame_stress(cur, dd, p, &mut hess);
+        for r in 0..NY {
+            for s in r..NY {
+                hess[r * NY + s] *= p.w;
+                hess[s * NY + r] = hess[r * NY + s];
+            }
+        }
+        FrameHessian { hess }
     }
 
     /// `K_(I,i)(J,j) += Σ_a N_I,a G_J[a]_ij` with `G_J[a] = Σ_b N_J,b H_ab` (3×3 blocks). Each
@@ -598,7 +728,7 @@ pub fn add_point_reference(
     residual: &mut [f64],
     tangent: &mut [f64],
 ) {
-    let Some(PointStress { n_res, m_res, w }) =
+    let Some(PointStress { n_res, m_res, w, .. }) =
         point_energy(reference, current, section, natural, weight, energy, order)
     else {
         return;
