@@ -1,8 +1,9 @@
 //! Times `ShellModel::assemble` (residual and tangent separately) on a study at a random state,
 //! and, when the study's parameter is a stimulus or material field, the residual with its exact
 //! parameter rate. Usage: `cargo run --release --example assembly_bench -- STUDY.json [REPEATS]`.
-//! Prints the minimum and median wall time over the repeats (set `RAYON_NUM_THREADS` to fix the
-//! thread count).
+//! Prints the minimum and median wall time over the repeats and the mean CPU time of the process
+//! per assembly (user + system from /proc/self/stat; with `RAYON_NUM_THREADS=1` the work itself,
+//! less sensitive than wall time to other processes on a shared machine).
 
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use std::time::Instant;
@@ -23,6 +24,7 @@ fn main() {
     let q: Vec<f64> = (0..n).map(|_| rng.random_range(-1e-3..1e-3) * size).collect();
     println!("{path}: {} elements, {n} equations, {} threads", m.mesh.elements.len(), rayon::current_num_threads());
     for (name, order) in [("residual", Order::Residual), ("tangent", Order::Tangent)] {
+        let cpu0 = cpu_seconds();
         let mut times: Vec<f64> = (0..repeats)
             .map(|_| {
                 let t = Instant::now();
@@ -30,7 +32,21 @@ fn main() {
                 t.elapsed().as_secs_f64()
             })
             .collect();
+        let cpu = (cpu_seconds() - cpu0) / repeats as f64;
         times.sort_by(f64::total_cmp);
-        println!("  {name:9}: min {:8.3} ms, median {:8.3} ms", 1e3 * times[0], 1e3 * times[repeats / 2]);
+        println!(
+            "  {name:9}: wall min {:8.3} ms, median {:8.3} ms; cpu mean {:8.3} ms",
+            1e3 * times[0],
+            1e3 * times[repeats / 2],
+            1e3 * cpu
+        );
     }
+}
+
+/// User + system CPU time of this process, s (clock ticks of 10 ms).
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").expect("/proc/self/stat");
+    let fields: Vec<&str> = stat.rsplit(')').next().expect("stat").split_whitespace().collect();
+    let ticks: f64 = fields[11].parse::<f64>().expect("utime") + fields[12].parse::<f64>().expect("stime");
+    ticks / 100.0
 }

@@ -139,3 +139,28 @@ fn assembled_system_with_supports_and_point_forces() {
     eprintln!("assembled: residual {er:.2e}, tangent {ek:.2e} over {n} equations");
     assert!(er < 1e-6 && ek < 1e-6, "residual {er:e}, tangent {ek:e}");
 }
+
+/// The assembly scatters only the upper triangle of a local tangent and symmetrizes only where a
+/// follower pressure adds its non-symmetric load stiffness: the shell kernel's tangent (with
+/// stimulus and density ratio), the springs' and the dead loads' must be exactly symmetric,
+/// bit for bit, at random states.
+#[test]
+fn local_tangents_without_pressure_are_exactly_symmetric() {
+    let extra = r#", "stimulus": {"type": "isotropic", "stretch": "1 + 0.05*x*y", "curvature": "0.3 + 0.2*z", "density_ratio": "growth"},
+        "supports": [{"type": "spring", "at": "p", "stiffness": 30.0, "components": ["x", "y", "z"]}],
+        "loads": [{"type": "surface_load", "traction": [0.1, -0.3, -1.0]}, {"type": "edge_force", "at": "u1", "force": [0.2, 0.5, -0.4]}]"#;
+    for (name, geometry) in [("panel", PANEL), ("zone", CAP)] {
+        let m = model(geometry, extra);
+        let mut rng = StdRng::seed_from_u64(5);
+        let u: Vec<f64> = (0..3 * m.mesh.n_functions()).map(|_| rng.random_range(-0.05..0.05)).collect();
+        for e in 0..m.mesh.elements.len() {
+            let (_, k) = m.element(e, &u, Order::Tangent, &mut EnergyParts::default()).unwrap();
+            let nd = (k.len() as f64).sqrt() as usize;
+            for r in 0..nd {
+                for s in r + 1..nd {
+                    assert!(k[r * nd + s] == k[s * nd + r], "{name} element {e}: K[{r}][{s}] != K[{s}][{r}]");
+                }
+            }
+        }
+    }
+}

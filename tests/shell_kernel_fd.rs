@@ -105,3 +105,74 @@ fn natural_state_is_stress_free() {
     assert!(e.total().abs() < 1e-28, "energy {}", e.total());
     assert!(r.iter().all(|x| x.abs() < 1e-14), "residual {:?}", r);
 }
+
+/// The point's parameter rate `∂R/∂p` for random rates of every point datum (membrane and
+/// bending section, natural strain and curvature, density ratio) against the central difference
+/// of the residual along the data line `data(p) = data + p·rate`, at random states. R is a
+/// polynomial of degree 2 in p on that line (ρ_r times the resultants), so the difference is
+/// exact up to round-off, O(ε/h) relative with h = 1e-5: measured ≤ 1.1e-10 over the 20
+/// seeds; bound 1e-9 (9×). The in-pass form must give the same rate and leave residual and tangent
+/// unchanged.
+#[test]
+fn point_rate_agrees_with_residual_difference_along_the_data() {
+    let mut worst = 0.0f64;
+    for seed in 200..220 {
+        let c = case(seed, true);
+        let mut rng = StdRng::seed_from_u64(seed);
+        let sym = |rng: &mut StdRng| {
+            let m = nalgebra::Matrix3::from_fn(|_, _| rng.random_range(-0.3..0.3));
+            m + m.transpose()
+        };
+        let sr = SectionRate { membrane: sym(&mut rng), bending: sym(&mut rng) };
+        let nr = NaturalRate { strain: rv(&mut rng, 0.1), bending: rv(&mut rng, 0.4), density_ratio: 0.7 };
+        let at = |p: f64| {
+            let section =
+                Section { membrane: c.section.membrane + sr.membrane * p, bending: c.section.bending + sr.bending * p };
+            let natural = Natural {
+                strain: c.natural.strain + nr.strain * p,
+                bending: c.natural.bending + nr.bending * p,
+                density_ratio: c.natural.density_ratio + nr.density_ratio * p,
+            };
+            (section, natural)
+        };
+        let b = BasisDerivs { d: [&c.basis[0], &c.basis[1]], dd: [&c.basis[2], &c.basis[3], &c.basis[4]] };
+        let rf = Forms::new(c.reference).unwrap();
+        let cur = Forms::new(current_frame(&c.reference, &b, &c.u)).unwrap();
+        let nd = c.u.len();
+        let residual = |p: f64| {
+            let (s, n) = at(p);
+            let (mut e, mut r, mut k) = (Energy::default(), vec![0.0; nd], vec![0.0; nd * nd]);
+            add_point(&rf, &cur, &s, &n, &b, 0.7, Order::Residual, &mut e, &mut r, &mut k);
+            r
+        };
+        let mut rate = vec![0.0; nd];
+        add_point_rate(&rf, &cur, &c.section, &c.natural, &sr, &nr, &b, 0.7, &mut rate);
+        let h = 1e-5;
+        let (rp, rm) = (residual(h), residual(-h));
+        let scale = rate.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let err = (0..nd).map(|i| (rate[i] - (rp[i] - rm[i]) / (2.0 * h)).abs()).fold(0.0, f64::max) / scale;
+        worst = worst.max(err);
+        assert!(err < 1e-9, "seed {seed}: rate error {err:e}");
+        // In the same pass: same rate, same residual and tangent as without it.
+        let (mut e1, mut r1, mut k1) = (Energy::default(), vec![0.0; nd], vec![0.0; nd * nd]);
+        let (mut e2, mut r2, mut k2) = (Energy::default(), vec![0.0; nd], vec![0.0; nd * nd]);
+        let mut rate2 = vec![0.0; nd];
+        add_point(&rf, &cur, &c.section, &c.natural, &b, 0.7, Order::Tangent, &mut e1, &mut r1, &mut k1);
+        let req = RateRequest { section: &sr, natural: &nr, out: &mut rate2 };
+        add_point_with_rate(
+            &rf,
+            &cur,
+            &c.section,
+            &c.natural,
+            &b,
+            0.7,
+            Order::Tangent,
+            &mut e2,
+            &mut r2,
+            &mut k2,
+            Some(req),
+        );
+        assert!(e1 == e2 && r1 == r2 && k1 == k2 && rate == rate2, "seed {seed}: the in-pass rate differs or disturbs");
+    }
+    eprintln!("point rate: worst relative error {worst:.1e}");
+}
