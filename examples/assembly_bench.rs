@@ -1,6 +1,7 @@
-//! Times `ShellModel::assemble` (residual and tangent separately) on a study at a random state,
-//! and, when the study's parameter is a stimulus or material field, the residual with its exact
-//! parameter rate. Usage: `cargo run --release --example assembly_bench -- STUDY.json [REPEATS]`.
+//! Times `ShellModel::assemble` (residual and tangent separately) on a study at a random state
+//! of displacements 1e-3 of the model's size. Usage: `cargo run --release --example
+//! assembly_bench -- STUDY.json [REPEATS] [residual|tangent]` (the last: time only that order,
+//! e.g. under `valgrind --tool=callgrind`).
 //! Prints the minimum and median wall time over the repeats and the mean CPU time of the process
 //! per assembly (user + system from /proc/self/stat; with `RAYON_NUM_THREADS=1` the work itself,
 //! less sensitive than wall time to other processes on a shared machine).
@@ -15,6 +16,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let path = args.get(1).expect("usage: assembly_bench STUDY.json [REPEATS]");
     let repeats: usize = args.get(2).map_or(20, |r| r.parse().expect("repeats"));
+    let only = args.get(3).map(String::as_str);
     let text = std::fs::read_to_string(path).expect("read study");
     let loaded = study::parse(&text, path).unwrap_or_else(|e| panic!("{e}"));
     let m = ShellModel::new(&loaded.study, 1.0, None).expect("model");
@@ -24,6 +26,9 @@ fn main() {
     let q: Vec<f64> = (0..n).map(|_| rng.random_range(-1e-3..1e-3) * size).collect();
     println!("{path}: {} elements, {n} equations, {} threads", m.mesh.elements.len(), rayon::current_num_threads());
     for (name, order) in [("residual", Order::Residual), ("tangent", Order::Tangent)] {
+        if only.is_some_and(|o| o != name) {
+            continue;
+        }
         let cpu0 = cpu_seconds();
         let mut times: Vec<f64> = (0..repeats)
             .map(|_| {
