@@ -296,3 +296,22 @@ fn partial_reconfiguration_equals_full() {
         eprintln!("{:30} {parts:?}: partial = full", c.pointer);
     }
 }
+
+/// Residual, tangent and rate are bitwise the same for one and three threads (the assembly adds
+/// the element contributions in a fixed order), over more than one wave of elements.
+#[test]
+fn assembly_with_rate_is_deterministic_across_thread_counts() {
+    let mut c = case("threads", HOMOGENEOUS, ISOTROPIC, "/material/thickness", 0.05);
+    c.json["discretization"]["elements"] = serde_json::json!([20, 20]);
+    let m = build(&c, c.p);
+    assert!(m.mesh.elements.len() > stimshell::model::WAVE);
+    let rates = rates_of(&m, &c);
+    let mut rng = StdRng::seed_from_u64(9);
+    let q: Vec<f64> = (0..m.n_equations()).map(|_| rng.random_range(-0.05..0.05)).collect();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let a = pool.install(|| m.assemble_with_rate(&q, Order::Tangent, Some(&rates)).unwrap());
+        (a.residual, a.rate.unwrap(), m.pattern.to_dense(a.tangent.as_ref().unwrap()), a.energy)
+    };
+    assert!(run(1) == run(3), "the assembly depends on the thread count");
+}
