@@ -450,7 +450,9 @@ pub fn add_point(
 /// The residual is linear in the weighted effective resultants `w n`, `w m` (w = weight·ρ_r) at
 /// fixed displacements, so `∂R/∂p` is the residual's contraction with
 ///
-///     (w n)' = weight ρ_r' n + w (Cᵐ' (ε − ε̄) − Cᵐ ε̄'),   (w m)' = weight ρ_r' m + w (Cᵇ' (κ − κ̄) − Cᵇ κ̄')
+/// ```text
+/// (w n)' = weight ρ_r' n + w (Cᵐ' (ε − ε̄) − Cᵐ ε̄'),   (w m)' = weight ρ_r' m + w (Cᵇ' (κ − κ̄) − Cᵇ κ̄')
+/// ```
 ///
 /// (primes: ∂/∂p; the strains ε, κ and their variations do not depend on p).
 #[allow(clippy::too_many_arguments)]
