@@ -875,9 +875,9 @@ fn hermite_root_of_slope(a: &State, b: &State) -> Option<f64> {
 
 /// The mode nearest zero at `b` by inverse iteration with its factorization (held after its
 /// tangent, so no new one): the border of the test function for a crossing just before `b`.
-fn mode_at<P: Problem>(pr: &mut P, b: &State) -> Result<Option<Vec<f64>>, ContinuationError> {
+fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec<f64>>, ContinuationError> {
     match pr.factorize(&b.u, b.p) {
-        Ok(_) => Ok(Some(inverse_iteration(pr, b.u.len(), 0.0).0)),
+        Ok(_) => Ok(Some(inverse_iteration_steps(pr, b.u.len(), 0.0, steps).0)),
         Err(ProblemError::Recoverable(_)) => Ok(None),
         Err(e) => Err(lift(e)),
     }
@@ -897,7 +897,7 @@ fn fold_by_augmented<P: Problem>(
     range: f64,
 ) -> Result<Option<Point>, ContinuationError> {
     let Some(t) = hermite_root_of_slope(a, b) else { return Ok(None) };
-    let Some(phi) = mode_at(pr, b)? else { return Ok(None) };
+    let Some(phi) = mode_at(pr, b, 6)? else { return Ok(None) };
     let ((u0, p0), _) = hermite_point(a, b, t);
     let h = b.s - a.s;
     let aset = crate::critical::AugmentedSettings {
@@ -969,7 +969,7 @@ fn bifurcation_by_secant<P: Problem>(
     set: &Settings,
     range: f64,
 ) -> Result<Option<Point>, ContinuationError> {
-    let Some(phi) = mode_at(pr, b)? else { return Ok(None) };
+    let Some(phi) = mode_at(pr, b, 6)? else { return Ok(None) };
     let h = b.s - a.s;
     let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
     // Next to the singular point the corrector leaves an error along the mode of about the
@@ -1028,7 +1028,14 @@ fn bifurcation_by_secant<P: Problem>(
         pt.inertia = Some(t.inertia);
     }
     let counts = (Some(na), Some(nb));
-    let guess = near_mode.unwrap_or(phi);
+    // Where g vanished exactly (the point singular to round-off) and no iterate came near it, the
+    // recorded mode is b's, converged further (b may be close to the crossing, where the
+    // eigenvalue next to zero is not far below the rest).
+    let guess = match near_mode {
+        Some(m) => m,
+        None if moved == 0.0 => mode_at(pr, b, 30)?.unwrap_or(phi),
+        None => phi,
+    };
     let mut pt = classify(pr, pt, counts, 1, (Location::TestFunction, moved), Some(&guess))?;
     if let (Some(c), Some(why)) = (pt.critical.as_mut(), stalled) {
         c.notes.push(format!(
@@ -1613,10 +1620,15 @@ fn classify<P: Problem>(
 /// deterministic start with all components (a constant start misses antisymmetric modes):
 /// the eigenvector nearest σ and its eigenvalue σ + 1/(xᵀM(K − σM)⁻¹Mx) for M-normalized x.
 fn inverse_iteration<P: Problem>(pr: &mut P, n: usize, sigma: f64) -> (Vec<f64>, f64) {
+    inverse_iteration_steps(pr, n, sigma, 6)
+}
+
+/// [`inverse_iteration`] with `steps` steps.
+fn inverse_iteration_steps<P: Problem>(pr: &mut P, n: usize, sigma: f64, steps: usize) -> (Vec<f64>, f64) {
     let mut x: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
     let mut mx = vec![0.0; n];
     let mut omega = sigma;
-    for _ in 0..6 {
+    for _ in 0..steps {
         pr.apply_mass(&x, &mut mx);
         let m_norm = dot(&x, &mx).sqrt();
         x.iter_mut().for_each(|v| *v /= m_norm);

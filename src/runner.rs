@@ -34,7 +34,6 @@ pub struct ShellProblem {
     pub study: Study,
     json: serde_json::Value,
     binding: Binding,
-    stepped_support: Option<usize>,
     parameter: f64,
     /// Typical size of the parameter (|end − start|), for difference steps.
     pub step_scale: f64,
@@ -118,7 +117,6 @@ impl ShellProblem {
             study,
             json: loaded.json.clone(),
             binding,
-            stepped_support,
             parameter: p.start,
             step_scale,
             internal: 0.0,
@@ -144,6 +142,12 @@ impl ShellProblem {
         if p == self.parameter {
             return Ok(());
         }
+        // The load factor changes nothing in the model but the factor itself.
+        if self.binding == Binding::LoadFactor {
+            self.model.config.load_factor = p;
+            self.parameter = p;
+            return Ok(());
+        }
         // Path solvers alternate between a few values (p ± h for ∂R/∂p, then p): reuse the
         // configurations built for them instead of rebuilding every point's data.
         let (config, study) = match self.cache.iter().position(|c| c.0 == p) {
@@ -152,8 +156,12 @@ impl ShellProblem {
                 (std::mem::replace(&mut self.model.config, config), std::mem::replace(&mut self.study, study))
             }
             None => {
-                let (study, lf) = bound_study(&self.json, &self.binding, p)?;
-                (self.model.reconfigure(&study, lf, self.stepped_support)?, std::mem::replace(&mut self.study, study))
+                // Only what the bound field feeds is rebuilt (a stimulus field the natural
+                // strains, a material field the sections and natural strains, …).
+                let (study, _) = bound_study(&self.json, &self.binding, p)?;
+                let Binding::Pointer(ptr) = &self.binding else { unreachable!("handled above") };
+                let parts = crate::model::Parts::for_pointer(ptr);
+                (self.model.reconfigure_parts(&study, parts)?, std::mem::replace(&mut self.study, study))
             }
         };
         self.cache.push((self.parameter, config, study));
@@ -265,6 +273,15 @@ impl ShellProblem {
             return Ok((rate, true));
         }
         let h = 1e-6 * p.abs().max(self.step_scale);
+        if let Some(rates) = self.point_rates(p, h) {
+            // The kernel's rate in the pass of one residual, from the rates of the point data.
+            self.set_parameter(p).map_err(at_parameter(p))?;
+            let t = Instant::now();
+            let a = self.model.assemble_with_rate(u, Order::Residual, Some(&rates)).map_err(fatal)?;
+            self.timing.assembly_s += t.elapsed().as_secs_f64();
+            self.timing.residual_evaluations += 1;
+            return Ok((a.rate.expect("rates requested"), true));
+        }
         let (pa, pb) = (p - h, p + h);
         // A central difference (error O(h²)), or next to the end of the parameter's valid range
         // the one-sided three-point formula (also O(h²)).
@@ -278,6 +295,15 @@ impl ShellProblem {
         };
         self.set_parameter(p).map_err(at_parameter(p))?;
         Ok((rate, false))
+    }
+
+    /// The rates of the per-point sections and natural strains at p (central differences of the
+    /// point data at p ± h, no assembly), when nothing else depends on the parameter.
+    fn point_rates(&mut self, p: f64, h: f64) -> Option<crate::model::PointRates> {
+        self.set_parameter(p - h).ok()?;
+        let minus = self.model.config.clone();
+        self.set_parameter(p + h).ok()?;
+        crate::model::point_rates(&minus, &self.model.config, h)
     }
 
     /// R is affine in the parameter: the load factor without prescribed displacements (the
