@@ -133,6 +133,8 @@ pub struct Critical {
     pub parameter_error: f64,
     /// What limited the location or classification, for the record.
     pub notes: Vec<String>,
+    /// Numeric factorizations spent locating and classifying the point.
+    pub factorizations: usize,
 }
 
 /// The method that located a critical point.
@@ -249,7 +251,8 @@ struct Corrected {
     update: f64,
 }
 
-/// Newton on R = 0, w²t_u·(u − u₀) + t_p(p − p₀) = σ, from the predictor at σ.
+/// Newton on R = 0, w²t_u·(u − u₀) + t_p(p − p₀) = σ, from the predictor at σ (the chord
+/// with `from`'s factorization first, when the problem holds it).
 fn correct<P: Problem>(
     pr: &mut P,
     from: &State,
@@ -259,10 +262,30 @@ fn correct<P: Problem>(
 ) -> Result<Corrected, ProblemError> {
     let u: Vec<f64> = from.u.iter().zip(&from.tu).map(|(x, t)| x + sigma * t).collect();
     let p = from.p + sigma * from.tp;
-    correct_from(pr, from, sigma, (u, p), set, load)
+    correct_from(pr, from, sigma, (u, p), set, load, Chord::None)
 }
 
-/// [`correct`] from the start guess `(u, p)` (on or near the hyperplane).
+/// Which factorization a corrector may start on.
+#[derive(Clone, Copy)]
+enum Chord<'a> {
+    /// Newton from the first iteration.
+    None,
+    /// That of this state, when the problem holds it.
+    At(&'a [f64], f64),
+    /// Whatever successful factorization of K the problem holds (of a nearby state).
+    Held,
+}
+
+/// A chord iteration (on a factorization of a nearby state) is kept while the residual falls by
+/// at least this factor per iteration (and reaches the tolerance within two more); otherwise
+/// the tangent is factorized at the iterate.
+const CHORD_CONTRACTION: f64 = 0.5;
+
+/// [`correct`] from the start guess `(u, p)` (on or near the hyperplane). With `chord`, a state
+/// whose factorization the problem may hold: the iteration starts on it (a chord, no new
+/// factorization) and factorizes at its iterate only when the residual stops falling by
+/// [`CHORD_CONTRACTION`] per iteration; the border column is R_p at `from` throughout (R_p varies
+/// slowly along a step; the converged point is checked on R itself).
 fn correct_from<P: Problem>(
     pr: &mut P,
     from: &State,
@@ -270,13 +293,21 @@ fn correct_from<P: Problem>(
     (mut u, mut p): (Vec<f64>, f64),
     set: &Settings,
     load: f64,
+    chord: Chord,
 ) -> Result<Corrected, ProblemError> {
     let w = from.w;
     let test = Convergence { tolerance: set.tolerance, load };
     // Length of the last Newton update, and the relative one before it (weighted path norm).
     let mut last_update = f64::INFINITY;
     let mut previous_update = f64::INFINITY;
-    let mut rp: Option<Vec<f64>> = None;
+    // K⁻¹R_p with the factorization in use, while it is kept.
+    let mut b: Option<Vec<f64>> = None;
+    let mut on_chord = match chord {
+        Chord::None => false,
+        Chord::At(cu, cp) => pr.has_factorization(cu, cp),
+        Chord::Held => pr.holds_tangent(),
+    };
+    let mut last_rn = f64::INFINITY;
     for it in 0..=set.max_iterations {
         let r = pr.residual(&u, p)?;
         let internal = pr.internal_force_norm();
@@ -312,21 +343,32 @@ fn correct_from<P: Problem>(
         if it == set.max_iterations || rn > 1e8 * test.scale(internal) {
             break;
         }
-        pr.factorize(&u, p)?;
+        // Keep the chord only where its measured contraction ρ converges within two more
+        // iterations (a residual is a fraction of a tangent assembly and a factorization).
+        let rho = rn / last_rn;
+        if on_chord && it > 0 && (rho > CHORD_CONTRACTION || rn * rho * rho > test.limit(internal)) {
+            on_chord = false;
+        }
+        last_rn = rn;
+        if !on_chord {
+            // Newton's step, then its matrix as the chord while it keeps contracting.
+            pr.factorize(&u, p)?;
+            b = None;
+            on_chord = false;
+        }
         let mut a = r;
         pr.solve(&mut a);
-        // R_p varies slowly along a step: one evaluation at the predictor serves every
-        // iteration (a chord in the border column; the converged point is checked on R itself).
-        if rp.is_none() {
-            rp = Some(pr.parameter_derivative(&u, p)?);
+        if b.is_none() {
+            let mut rp = pr.parameter_derivative(&from.u, from.p)?;
+            pr.solve(&mut rp);
+            b = Some(rp);
         }
-        let mut b = rp.clone().expect("set above");
-        pr.solve(&mut b);
+        let b = b.as_deref().expect("set above");
         // a = K⁻¹R, b = K⁻¹R_p: Δu = −a − Δp b, and the constraint row fixes Δp.
         let ta = w * w * dot(&from.tu, &a);
-        let tb = w * w * dot(&from.tu, &b);
+        let tb = w * w * dot(&from.tu, b);
         let dp = (-n + ta) / (from.tp - tb);
-        let step: Vec<f64> = a.iter().zip(&b).map(|(ai, bi)| ai + dp * bi).collect();
+        let step: Vec<f64> = a.iter().zip(b).map(|(ai, bi)| ai + dp * bi).collect();
         last_update = wdot(w, &step, dp, &step, dp).sqrt();
         u.iter_mut().zip(&step).for_each(|(x, d)| *x -= d);
         p += dp;
@@ -419,6 +461,7 @@ fn checked_step<P: Problem>(
             Some(why) => Between::Reject(why),
             None => between(pr, &trial, &next, counts, set, range, may_reject, reached)?,
         };
+
         match verdict {
             Between::Accept(inside, stop) => {
                 point.retries += rejected;
@@ -453,7 +496,13 @@ fn probe_middle<P: Problem>(
     let p = mid(a.p, b.p, a.tp, b.tp);
     let du: Vec<f64> = u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
     let sigma = wdot(a.w, &a.tu, a.tp, &du, p - a.p);
-    let corrected = load_at(pr, p).and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), set, load));
+    // The chord on b's factorization (the path's own, which the next step and b's eigenvalues
+    // reuse): the middle is close to its interpolation, so a few residuals converge it.
+    // The middle is only measured against its interpolation (to 2 % of the step) and counted:
+    // converged to 1e-6 (or the path's tolerance, if looser).
+    let loose = Settings { tolerance: set.tolerance.max(1e-6), ..set.clone() };
+    let corrected =
+        load_at(pr, p).and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, Chord::At(&b.u, b.p)));
     let c = match corrected {
         Ok(c) => c,
         Err(ProblemError::Recoverable(why)) => {
@@ -469,7 +518,7 @@ fn probe_middle<P: Problem>(
             100.0 * departure
         )));
     }
-    let nm = pr.factorize(&c.u, c.p).ok().map(|i| i.negative);
+    let nm = pr.inertia_elsewhere(&c.u, c.p).ok().map(|i| i.negative);
     if nm.is_some() && nm != na && nm != nb {
         return Ok(Some(format!(
             "the unstable count in the middle of the step ({nm:?}) differs from both ends ({na:?}, {nb:?})"
@@ -688,9 +737,16 @@ fn between<P: Problem>(
     let mut found: Vec<(f64, Kind, f64, Option<Point>)> = Vec::new();
     let mut explained = 0;
     if fold {
-        let (pt, p_error) = locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?;
-        let rough = classify(pr, pt, counts, 1, (Location::RegulaFalsi, p_error), None)?;
-        let pt = refine(pr, &rough, set, range, segment_bounds(a, sigma_b))?.unwrap_or(rough);
+        let before = pr.factorizations();
+        let mut pt = match fold_by_augmented(pr, a, b, counts, set, range)? {
+            Some(pt) => pt,
+            None => {
+                let (pt, p_error) = locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?;
+                let rough = classify(pr, pt, counts, 1, (Location::RegulaFalsi, p_error), None)?;
+                refine(pr, &rough, set, range, segment_bounds(a, sigma_b))?.unwrap_or(rough)
+            }
+        };
+        cost(&mut pt, pr.factorizations() - before);
         found.push((pt.state.s - a.s, Kind::Fold, 0.0, Some(pt)));
         explained += 1;
     }
@@ -706,6 +762,13 @@ fn between<P: Problem>(
             return Ok(Between::Reject(format!(
                 "a fold and another change of the unstable count ({na} → {nb}) in one step"
             )));
+        }
+        let before = pr.factorizations();
+        let simple = (change == 1 && !fold).then(|| bifurcation_by_secant(pr, a, b, (na, nb), set, range));
+        if let Some(mut pt) = simple.transpose()?.flatten() {
+            cost(&mut pt, pr.factorizations() - before);
+            explained += 1;
+            found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(pt)));
         }
         if change > explained {
             match bifurcations(pr, a, sigma_b, (na, nb), set, range)? {
@@ -744,10 +807,13 @@ fn between<P: Problem>(
     for (_, kind, value, located) in found {
         let point = match located {
             Some(pt) => pt,
-            None => {
-                let (near, _) = locate(pr, a, sigma_b, set, range, |s| s.p - value, value, kind)?;
-                hit_exactly(pr, near, value, set)?
-            }
+            None => match hermite_hit(pr, a, b, value, set)? {
+                Some(pt) => Point { kind, ..pt },
+                None => {
+                    let (near, _) = locate(pr, a, sigma_b, set, range, |s| s.p - value, value, kind)?;
+                    hit_exactly(pr, near, value, set)?
+                }
+            },
         };
         let stop = match kind {
             Kind::Bound => Some(Stop::Bound(value)),
@@ -760,6 +826,230 @@ fn between<P: Problem>(
         }
     }
     Ok(Between::Accept(points, None))
+}
+
+/// Cubic Hermite interpolation at t ∈ [0, 1] of values xa, xb with end slopes da, db (per unit t).
+fn hermite(xa: f64, xb: f64, da: f64, db: f64, t: f64) -> f64 {
+    let (t2, t3) = (t * t, t * t * t);
+    (2.0 * t3 - 3.0 * t2 + 1.0) * xa + (t3 - 2.0 * t2 + t) * da + (-2.0 * t3 + 3.0 * t2) * xb + (t3 - t2) * db
+}
+
+/// The state at fraction t of the step from `a` to `b` by cubic Hermite interpolation in the path
+/// length (ends and unit tangents): a predictor for points inside an accepted step, and its
+/// path length from `a` along `a`'s tangent (the corrector's hyperplane).
+fn hermite_point(a: &State, b: &State, t: f64) -> ((Vec<f64>, f64), f64) {
+    let h = b.s - a.s;
+    let u: Vec<f64> = (0..a.u.len()).map(|i| hermite(a.u[i], b.u[i], h * a.tu[i], h * b.tu[i], t)).collect();
+    let p = hermite(a.p, b.p, h * a.tp, h * b.tp, t);
+    let du: Vec<f64> = u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
+    let sigma = wdot(a.w, &a.tu, a.tp, &du, p - a.p);
+    ((u, p), sigma)
+}
+
+/// The t ∈ (0, 1) where the cubic Hermite interpolant of p over the step has zero slope, given
+/// end slopes of opposite sign (a fold inside the step).
+fn hermite_root_of_slope(a: &State, b: &State) -> Option<f64> {
+    let h = b.s - a.s;
+    let (da, db) = (h * a.tp, h * b.tp);
+    // d/dt of the Hermite cubic: α t² + β t + γ.
+    let alpha = 6.0 * a.p + 3.0 * da - 6.0 * b.p + 3.0 * db;
+    let beta = -6.0 * a.p - 4.0 * da + 6.0 * b.p - 2.0 * db;
+    let gamma = da;
+    let slope = |t: f64| (alpha * t + beta) * t + gamma;
+    // The slope changes sign on [0, 1]: bisect then (a quadratic has at most two roots and the
+    // ends bracket an odd number of them; bisection finds one in 50 halvings).
+    let (mut lo, mut hi) = (0.0, 1.0);
+    if slope(lo) * slope(hi) > 0.0 {
+        return None;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if slope(mid) * slope(lo) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// The mode nearest zero at `b` by inverse iteration with its factorization (held after its
+/// tangent, so no new one): the border of the test function for a crossing just before `b`.
+fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec<f64>>, ContinuationError> {
+    match pr.factorize(&b.u, b.p) {
+        Ok(_) => Ok(Some(inverse_iteration_steps(pr, b.u.len(), 0.0, steps).0)),
+        Err(ProblemError::Recoverable(_)) => Ok(None),
+        Err(e) => Err(lift(e)),
+    }
+}
+
+/// A fold inside the step from `a` to `b` (dp/ds changes sign) by Newton on the minimally
+/// augmented system from the stationary point of the step's Hermite interpolation in p, with
+/// the border from b's factorization: a few factorizations where regula falsi on dp/ds needs a
+/// corrector and a tangent per iterate. None when that Newton fails or lands away from the step
+/// (the caller then brackets the fold by regula falsi).
+fn fold_by_augmented<P: Problem>(
+    pr: &mut P,
+    a: &State,
+    b: &State,
+    counts: (Option<usize>, Option<usize>),
+    set: &Settings,
+    range: f64,
+) -> Result<Option<Point>, ContinuationError> {
+    let Some(t) = hermite_root_of_slope(a, b) else { return Ok(None) };
+    let Some(phi) = mode_at(pr, b, 6)? else { return Ok(None) };
+    let ((u0, p0), _) = hermite_point(a, b, t);
+    let h = b.s - a.s;
+    let aset = crate::critical::AugmentedSettings {
+        tolerance: set.tolerance,
+        parameter_tolerance: 0.1 * set.fold_tolerance,
+        parameter_scale: p0.abs().max(range * 1e-3),
+        max_iterations: 10,
+        bounds: segment_bounds(a, h),
+    };
+    let l = match crate::critical::locate(pr, &u0, p0, &phi, &aset) {
+        Ok(l) => l,
+        Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
+        Err(ProblemError::Recoverable(_)) => return Ok(None),
+    };
+    // On this step: within a fifth of the step of its interpolation (another fold is farther).
+    let du: Vec<f64> = l.u.iter().zip(&u0).map(|(x, y)| x - y).collect();
+    if wdot(a.w, &du, l.p - p0, &du, l.p - p0).sqrt() > 0.2 * h {
+        return Ok(None);
+    }
+    // The path tangent at a fold is the null vector (dp/ds = 0), along the direction of travel.
+    let ((u1, _), _) = hermite_point(a, b, (t + 1e-3).min(1.0));
+    let ahead = dot(&l.null_vector, &u1.iter().zip(&u0).map(|(x, y)| x - y).collect::<Vec<_>>());
+    let len = a.w * norm(&l.null_vector);
+    let sign = if ahead < 0.0 { -1.0 } else { 1.0 };
+    let tu = l.null_vector.iter().map(|x| sign * x / len).collect();
+    let (mode, alignment) = normalized_mode(pr, l.null_vector.clone(), &l.u, l.p)?;
+    let mut notes = Vec::new();
+    if l.singular {
+        notes.push("the tangent became singular to machine precision during the augmented Newton: g = 0 to round-off there, and the null vector is the last iterate's".into());
+    }
+    let state = State { u: l.u, p: l.p, tu, tp: 0.0, ds: a.ds, s: a.s + t * h, w: a.w, steps: a.steps };
+    Ok(Some(Point {
+        state,
+        kind: Kind::Fold,
+        iterations: l.iterations,
+        residual_norm: l.residual_norm,
+        residual_scale: l.residual_scale,
+        residual_limit: l.residual_limit,
+        retries: 0,
+        round_off: false,
+        update: l.parameter_error / l.p.abs().max(f64::MIN_POSITIVE),
+        inertia: None,
+        critical: Some(Critical {
+            multiplicity: 1,
+            eigenvalue: l.eigenvalue,
+            alignment,
+            mode,
+            negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)),
+            located_by: Location::MinimallyAugmented,
+            parameter_error: l.parameter_error,
+            notes,
+            factorizations: 0,
+        }),
+    }))
+}
+
+/// A simple bifurcation inside the step from `a` to `b` (the unstable count changes by one, no
+/// fold) as the zero of the minimally augmented test function g along the path, by Illinois'
+/// superlinear secant on g between the step's ends, each iterate corrected from the step's
+/// Hermite interpolation (on the factorization of the previous iterate while it contracts) and
+/// g from its factorization; the border is b's mode nearest zero. None when g does not change
+/// sign, an iterate fails, or an iterate lands away from the interpolation (a jump): the caller
+/// then brackets the change by bisection.
+fn bifurcation_by_secant<P: Problem>(
+    pr: &mut P,
+    a: &State,
+    b: &State,
+    (na, nb): (usize, usize),
+    set: &Settings,
+    range: f64,
+) -> Result<Option<Point>, ContinuationError> {
+    let Some(phi) = mode_at(pr, b, 6)? else { return Ok(None) };
+    let h = b.s - a.s;
+    let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
+    // Next to the singular point the corrector leaves an error along the mode of about the
+    // residual over the small eigenvalue, which moves the zero of g (a chord's last residual is
+    // just below the tolerance, Newton's far below): each iterate is polished.
+    let mut near_mode: Option<Vec<f64>> = None;
+    let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
+        let Some(g_b) = crate::critical::test_function(pr, &b.u, b.p, &phi)? else { return Ok(None) };
+        let Some(g_a) = crate::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
+        if !(g_a * g_b < 0.0) {
+            return Ok(None);
+        }
+        let mut last: (Vec<f64>, f64) = (a.u.clone(), a.p);
+        let near = &mut near_mode;
+        let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
+            let (guess, on_plane) = hermite_point(a, b, sigma / h);
+            let load = load_at(pr, guess.1)?;
+            let short = Settings { max_iterations: set.max_iterations.min(8), ..set.clone() };
+            let c = correct_from(pr, a, on_plane, guess.clone(), &short, load, Chord::At(&last.0, last.1))?;
+            // Polished on the chord (residuals only) a thousand times tighter where it contracts.
+            let polish = Settings { tolerance: 1e-3 * set.tolerance, max_iterations: 6, ..set.clone() };
+            let c = match correct_from(pr, a, on_plane, (c.u.clone(), c.p), &polish, load, Chord::Held) {
+                // Recorded against the path's tolerance, which it meets a thousand times over.
+                Ok(tight) => Corrected { limit: set.tolerance * tight.scale, ..tight },
+                Err(_) => c,
+            };
+            let du: Vec<f64> = c.u.iter().zip(&guess.0).map(|(x, y)| x - y).collect();
+            if wdot(a.w, &du, c.p - guess.1, &du, c.p - guess.1).sqrt() > 0.2 * h {
+                return Err(ProblemError::Recoverable("an iterate left the step's interpolation".into()));
+            }
+            // Singular to machine precision: g = 0 to round-off, this is the point.
+            let g = match crate::critical::test_function(pr, &c.u, c.p, &phi)? {
+                Some(g) => {
+                    // Close to the point: its mode from this factorization (solves only), the
+                    // mode recorded should the point itself be singular to round-off.
+                    if g.abs() < 1e-6 * g_a.abs() {
+                        *near = Some(inverse_iteration(pr, c.u.len(), 0.0).0);
+                    }
+                    g
+                }
+                None => 0.0,
+            };
+            last = (c.u.clone(), c.p);
+            Ok((g, segment_point(a, on_plane, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
+        };
+        illinois_until(pr, (0.0, g_a), (h, g_b), tol, Some((a.p, b.p)), &mut eval)
+    })();
+    let (mut pt, moved, stalled) = match found {
+        Ok(Some(x)) => x,
+        Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
+        Err(e) => return Err(lift(e)),
+    };
+    if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
+        pt.state.tu = t.tu;
+        pt.state.tp = t.tp;
+        pt.inertia = Some(t.inertia);
+    }
+    let counts = (Some(na), Some(nb));
+    // Where g vanished exactly (the point singular to round-off) and no iterate came near it, the
+    // recorded mode is b's, converged further (b may be close to the crossing, where the
+    // eigenvalue next to zero is not far below the rest).
+    let guess = match near_mode {
+        Some(m) => m,
+        None if moved == 0.0 => mode_at(pr, b, 30)?.unwrap_or(phi),
+        None => phi,
+    };
+    let mut pt = classify(pr, pt, counts, 1, (Location::TestFunction, moved), Some(&guess))?;
+    if let (Some(c), Some(why)) = (pt.critical.as_mut(), stalled) {
+        c.notes.push(format!(
+            "the secant on g stopped at its most accurate iterate: the next one's corrector failed next to the branch point, where the arclength system is singular ({why}); the error is that iterate's secant estimate"
+        ));
+    }
+    Ok(Some(pt))
+}
+
+/// Records the factorizations spent on a located point.
+fn cost(pt: &mut Point, factorizations: usize) {
+    if let Some(c) = pt.critical.as_mut() {
+        c.factorizations = factorizations;
+    }
 }
 
 /// The t ∈ (0.02, 0.98) where the cubic Hermite interpolant of values a, b with end slopes
@@ -793,6 +1083,7 @@ fn bifurcations<P: Problem>(
     let (mut n_cur, mut lo, mut out) = (na, 0.0, Vec::new());
     let tol = |t: f64| t * a.p.abs().max(range * 1e-3);
     for _ in 0..16 {
+        let before = pr.factorizations();
         let Some(mut br) = bisect_inertia(pr, a, lo, sigma_b, n_cur, set, tol(set.fold_tolerance.sqrt()))? else {
             break;
         };
@@ -837,6 +1128,8 @@ fn bifurcations<P: Problem>(
                 _ => rough,
             },
         };
+        let mut point = point;
+        cost(&mut point, pr.factorizations() - before);
         out.push(point);
         n_cur = br.after;
         lo = br.hi;
@@ -895,20 +1188,62 @@ fn locate<P: Problem>(
 /// iterates; returns the point and that last change of p (None after 60 iterations).
 fn illinois<P: Problem>(
     pr: &mut P,
-    (mut lo, mut flo): (f64, f64),
-    (mut hi, mut fhi): (f64, f64),
+    lo: (f64, f64),
+    hi: (f64, f64),
     tol: f64,
     eval: &mut impl FnMut(&mut P, f64) -> Result<(f64, Point), ProblemError>,
 ) -> Result<Option<(Point, f64)>, ProblemError> {
+    Ok(illinois_until(pr, lo, hi, tol, None, eval)?.map(|(pt, moved, _)| (pt, moved)))
+}
+
+/// [`illinois`]; with `bracket` = the parameter values at the two ends, the error of an iterate
+/// is the secant's next move in p across the bracket, |Δp|·|f|/|f − f_other| (the last move of
+/// a secant that stalls on one side says nothing), or the bracket's width if smaller; it stops
+/// when that error is within `tol` and returns it.
+fn illinois_until<P: Problem>(
+    pr: &mut P,
+    (mut lo, mut flo): (f64, f64),
+    (mut hi, mut fhi): (f64, f64),
+    tol: f64,
+    mut bracket: Option<(f64, f64)>,
+    eval: &mut impl FnMut(&mut P, f64) -> Result<(f64, Point), ProblemError>,
+) -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
     let width = (hi - lo).abs();
     let mut last_p = f64::NAN;
     let mut side = 0;
+    // The most accurate iterate so far and its error (bracket mode): kept when a later
+    // iterate's corrector fails within a hundred tolerances of the point.
+    let mut best: Option<(Point, f64)> = None;
     for _ in 0..60 {
         let sigma = (lo * fhi - hi * flo) / (fhi - flo);
-        let (fm, pt) = eval(pr, sigma)?;
+        let (fm, pt) = match eval(pr, sigma) {
+            Ok(x) => x,
+            Err(ProblemError::Recoverable(why)) => match best {
+                Some((pt, error)) if error <= 100.0 * tol => return Ok(Some((pt, error, Some(why)))),
+                _ => return Err(ProblemError::Recoverable(why)),
+            },
+            Err(e) => return Err(e),
+        };
         let moved = (pt.state.p - last_p).abs();
-        if moved <= tol || fm == 0.0 || (hi - lo).abs() < 1e-14 * width {
-            return Ok(Some((pt, if moved.is_finite() { moved } else { 0.0 })));
+        let error = match bracket.as_mut() {
+            Some(ends) => {
+                // The other end: the one whose f has the opposite sign.
+                let (p_other, f_other) = if fm * flo > 0.0 { (ends.1, fhi) } else { (ends.0, flo) };
+                let next = (pt.state.p - p_other).abs() * (fm / (fm - f_other)).abs();
+                if fm * flo > 0.0 {
+                    ends.0 = pt.state.p;
+                } else {
+                    ends.1 = pt.state.p;
+                }
+                next.min((ends.1 - ends.0).abs())
+            }
+            None => moved,
+        };
+        if error <= tol || fm == 0.0 || (hi - lo).abs() < 1e-14 * width {
+            return Ok(Some((pt, if error.is_finite() && fm != 0.0 { error } else { 0.0 }, None)));
+        }
+        if bracket.is_some() && best.as_ref().is_none_or(|b| error < b.1) {
+            best = Some((pt.clone(), error));
         }
         last_p = pt.state.p;
         if fm * flo > 0.0 {
@@ -995,6 +1330,53 @@ fn segment_point(
         update: c.update,
         inertia,
         critical: None,
+    }
+}
+
+/// The point at p = `value` inside the step from `a` to `b` by a natural-parameter Newton solve
+/// from the step's Hermite interpolation there (p is monotone along an accepted step without a
+/// fold). None when Newton fails (the caller then brackets the value on the path).
+fn hermite_hit<P: Problem>(
+    pr: &mut P,
+    a: &State,
+    b: &State,
+    value: f64,
+    set: &Settings,
+) -> Result<Option<Point>, ContinuationError> {
+    let h = b.s - a.s;
+    let f = |t: f64| hermite(a.p, b.p, h * a.tp, h * b.tp, t) - value;
+    let (mut lo, mut hi) = (0.0, 1.0);
+    if f(lo) * f(hi) > 0.0 {
+        return Ok(None);
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) * f(lo) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let t = 0.5 * (lo + hi);
+    let ((u, _), _) = hermite_point(a, b, t);
+    let near = State { u, p: value, s: a.s + t * h, ..a.clone() };
+    let point = Point {
+        state: near,
+        kind: Kind::Target,
+        iterations: 0,
+        residual_norm: f64::NAN,
+        residual_scale: f64::NAN,
+        residual_limit: f64::NAN,
+        retries: 0,
+        round_off: false,
+        update: f64::NAN,
+        inertia: None,
+        critical: None,
+    };
+    match hit_exactly(pr, point, value, set) {
+        Ok(pt) => Ok(Some(pt)),
+        Err(ContinuationError::Fatal(m)) if !m.starts_with("hitting") => Err(ContinuationError::Fatal(m)),
+        Err(_) => Ok(None),
     }
 }
 
@@ -1229,6 +1611,7 @@ fn classify<P: Problem>(
         located_by,
         parameter_error,
         notes,
+        factorizations: 0,
     });
     Ok(pt)
 }
@@ -1237,10 +1620,15 @@ fn classify<P: Problem>(
 /// deterministic start with all components (a constant start misses antisymmetric modes):
 /// the eigenvector nearest σ and its eigenvalue σ + 1/(xᵀM(K − σM)⁻¹Mx) for M-normalized x.
 fn inverse_iteration<P: Problem>(pr: &mut P, n: usize, sigma: f64) -> (Vec<f64>, f64) {
+    inverse_iteration_steps(pr, n, sigma, 6)
+}
+
+/// [`inverse_iteration`] with `steps` steps.
+fn inverse_iteration_steps<P: Problem>(pr: &mut P, n: usize, sigma: f64, steps: usize) -> (Vec<f64>, f64) {
     let mut x: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
     let mut mx = vec![0.0; n];
     let mut omega = sigma;
-    for _ in 0..6 {
+    for _ in 0..steps {
         pr.apply_mass(&x, &mut mx);
         let m_norm = dot(&x, &mx).sqrt();
         x.iter_mut().for_each(|v| *v /= m_norm);

@@ -44,7 +44,9 @@ pub struct Located {
     pub null_vector: Vec<f64>,
     /// Newton iterations taken.
     pub iterations: usize,
-    /// |Δp| of the last Newton update: the error estimate of p (quadratic convergence).
+    /// Error estimate of p: |Δp| of the last Newton update, or where the last two updates show
+    /// quadratic convergence (the last below a tenth of the one before) the next one that model
+    /// predicts, |Δp_k|³/|Δp_(k−1)|².
     pub parameter_error: f64,
     /// Eigenvalue of K φ = ω M φ nearest zero there, as the Rayleigh quotient of v:
     /// vᵀKv / vᵀMv = −g / vᵀMv (K v = −g φ and φᵀv = 1).
@@ -76,6 +78,7 @@ pub fn locate<P: Problem>(
     let phi: Vec<f64> = phi.iter().map(|x| x / phi_n).collect();
     let (mut u, mut p) = (u0.to_vec(), p0);
     let mut last_dp = f64::INFINITY;
+    let mut previous_dp = f64::INFINITY;
     let mut last_v = Vec::new();
     // p moves within the rough bracket only: the effective load there is that at p0.
     let test = Convergence { tolerance: set.tolerance, load: pr.residual_scale(p0)? };
@@ -104,7 +107,11 @@ pub fn locate<P: Problem>(
                 u,
                 p,
                 iterations: it,
-                parameter_error: last_dp,
+                parameter_error: if last_dp <= 0.1 * previous_dp {
+                    last_dp.powi(3) / previous_dp.powi(2)
+                } else {
+                    last_dp
+                },
                 eigenvalue,
                 residual_norm: rn,
                 residual_scale: scale,
@@ -119,6 +126,7 @@ pub fn locate<P: Problem>(
         last_v = v;
         u.iter_mut().zip(&du).for_each(|(x, d)| *x += d);
         p += dp;
+        previous_dp = last_dp;
         last_dp = dp.abs();
         if !(p >= set.bounds.0 && p <= set.bounds.1) {
             return Err(ProblemError::Recoverable(format!("augmented Newton left the bracket: p = {p:e}")));

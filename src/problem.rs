@@ -36,6 +36,25 @@ pub trait Problem {
     }
     /// Solves K x = b in place with the last factorization.
     fn solve(&self, b: &mut [f64]);
+    /// Whether the last factorization is that of K itself at exactly (u, p) and succeeded: a
+    /// [`Problem::factorize`] there would cost nothing, and [`Problem::solve`] solves with it.
+    fn has_factorization(&self, _u: &[f64], _p: f64) -> bool {
+        false
+    }
+    /// The inertia of K(u, p) without replacing the factorization [`Problem::solve`] uses (a
+    /// count at a side point, e.g. inside a step). The default factorizes in place.
+    fn inertia_elsewhere(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
+        self.factorize(u, p)
+    }
+    /// Whether a successful factorization of K (unshifted) of some state is held, for chord
+    /// iterations near that state.
+    fn holds_tangent(&self) -> bool {
+        false
+    }
+    /// Numeric factorizations so far (for per-event costs).
+    fn factorizations(&self) -> usize {
+        0
+    }
     /// y = K x with the tangent of the last [`Problem::factorize`] call (also when that
     /// factorization failed as singular); false when the problem cannot form products.
     fn apply_tangent(&self, _x: &[f64], _y: &mut [f64]) -> bool {

@@ -34,7 +34,6 @@ pub struct ShellProblem {
     pub study: Study,
     json: serde_json::Value,
     binding: Binding,
-    stepped_support: Option<usize>,
     parameter: f64,
     /// Typical size of the parameter (|end − start|), for difference steps.
     pub step_scale: f64,
@@ -51,8 +50,34 @@ pub struct ShellProblem {
     /// max|K_ii| / max|M_ii| of the reference tangent: the scale of the eigenvalues ω, N/m³.
     spectral: f64,
     solver: LdltSolver,
+    /// A second factorization for counts at side points ([`Problem::inertia_elsewhere`]), made
+    /// on first use.
+    side: Option<LdltSolver>,
+    /// The state (u, p, shift σ) of the factorization held in `solver` and its outcome: a
+    /// factorization asked for again at the same state is served from it.
+    factored: Option<Factored>,
+    /// Effective loads by parameter value ([`Problem::residual_scale`]), most recent last.
+    loads: Vec<(f64, f64)>,
+    /// R(0, 0) and the load vector at u = 0 when R is affine in the parameter (the load
+    /// factor without prescribed displacements): every effective load without an assembly.
+    affine_load: Option<(Vec<f64>, Vec<f64>)>,
+    /// The last ∂R/∂p by state (u, p): the path driver asks again for the rate at a point whose
+    /// tangent it computed.
+    rate: Option<(Vec<f64>, f64, Vec<f64>)>,
+    /// Solves with the factorization (a cell: [`Problem::solve`] takes `&self`).
+    solves: std::cell::Cell<usize>,
+    /// Time in solves, s.
+    solve_s: std::cell::Cell<f64>,
     /// Accumulated costs.
     pub timing: Timing,
+}
+
+/// The state of the factorization the solver holds.
+struct Factored {
+    u: Vec<f64>,
+    p: f64,
+    sigma: f64,
+    outcome: Result<Inertia, String>,
 }
 
 fn fatal(e: ModelError) -> ProblemError {
@@ -92,7 +117,6 @@ impl ShellProblem {
             study,
             json: loaded.json.clone(),
             binding,
-            stepped_support,
             parameter: p.start,
             step_scale,
             internal: 0.0,
@@ -102,6 +126,13 @@ impl ShellProblem {
             mass,
             spectral,
             solver,
+            side: None,
+            factored: None,
+            loads: Vec::new(),
+            affine_load: None,
+            rate: None,
+            solves: Default::default(),
+            solve_s: Default::default(),
             timing,
         })
     }
@@ -109,6 +140,12 @@ impl ShellProblem {
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
     pub fn set_parameter(&mut self, p: f64) -> Result<(), ModelError> {
         if p == self.parameter {
+            return Ok(());
+        }
+        // The load factor changes nothing in the model but the factor itself.
+        if self.binding == Binding::LoadFactor {
+            self.model.config.load_factor = p;
+            self.parameter = p;
             return Ok(());
         }
         // Path solvers alternate between a few values (p ± h for ∂R/∂p, then p): reuse the
@@ -119,8 +156,12 @@ impl ShellProblem {
                 (std::mem::replace(&mut self.model.config, config), std::mem::replace(&mut self.study, study))
             }
             None => {
-                let (study, lf) = bound_study(&self.json, &self.binding, p)?;
-                (self.model.reconfigure(&study, lf, self.stepped_support)?, std::mem::replace(&mut self.study, study))
+                // Only what the bound field feeds is rebuilt (a stimulus field the natural
+                // strains, a material field the sections and natural strains, …).
+                let (study, _) = bound_study(&self.json, &self.binding, p)?;
+                let Binding::Pointer(ptr) = &self.binding else { unreachable!("handled above") };
+                let parts = crate::model::Parts::for_pointer(ptr);
+                (self.model.reconfigure_parts(&study, parts)?, std::mem::replace(&mut self.study, study))
             }
         };
         self.cache.push((self.parameter, config, study));
@@ -181,12 +222,28 @@ fn at_parameter(p: f64) -> impl Fn(ModelError) -> ProblemError {
 }
 
 impl ShellProblem {
-    /// Assembles the tangent at (u, p) and factorizes `K − σM` (σ = 0: K itself).
+    /// Assembles the tangent at (u, p) and factorizes `K − σM` (σ = 0: K itself), unless the
+    /// solver already holds that factorization.
     fn factorize_with_shift(&mut self, u: &[f64], p: f64, sigma: f64) -> Result<Inertia, ProblemError> {
+        // A linear analysis has one operator, the reference stiffness K(0, p) (independent of p
+        // for the load factor): its solves, inertia and eigenvalues all use that factorization.
+        let zero;
+        let (u, p) = if self.study.solver.linear {
+            zero = vec![0.0; u.len()];
+            (&zero[..], if self.affine() { 0.0 } else { p })
+        } else {
+            (u, p)
+        };
+        if let Some(f) = self.factored.as_ref().filter(|f| f.p == p && f.sigma == sigma && f.u == u) {
+            self.timing.factorizations_reused += 1;
+            return f.outcome.clone().map_err(ProblemError::Recoverable);
+        }
+        self.factored = None;
         self.set_parameter(p).map_err(at_parameter(p))?;
         let t = Instant::now();
         let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.tangent_assemblies += 1;
         let t = Instant::now();
         let k = a.tangent.expect("tangent requested");
         let factorized = if sigma == 0.0 {
@@ -201,7 +258,84 @@ impl ShellProblem {
         self.timing.factorization_s += t.elapsed().as_secs_f64();
         self.timing.factorizations += 1;
         self.timing.factor_nnz = self.solver.factor_nnz();
-        factorized.map_err(|e| ProblemError::Recoverable(e.to_string()))
+        let outcome = factorized.map_err(|e| e.to_string());
+        self.factored = Some(Factored { u: u.to_vec(), p, sigma, outcome: outcome.clone() });
+        outcome.map_err(ProblemError::Recoverable)
+    }
+
+    /// ∂R/∂p at (u, p) and whether it is exact (no difference of residuals).
+    fn rate(&mut self, u: &[f64], p: f64) -> Result<(Vec<f64>, bool), ProblemError> {
+        if self.affine() {
+            self.set_parameter(p).map_err(at_parameter(p))?;
+            let t = Instant::now();
+            let rate = self.model.load_rate(u);
+            self.timing.assembly_s += t.elapsed().as_secs_f64();
+            return Ok((rate, true));
+        }
+        let h = 1e-6 * p.abs().max(self.step_scale);
+        if let Some(rates) = self.point_rates(p, h) {
+            // The kernel's rate in the pass of one residual, from the rates of the point data.
+            self.set_parameter(p).map_err(at_parameter(p))?;
+            let t = Instant::now();
+            let a = self.model.assemble_with_rate(u, Order::Residual, Some(&rates)).map_err(fatal)?;
+            self.timing.assembly_s += t.elapsed().as_secs_f64();
+            self.timing.residual_evaluations += 1;
+            return Ok((a.rate.expect("rates requested"), true));
+        }
+        let (pa, pb) = (p - h, p + h);
+        // A central difference (error O(h²)), or next to the end of the parameter's valid range
+        // the one-sided three-point formula (also O(h²)).
+        let ra = self.residual(u, pa);
+        let rb = self.residual(u, pb);
+        let rate = match (ra, rb) {
+            (Ok(ra), Ok(rb)) => ra.iter().zip(&rb).map(|(a, b)| (b - a) / (pb - pa)).collect(),
+            (Err(e), Ok(rb)) => one_sided(self.residual(u, p)?, rb, self.residual(u, 2.0 * pb - p)?, pb - p, e)?,
+            (Ok(ra), Err(e)) => one_sided(self.residual(u, p)?, ra, self.residual(u, 2.0 * pa - p)?, pa - p, e)?,
+            (Err(e), _) => return Err(e),
+        };
+        self.set_parameter(p).map_err(at_parameter(p))?;
+        Ok((rate, false))
+    }
+
+    /// The rates of the per-point sections and natural strains at p (central differences of the
+    /// point data at p ± h, no assembly), when nothing else depends on the parameter.
+    fn point_rates(&mut self, p: f64, h: f64) -> Option<crate::model::PointRates> {
+        self.set_parameter(p - h).ok()?;
+        let minus = self.model.config.clone();
+        self.set_parameter(p + h).ok()?;
+        crate::model::point_rates(&minus, &self.model.config, h)
+    }
+
+    /// R is affine in the parameter: the load factor without prescribed displacements (the
+    /// follower loads depend on u, not on the factor).
+    fn affine(&self) -> bool {
+        self.binding == Binding::LoadFactor && !self.model.config.dofs.prescribes_nonzero()
+    }
+
+    /// The effective load ‖R(0, p)‖ and the rate ‖R_p(0, p)‖ at p, N.
+    fn load_and_rate(&mut self, p: f64) -> Result<(f64, f64), ProblemError> {
+        let zero = vec![0.0; self.dim()];
+        if self.affine() {
+            if self.affine_load.is_none() {
+                let r0 = self.residual(&zero, 0.0)?;
+                let f = self.rate(&zero, 0.0)?.0;
+                self.affine_load = Some((r0, f));
+            }
+            let (r0, f) = self.affine_load.as_ref().expect("set above");
+            let load = r0.iter().zip(f).map(|(a, b)| (a + p * b).powi(2)).sum::<f64>().sqrt();
+            return Ok((load, norm(f)));
+        }
+        let load = norm(&self.residual(&zero, p)?);
+        Ok((load, norm(&self.parameter_derivative(&zero, p)?)))
+    }
+
+    /// The counts of work so far (factorizations, assemblies, solves, …) with the solves'
+    /// time, which [`Problem::solve`] accumulates in cells.
+    pub fn costs(&self) -> Timing {
+        let mut t = self.timing.clone();
+        t.solves = self.solves.get();
+        t.solve_s = self.solve_s.get();
+        t
     }
 }
 
@@ -233,7 +367,44 @@ impl Problem for ShellProblem {
     }
 
     fn solve(&self, b: &mut [f64]) {
+        let t = Instant::now();
         self.solver.solve_in_place(b);
+        self.solve_s.set(self.solve_s.get() + t.elapsed().as_secs_f64());
+        self.solves.set(self.solves.get() + 1);
+    }
+
+    fn has_factorization(&self, u: &[f64], p: f64) -> bool {
+        self.factored.as_ref().is_some_and(|f| f.p == p && f.sigma == 0.0 && f.outcome.is_ok() && f.u == u)
+    }
+
+    fn factorizations(&self) -> usize {
+        self.timing.factorizations
+    }
+
+    fn holds_tangent(&self) -> bool {
+        self.factored.as_ref().is_some_and(|f| f.sigma == 0.0 && f.outcome.is_ok())
+    }
+
+    fn inertia_elsewhere(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
+        if self.factored.as_ref().is_some_and(|f| f.p == p && f.sigma == 0.0 && f.u == u) {
+            return self.factorize(u, p);
+        }
+        if self.side.is_none() {
+            let mut side = LdltSolver::new(&self.model.pattern).map_err(|e| ProblemError::Fatal(e.to_string()))?;
+            side.set_pivot_tolerance(f64::EPSILON);
+            self.side = Some(side);
+        }
+        self.set_parameter(p).map_err(at_parameter(p))?;
+        let t = Instant::now();
+        let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.tangent_assemblies += 1;
+        let t = Instant::now();
+        let side = self.side.as_mut().expect("made above");
+        let inertia = side.factorize(&self.model.pattern, &a.tangent.expect("tangent requested"));
+        self.timing.factorization_s += t.elapsed().as_secs_f64();
+        self.timing.factorizations += 1;
+        inertia.map_err(|e| ProblemError::Recoverable(e.to_string()))
     }
 
     fn apply_tangent(&self, x: &[f64], y: &mut [f64]) -> bool {
@@ -244,38 +415,34 @@ impl Problem for ShellProblem {
 
     /// The effective load ‖R(0, p)‖, or — where it vanishes, as at zero load or zero stimulus —
     /// the load a thousandth of the parameter range away, ‖R_p(0, p)‖·|range|/1000, so that the
-    /// relative test never measures round-off against round-off.
+    /// relative test never measures round-off against round-off. Computed once per parameter
+    /// value (without any assembly where R is affine in p).
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError> {
-        let zero = vec![0.0; self.dim()];
-        let load = norm(&self.residual(&zero, p)?);
-        let rate = norm(&self.parameter_derivative(&zero, p)?);
-        Ok(load.max(1e-3 * self.step_scale * rate))
+        if let Some((_, scale)) = self.loads.iter().find(|(q, _)| *q == p) {
+            return Ok(*scale);
+        }
+        let (load, rate) = self.load_and_rate(p)?;
+        let scale = load.max(1e-3 * self.step_scale * rate);
+        if self.loads.len() == 16 {
+            self.loads.remove(0);
+        }
+        self.loads.push((p, scale));
+        Ok(scale)
     }
 
+    /// ∂R/∂p at (u, p): the load vector where R is affine in p (exact, no kernel), else a
+    /// central difference of residuals; the last rate is kept by state.
     fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
-        let linear = self.binding == Binding::LoadFactor && !self.model.config.dofs.prescribes_nonzero();
-        let (pa, pb) = if linear {
-            (0.0, 1.0)
+        if let Some((_, _, r)) = self.rate.as_ref().filter(|(ru, rp, _)| *rp == p && ru == u) {
+            return Ok(r.clone());
+        }
+        let (rate, exact) = self.rate(u, p)?;
+        if exact {
+            self.timing.rates_exact += 1;
         } else {
-            let h = 1e-6 * p.abs().max(self.step_scale);
-            (p - h, p + h)
-        };
-        // R is affine in the load factor (without prescribed displacements): the difference of
-        // two evaluations is exact; otherwise a central difference (error O(h²)), or next to the
-        // end of the parameter's valid range the one-sided three-point formula (also O(h²)).
-        let ra = self.residual(u, pa);
-        let rb = self.residual(u, pb);
-        let rate = match (ra, rb) {
-            (Ok(ra), Ok(rb)) => ra.iter().zip(&rb).map(|(a, b)| (b - a) / (pb - pa)).collect(),
-            (Err(e), Ok(rb)) if !linear => {
-                one_sided(self.residual(u, p)?, rb, self.residual(u, 2.0 * pb - p)?, pb - p, e)?
-            }
-            (Ok(ra), Err(e)) if !linear => {
-                one_sided(self.residual(u, p)?, ra, self.residual(u, 2.0 * pa - p)?, pa - p, e)?
-            }
-            (Err(e), _) | (_, Err(e)) => return Err(e),
-        };
-        self.set_parameter(p).map_err(at_parameter(p))?;
+            self.timing.rates_differenced += 1;
+        }
+        self.rate = Some((u.to_vec(), p, rate.clone()));
         Ok(rate)
     }
 
@@ -489,8 +656,13 @@ impl Recorder<'_> {
         if k == 0 {
             return;
         }
-        match stability::lowest_eigenvalues(pr, &state.u, state.p, k, self.warm.as_deref()) {
+        let t = Instant::now();
+        let spectrum = stability::lowest_eigenvalues(pr, &state.u, state.p, k, self.warm.as_deref());
+        pr.timing.eigen_s += t.elapsed().as_secs_f64();
+        pr.timing.eigen_solves += 1;
+        match spectrum {
             Ok(s) => {
+                pr.timing.eigen_operator_applications += s.solves;
                 rec.lowest_eigenvalues = Some(s.values);
                 self.warm = Some(s.first_vector);
             }
@@ -662,6 +834,7 @@ impl Recorder<'_> {
                 negative_eigenvalues: Some([c.negative.0, c.negative.1]),
                 located_by: Some(c.located_by),
                 parameter_error: Some(c.parameter_error),
+                factorizations: Some(c.factorizations),
                 mode: Some(mode),
                 notes: c.notes.clone(),
                 ..Default::default()
@@ -888,7 +1061,8 @@ fn finish(
         extra.insert("critical_curve".to_string(), curve);
     }
     rec.warnings.extend(round_off_warning(&rec.steps, loaded.study.solver.tolerance));
-    problem.timing.total_s = t0.elapsed().as_secs_f64();
+    let mut timing = problem.costs();
+    timing.total_s = t0.elapsed().as_secs_f64();
     let mut branches: Vec<BranchRecord> = Vec::new();
     for b in rec.branches.iter().rev() {
         if !branches.iter().any(|x| x.id == b.id) {
@@ -902,18 +1076,11 @@ fn finish(
         events: &rec.events,
         branches: &branches,
         warnings: &rec.warnings,
-        timing: &problem.timing,
+        timing: &timing,
         extra: &extra,
     };
     results::write_result(out, &loaded.json, &summary).map_err(|e| failed(format!("writing result.json: {e}")))?;
-    Ok(RunSummary {
-        steps: rec.steps,
-        events: rec.events,
-        branches,
-        warnings: rec.warnings,
-        timing: problem.timing.clone(),
-        status,
-    })
+    Ok(RunSummary { steps: rec.steps, events: rec.events, branches, warnings: rec.warnings, timing, status })
 }
 
 /// A note when steps were accepted at round-off: the tolerance asked for is below what double

@@ -1,0 +1,84 @@
+//! Counts of work (exact, unlike times): a linear solve is one assembly, one factorization and
+//! one solve; a path's events are located within the budget of factorizations; the
+//! eigenvalues from the factorization the path reuses equal those of a fresh one.
+
+use stimshell::problem::Problem;
+use stimshell::runner::{self, RunSummary, ShellProblem};
+use stimshell::{stability, study};
+
+fn run(name: &str) -> RunSummary {
+    let loaded = study::load(std::path::Path::new(&format!("studies/{name}.json"))).unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-counts-{name}-{}", std::process::id()));
+    runner::run(&loaded, &dir, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn a_linear_solve_is_one_assembly_one_factorization_one_solve() {
+    let loaded = study::load(std::path::Path::new("studies/scordelis_lo.json")).unwrap();
+    let mut json = loaded.json.clone();
+    json["stability"] = serde_json::json!({"eigenvalues": 0});
+    let loaded = study::parse(&json.to_string(), "scordelis_no_eigen").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-counts-linear-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let t = &s.timing;
+    assert_eq!((t.tangent_assemblies, t.factorizations, t.solves), (1, 1, 1), "{t:?}");
+    // R(0, 0) for the effective load and R at the solution for the report; the load vector
+    // comes without the kernel.
+    assert!(t.residual_evaluations <= 2, "{t:?}");
+    assert_eq!(t.rates_differenced, 0, "{t:?}");
+}
+
+/// The snap-through roof (two folds, two bifurcations): every event within 15 factorizations
+/// (the budget; measured 3, 7, 11, 3) and the whole path within 2.2 per Newton
+/// iteration (measured 143 for 67 iterations: n + 1 per step for n corrector iterations and the
+/// converged point's tangent, one for the count in the step's middle, and the events).
+#[test]
+fn snap_through_events_cost_at_most_fifteen_factorizations() {
+    let s = run("panel_snap_through");
+    let critical: Vec<_> = s.events.iter().filter(|e| e.kind == "fold" || e.kind == "bifurcation").collect();
+    assert_eq!(critical.len(), 4);
+    for e in &critical {
+        let f = e.factorizations.expect("located events record their cost");
+        assert!(f <= 15, "{} at p = {} took {f} factorizations", e.kind, e.parameter);
+    }
+    let iterations: usize = s.steps.iter().map(|r| r.newton_iterations).sum();
+    let t = &s.timing;
+    assert!(
+        (t.factorizations as f64) <= 2.2 * iterations as f64,
+        "{} factorizations for {iterations} Newton iterations",
+        t.factorizations
+    );
+    // The load factor's rate is the load vector: no residual differences anywhere.
+    assert_eq!(t.rates_differenced, 0);
+}
+
+/// The clamped disc's bifurcation (a stimulus parameter: rates by difference) within budget.
+#[test]
+fn disc_bifurcation_costs_at_most_fifteen_factorizations() {
+    let s = run("clamped_disc_compression");
+    let e = s.events.iter().find(|e| e.kind == "bifurcation").expect("the disc buckles");
+    assert!(e.factorizations.unwrap() <= 15, "{e:?}");
+}
+
+/// The shift-invert eigenvalues served from the factorization held since the tangent (no new
+/// factorization) equal those of a problem that factorizes afresh at the same state.
+#[test]
+fn reused_factorization_gives_the_eigenvalues_of_a_fresh_one() {
+    let loaded = study::load(std::path::Path::new("studies/panel_snap_through.json")).unwrap();
+    let mut pr = ShellProblem::new(&loaded).unwrap();
+    // A loaded state: a few Newton steps at load factor 1.
+    let zero = vec![0.0; pr.dim()];
+    let ns = stimshell::solver::NewtonSettings { tolerance: 1e-10, max_iterations: 25 };
+    let u = stimshell::solver::newton(&mut pr, &zero, 1.0, ns, false).unwrap().u;
+    pr.factorize(&u, 1.0).unwrap();
+    let before = pr.factorizations();
+    let reused = stability::lowest_eigenvalues(&mut pr, &u, 1.0, 4, None).unwrap();
+    assert_eq!(pr.factorizations(), before, "the eigen solve factorized again");
+    let mut fresh = ShellProblem::new(&loaded).unwrap();
+    let again = stability::lowest_eigenvalues(&mut fresh, &u, 1.0, 4, None).unwrap();
+    assert_eq!(fresh.factorizations(), 1);
+    for (a, b) in reused.values.iter().zip(&again.values) {
+        // ARPACK's tolerance is 1e-10 relative.
+        assert!((a - b).abs() <= 1e-9 * b.abs(), "{a} vs {b}");
+    }
+}
