@@ -272,8 +272,6 @@ enum Chord<'a> {
     None,
     /// That of this state, when the problem holds it.
     At(&'a [f64], f64),
-    /// Whatever successful factorization of K the problem holds (of a nearby state).
-    Held,
 }
 
 /// A chord iteration (on a factorization of a nearby state) is kept while the residual falls by
@@ -284,8 +282,8 @@ const CHORD_CONTRACTION: f64 = 0.5;
 /// [`correct`] from the start guess `(u, p)` (on or near the hyperplane). With `chord`, a state
 /// whose factorization the problem may hold: the iteration starts on it (a chord, no new
 /// factorization) and factorizes at its iterate only when the residual stops falling by
-/// [`CHORD_CONTRACTION`] per iteration; the border column is R_p at `from` throughout (R_p varies
-/// slowly along a step; the converged point is checked on R itself).
+/// [`CHORD_CONTRACTION`] per iteration; the border column is R_p at the start guess throughout
+/// (R_p varies slowly within a correction; the converged point is checked on R itself).
 fn correct_from<P: Problem>(
     pr: &mut P,
     from: &State,
@@ -302,12 +300,17 @@ fn correct_from<P: Problem>(
     let mut previous_update = f64::INFINITY;
     // K⁻¹R_p with the factorization in use, while it is kept.
     let mut b: Option<Vec<f64>> = None;
+    let mut rp: Option<Vec<f64>> = None;
     let mut on_chord = match chord {
         Chord::None => false,
         Chord::At(cu, cp) => pr.has_factorization(cu, cp),
-        Chord::Held => pr.holds_tangent(),
     };
     let mut last_rn = f64::INFINITY;
+    // The iterate before the last chord step: a chord step that makes the residual grow is
+    // undone and Newton's step taken from there instead (a factorization of a state too far
+    // away can throw the iteration off the path, e.g. on a very thin shell).
+    let mut before_chord: Option<(Vec<f64>, f64)> = None;
+    let mut force_newton = false;
     for it in 0..=set.max_iterations {
         let r = pr.residual(&u, p)?;
         let internal = pr.internal_force_norm();
@@ -348,8 +351,20 @@ fn correct_from<P: Problem>(
         let rho = rn / last_rn;
         if on_chord && it > 0 && (rho > CHORD_CONTRACTION || rn * rho * rho > test.limit(internal)) {
             on_chord = false;
+            if rho > 1.0 {
+                if let Some((ub, pb)) = before_chord.take() {
+                    (u, p) = (ub, pb);
+                    force_newton = true;
+                    continue;
+                }
+            }
+        }
+        if force_newton {
+            on_chord = false;
+            force_newton = false;
         }
         last_rn = rn;
+        before_chord = on_chord.then(|| (u.clone(), p));
         if !on_chord {
             // Newton's step, then its matrix as the chord while it keeps contracting.
             pr.factorize(&u, p)?;
@@ -359,9 +374,15 @@ fn correct_from<P: Problem>(
         let mut a = r;
         pr.solve(&mut a);
         if b.is_none() {
-            let mut rp = pr.parameter_derivative(&from.u, from.p)?;
-            pr.solve(&mut rp);
-            b = Some(rp);
+            // R_p at the first iterate serves every iteration (a chord in the border column):
+            // R_p at `from` is off by the whole step where it turns with the state (a rolling
+            // strip), and Newton then stalls.
+            if rp.is_none() {
+                rp = Some(pr.parameter_derivative(&u, p)?);
+            }
+            let mut k_rp = rp.clone().expect("set above");
+            pr.solve(&mut k_rp);
+            b = Some(k_rp);
         }
         let b = b.as_deref().expect("set above");
         // a = K⁻¹R, b = K⁻¹R_p: Δu = −a − Δp b, and the constraint row fixes Δp.
@@ -912,6 +933,11 @@ fn fold_by_augmented<P: Problem>(
         Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
         Err(ProblemError::Recoverable(_)) => return Ok(None),
     };
+    // A fold's p lies beyond both ends of the step, ahead of a along its direction of travel and
+    // behind b along its own (a mirror fold elsewhere on the path is not this one).
+    if (l.p - a.p) * a.tp < 0.0 || (l.p - b.p) * b.tp > 0.0 {
+        return Ok(None);
+    }
     // On this step: within a fifth of the step of its interpolation (another fold is farther).
     let du: Vec<f64> = l.u.iter().zip(&u0).map(|(x, y)| x - y).collect();
     if wdot(a.w, &du, l.p - p0, &du, l.p - p0).sqrt() > 0.2 * h {
@@ -987,14 +1013,18 @@ fn bifurcation_by_secant<P: Problem>(
         let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
             let (guess, on_plane) = hermite_point(a, b, sigma / h);
             let load = load_at(pr, guess.1)?;
-            let short = Settings { max_iterations: set.max_iterations.min(8), ..set.clone() };
-            let c = correct_from(pr, a, on_plane, guess.clone(), &short, load, Chord::At(&last.0, last.1))?;
-            // Polished on the chord (residuals only) a thousand times tighter where it contracts.
-            let polish = Settings { tolerance: 1e-3 * set.tolerance, max_iterations: 6, ..set.clone() };
-            let c = match correct_from(pr, a, on_plane, (c.u.clone(), c.p), &polish, load, Chord::Held) {
+            // A thousand times tighter than the path, on the previous iterate's factorization
+            // while it contracts; where round-off forbids that, Newton to the path's tolerance,
+            // whose last step lands far below it.
+            let tight = Settings { tolerance: 1e-3 * set.tolerance, max_iterations: 8, ..set.clone() };
+            let c = match correct_from(pr, a, on_plane, guess.clone(), &tight, load, Chord::At(&last.0, last.1)) {
                 // Recorded against the path's tolerance, which it meets a thousand times over.
-                Ok(tight) => Corrected { limit: set.tolerance * tight.scale, ..tight },
-                Err(_) => c,
+                Ok(c) => Corrected { limit: set.tolerance * c.scale, ..c },
+                Err(ProblemError::Recoverable(_)) => {
+                    let short = Settings { max_iterations: set.max_iterations.min(8), ..set.clone() };
+                    correct_from(pr, a, on_plane, guess.clone(), &short, load, Chord::None)?
+                }
+                Err(e) => return Err(e),
             };
             let du: Vec<f64> = c.u.iter().zip(&guess.0).map(|(x, y)| x - y).collect();
             if wdot(a.w, &du, c.p - guess.1, &du, c.p - guess.1).sqrt() > 0.2 * h {
@@ -1358,7 +1388,16 @@ fn hermite_hit<P: Problem>(
         }
     }
     let t = 0.5 * (lo + hi);
-    let ((u, _), _) = hermite_point(a, b, t);
+    // Corrected onto the path first (on b's factorization while it contracts), so that the
+    // natural-parameter Newton starts next to the point like a located one.
+    let (guess, sigma) = hermite_point(a, b, t);
+    let corrected =
+        load_at(pr, guess.1).and_then(|load| correct_from(pr, a, sigma, guess, set, load, Chord::At(&b.u, b.p)));
+    let u = match corrected {
+        Ok(c) => c.u,
+        Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
+        Err(ProblemError::Recoverable(_)) => return Ok(None),
+    };
     let near = State { u, p: value, s: a.s + t * h, ..a.clone() };
     let point = Point {
         state: near,

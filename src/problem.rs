@@ -46,11 +46,6 @@ pub trait Problem {
     fn inertia_elsewhere(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
         self.factorize(u, p)
     }
-    /// Whether a successful factorization of K (unshifted) of some state is held, for chord
-    /// iterations near that state.
-    fn holds_tangent(&self) -> bool {
-        false
-    }
     /// Numeric factorizations so far (for per-event costs).
     fn factorizations(&self) -> usize {
         0

@@ -381,10 +381,6 @@ impl Problem for ShellProblem {
         self.timing.factorizations
     }
 
-    fn holds_tangent(&self) -> bool {
-        self.factored.as_ref().is_some_and(|f| f.sigma == 0.0 && f.outcome.is_ok())
-    }
-
     fn inertia_elsewhere(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
         if self.factored.as_ref().is_some_and(|f| f.p == p && f.sigma == 0.0 && f.u == u) {
             return self.factorize(u, p);
