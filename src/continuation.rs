@@ -8,9 +8,10 @@
 //! located by regula falsi on the path length; targets (parameter values) are hit exactly by a
 //! final natural-parameter Newton solve.
 
+use crate::hermite;
 use crate::linalg::Inertia;
 use crate::problem::{dot, norm, Convergence, Problem, ProblemError};
-use crate::solver::{newton, NewtonError, NewtonSettings};
+use crate::solver::{self, newton, NewtonError, NewtonSettings};
 use serde::{Deserialize, Serialize};
 
 /// Driver settings.
@@ -849,19 +850,13 @@ fn between<P: Problem>(
     Ok(Between::Accept(points, None))
 }
 
-/// Cubic Hermite interpolation at t ∈ [0, 1] of values xa, xb with end slopes da, db (per unit t).
-fn hermite(xa: f64, xb: f64, da: f64, db: f64, t: f64) -> f64 {
-    let (t2, t3) = (t * t, t * t * t);
-    (2.0 * t3 - 3.0 * t2 + 1.0) * xa + (t3 - 2.0 * t2 + t) * da + (-2.0 * t3 + 3.0 * t2) * xb + (t3 - t2) * db
-}
-
 /// The state at fraction t of the step from `a` to `b` by cubic Hermite interpolation in the path
 /// length (ends and unit tangents): a predictor for points inside an accepted step, and its
 /// path length from `a` along `a`'s tangent (the corrector's hyperplane).
 fn hermite_point(a: &State, b: &State, t: f64) -> ((Vec<f64>, f64), f64) {
     let h = b.s - a.s;
-    let u: Vec<f64> = (0..a.u.len()).map(|i| hermite(a.u[i], b.u[i], h * a.tu[i], h * b.tu[i], t)).collect();
-    let p = hermite(a.p, b.p, h * a.tp, h * b.tp, t);
+    let u: Vec<f64> = (0..a.u.len()).map(|i| hermite::value(a.u[i], b.u[i], h * a.tu[i], h * b.tu[i], t)).collect();
+    let p = hermite::value(a.p, b.p, h * a.tp, h * b.tp, t);
     let du: Vec<f64> = u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
     let sigma = wdot(a.w, &a.tu, a.tp, &du, p - a.p);
     ((u, p), sigma)
@@ -871,27 +866,9 @@ fn hermite_point(a: &State, b: &State, t: f64) -> ((Vec<f64>, f64), f64) {
 /// end slopes of opposite sign (a fold inside the step).
 fn hermite_root_of_slope(a: &State, b: &State) -> Option<f64> {
     let h = b.s - a.s;
-    let (da, db) = (h * a.tp, h * b.tp);
-    // d/dt of the Hermite cubic: α t² + β t + γ.
-    let alpha = 6.0 * a.p + 3.0 * da - 6.0 * b.p + 3.0 * db;
-    let beta = -6.0 * a.p - 4.0 * da + 6.0 * b.p - 2.0 * db;
-    let gamma = da;
-    let slope = |t: f64| (alpha * t + beta) * t + gamma;
-    // The slope changes sign on [0, 1]: bisect then (a quadratic has at most two roots and the
-    // ends bracket an odd number of them; bisection finds one in 50 halvings).
-    let (mut lo, mut hi) = (0.0, 1.0);
-    if slope(lo) * slope(hi) > 0.0 {
-        return None;
-    }
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if slope(mid) * slope(lo) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(0.5 * (lo + hi))
+    let (alpha, beta, gamma) = hermite::slope_coefficients(a.p, b.p, h * a.tp, h * b.tp);
+    // The ends bracket an odd number of the quadratic's roots: bisection finds one.
+    hermite::bisect(|t| (alpha * t + beta) * t + gamma)
 }
 
 /// The mode nearest zero at `b` by inverse iteration with its factorization (held after its
@@ -965,7 +942,15 @@ fn fold_by_augmented<P: Problem>(
         retries: 0,
         round_off: false,
         update: l.parameter_error / l.p.abs().max(f64::MIN_POSITIVE),
-        inertia: None,
+        // The critical eigenvalue is zero at the fold: it is recorded with the count of the more
+        // stable side it closes (a stable stretch ends at its fold).
+        inertia: match counts {
+            (Some(na), Some(nb)) => {
+                let negative = na.min(nb);
+                Some(Inertia { negative, zero: 0, positive: a.u.len() - negative })
+            }
+            _ => None,
+        },
         critical: Some(Critical {
             multiplicity: 1,
             eigenvalue: l.eigenvalue,
@@ -1085,16 +1070,15 @@ fn cost(pt: &mut Point, factorizations: usize) {
 /// The t ∈ (0.02, 0.98) where the cubic Hermite interpolant of values a, b with end slopes
 /// da, db (per unit t, of the same sign) is stationary, if it turns inside.
 fn stationary_inside(a: f64, b: f64, da: f64, db: f64) -> Option<f64> {
-    // d/dt = α t² + β t + γ with γ = da.
-    let alpha = 6.0 * a + 3.0 * da - 6.0 * b + 3.0 * db;
-    let beta = -6.0 * a - 4.0 * da + 6.0 * b - 2.0 * db;
-    let gamma = da;
+    let (alpha, beta, gamma) = hermite::slope_coefficients(a, b, da, db);
     let disc = beta * beta - 4.0 * alpha * gamma;
     if alpha == 0.0 || disc <= 0.0 {
         return None;
     }
-    let q = -0.5 * (beta + beta.signum() * disc.sqrt());
-    [q / alpha, gamma / q].into_iter().filter(|t| *t > 0.02 && *t < 0.98).min_by(f64::total_cmp)
+    hermite::quadratic_roots(alpha, beta, gamma, disc)
+        .into_iter()
+        .filter(|t| *t > 0.02 && *t < 0.98)
+        .min_by(f64::total_cmp)
 }
 
 /// Every change of the unstable count along a segment, located and classified one after the
@@ -1374,20 +1358,9 @@ fn hermite_hit<P: Problem>(
     set: &Settings,
 ) -> Result<Option<Point>, ContinuationError> {
     let h = b.s - a.s;
-    let f = |t: f64| hermite(a.p, b.p, h * a.tp, h * b.tp, t) - value;
-    let (mut lo, mut hi) = (0.0, 1.0);
-    if f(lo) * f(hi) > 0.0 {
+    let Some(t) = hermite::bisect(|t| hermite::value(a.p, b.p, h * a.tp, h * b.tp, t) - value) else {
         return Ok(None);
-    }
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) * f(lo) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let t = 0.5 * (lo + hi);
+    };
     // Corrected onto the path first (on b's factorization while it contracts), so that the
     // natural-parameter Newton starts next to the point like a located one.
     let (guess, sigma) = hermite_point(a, b, t);
@@ -1421,9 +1394,22 @@ fn hermite_hit<P: Problem>(
 
 /// A natural-parameter Newton solve at exactly p = value from a nearby located point.
 fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) -> Result<Point, ContinuationError> {
-    let ns = NewtonSettings { tolerance: set.tolerance, max_iterations: set.max_iterations };
-    let sol = newton(pr, &near.state.u, value, ns, false)
-        .map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?;
+    // A point users read off (a target, a bound) is converged a thousand times tighter than the
+    // path where round-off allows (its start from an interpolation may already meet the path's
+    // tolerance, which on a very thin shell leaves visible state error); recorded against the
+    // path's tolerance.
+    let tight = NewtonSettings { tolerance: 1e-3 * set.tolerance, max_iterations: set.max_iterations };
+    let ns = NewtonSettings { tolerance: set.tolerance, ..tight };
+    let sol = match newton(pr, &near.state.u, value, tight, false) {
+        Ok(sol) => {
+            // Accepted at round-off of the tight test but within the path's: converged by residual.
+            let limit = set.tolerance * sol.scale;
+            solver::Converged { limit, round_off: sol.round_off && sol.residual_norm > limit, ..sol }
+        }
+        Err(NewtonError::NotConverged { .. }) => newton(pr, &near.state.u, value, ns, false)
+            .map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?,
+        Err(e) => return Err(ContinuationError::Fatal(format!("hitting p = {value}: {e}"))),
+    };
     let t =
         tangent(pr, &sol.u, value, Weight::Fixed(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction)
             .map_err(lift)?;

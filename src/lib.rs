@@ -13,6 +13,7 @@ pub mod dofs;
 pub mod expr;
 pub mod fonts;
 pub mod geometry;
+pub mod hermite;
 pub mod linalg;
 pub mod loads;
 pub mod material;

@@ -210,7 +210,7 @@ pub struct Timing {
     pub eigen_operator_applications: usize,
     /// Time in eigen solves (including their triangular solves), s.
     pub eigen_s: f64,
-    /// Time writing results (records, VTK, figures), s.
+    /// Time writing the step records and the critical modes (JSON and VTK), s.
     pub output_s: f64,
 }
 

@@ -2,6 +2,7 @@
 //! pointer (or the load factor), load stepping, outputs and result files.
 
 use crate::continuation::{self, Critical, Point, Settings as ContSettings, Start, State, Stop};
+use crate::hermite;
 use crate::linalg::{Inertia, LdltSolver};
 use crate::model::{ModelError, ShellModel};
 use crate::output;
@@ -61,6 +62,9 @@ pub struct ShellProblem {
     /// R(0, 0) and the load vector at u = 0 when R is affine in the parameter (the load
     /// factor without prescribed displacements): every effective load without an assembly.
     affine_load: Option<(Vec<f64>, Vec<f64>)>,
+    /// The last residual by state: asked again at the same state (the start of a path after its
+    /// effective load, say), it costs no assembly.
+    last_residual: Option<LastResidual>,
     /// The last ∂R/∂p by state (u, p): the path driver asks again for the rate at a point whose
     /// tangent it computed.
     rate: Option<(Vec<f64>, f64, Vec<f64>)>,
@@ -70,6 +74,14 @@ pub struct ShellProblem {
     solve_s: std::cell::Cell<f64>,
     /// Accumulated costs.
     pub timing: Timing,
+}
+
+/// A residual with the state and internal force norm it was assembled at.
+struct LastResidual {
+    u: Vec<f64>,
+    p: f64,
+    r: Vec<f64>,
+    internal: f64,
 }
 
 /// The state of the factorization the solver holds.
@@ -97,7 +109,9 @@ impl ShellProblem {
             p.path.strip_prefix("/supports/").and_then(|r| r.split('/').next()).and_then(|i| i.parse().ok());
         let (study, lf) = bound_study(&loaded.json, &binding, p.start)?;
         let model = ShellModel::new(&study, lf, stepped_support)?;
+        let t = Instant::now();
         let mut solver = LdltSolver::new(&model.pattern)?;
+        let symbolic_s = t.elapsed().as_secs_f64();
         // Report a singular tangent only when a pivot is at round-off of a single operation:
         // the path solvers work right next to singular points (folds), where the bordered
         // block elimination stays accurate with a tiny but non-zero pivot.
@@ -106,6 +120,7 @@ impl ShellProblem {
             equations: model.n_equations(),
             elements: model.mesh.elements.len(),
             tangent_nnz: model.pattern.nnz(),
+            symbolic_s,
             ..Default::default()
         };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
@@ -128,6 +143,7 @@ impl ShellProblem {
             solver,
             side: None,
             factored: None,
+            last_residual: None,
             loads: Vec::new(),
             affine_load: None,
             rate: None,
@@ -345,12 +361,17 @@ impl Problem for ShellProblem {
     }
 
     fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
+        if let Some(last) = self.last_residual.as_ref().filter(|r| r.p == p && r.u == u) {
+            self.internal = last.internal;
+            return Ok(last.r.clone());
+        }
         self.set_parameter(p).map_err(at_parameter(p))?;
         let t = Instant::now();
         let a = self.model.assemble(u, Order::Residual).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.residual_evaluations += 1;
         self.internal = norm(&a.magnitude);
+        self.last_residual = Some(LastResidual { u: u.to_vec(), p, r: a.residual.clone(), internal: self.internal });
         Ok(a.residual)
     }
 
@@ -762,13 +783,13 @@ impl Recorder<'_> {
             }
             let Some(t) = hermite_stationary(va, vb, ra * h, rb * h) else { continue };
             let t_linear = ra / (ra - rb);
-            let p_at = |t: f64| hermite(a.parameter, rec.parameter, pa * h, pb * h, t);
+            let p_at = |t: f64| hermite::value(a.parameter, rec.parameter, pa * h, pb * h, t);
             let values = a
                 .values
                 .iter()
                 .filter_map(|(k, &x)| {
                     let (y, dx, dy) = (*rec.values.get(k)?, a.rates.get(k)? * h, rec.rates.get(k)? * h);
-                    Some((k.clone(), hermite(x, y, dx, dy, t)))
+                    Some((k.clone(), hermite::value(x, y, dx, dy, t)))
                 })
                 .collect();
             let ev = EventRecord {
@@ -815,7 +836,9 @@ impl Recorder<'_> {
         let mut event = None;
         if let Some(c) = critical {
             let mode = format!("modes/step{index:05}_{}.json", rec.kind);
+            let t = Instant::now();
             self.write_mode(pr, &mode, c, &rec, &state.u)?;
+            pr.timing.output_s += t.elapsed().as_secs_f64();
             state.mode = c.mode.clone();
             let ev = EventRecord {
                 kind: rec.kind.clone(),
@@ -848,7 +871,9 @@ impl Recorder<'_> {
             iterations: rec.newton_iterations,
             kind: rec.kind.clone(),
         });
+        let t = Instant::now();
         let r = self.writer.step(&rec, &state);
+        pr.timing.output_s += t.elapsed().as_secs_f64();
         self.io(r)?;
         self.steps.push(rec);
         self.previous = Some(index);
@@ -877,19 +902,10 @@ fn needs_energy(k: &crate::study::OutputKind) -> bool {
     matches!(k, StretchingEnergy {} | BendingEnergy {} | StrainEnergy {} | ExternalPotential {} | TotalEnergy {})
 }
 
-/// Cubic Hermite interpolant on t ∈ [0, 1] of values a, b with end derivatives da, db (per unit t).
-fn hermite(a: f64, b: f64, da: f64, db: f64, t: f64) -> f64 {
-    let (t2, t3) = (t * t, t * t * t);
-    (2.0 * t3 - 3.0 * t2 + 1.0) * a + (t3 - 2.0 * t2 + t) * da + (-2.0 * t3 + 3.0 * t2) * b + (t3 - t2) * db
-}
-
 /// The t ∈ (0, 1) where the Hermite interpolant is stationary, when its derivative (a quadratic)
 /// changes sign once there.
 fn hermite_stationary(a: f64, b: f64, da: f64, db: f64) -> Option<f64> {
-    // d/dt = α t² + β t + γ.
-    let alpha = 6.0 * a + 3.0 * da - 6.0 * b + 3.0 * db;
-    let beta = -6.0 * a - 4.0 * da + 6.0 * b - 2.0 * db;
-    let gamma = da;
+    let (alpha, beta, gamma) = hermite::slope_coefficients(a, b, da, db);
     let roots: Vec<f64> = if alpha.abs() <= 1e-14 * (beta.abs() + gamma.abs()) {
         vec![-gamma / beta]
     } else {
@@ -897,8 +913,7 @@ fn hermite_stationary(a: f64, b: f64, da: f64, db: f64) -> Option<f64> {
         if disc < 0.0 {
             return None;
         }
-        let q = -0.5 * (beta + beta.signum() * disc.sqrt());
-        vec![q / alpha, gamma / q]
+        hermite::quadratic_roots(alpha, beta, gamma, disc).to_vec()
     };
     roots.into_iter().filter(|t| *t > 0.0 && *t < 1.0).min_by(f64::total_cmp)
 }

@@ -476,8 +476,7 @@ pub fn add_point_with_rate(
     frame_dof_derivs(current, &mut dd);
     add_frame_residual(&frame_gradient(&dd, &point.n_res, &point.m_res, point.w), basis, residual);
     if let Some(req) = rate {
-        let (n_p, m_p) = point.rate_resultants(section, req.section, req.natural, weight);
-        add_frame_residual(&frame_gradient(&dd, &n_p, &m_p, 1.0), basis, req.out);
+        point.add_rate(&dd, section, req.section, req.natural, weight, basis, req.out);
     }
     if order == Order::Tangent {
         FrameHessian::new(current, section, &point, &dd).add_tangent(basis, tangent);
@@ -502,10 +501,9 @@ pub fn add_point_rate(
     let mut energy = Energy::default();
     let point = point_energy(reference, current, section, natural, weight, &mut energy, Order::Residual)
         .expect("residual order yields the resultants");
-    let (n_p, m_p) = point.rate_resultants(section, section_rate, natural_rate, weight);
     let mut dd = [DofDeriv::default(); NY];
     frame_dof_derivs(current, &mut dd);
-    add_frame_residual(&frame_gradient(&dd, &n_p, &m_p, 1.0), basis, rate);
+    point.add_rate(&dd, section, section_rate, natural_rate, weight, basis, rate);
 }
 
 /// Effective resultants, the strains they come from and the stress weight `weight·ρ_r` at a point.
@@ -519,12 +517,23 @@ struct PointStress {
 }
 
 impl PointStress {
-    /// The weighted resultant rates `((w n)', (w m)')` of [`add_point_with_rate`].
-    fn rate_resultants(&self, section: &Section, sr: &SectionRate, nr: &NaturalRate, weight: f64) -> (Voigt, Voigt) {
+    /// Adds the point's `∂R/∂p` to `out`: the residual's contraction (frame derivatives `dd`)
+    /// with the weighted resultant rates `((w n)', (w m)')` of [`add_point_with_rate`].
+    #[allow(clippy::too_many_arguments)]
+    fn add_rate(
+        &self,
+        dd: &[DofDeriv; NY],
+        section: &Section,
+        sr: &SectionRate,
+        nr: &NaturalRate,
+        weight: f64,
+        basis: &BasisDerivs,
+        out: &mut [f64],
+    ) {
         let wr = weight * nr.density_ratio;
         let n_p = self.n_res * wr + (sr.membrane * self.de - section.membrane * nr.strain) * self.w;
         let m_p = self.m_res * wr + (sr.bending * self.dk - section.bending * nr.bending) * self.w;
-        (n_p, m_p)
+        add_frame_residual(&frame_gradient(dd, &n_p, &m_p, 1.0), basis, out);
     }
 }
 
