@@ -8,9 +8,10 @@
 //! located by regula falsi on the path length; targets (parameter values) are hit exactly by a
 //! final natural-parameter Newton solve.
 
+use crate::hermite;
 use crate::linalg::Inertia;
 use crate::problem::{dot, norm, Convergence, Problem, ProblemError};
-use crate::solver::{newton, NewtonError, NewtonSettings};
+use crate::solver::{self, newton, NewtonError, NewtonSettings};
 use serde::{Deserialize, Serialize};
 
 /// Driver settings.
@@ -272,8 +273,6 @@ enum Chord<'a> {
     None,
     /// That of this state, when the problem holds it.
     At(&'a [f64], f64),
-    /// Whatever successful factorization of K the problem holds (of a nearby state).
-    Held,
 }
 
 /// A chord iteration (on a factorization of a nearby state) is kept while the residual falls by
@@ -284,8 +283,8 @@ const CHORD_CONTRACTION: f64 = 0.5;
 /// [`correct`] from the start guess `(u, p)` (on or near the hyperplane). With `chord`, a state
 /// whose factorization the problem may hold: the iteration starts on it (a chord, no new
 /// factorization) and factorizes at its iterate only when the residual stops falling by
-/// [`CHORD_CONTRACTION`] per iteration; the border column is R_p at `from` throughout (R_p varies
-/// slowly along a step; the converged point is checked on R itself).
+/// [`CHORD_CONTRACTION`] per iteration; the border column is R_p at the start guess throughout
+/// (R_p varies slowly within a correction; the converged point is checked on R itself).
 fn correct_from<P: Problem>(
     pr: &mut P,
     from: &State,
@@ -302,12 +301,17 @@ fn correct_from<P: Problem>(
     let mut previous_update = f64::INFINITY;
     // K⁻¹R_p with the factorization in use, while it is kept.
     let mut b: Option<Vec<f64>> = None;
+    let mut rp: Option<Vec<f64>> = None;
     let mut on_chord = match chord {
         Chord::None => false,
         Chord::At(cu, cp) => pr.has_factorization(cu, cp),
-        Chord::Held => pr.holds_tangent(),
     };
     let mut last_rn = f64::INFINITY;
+    // The iterate before the last chord step: a chord step that makes the residual grow is
+    // undone and Newton's step taken from there instead (a factorization of a state too far
+    // away can throw the iteration off the path, e.g. on a very thin shell).
+    let mut before_chord: Option<(Vec<f64>, f64)> = None;
+    let mut force_newton = false;
     for it in 0..=set.max_iterations {
         let r = pr.residual(&u, p)?;
         let internal = pr.internal_force_norm();
@@ -348,8 +352,20 @@ fn correct_from<P: Problem>(
         let rho = rn / last_rn;
         if on_chord && it > 0 && (rho > CHORD_CONTRACTION || rn * rho * rho > test.limit(internal)) {
             on_chord = false;
+            if rho > 1.0 {
+                if let Some((ub, pb)) = before_chord.take() {
+                    (u, p) = (ub, pb);
+                    force_newton = true;
+                    continue;
+                }
+            }
+        }
+        if force_newton {
+            on_chord = false;
+            force_newton = false;
         }
         last_rn = rn;
+        before_chord = on_chord.then(|| (u.clone(), p));
         if !on_chord {
             // Newton's step, then its matrix as the chord while it keeps contracting.
             pr.factorize(&u, p)?;
@@ -359,9 +375,15 @@ fn correct_from<P: Problem>(
         let mut a = r;
         pr.solve(&mut a);
         if b.is_none() {
-            let mut rp = pr.parameter_derivative(&from.u, from.p)?;
-            pr.solve(&mut rp);
-            b = Some(rp);
+            // R_p at the first iterate serves every iteration (a chord in the border column):
+            // R_p at `from` is off by the whole step where it turns with the state (a rolling
+            // strip), and Newton then stalls.
+            if rp.is_none() {
+                rp = Some(pr.parameter_derivative(&u, p)?);
+            }
+            let mut k_rp = rp.clone().expect("set above");
+            pr.solve(&mut k_rp);
+            b = Some(k_rp);
         }
         let b = b.as_deref().expect("set above");
         // a = K⁻¹R, b = K⁻¹R_p: Δu = −a − Δp b, and the constraint row fixes Δp.
@@ -828,19 +850,13 @@ fn between<P: Problem>(
     Ok(Between::Accept(points, None))
 }
 
-/// Cubic Hermite interpolation at t ∈ [0, 1] of values xa, xb with end slopes da, db (per unit t).
-fn hermite(xa: f64, xb: f64, da: f64, db: f64, t: f64) -> f64 {
-    let (t2, t3) = (t * t, t * t * t);
-    (2.0 * t3 - 3.0 * t2 + 1.0) * xa + (t3 - 2.0 * t2 + t) * da + (-2.0 * t3 + 3.0 * t2) * xb + (t3 - t2) * db
-}
-
 /// The state at fraction t of the step from `a` to `b` by cubic Hermite interpolation in the path
 /// length (ends and unit tangents): a predictor for points inside an accepted step, and its
 /// path length from `a` along `a`'s tangent (the corrector's hyperplane).
 fn hermite_point(a: &State, b: &State, t: f64) -> ((Vec<f64>, f64), f64) {
     let h = b.s - a.s;
-    let u: Vec<f64> = (0..a.u.len()).map(|i| hermite(a.u[i], b.u[i], h * a.tu[i], h * b.tu[i], t)).collect();
-    let p = hermite(a.p, b.p, h * a.tp, h * b.tp, t);
+    let u: Vec<f64> = (0..a.u.len()).map(|i| hermite::value(a.u[i], b.u[i], h * a.tu[i], h * b.tu[i], t)).collect();
+    let p = hermite::value(a.p, b.p, h * a.tp, h * b.tp, t);
     let du: Vec<f64> = u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
     let sigma = wdot(a.w, &a.tu, a.tp, &du, p - a.p);
     ((u, p), sigma)
@@ -850,27 +866,9 @@ fn hermite_point(a: &State, b: &State, t: f64) -> ((Vec<f64>, f64), f64) {
 /// end slopes of opposite sign (a fold inside the step).
 fn hermite_root_of_slope(a: &State, b: &State) -> Option<f64> {
     let h = b.s - a.s;
-    let (da, db) = (h * a.tp, h * b.tp);
-    // d/dt of the Hermite cubic: α t² + β t + γ.
-    let alpha = 6.0 * a.p + 3.0 * da - 6.0 * b.p + 3.0 * db;
-    let beta = -6.0 * a.p - 4.0 * da + 6.0 * b.p - 2.0 * db;
-    let gamma = da;
-    let slope = |t: f64| (alpha * t + beta) * t + gamma;
-    // The slope changes sign on [0, 1]: bisect then (a quadratic has at most two roots and the
-    // ends bracket an odd number of them; bisection finds one in 50 halvings).
-    let (mut lo, mut hi) = (0.0, 1.0);
-    if slope(lo) * slope(hi) > 0.0 {
-        return None;
-    }
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if slope(mid) * slope(lo) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(0.5 * (lo + hi))
+    let (alpha, beta, gamma) = hermite::slope_coefficients(a.p, b.p, h * a.tp, h * b.tp);
+    // The ends bracket an odd number of the quadratic's roots: bisection finds one.
+    hermite::bisect(|t| (alpha * t + beta) * t + gamma)
 }
 
 /// The mode nearest zero at `b` by inverse iteration with its factorization (held after its
@@ -912,6 +910,11 @@ fn fold_by_augmented<P: Problem>(
         Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
         Err(ProblemError::Recoverable(_)) => return Ok(None),
     };
+    // A fold's p lies beyond both ends of the step, ahead of a along its direction of travel and
+    // behind b along its own (a mirror fold elsewhere on the path is not this one).
+    if (l.p - a.p) * a.tp < 0.0 || (l.p - b.p) * b.tp > 0.0 {
+        return Ok(None);
+    }
     // On this step: within a fifth of the step of its interpolation (another fold is farther).
     let du: Vec<f64> = l.u.iter().zip(&u0).map(|(x, y)| x - y).collect();
     if wdot(a.w, &du, l.p - p0, &du, l.p - p0).sqrt() > 0.2 * h {
@@ -939,7 +942,15 @@ fn fold_by_augmented<P: Problem>(
         retries: 0,
         round_off: false,
         update: l.parameter_error / l.p.abs().max(f64::MIN_POSITIVE),
-        inertia: None,
+        // The critical eigenvalue is zero at the fold: it is recorded with the count of the more
+        // stable side it closes (a stable stretch ends at its fold).
+        inertia: match counts {
+            (Some(na), Some(nb)) => {
+                let negative = na.min(nb);
+                Some(Inertia { negative, zero: 0, positive: a.u.len() - negative })
+            }
+            _ => None,
+        },
         critical: Some(Critical {
             multiplicity: 1,
             eigenvalue: l.eigenvalue,
@@ -987,14 +998,18 @@ fn bifurcation_by_secant<P: Problem>(
         let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
             let (guess, on_plane) = hermite_point(a, b, sigma / h);
             let load = load_at(pr, guess.1)?;
-            let short = Settings { max_iterations: set.max_iterations.min(8), ..set.clone() };
-            let c = correct_from(pr, a, on_plane, guess.clone(), &short, load, Chord::At(&last.0, last.1))?;
-            // Polished on the chord (residuals only) a thousand times tighter where it contracts.
-            let polish = Settings { tolerance: 1e-3 * set.tolerance, max_iterations: 6, ..set.clone() };
-            let c = match correct_from(pr, a, on_plane, (c.u.clone(), c.p), &polish, load, Chord::Held) {
+            // A thousand times tighter than the path, on the previous iterate's factorization
+            // while it contracts; where round-off forbids that, Newton to the path's tolerance,
+            // whose last step lands far below it.
+            let tight = Settings { tolerance: 1e-3 * set.tolerance, max_iterations: 8, ..set.clone() };
+            let c = match correct_from(pr, a, on_plane, guess.clone(), &tight, load, Chord::At(&last.0, last.1)) {
                 // Recorded against the path's tolerance, which it meets a thousand times over.
-                Ok(tight) => Corrected { limit: set.tolerance * tight.scale, ..tight },
-                Err(_) => c,
+                Ok(c) => Corrected { limit: set.tolerance * c.scale, ..c },
+                Err(ProblemError::Recoverable(_)) => {
+                    let short = Settings { max_iterations: set.max_iterations.min(8), ..set.clone() };
+                    correct_from(pr, a, on_plane, guess.clone(), &short, load, Chord::None)?
+                }
+                Err(e) => return Err(e),
             };
             let du: Vec<f64> = c.u.iter().zip(&guess.0).map(|(x, y)| x - y).collect();
             if wdot(a.w, &du, c.p - guess.1, &du, c.p - guess.1).sqrt() > 0.2 * h {
@@ -1055,16 +1070,15 @@ fn cost(pt: &mut Point, factorizations: usize) {
 /// The t ∈ (0.02, 0.98) where the cubic Hermite interpolant of values a, b with end slopes
 /// da, db (per unit t, of the same sign) is stationary, if it turns inside.
 fn stationary_inside(a: f64, b: f64, da: f64, db: f64) -> Option<f64> {
-    // d/dt = α t² + β t + γ with γ = da.
-    let alpha = 6.0 * a + 3.0 * da - 6.0 * b + 3.0 * db;
-    let beta = -6.0 * a - 4.0 * da + 6.0 * b - 2.0 * db;
-    let gamma = da;
+    let (alpha, beta, gamma) = hermite::slope_coefficients(a, b, da, db);
     let disc = beta * beta - 4.0 * alpha * gamma;
     if alpha == 0.0 || disc <= 0.0 {
         return None;
     }
-    let q = -0.5 * (beta + beta.signum() * disc.sqrt());
-    [q / alpha, gamma / q].into_iter().filter(|t| *t > 0.02 && *t < 0.98).min_by(f64::total_cmp)
+    hermite::quadratic_roots(alpha, beta, gamma, disc)
+        .into_iter()
+        .filter(|t| *t > 0.02 && *t < 0.98)
+        .min_by(f64::total_cmp)
 }
 
 /// Every change of the unstable count along a segment, located and classified one after the
@@ -1344,21 +1358,19 @@ fn hermite_hit<P: Problem>(
     set: &Settings,
 ) -> Result<Option<Point>, ContinuationError> {
     let h = b.s - a.s;
-    let f = |t: f64| hermite(a.p, b.p, h * a.tp, h * b.tp, t) - value;
-    let (mut lo, mut hi) = (0.0, 1.0);
-    if f(lo) * f(hi) > 0.0 {
+    let Some(t) = hermite::bisect(|t| hermite::value(a.p, b.p, h * a.tp, h * b.tp, t) - value) else {
         return Ok(None);
-    }
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) * f(lo) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let t = 0.5 * (lo + hi);
-    let ((u, _), _) = hermite_point(a, b, t);
+    };
+    // Corrected onto the path first (on b's factorization while it contracts), so that the
+    // natural-parameter Newton starts next to the point like a located one.
+    let (guess, sigma) = hermite_point(a, b, t);
+    let corrected =
+        load_at(pr, guess.1).and_then(|load| correct_from(pr, a, sigma, guess, set, load, Chord::At(&b.u, b.p)));
+    let u = match corrected {
+        Ok(c) => c.u,
+        Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
+        Err(ProblemError::Recoverable(_)) => return Ok(None),
+    };
     let near = State { u, p: value, s: a.s + t * h, ..a.clone() };
     let point = Point {
         state: near,
@@ -1382,9 +1394,22 @@ fn hermite_hit<P: Problem>(
 
 /// A natural-parameter Newton solve at exactly p = value from a nearby located point.
 fn hit_exactly<P: Problem>(pr: &mut P, near: Point, value: f64, set: &Settings) -> Result<Point, ContinuationError> {
-    let ns = NewtonSettings { tolerance: set.tolerance, max_iterations: set.max_iterations };
-    let sol = newton(pr, &near.state.u, value, ns, false)
-        .map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?;
+    // A point users read off (a target, a bound) is converged a thousand times tighter than the
+    // path where round-off allows (its start from an interpolation may already meet the path's
+    // tolerance, which on a very thin shell leaves visible state error); recorded against the
+    // path's tolerance.
+    let tight = NewtonSettings { tolerance: 1e-3 * set.tolerance, max_iterations: set.max_iterations };
+    let ns = NewtonSettings { tolerance: set.tolerance, ..tight };
+    let sol = match newton(pr, &near.state.u, value, tight, false) {
+        Ok(sol) => {
+            // Accepted at round-off of the tight test but within the path's: converged by residual.
+            let limit = set.tolerance * sol.scale;
+            solver::Converged { limit, round_off: sol.round_off && sol.residual_norm > limit, ..sol }
+        }
+        Err(NewtonError::NotConverged { .. }) => newton(pr, &near.state.u, value, ns, false)
+            .map_err(|e| ContinuationError::Fatal(format!("hitting p = {value}: {e}")))?,
+        Err(e) => return Err(ContinuationError::Fatal(format!("hitting p = {value}: {e}"))),
+    };
     let t =
         tangent(pr, &sol.u, value, Weight::Fixed(near.state.w), Some((&near.state.tu, near.state.tp)), set.direction)
             .map_err(lift)?;
