@@ -255,13 +255,8 @@ impl ShellProblem {
             return f.outcome.clone().map_err(ProblemError::Recoverable);
         }
         self.factored = None;
-        self.set_parameter(p).map_err(at_parameter(p))?;
+        let k = self.assemble_tangent(u, p)?;
         let t = Instant::now();
-        let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
-        self.timing.assembly_s += t.elapsed().as_secs_f64();
-        self.timing.tangent_assemblies += 1;
-        let t = Instant::now();
-        let k = a.tangent.expect("tangent requested");
         let factorized = if sigma == 0.0 {
             self.solver.factorize(&self.model.pattern, &k)
         } else {
@@ -277,6 +272,16 @@ impl ShellProblem {
         let outcome = factorized.map_err(|e| e.to_string());
         self.factored = Some(Factored { u: u.to_vec(), p, sigma, outcome: outcome.clone() });
         outcome.map_err(ProblemError::Recoverable)
+    }
+
+    /// The tangent at (u, p), timed and counted.
+    fn assemble_tangent(&mut self, u: &[f64], p: f64) -> Result<crate::linalg::SymmetricMatrix, ProblemError> {
+        self.set_parameter(p).map_err(at_parameter(p))?;
+        let t = Instant::now();
+        let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.tangent_assemblies += 1;
+        Ok(a.tangent.expect("tangent requested"))
     }
 
     /// ∂R/∂p at (u, p) and whether it is exact (no difference of residuals).
@@ -411,14 +416,10 @@ impl Problem for ShellProblem {
             side.set_pivot_tolerance(f64::EPSILON);
             self.side = Some(side);
         }
-        self.set_parameter(p).map_err(at_parameter(p))?;
-        let t = Instant::now();
-        let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
-        self.timing.assembly_s += t.elapsed().as_secs_f64();
-        self.timing.tangent_assemblies += 1;
+        let k = self.assemble_tangent(u, p)?;
         let t = Instant::now();
         let side = self.side.as_mut().expect("made above");
-        let inertia = side.factorize(&self.model.pattern, &a.tangent.expect("tangent requested"));
+        let inertia = side.factorize(&self.model.pattern, &k);
         self.timing.factorization_s += t.elapsed().as_secs_f64();
         self.timing.factorizations += 1;
         inertia.map_err(|e| ProblemError::Recoverable(e.to_string()))
