@@ -1037,11 +1037,7 @@ fn bifurcation_by_secant<P: Problem>(
         Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
         Err(e) => return Err(lift(e)),
     };
-    if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
-        pt.state.tu = t.tu;
-        pt.state.tp = t.tp;
-        pt.inertia = Some(t.inertia);
-    }
+    set_tangent(pr, &mut pt, a, set);
     let counts = (Some(na), Some(nb));
     // Where g vanished exactly (the point singular to round-off) and no iterate came near it, the
     // recorded mode is b's, converged further (b may be close to the crossing, where the
@@ -1314,12 +1310,18 @@ fn bifurcation_on_path<P: Problem>(
         Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
         Err(e) => return Err(lift(e)),
     };
+    set_tangent(pr, &mut pt, a, set);
+    Ok(Some((pt, moved)))
+}
+
+/// The path tangent and inertia at a located point inside a segment from `a` (oriented along
+/// `a`'s); where K is singular there the point keeps the segment's direction and no inertia.
+fn set_tangent<P: Problem>(pr: &mut P, pt: &mut Point, a: &State, set: &Settings) {
     if let Ok(t) = tangent(pr, &pt.state.u, pt.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
         pt.state.tu = t.tu;
         pt.state.tp = t.tp;
         pt.inertia = Some(t.inertia);
     }
-    Ok(Some((pt, moved)))
 }
 
 /// A point corrected at path length σ from `a` (inside a segment: located events, bisection).
@@ -1514,11 +1516,7 @@ fn bisect_inertia<P: Problem>(
         })
     });
     let Some(mut point) = best else { return Ok(None) };
-    if let Ok(t) = tangent(pr, &point.state.u, point.state.p, Weight::Fixed(a.w), Some((&a.tu, a.tp)), set.direction) {
-        point.state.tu = t.tu;
-        point.state.tp = t.tp;
-        point.inertia = Some(t.inertia);
-    }
+    set_tangent(pr, &mut point, a, set);
     Ok(Some(Bracket { point, after, lo, hi, p_error, jump }))
 }
 
