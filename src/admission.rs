@@ -35,8 +35,8 @@ pub use memory::{
 };
 pub use rigid::{rigid_body_modes, RigidModes};
 
-use crate::mesh::{Mesh, MeshError};
-use crate::model::{build_patch, ModelError, ShellModel};
+use crate::mesh::Mesh;
+use crate::model::{build_mesh, ModelError, ShellModel};
 use crate::shell::Order;
 use crate::study::{self, FieldError, GeometrySpec, LoadedStudy, Study, StudyError, SupportSpec};
 
@@ -88,6 +88,13 @@ pub fn admit(loaded: &LoadedStudy) -> Result<Admission, StudyError> {
 /// Builds the model of `loaded` at the parameter's start (without solving) and runs every
 /// admission check (module docs); all problems come back as one [`StudyError`].
 pub fn admit_with(loaded: &LoadedStudy, opts: AdmitOptions) -> Result<Admission, StudyError> {
+    admit_model(loaded, opts).map(|(a, _)| a)
+}
+
+/// [`admit_with`], also returning the model it built and checked: the model
+/// `runner::ShellProblem::new` would build, for `runner::run_admitted` (a large model is then
+/// built once, not twice).
+pub fn admit_model(loaded: &LoadedStudy, opts: AdmitOptions) -> Result<(Admission, ShellModel), StudyError> {
     let fail = |errors: Vec<FieldError>| StudyError { source: format!("`{}`", loaded.study.name), errors };
     let memory = memory_estimate(&loaded.study);
     let available = available_memory();
@@ -95,14 +102,13 @@ pub fn admit_with(loaded: &LoadedStudy, opts: AdmitOptions) -> Result<Admission,
         return Err(fail(vec![too_large(&memory, available)]));
     }
     let start = Start::of(loaded).map_err(|e| fail(vec![e]))?;
-    let mesh = mesh_of(&start.study).map_err(|e| fail(vec![e]))?;
+    let mesh = build_mesh(&start.study).map_err(|e| fail(vec![e]))?;
     let (elements, gauss_points) = (mesh.elements.len(), mesh.points.len());
     let errors = mesh_checks(&mesh, loaded, &start);
     if !errors.is_empty() {
         return Err(fail(errors));
     }
-    drop(mesh);
-    let model = start.model().map_err(|e| fail(vec![model_error(e)]))?;
+    let model = start.model_on(mesh).map_err(|e| fail(vec![model_error(e)]))?;
     let rigid = rigid_body_modes(&model, &start.study);
     if rigid.count > 0 {
         return Err(fail(vec![unconstrained(&rigid)]));
@@ -110,7 +116,9 @@ pub fn admit_with(loaded: &LoadedStudy, opts: AdmitOptions) -> Result<Admission,
     if !residual_is_finite(&model) {
         return Err(fail(vec![overflow(&start)]));
     }
-    Ok(Admission { unknowns: model.n_equations(), elements, gauss_points, rigid_body_modes: 0, memory, available })
+    let admission =
+        Admission { unknowns: model.n_equations(), elements, gauss_points, rigid_body_modes: 0, memory, available };
+    Ok((admission, model))
 }
 
 /// The refusal of a study too large for the machine.
@@ -150,16 +158,10 @@ impl Start {
     fn model(&self) -> Result<ShellModel, ModelError> {
         ShellModel::new(&self.study, self.load_factor, self.stepped_support)
     }
-}
 
-/// The field mesh of a study, with the errors `ShellModel::new` would give.
-fn mesh_of(study: &Study) -> Result<Mesh, FieldError> {
-    let patch = build_patch(&study.geometry)?;
-    let d = &study.discretization;
-    Mesh::new(patch, d.degree, d.elements, d.quadrature).map_err(|e| match e {
-        MeshError::Alignment { dir, .. } => FieldError::new(format!("/discretization/elements/{dir}"), e.to_string()),
-        e => FieldError::new("/geometry", e.to_string()),
-    })
+    fn model_on(&self, mesh: Mesh) -> Result<ShellModel, ModelError> {
+        ShellModel::on_mesh(mesh, &self.study, self.load_factor, self.stepped_support)
+    }
 }
 
 /// Folds (control nets), stimulus fields at every parameter value, support conflicts.

@@ -273,18 +273,45 @@ enum Chord<'a> {
     None,
     /// That of this state, when the problem holds it.
     At(&'a [f64], f64),
+    /// That of this state, kept while it contracts and converges within the iterations left,
+    /// and the converged point not factorized in advance: near a singular point (Newton is
+    /// only linear there, a nearby regular factorization contracts), or where the caller
+    /// counts the point on a side factorization so that this one stays held.
+    Keep(&'a [f64], f64),
 }
 
 /// A chord iteration (on a factorization of a nearby state) is kept while the residual falls by
-/// at least this factor per iteration (and reaches the tolerance within two more); otherwise
+/// at least this factor per iteration (and reaches the tolerance within [`CHORD_STEPS`]); otherwise
 /// the tangent is factorized at the iterate.
 const CHORD_CONTRACTION: f64 = 0.5;
+
+/// A chord is taken where its contraction reaches the tolerance within this many iterations:
+/// a residual with its solve costs about a tenth of a tangent assembly and factorization
+/// (cubic roof 8×8: 0.65 ms against 5.5 + 1 ms), so three chord steps cost less than Newton's one.
+const CHORD_STEPS: i32 = 3;
+
+/// How the next corrector iterate is taken.
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Next {
+    /// Residual first, then the chord on the held factorization if it still contracts.
+    Chord,
+    /// Residual first: after a Newton step the chord on its factorization may finish the
+    /// correction (when the contraction just measured reaches half the limit within
+    /// [`CHORD_STEPS`]); otherwise Newton's step.
+    AfterNewton,
+    /// Factorize first (the tangent's pass gives the residual): Newton's step, or the
+    /// converged point, which needs the factorization anyway (tangent, inertia, eigenvalues).
+    Factorize,
+}
 
 /// [`correct`] from the start guess `(u, p)` (on or near the hyperplane). With `chord`, a state
 /// whose factorization the problem may hold: the iteration starts on it (a chord, no new
 /// factorization) and factorizes at its iterate only when the residual stops falling by
-/// [`CHORD_CONTRACTION`] per iteration; the border column is R_p at the start guess throughout
-/// (R_p varies slowly within a correction; the converged point is checked on R itself).
+/// [`CHORD_CONTRACTION`] per iteration. After a Newton step whose contraction predicts that one
+/// chord step on its factorization reaches the tolerance, that chord step is taken instead of a
+/// second factorization (quadratic convergence makes the chord's contraction about the last
+/// Newton step's). The border column is R_p at the start guess throughout (R_p varies slowly
+/// within a correction; the converged point is checked on R itself).
 fn correct_from<P: Problem>(
     pr: &mut P,
     from: &State,
@@ -302,17 +329,20 @@ fn correct_from<P: Problem>(
     // K⁻¹R_p with the factorization in use, while it is kept.
     let mut b: Option<Vec<f64>> = None;
     let mut rp: Option<Vec<f64>> = None;
-    let mut on_chord = match chord {
-        Chord::None => false,
-        Chord::At(cu, cp) => pr.has_factorization(cu, cp),
+    let (held, keep) = match chord {
+        Chord::None => (false, false),
+        Chord::At(cu, cp) => (pr.has_factorization(cu, cp), false),
+        Chord::Keep(cu, cp) => (pr.has_factorization(cu, cp), true),
     };
+    let mut next = if held { Next::Chord } else { Next::Factorize };
     let mut last_rn = f64::INFINITY;
     // The iterate before the last chord step: a chord step that makes the residual grow is
     // undone and Newton's step taken from there instead (a factorization of a state too far
     // away can throw the iteration off the path, e.g. on a very thin shell).
     let mut before_chord: Option<(Vec<f64>, f64)> = None;
-    let mut force_newton = false;
+    let mut slow_newton = 0;
     for it in 0..=set.max_iterations {
+        let mut factorized = (next == Next::Factorize).then(|| pr.factorize(&u, p));
         let r = pr.residual(&u, p)?;
         let internal = pr.internal_force_norm();
         let rn = norm(&r);
@@ -327,7 +357,7 @@ fn correct_from<P: Problem>(
         previous_update = relative_update;
         if std::env::var_os("STIMSHELL_TRACE").is_some() {
             eprintln!(
-                "      corrector {it}: |R| = {rn:.3e} (limit {:.3e}), N = {n:.3e} (σ = {sigma:.3e}), p = {p:e}, update {relative_update:.2e}",
+                "      corrector {it} ({next:?}): |R| = {rn:.3e} (limit {:.3e}), N = {n:.3e} (σ = {sigma:.3e}), p = {p:e}, update {relative_update:.2e}",
                 test.limit(internal)
             );
         }
@@ -347,30 +377,47 @@ fn correct_from<P: Problem>(
         if it == set.max_iterations || rn > 1e8 * test.scale(internal) {
             break;
         }
-        // Keep the chord only where its measured contraction ρ converges within two more
-        // iterations (a residual is a fraction of a tangent assembly and a factorization).
         let rho = rn / last_rn;
-        if on_chord && it > 0 && (rho > CHORD_CONTRACTION || rn * rho * rho > test.limit(internal)) {
-            on_chord = false;
-            if rho > 1.0 {
-                if let Some((ub, pb)) = before_chord.take() {
-                    (u, p) = (ub, pb);
-                    force_newton = true;
-                    continue;
-                }
+        let limit = test.limit(internal);
+        // Kept near a singular point, Newton that only halves the residual twice running is
+        // at the singular point itself: the caller's looser fallback takes over from here.
+        slow_newton = if next == Next::AfterNewton && rho > 0.25 { slow_newton + 1 } else { 0 };
+        if keep && slow_newton == 2 {
+            return Err(ProblemError::Recoverable(format!("Newton stalls at ‖R‖ = {rn:.3e} (singular tangent)")));
+        }
+        let chord_now = match next {
+            // Keep the chord only where its measured contraction ρ converges within
+            // CHORD_STEPS more iterations.
+            // Kept (near a singular point, where Newton converges only linearly, or to keep
+            // the held factorization) it may use every iteration left.
+            Next::Chord => {
+                let more = if keep { (set.max_iterations - it) as i32 } else { CHORD_STEPS };
+                it == 0 || (rho <= CHORD_CONTRACTION && rn * rho.powi(more) <= limit)
+            }
+            Next::AfterNewton => rho <= CHORD_CONTRACTION && rn * rho.powi(CHORD_STEPS) <= 0.5 * limit,
+            Next::Factorize => false,
+        };
+        if next == Next::Chord && rho > 1.0 {
+            if let Some((ub, pb)) = before_chord.take() {
+                (u, p) = (ub, pb);
+                next = Next::Factorize;
+                continue;
             }
         }
-        if force_newton {
-            on_chord = false;
-            force_newton = false;
-        }
         last_rn = rn;
-        before_chord = on_chord.then(|| (u.clone(), p));
-        if !on_chord {
-            // Newton's step, then its matrix as the chord while it keeps contracting.
-            pr.factorize(&u, p)?;
+        before_chord = chord_now.then(|| (u.clone(), p));
+        if chord_now {
+            // The next iterate is expected to converge where one more chord step suffices.
+            let converges = it > 0 && rn * rho.min(CHORD_CONTRACTION) <= limit;
+            next = if converges && !keep { Next::Factorize } else { Next::Chord };
+        } else {
+            // Newton's step, then its matrix as the chord if the contraction allows.
+            match factorized.take() {
+                Some(f) => f?,
+                None => pr.factorize(&u, p)?,
+            };
             b = None;
-            on_chord = false;
+            next = Next::AfterNewton;
         }
         let mut a = r;
         pr.solve(&mut a);
@@ -523,8 +570,8 @@ fn probe_middle<P: Problem>(
     // The middle is only measured against its interpolation (to 2 % of the step) and counted:
     // converged to 1e-6 (or the path's tolerance, if looser).
     let loose = Settings { tolerance: set.tolerance.max(1e-6), ..set.clone() };
-    let corrected =
-        load_at(pr, p).and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, Chord::At(&b.u, b.p)));
+    let corrected = load_at(pr, p)
+        .and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, Chord::Keep(&b.u, b.p)));
     let c = match corrected {
         Ok(c) => c,
         Err(ProblemError::Recoverable(why)) => {
@@ -1002,7 +1049,7 @@ fn bifurcation_by_secant<P: Problem>(
             // while it contracts; where round-off forbids that, Newton to the path's tolerance,
             // whose last step lands far below it.
             let tight = Settings { tolerance: 1e-3 * set.tolerance, max_iterations: 8, ..set.clone() };
-            let c = match correct_from(pr, a, on_plane, guess.clone(), &tight, load, Chord::At(&last.0, last.1)) {
+            let c = match correct_from(pr, a, on_plane, guess.clone(), &tight, load, Chord::Keep(&last.0, last.1)) {
                 // Recorded against the path's tolerance, which it meets a thousand times over.
                 Ok(c) => Corrected { limit: set.tolerance * c.scale, ..c },
                 Err(ProblemError::Recoverable(_)) => {

@@ -353,8 +353,9 @@ fn bench(out: &Path, quick: bool, large: bool, cases: Vec<String>) -> ExitCode {
 fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, Option<usize>)>, large: bool) -> ExitCode {
     // Everything `check` rejects is rejected here too, before any work.
     let opts = stimshell::admission::AdmitOptions { allow_large: large };
-    let loaded = match stimshell::study::load(study).and_then(|l| stimshell::admission::admit_with(&l, opts).map(|_| l))
-    {
+    let admitted =
+        stimshell::study::load(study).and_then(|l| stimshell::admission::admit_model(&l, opts).map(|a| (l, a.1)));
+    let (loaded, model) = match admitted {
         Ok(l) => l,
         Err(mut e) => {
             e.source = study.display().to_string();
@@ -385,7 +386,7 @@ fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, Option<u
         }
     };
     let opts = RunOptions { restart };
-    let result = stimshell::runner::run_with(&loaded, out, &mut log, &opts);
+    let result = stimshell::runner::run_admitted(&loaded, model, out, &mut log, &opts);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

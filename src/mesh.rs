@@ -15,6 +15,7 @@ use crate::geometry::Patch;
 use crate::quadrature::gauss_legendre;
 use crate::shell::{BasisDerivs, Forms, ShellError, SurfaceFrame, V3};
 use crate::spline::{BasisValues, BsplineBasis, SplineError};
+use rayon::prelude::*;
 use std::ops::Range;
 
 /// Errors building a mesh.
@@ -51,7 +52,8 @@ impl LocalBasis {
     /// Tensor product of the two 1-D evaluations; local index `a + (p+1) b`.
     fn tensor(bu: &BasisValues, bv: &BasisValues) -> Self {
         let (nu, nv) = (bu.indices.len(), bv.indices.len());
-        let mut lb = LocalBasis::default();
+        let vec = || Vec::with_capacity(nu * nv);
+        let mut lb = LocalBasis { n: vec(), d: [vec(), vec()], dd: [vec(), vec(), vec()] };
         for b in 0..nv {
             for a in 0..nu {
                 let (u, v) = (&bu.ders, &bv.ders);
@@ -177,33 +179,48 @@ impl Mesh {
         Ok(mesh)
     }
 
+    /// Builds every element's Gauss points, element by element in parallel (each is
+    /// independent), appended in element order (the result does not depend on the threads).
     fn build_elements(&mut self) -> Result<(), MeshError> {
         let brk = [self.bases[0].breakpoints(), self.bases[1].breakpoints()];
-        for j in 0..brk[1].len() - 1 {
-            for i in 0..brk[0].len() - 1 {
-                let rule = [
-                    gauss_legendre(self.gauss, brk[0][i], brk[0][i + 1]),
-                    gauss_legendre(self.gauss, brk[1][j], brk[1][j + 1]),
-                ];
-                let start = self.points.len();
-                let mut functions = Vec::new();
-                for &(v, wv) in &rule[1] {
-                    for &(u, wu) in &rule[0] {
-                        let (f, basis) = self.basis_in([i, j], [u, v]);
-                        functions = f;
-                        let frame = self.reference_frame([u, v]);
-                        let reference =
-                            Forms::new(frame).map_err(|source| MeshError::Degenerate { uv: [u, v], source })?;
-                        let x = self.patch.surface.eval(u, v);
-                        let param_weight = wu * wv;
-                        let area = param_weight * reference.jacobian;
-                        self.points.push(QuadPoint { uv: [u, v], param_weight, area, x, reference, basis });
-                    }
-                }
-                self.elements.push(Element { cell: [i, j], functions, points: start..self.points.len() });
-            }
+        let nu = brk[0].len() - 1;
+        let n = nu * (brk[1].len() - 1);
+        let this = &*self;
+        let built: Vec<_> = (0..n).into_par_iter().map(|e| this.element_points([e % nu, e / nu], &brk)).collect();
+        for (e, b) in built.into_iter().enumerate() {
+            let (functions, points) = b?;
+            let start = self.points.len();
+            self.points.extend(points);
+            self.elements.push(Element { cell: [e % nu, e / nu], functions, points: start..self.points.len() });
         }
         Ok(())
+    }
+
+    /// The functions and Gauss points of element `cell` between the breakpoints `brk`.
+    fn element_points(
+        &self,
+        [i, j]: [usize; 2],
+        brk: &[Vec<f64>; 2],
+    ) -> Result<(Vec<usize>, Vec<QuadPoint>), MeshError> {
+        let rule = [
+            gauss_legendre(self.gauss, brk[0][i], brk[0][i + 1]),
+            gauss_legendre(self.gauss, brk[1][j], brk[1][j + 1]),
+        ];
+        let mut points = Vec::with_capacity(rule[0].len() * rule[1].len());
+        let mut functions = Vec::new();
+        for &(v, wv) in &rule[1] {
+            for &(u, wu) in &rule[0] {
+                let (f, basis) = self.basis_in([i, j], [u, v]);
+                functions = f;
+                let s = self.patch.surface.eval_derivs(u, v);
+                let frame = SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] };
+                let reference = Forms::new(frame).map_err(|source| MeshError::Degenerate { uv: [u, v], source })?;
+                let param_weight = wu * wv;
+                let area = param_weight * reference.jacobian;
+                points.push(QuadPoint { uv: [u, v], param_weight, area, x: s.x, reference, basis });
+            }
+        }
+        Ok((functions, points))
     }
 
     /// Number of field functions (control points of the displacement).

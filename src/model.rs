@@ -344,17 +344,30 @@ pub fn build_patch(g: &GeometrySpec) -> Result<Patch, FieldError> {
     res.map_err(|e| FieldError::new("/geometry", e.to_string()))
 }
 
+/// The mesh of `study`'s geometry and discretization, with the field of a mismatch.
+pub fn build_mesh(study: &Study) -> Result<Mesh, FieldError> {
+    let patch = build_patch(&study.geometry)?;
+    let d = &study.discretization;
+    Mesh::new(patch, d.degree, d.elements, d.quadrature).map_err(|e| match e {
+        MeshError::Alignment { dir, .. } => FieldError::new(format!("/discretization/elements/{dir}"), e.to_string()),
+        e => FieldError::new("/geometry", e.to_string()),
+    })
+}
+
 impl ShellModel {
     /// Builds the discretization and the configuration of `study` at load factor `load_factor`.
     pub fn new(study: &Study, load_factor: f64, stepped_support: Option<usize>) -> Result<Self, ModelError> {
-        let patch = build_patch(&study.geometry)?;
-        let d = &study.discretization;
-        let mesh = Mesh::new(patch, d.degree, d.elements, d.quadrature).map_err(|e| match e {
-            MeshError::Alignment { dir, .. } => {
-                FieldError::new(format!("/discretization/elements/{dir}"), e.to_string())
-            }
-            e => FieldError::new("/geometry", e.to_string()),
-        })?;
+        Self::on_mesh(build_mesh(study)?, study, load_factor, stepped_support)
+    }
+
+    /// [`ShellModel::new`] on a mesh already built from `study` ([`build_mesh`]; admission
+    /// checks it first and hands it on, so that a large model's mesh is built once).
+    pub fn on_mesh(
+        mesh: Mesh,
+        study: &Study,
+        load_factor: f64,
+        stepped_support: Option<usize>,
+    ) -> Result<Self, ModelError> {
         let config = configure(&mesh, study, load_factor, stepped_support)?;
         let mut element_dofs: Vec<Vec<Option<usize>>> =
             mesh.elements.iter().map(|e| config.dofs.equations_of(&e.functions)).collect();

@@ -4,7 +4,7 @@
 use crate::continuation::{self, Critical, Point, Settings as ContSettings, Start, State, Stop};
 use crate::hermite;
 use crate::linalg::{Inertia, LdltSolver};
-use crate::model::{ModelError, ShellModel};
+use crate::model::{Assembled, ModelError, ShellModel};
 use crate::output;
 use crate::problem::{norm, Problem, ProblemError};
 use crate::results::{self, BranchRecord, EventRecord, ResultWriter, StepRecord, Summary, Timing};
@@ -68,6 +68,9 @@ pub struct ShellProblem {
     /// The last ∂R/∂p by state (u, p): the path driver asks again for the rate at a point whose
     /// tangent it computed.
     rate: Option<(Vec<f64>, f64, Vec<f64>)>,
+    /// The reference tangent K(0, p₀) (and its residual), assembled with the problem, until
+    /// the first tangent assembly takes or passes it.
+    reference: Option<(f64, Assembled)>,
     /// Solves with the factorization (a cell: [`Problem::solve`] takes `&self`).
     solves: std::cell::Cell<usize>,
     /// Time in solves, s.
@@ -104,11 +107,18 @@ impl ShellProblem {
     /// Builds the model at the parameter's start value.
     pub fn new(loaded: &LoadedStudy) -> Result<Self, ModelError> {
         let p = &loaded.study.parameter;
-        let binding = if p.path == "load_factor" { Binding::LoadFactor } else { Binding::Pointer(p.path.clone()) };
         let stepped_support =
             p.path.strip_prefix("/supports/").and_then(|r| r.split('/').next()).and_then(|i| i.parse().ok());
-        let (study, lf) = bound_study(&loaded.json, &binding, p.start)?;
-        let model = ShellModel::new(&study, lf, stepped_support)?;
+        let (study, lf) = bound_study(&loaded.json, &binding_of(loaded), p.start)?;
+        Self::with_model(loaded, ShellModel::new(&study, lf, stepped_support)?)
+    }
+
+    /// The problem on `model`, the model [`ShellProblem::new`] would build (as admission
+    /// returns it: `crate::admission::admit_model`).
+    pub fn with_model(loaded: &LoadedStudy, model: ShellModel) -> Result<Self, ModelError> {
+        let p = &loaded.study.parameter;
+        let binding = binding_of(loaded);
+        let (study, _) = bound_study(&loaded.json, &binding, p.start)?;
         let t = Instant::now();
         let mut solver = LdltSolver::new(&model.pattern)?;
         let symbolic_s = t.elapsed().as_secs_f64();
@@ -126,7 +136,14 @@ impl ShellProblem {
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
         let mass = model.mass_matrix();
         let size = bounding_diagonal(&model);
-        let spectral = spectral_scale(&model, &mass, lf);
+        // The reference tangent K(0, p₀) sets the eigenvalue scale and is kept as the first
+        // tangent asked for there (a linear analysis's, a path's start from u = 0).
+        let t = Instant::now();
+        let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent).ok();
+        let mut timing = timing;
+        timing.assembly_s += t.elapsed().as_secs_f64();
+        timing.tangent_assemblies += 1;
+        let spectral = reference.as_ref().map_or(1.0, |a| spectral_scale(&model, &mass, a));
         Ok(ShellProblem {
             model,
             study,
@@ -143,10 +160,16 @@ impl ShellProblem {
             solver,
             side: None,
             factored: None,
-            last_residual: None,
+            last_residual: reference.as_ref().map(|a| LastResidual {
+                u: vec![0.0; a.residual.len()],
+                p: p.start,
+                r: a.residual.clone(),
+                internal: norm(&a.magnitude),
+            }),
             loads: Vec::new(),
             affine_load: None,
             rate: None,
+            reference: reference.map(|a| (p.start, a)),
             solves: Default::default(),
             solve_s: Default::default(),
             timing,
@@ -189,14 +212,22 @@ impl ShellProblem {
     }
 }
 
-/// max|K_ii| / max|M_ii| of the tangent at u = 0: the scale of the eigenvalues ω of
-/// K φ = ω M φ (N/m³), for shifts that must be small against the spectrum but resolvable.
-fn spectral_scale(model: &ShellModel, mass: &crate::linalg::SymmetricMatrix, _lf: f64) -> f64 {
-    let zero = vec![0.0; model.n_equations()];
-    let Ok(k) = model.assemble(&zero, Order::Tangent) else { return 1.0 };
-    let k = k.tangent.expect("tangent requested");
+/// The parameter binding of a study: the load factor, or a JSON pointer.
+fn binding_of(loaded: &LoadedStudy) -> Binding {
+    let path = &loaded.study.parameter.path;
+    if path == "load_factor" {
+        Binding::LoadFactor
+    } else {
+        Binding::Pointer(path.clone())
+    }
+}
+
+/// max|K_ii| / max|M_ii| of the `reference` tangent at u = 0: the scale of the eigenvalues ω
+/// of K φ = ω M φ (N/m³), for shifts that must be small against the spectrum but resolvable.
+fn spectral_scale(model: &ShellModel, mass: &crate::linalg::SymmetricMatrix, reference: &Assembled) -> f64 {
+    let k = reference.tangent.as_ref().expect("tangent requested");
     let max = |d: Vec<f64>| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let (kd, md) = (max(model.pattern.diagonal(&k)), max(model.pattern.diagonal(mass)));
+    let (kd, md) = (max(model.pattern.diagonal(k)), max(model.pattern.diagonal(mass)));
     if kd > 0.0 && md > 0.0 && (kd / md).is_finite() {
         kd / md
     } else {
@@ -274,13 +305,24 @@ impl ShellProblem {
         outcome.map_err(ProblemError::Recoverable)
     }
 
-    /// The tangent at (u, p), timed and counted.
+    /// The tangent at (u, p), timed and counted (the reference tangent, assembled when the
+    /// problem was built, if that is the one asked for).
     fn assemble_tangent(&mut self, u: &[f64], p: f64) -> Result<crate::linalg::SymmetricMatrix, ProblemError> {
         self.set_parameter(p).map_err(at_parameter(p))?;
-        let t = Instant::now();
-        let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
-        self.timing.assembly_s += t.elapsed().as_secs_f64();
-        self.timing.tangent_assemblies += 1;
+        let reference = self.reference.take().filter(|(p0, _)| *p0 == p && u.iter().all(|x| *x == 0.0));
+        let a = match reference {
+            Some((_, a)) => a,
+            None => {
+                let t = Instant::now();
+                let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
+                self.timing.assembly_s += t.elapsed().as_secs_f64();
+                self.timing.tangent_assemblies += 1;
+                a
+            }
+        };
+        // The same pass gave the residual: a corrector that factorizes first reads it from here.
+        let internal = norm(&a.magnitude);
+        self.last_residual = Some(LastResidual { u: u.to_vec(), p, r: a.residual, internal });
         Ok(a.tangent.expect("tangent requested"))
     }
 
@@ -974,8 +1016,32 @@ pub fn run_with(
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     let t0 = Instant::now();
+    let problem = ShellProblem::new(loaded).map_err(|e| RunError::Input(e.to_string()))?;
+    run_problem(loaded, problem, t0, out, log, opts)
+}
+
+/// [`run_with`] on the model admission built and checked (`crate::admission::admit_model`).
+pub fn run_admitted(
+    loaded: &LoadedStudy,
+    model: ShellModel,
+    out: &Path,
+    log: &mut dyn FnMut(&Progress),
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    let t0 = Instant::now();
+    let problem = ShellProblem::with_model(loaded, model).map_err(|e| RunError::Input(e.to_string()))?;
+    run_problem(loaded, problem, t0, out, log, opts)
+}
+
+fn run_problem(
+    loaded: &LoadedStudy,
+    mut problem: ShellProblem,
+    t0: Instant,
+    out: &Path,
+    log: &mut dyn FnMut(&Progress),
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
     let s = &loaded.study;
-    let mut problem = ShellProblem::new(loaded).map_err(|e| RunError::Input(e.to_string()))?;
     let _lock = DirLock::acquire(out).map_err(RunError::Input)?;
     let hash = rundir::study_hash(s);
     let header = StateHeader { format: 2, equations: problem.dim(), study_hash: hash.clone() };

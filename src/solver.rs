@@ -61,6 +61,9 @@ pub fn newton(
     };
     let test = Convergence { tolerance: s.tolerance, load: problem.residual_scale(p).map_err(lift)? };
     let mut u = u0.to_vec();
+    // Each iterate is factorized first: the tangent's pass gives the residual too, and a
+    // converged state needs the factorization anyway (its inertia, the path's tangent).
+    let mut factorized = problem.factorize(&u, p);
     let mut r = problem.residual(&u, p).map_err(lift)?;
     let mut internal = problem.internal_force_norm();
     let mut rn = norm(&r);
@@ -90,7 +93,7 @@ pub fn newton(
         if rn > 1e8 * test.scale(internal) {
             return Err(fail(format!("diverged: ‖R‖ = {rn:e} against scale {:e}", test.scale(internal))));
         }
-        problem.factorize(&u, p).map_err(lift)?;
+        factorized.map_err(lift)?;
         let mut du = r.clone();
         problem.solve(&mut du);
         previous_update = last_update;
@@ -103,6 +106,7 @@ pub fn newton(
             }
             return Ok(done(u, 1, rn, internal, false, last_update));
         }
+        factorized = problem.factorize(&u, p);
         r = problem.residual(&u, p).map_err(lift)?;
         internal = problem.internal_force_norm();
         rn = norm(&r);

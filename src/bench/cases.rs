@@ -87,9 +87,15 @@ pub struct Row {
     pub eigen_solves: usize,
     /// Recorded steps.
     pub steps: usize,
-    /// Factorizations per Newton iteration.
+    /// Factorizations spent locating events (the sum of their `factorizations`).
+    #[serde(default)]
+    pub event_factorizations: usize,
+    /// Factorizations per Newton iteration (all of the run's).
     #[serde(deserialize_with = "super::measure::nan_if_null")]
     pub factorizations_per_iteration: f64,
+    /// Factorizations per Newton iteration on the path: the run's less its events'.
+    #[serde(default = "super::measure::nan", deserialize_with = "super::measure::nan_if_null")]
+    pub path_factorizations_per_iteration: f64,
     /// Residual evaluations per Newton iteration.
     #[serde(deserialize_with = "super::measure::nan_if_null")]
     pub residuals_per_iteration: f64,
@@ -273,6 +279,7 @@ pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &
     let t = &s.timing;
     let iterations: usize = s.steps.iter().map(|r| r.newton_iterations).sum();
     let per = |x: usize| if iterations > 0 { x as f64 / iterations as f64 } else { f64::NAN };
+    let located: usize = s.events.iter().filter_map(|e| e.factorizations).sum();
     let phases = t.assembly_s + t.symbolic_s + t.factorization_s + t.solve_s + t.eigen_s + t.output_s;
     Ok(Row {
         problem: problem.name.into(),
@@ -297,7 +304,9 @@ pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &
         solves: t.solves,
         eigen_solves: t.eigen_solves,
         steps: s.steps.len(),
+        event_factorizations: located,
         factorizations_per_iteration: per(t.factorizations),
+        path_factorizations_per_iteration: per(t.factorizations.saturating_sub(located)),
         residuals_per_iteration: per(t.residual_evaluations),
         cpu_ms_per_iteration: if iterations > 0 { 1e3 * cpu_s / iterations as f64 } else { f64::NAN },
         tangent_nnz: t.tangent_nnz,

@@ -90,6 +90,11 @@ pub fn machine() -> Machine {
     }
 }
 
+/// NaN: the default of a measured number missing from an older `bench.json`.
+pub fn nan() -> f64 {
+    f64::NAN
+}
+
 /// Reads a number written by `serde_json`, which writes NaN and infinities as `null`, back
 /// as NaN.
 pub fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {

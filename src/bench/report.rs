@@ -82,9 +82,9 @@ pub fn markdown(r: &Report) -> String {
         m.nproc, m.cpu, m.memory_gb, m.kernel, m.rayon_threads, m.version
     );
     s.push_str("### Study runs\n\n");
-    s.push_str("Times in s (wall unless CPU); `it` Newton iterations; `f/it`, `r/it` factorizations and residual evaluations per iteration; `ms/it` CPU per iteration; `other` = wall − the phases (model build, step control, bookkeeping).\n\n");
-    s.push_str("| case | unknowns | wall | CPU | assembly | symbolic | numeric | solves | eigen | output | other | it | f/it | r/it | ms/it | peak MB | est. MB | values (relative error) |\n");
-    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
+    s.push_str("Times in s (wall unless CPU); `it` Newton iterations; `f/it`, `r/it` factorizations and residual evaluations (R alone) per iteration; `path f/it` the factorizations less those of the located events per iteration; `ms/it` CPU per iteration; `other` = wall − the phases (model build, step control, bookkeeping).\n\n");
+    s.push_str("| case | unknowns | wall | CPU | assembly | symbolic | numeric | solves | eigen | output | other | it | f/it | path f/it | r/it | ms/it | peak MB | est. MB | values (relative error) |\n");
+    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
     for w in &r.rows {
         let values: Vec<String> = w
             .quantities
@@ -96,7 +96,7 @@ pub fn markdown(r: &Report) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.2} | {:.2} | {:.0} | {:.0} | {} |",
+            "| {} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} | {:.0} | {} |",
             w.case,
             w.equations,
             w.wall_s,
@@ -110,6 +110,7 @@ pub fn markdown(r: &Report) -> String {
             w.other_s,
             w.newton_iterations,
             w.factorizations_per_iteration,
+            w.path_factorizations_per_iteration,
             w.residuals_per_iteration,
             w.cpu_ms_per_iteration,
             w.peak_mb,
@@ -210,10 +211,11 @@ pub fn targets(rows: &[Row], newton: &[NewtonRow]) -> Vec<String> {
         let worst = |f: fn(&Row) -> f64| {
             nonlinear.iter().copied().max_by(|a, b| f(a).total_cmp(&f(b))).map(|r| (f(r), r.case.clone()))
         };
-        let (f, fc) = worst(|r| r.factorizations_per_iteration).expect("non-empty");
+        let (f, fc) = worst(|r| r.path_factorizations_per_iteration).expect("non-empty");
         let (e, ec) = worst(|r| r.residuals_per_iteration).expect("non-empty");
+        let events = nonlinear.iter().map(|r| r.event_factorizations).max().unwrap_or(0);
         t.push(format!(
-            "≤ 1.2 factorizations per Newton iteration: {} (largest {f:.2}, `{fc}`); ≤ 1.5 residual evaluations per iteration: {} (largest {e:.2}, `{ec}`), over the {} nonlinear runs.",
+            "≤ 1.2 factorizations per Newton iteration on the path (the run's less its events'): {} (largest {f:.2}, `{fc}`); ≤ 1.5 residual evaluations (R alone; a tangent's pass gives R too) per iteration: {} (largest {e:.2}, `{ec}`), over the {} nonlinear runs; events: see their `factorizations` (largest sum over one run {events}).",
             verdict(f <= 1.2),
             verdict(e <= 1.5),
             nonlinear.len()

@@ -5,6 +5,7 @@
 //! triangle is what faer's supernodal factorization works on, so it avoids a transpose per
 //! factorization.
 
+use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -313,30 +314,41 @@ struct ScatterMaps {
     dup: Vec<(u32, u32)>,
 }
 
-/// Builds the [`ScatterMaps`] of all elements.
+/// Builds the [`ScatterMaps`] of all elements (each element's in parallel, joined in order).
 fn scatter_maps(col_ptr: &[usize], row_idx: &[usize], element_dofs: &[Vec<Option<usize>>]) -> ScatterMaps {
-    let total: usize = element_dofs.iter().map(|d| d.len() * (d.len() + 1) / 2).sum();
+    let per_element: Vec<(Vec<u32>, Vec<(u32, u32)>)> =
+        element_dofs.par_iter().map(|dofs| element_map(col_ptr, row_idx, dofs)).collect();
+    let total: usize = per_element.iter().map(|(m, _)| m.len()).sum();
     let mut map = Vec::with_capacity(total);
     let mut map_ptr = Vec::with_capacity(element_dofs.len() + 1);
     let (mut dup, mut dup_ptr) = (Vec::new(), Vec::with_capacity(element_dofs.len() + 1));
     map_ptr.push(0);
     dup_ptr.push(0);
-    for dofs in element_dofs {
-        let nloc = dofs.len();
-        for a in 0..nloc {
-            for b in a..nloc {
-                let p = match (dofs[a], dofs[b]) {
-                    (Some(ga), Some(gb)) => position(col_ptr, row_idx, ga.max(gb), ga.min(gb)),
-                    _ => NO_POS,
-                };
-                map.push(p);
-                if a != b && p != NO_POS && dofs[a] == dofs[b] {
-                    dup.push(((a * nloc + b) as u32, p));
-                }
-            }
-        }
+    for (m, d) in per_element {
+        map.extend(m);
+        dup.extend(d);
         map_ptr.push(map.len());
         dup_ptr.push(dup.len());
     }
     ScatterMaps { map_ptr, map, dup_ptr, dup }
+}
+
+/// One element's storage positions of its upper-triangle entries and its duplicate pairs.
+fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> (Vec<u32>, Vec<(u32, u32)>) {
+    let nloc = dofs.len();
+    let mut map = Vec::with_capacity(nloc * (nloc + 1) / 2);
+    let mut dup = Vec::new();
+    for a in 0..nloc {
+        for b in a..nloc {
+            let p = match (dofs[a], dofs[b]) {
+                (Some(ga), Some(gb)) => position(col_ptr, row_idx, ga.max(gb), ga.min(gb)),
+                _ => NO_POS,
+            };
+            map.push(p);
+            if a != b && p != NO_POS && dofs[a] == dofs[b] {
+                dup.push(((a * nloc + b) as u32, p));
+            }
+        }
+    }
+    (map, dup)
 }
