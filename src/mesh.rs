@@ -181,17 +181,28 @@ impl Mesh {
 
     /// Builds every element's Gauss points, element by element in parallel (each is
     /// independent), appended in element order (the result does not depend on the threads).
+    /// In waves of [`WAVE`] elements into storage reserved once: a large mesh's points are
+    /// most of the model's memory, and a second copy of them would double its peak.
     fn build_elements(&mut self) -> Result<(), MeshError> {
+        const WAVE: usize = 512;
         let brk = [self.bases[0].breakpoints(), self.bases[1].breakpoints()];
         let nu = brk[0].len() - 1;
         let n = nu * (brk[1].len() - 1);
-        let this = &*self;
-        let built: Vec<_> = (0..n).into_par_iter().map(|e| this.element_points([e % nu, e / nu], &brk)).collect();
-        for (e, b) in built.into_iter().enumerate() {
-            let (functions, points) = b?;
-            let start = self.points.len();
-            self.points.extend(points);
-            self.elements.push(Element { cell: [e % nu, e / nu], functions, points: start..self.points.len() });
+        self.points.reserve_exact(n * self.gauss * self.gauss);
+        self.elements.reserve_exact(n);
+        for first in (0..n).step_by(WAVE) {
+            let this = &*self;
+            let wave: Vec<_> = (first..n.min(first + WAVE))
+                .into_par_iter()
+                .map(|e| this.element_points([e % nu, e / nu], &brk))
+                .collect();
+            for (k, b) in wave.into_iter().enumerate() {
+                let e = first + k;
+                let (functions, points) = b?;
+                let start = self.points.len();
+                self.points.extend(points);
+                self.elements.push(Element { cell: [e % nu, e / nu], functions, points: start..self.points.len() });
+            }
         }
         Ok(())
     }

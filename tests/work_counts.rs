@@ -22,16 +22,17 @@ fn a_linear_solve_is_one_assembly_one_factorization_one_solve() {
     let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
     let t = &s.timing;
     assert_eq!((t.tangent_assemblies, t.factorizations, t.solves), (1, 1, 1), "{t:?}");
-    // R(0, 0) for the effective load and R at the solution for the report; the load vector
-    // comes without the kernel.
-    assert!(t.residual_evaluations <= 2, "{t:?}");
+    // R(0, 0) for the effective load comes with the reference tangent's pass, and the load
+    // vector without the kernel: one residual, at the solution for the report.
+    assert!(t.residual_evaluations <= 1, "{t:?}");
     assert_eq!(t.rates_differenced, 0, "{t:?}");
 }
 
 /// The snap-through roof (two folds, two bifurcations): every event within 15 factorizations
-/// (the budget; measured 3, 7, 11, 3) and the whole path within 2.2 per Newton
-/// iteration (measured 143 for 67 iterations: n + 1 per step for n corrector iterations and the
-/// converged point's tangent, one for the count in the step's middle, and the events).
+/// (the budget; measured 3, 7, 13, 3) and the path, less its events, within 1.2 per
+/// Newton iteration (the budget; measured 83 for 94 iterations: per step Newton at the
+/// predictor, a chord to the tolerance on its factorization, the converged point's tangent and
+/// the count in the step's middle).
 #[test]
 fn snap_through_events_cost_at_most_fifteen_factorizations() {
     let s = run("panel_snap_through");
@@ -42,12 +43,10 @@ fn snap_through_events_cost_at_most_fifteen_factorizations() {
         assert!(f <= 15, "{} at p = {} took {f} factorizations", e.kind, e.parameter);
     }
     let iterations: usize = s.steps.iter().map(|r| r.newton_iterations).sum();
+    let located: usize = critical.iter().filter_map(|e| e.factorizations).sum();
     let t = &s.timing;
-    assert!(
-        (t.factorizations as f64) <= 2.2 * iterations as f64,
-        "{} factorizations for {iterations} Newton iterations",
-        t.factorizations
-    );
+    let path = t.factorizations - located;
+    assert!((path as f64) <= 1.2 * iterations as f64, "{path} factorizations for {iterations} Newton iterations");
     // The load factor's rate is the load vector: no residual differences anywhere.
     assert_eq!(t.rates_differenced, 0);
 }
