@@ -2,8 +2,8 @@
 
 use crate::linalg::LdltSolver;
 use crate::problem::Problem;
-use crate::runner::ShellProblem;
 use crate::shell::Order;
+use crate::shell_problem::ShellProblem;
 
 /// Linear buckling estimate about the start state (the equilibrium u₀ at the parameter's start,
 /// solved here from u = 0): `(K₀ + λ K_G) φ = 0` with K₀ the tangent at u₀, and K_G = dK_T/dp

@@ -2,7 +2,8 @@
 
 use crate::continuation::{self, Point, Start};
 use crate::problem::Problem;
-use crate::runner::{continuation_settings, Progress, ShellProblem};
+use crate::runner::{continuation_settings, Progress};
+use crate::shell_problem::ShellProblem;
 use crate::study::{self, LoadedStudy};
 
 /// The first located fold or bifurcation of the path for each value of a second parameter

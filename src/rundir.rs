@@ -8,7 +8,7 @@
 //! `states.bin`: the writer appends both together, the state first.
 
 use crate::results::{read_lines, BranchRecord, EventRecord, StepRecord};
-use crate::runner::ShellProblem;
+use crate::shell_problem::ShellProblem;
 use crate::states::{StateFile, StateRecord};
 use crate::study::{self, LoadedStudy};
 use std::fs::{self, File, OpenOptions};

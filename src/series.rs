@@ -6,8 +6,8 @@
 //! natural strains), from the kernel's kinematics ([`crate::surface_fields`]).
 
 use crate::rundir::{PostError, RunDir};
-use crate::runner::ShellProblem;
 use crate::shell::V3;
+use crate::shell_problem::ShellProblem;
 use crate::states::StateRecord;
 use crate::surface_fields::{FieldEvaluator, PointFields};
 use crate::vtk::{self, Grid, PointArray};

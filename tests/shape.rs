@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
-use stimshell::runner::ShellProblem;
+use stimshell::shell_problem::ShellProblem;
 use stimshell::states::StateFile;
 use stimshell::study::LoadedStudy;
 

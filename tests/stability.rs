@@ -107,7 +107,7 @@ fn recorded_lowest_eigenvalues_match_a_dense_generalized_eigensolver() {
         "outputs": []
     });
     let loaded = study::parse(&d.to_string(), "eig").unwrap();
-    let mut pr = stimshell::runner::ShellProblem::new(&loaded).unwrap();
+    let mut pr = stimshell::shell_problem::ShellProblem::new(&loaded).unwrap();
     let n = pr.dim();
     let u: Vec<f64> = (0..n).map(|i| 1e-3 * ((i * 37 % 11) as f64 / 11.0 - 0.5)).collect();
     let spec = stimshell::stability::lowest_eigenvalues(&mut pr, &u, 0.7, 4, None).unwrap();

@@ -3,7 +3,8 @@
 //! eigenvalues from the factorization the path reuses equal those of a fresh one.
 
 use stimshell::problem::Problem;
-use stimshell::runner::{self, RunSummary, ShellProblem};
+use stimshell::runner::{self, RunSummary};
+use stimshell::shell_problem::ShellProblem;
 use stimshell::{stability, study};
 
 fn run(name: &str) -> RunSummary {
