@@ -136,6 +136,8 @@ pub struct Critical {
     pub notes: Vec<String>,
     /// Numeric factorizations spent locating and classifying the point.
     pub factorizations: usize,
+    /// Residual evaluations (R alone) spent on it.
+    pub residuals: usize,
 }
 
 /// The method that located a critical point.
@@ -806,7 +808,7 @@ fn between<P: Problem>(
     let mut found: Vec<(f64, Kind, f64, Option<Point>)> = Vec::new();
     let mut explained = 0;
     if fold {
-        let before = pr.factorizations();
+        let before = work(pr);
         let mut pt = match fold_by_augmented(pr, a, b, counts, set, range)? {
             Some(pt) => pt,
             None => {
@@ -815,7 +817,7 @@ fn between<P: Problem>(
                 refine(pr, &rough, set, range, segment_bounds(a, sigma_b))?.unwrap_or(rough)
             }
         };
-        cost(&mut pt, pr.factorizations() - before);
+        cost(&mut pt, pr, before);
         found.push((pt.state.s - a.s, Kind::Fold, 0.0, Some(pt)));
         explained += 1;
     }
@@ -832,10 +834,10 @@ fn between<P: Problem>(
                 "a fold and another change of the unstable count ({na} → {nb}) in one step"
             )));
         }
-        let before = pr.factorizations();
+        let before = work(pr);
         let simple = (change == 1 && !fold).then(|| bifurcation_by_secant(pr, a, b, (na, nb), set, range));
         if let Some(mut pt) = simple.transpose()?.flatten() {
-            cost(&mut pt, pr.factorizations() - before);
+            cost(&mut pt, pr, before);
             explained += 1;
             found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(pt)));
         }
@@ -1008,6 +1010,7 @@ fn fold_by_augmented<P: Problem>(
             parameter_error: l.parameter_error,
             notes,
             factorizations: 0,
+            residuals: 0,
         }),
     }))
 }
@@ -1103,10 +1106,16 @@ fn bifurcation_by_secant<P: Problem>(
     Ok(Some(pt))
 }
 
-/// Records the factorizations spent on a located point.
-fn cost(pt: &mut Point, factorizations: usize) {
+/// The problem's work so far: (factorizations, residual evaluations).
+fn work<P: Problem>(pr: &P) -> (usize, usize) {
+    (pr.factorizations(), pr.residual_evaluations())
+}
+
+/// Records the work spent on a located point since `before` ([`work`]).
+fn cost<P: Problem>(pt: &mut Point, pr: &P, before: (usize, usize)) {
     if let Some(c) = pt.critical.as_mut() {
-        c.factorizations = factorizations;
+        let (f, r) = work(pr);
+        (c.factorizations, c.residuals) = (f - before.0, r - before.1);
     }
 }
 
@@ -1140,7 +1149,7 @@ fn bifurcations<P: Problem>(
     let (mut n_cur, mut lo, mut out) = (na, 0.0, Vec::new());
     let tol = |t: f64| t * a.p.abs().max(range * 1e-3);
     for _ in 0..16 {
-        let before = pr.factorizations();
+        let before = work(pr);
         let Some(mut br) = bisect_inertia(pr, a, lo, sigma_b, n_cur, set, tol(set.fold_tolerance.sqrt()))? else {
             break;
         };
@@ -1186,7 +1195,7 @@ fn bifurcations<P: Problem>(
             },
         };
         let mut point = point;
-        cost(&mut point, pr.factorizations() - before);
+        cost(&mut point, pr, before);
         out.push(point);
         n_cur = br.after;
         lo = br.hi;
@@ -1682,6 +1691,7 @@ fn classify<P: Problem>(
         parameter_error,
         notes,
         factorizations: 0,
+        residuals: 0,
     });
     Ok(pt)
 }

@@ -50,6 +50,10 @@ pub trait Problem {
     fn factorizations(&self) -> usize {
         0
     }
+    /// Residual evaluations so far (passes for R alone; for per-event costs).
+    fn residual_evaluations(&self) -> usize {
+        0
+    }
     /// y = K x with the tangent of the last [`Problem::factorize`] call (also when that
     /// factorization failed as singular); false when the problem cannot form products.
     fn apply_tangent(&self, _x: &[f64], _y: &mut [f64]) -> bool {

@@ -333,6 +333,7 @@ impl Recorder<'_> {
                 located_by: Some(c.located_by),
                 parameter_error: Some(c.parameter_error),
                 factorizations: Some(c.factorizations),
+                residual_evaluations: Some(c.residuals),
                 mode: Some(mode),
                 notes: c.notes.clone(),
                 ..Default::default()

@@ -140,6 +140,9 @@ pub struct EventRecord {
     /// Numeric factorizations spent locating and classifying the point (its cost).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub factorizations: Option<usize>,
+    /// Residual evaluations (R alone) spent on it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_evaluations: Option<usize>,
     /// Mode file, relative to the output directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mode: Option<String>,

@@ -441,6 +441,10 @@ impl Problem for ShellProblem {
         self.timing.factorizations
     }
 
+    fn residual_evaluations(&self) -> usize {
+        self.timing.residual_evaluations
+    }
+
     fn inertia_elsewhere(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
         if self.factored.as_ref().is_some_and(|f| f.p == p && f.sigma == 0.0 && f.u == u) {
             return self.factorize(u, p);

@@ -96,9 +96,15 @@ pub struct Row {
     /// Factorizations per Newton iteration on the path: the run's less its events'.
     #[serde(default = "super::measure::nan", deserialize_with = "super::measure::nan_if_null")]
     pub path_factorizations_per_iteration: f64,
-    /// Residual evaluations per Newton iteration.
+    /// Residual evaluations per Newton iteration (all of the run's).
     #[serde(deserialize_with = "super::measure::nan_if_null")]
     pub residuals_per_iteration: f64,
+    /// Residual evaluations spent locating events (the sum of their `residual_evaluations`).
+    #[serde(default)]
+    pub event_residuals: usize,
+    /// Residual evaluations per Newton iteration on the path: the run's less its events'.
+    #[serde(default = "super::measure::nan", deserialize_with = "super::measure::nan_if_null")]
+    pub path_residuals_per_iteration: f64,
     /// CPU time per Newton iteration, ms (whole run's CPU over its iterations).
     #[serde(deserialize_with = "super::measure::nan_if_null")]
     pub cpu_ms_per_iteration: f64,
@@ -280,6 +286,7 @@ pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &
     let iterations: usize = s.steps.iter().map(|r| r.newton_iterations).sum();
     let per = |x: usize| if iterations > 0 { x as f64 / iterations as f64 } else { f64::NAN };
     let located: usize = s.events.iter().filter_map(|e| e.factorizations).sum();
+    let located_r: usize = s.events.iter().filter_map(|e| e.residual_evaluations).sum();
     let phases = t.assembly_s + t.symbolic_s + t.factorization_s + t.solve_s + t.eigen_s + t.output_s;
     Ok(Row {
         problem: problem.name.into(),
@@ -308,6 +315,8 @@ pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &
         factorizations_per_iteration: per(t.factorizations),
         path_factorizations_per_iteration: per(t.factorizations.saturating_sub(located)),
         residuals_per_iteration: per(t.residual_evaluations),
+        event_residuals: located_r,
+        path_residuals_per_iteration: per(t.residual_evaluations.saturating_sub(located_r)),
         cpu_ms_per_iteration: if iterations > 0 { 1e3 * cpu_s / iterations as f64 } else { f64::NAN },
         tangent_nnz: t.tangent_nnz,
         factor_nnz: t.factor_nnz,

@@ -213,11 +213,13 @@ pub fn targets(rows: &[Row], newton: &[NewtonRow]) -> Vec<String> {
         };
         let (f, fc) = worst(|r| r.path_factorizations_per_iteration).expect("non-empty");
         let (e, ec) = worst(|r| r.residuals_per_iteration).expect("non-empty");
+        let (pe, pec) = worst(|r| r.path_residuals_per_iteration).expect("non-empty");
         let events = nonlinear.iter().map(|r| r.event_factorizations).max().unwrap_or(0);
         t.push(format!(
-            "≤ 1.2 factorizations per Newton iteration on the path (the run's less its events'): {} (largest {f:.2}, `{fc}`); ≤ 1.5 residual evaluations (R alone; a tangent's pass gives R too) per iteration: {} (largest {e:.2}, `{ec}`), over the {} nonlinear runs; events: see their `factorizations` (largest sum over one run {events}).",
+            "≤ 1.2 factorizations per Newton iteration on the path (the run's less its events'): {} (largest {f:.2}, `{fc}`); ≤ 1.5 residual evaluations (R alone; a tangent's pass gives R too) per iteration: {} counting the whole run (largest {e:.2}, `{ec}`), {} on the path (largest {pe:.2}, `{pec}`), over the {} nonlinear runs; events: see their `factorizations` and `residual_evaluations` (largest factorization sum over one run {events}).",
             verdict(f <= 1.2),
             verdict(e <= 1.5),
+            verdict(pe <= 1.5),
             nonlinear.len()
         ));
     }
