@@ -254,8 +254,9 @@ struct Corrected {
     update: f64,
 }
 
-/// Newton on R = 0, w²t_u·(u − u₀) + t_p(p − p₀) = σ, from the predictor at σ (the chord
-/// with `from`'s factorization first, when the problem holds it).
+/// Newton on R = 0, w²t_u·(u − u₀) + t_p(p − p₀) = σ, from the predictor at σ: Newton's step
+/// first (a chord from `from` contracts far less than Newton at the predictor), then the chord
+/// where [`correct_from`]'s contraction test allows it.
 fn correct<P: Problem>(
     pr: &mut P,
     from: &State,

@@ -102,15 +102,21 @@ impl ShellProblem {
         let stepped_support =
             p.path.strip_prefix("/supports/").and_then(|r| r.split('/').next()).and_then(|i| i.parse().ok());
         let (study, lf) = bound_study(&loaded.json, &binding_of(loaded), p.start)?;
-        Self::with_model(loaded, ShellModel::new(&study, lf, stepped_support)?)
+        let model = ShellModel::new(&study, lf, stepped_support)?;
+        Self::on(loaded, study, model)
     }
 
     /// The problem on `model`, the model [`ShellProblem::new`] would build (as admission
     /// returns it: `crate::admission::admit_model`).
     pub fn with_model(loaded: &LoadedStudy, model: ShellModel) -> Result<Self, ModelError> {
+        let (study, _) = bound_study(&loaded.json, &binding_of(loaded), loaded.study.parameter.start)?;
+        Self::on(loaded, study, model)
+    }
+
+    /// The problem on `model`, built from `study` (the study bound at the parameter's start).
+    fn on(loaded: &LoadedStudy, study: Study, model: ShellModel) -> Result<Self, ModelError> {
         let p = &loaded.study.parameter;
         let binding = binding_of(loaded);
-        let (study, _) = bound_study(&loaded.json, &binding, p.start)?;
         let t = Instant::now();
         let mut solver = LdltSolver::new(&model.pattern)?;
         let symbolic_s = t.elapsed().as_secs_f64();
