@@ -82,9 +82,9 @@ pub fn markdown(r: &Report) -> String {
         m.nproc, m.cpu, m.memory_gb, m.kernel, m.rayon_threads, m.version
     );
     s.push_str("### Study runs\n\n");
-    s.push_str("Times in s (wall unless CPU); `it` Newton iterations; `f/it`, `r/it` factorizations and residual evaluations (R alone) per iteration; `path f/it` the factorizations less those of the located events per iteration; `ms/it` CPU per iteration; `other` = wall − the phases (model build, step control, bookkeeping).\n\n");
-    s.push_str("| case | unknowns | wall | CPU | assembly | symbolic | numeric | solves | eigen | output | other | it | f/it | path f/it | r/it | ms/it | peak MB | est. MB | values (relative error) |\n");
-    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
+    s.push_str("Times in s (wall unless CPU); `it` Newton iterations; `f/it`, `r/it` factorizations and residual evaluations (R alone) per iteration; `path f/it`, `path r/it` the factorizations and residual evaluations less those of the located events per iteration; `ms/it` CPU per iteration; `other` = wall − the phases (model build, step control, bookkeeping).\n\n");
+    s.push_str("| case | unknowns | wall | CPU | assembly | symbolic | numeric | solves | eigen | output | other | it | f/it | path f/it | r/it | path r/it | ms/it | peak MB | est. MB | values (relative error) |\n");
+    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
     for w in &r.rows {
         let values: Vec<String> = w
             .quantities
@@ -96,7 +96,7 @@ pub fn markdown(r: &Report) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} | {:.0} | {} |",
+            "| {} | {} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} | {:.0} | {} |",
             w.case,
             w.equations,
             w.wall_s,
@@ -112,6 +112,7 @@ pub fn markdown(r: &Report) -> String {
             w.factorizations_per_iteration,
             w.path_factorizations_per_iteration,
             w.residuals_per_iteration,
+            w.path_residuals_per_iteration,
             w.cpu_ms_per_iteration,
             w.peak_mb,
             w.estimate_mb,
