@@ -213,6 +213,7 @@ struct Local {
     r: Vec<f64>,
     k: Vec<f64>,
     rate: Vec<f64>,
+    batch: shell::TangentBatch,
     status: Result<(), ModelError>,
 }
 
@@ -224,6 +225,7 @@ impl Default for Local {
             r: Vec::new(),
             k: Vec::new(),
             rate: Vec::new(),
+            batch: shell::TangentBatch::default(),
             status: Ok(()),
         }
     }
@@ -562,11 +564,12 @@ impl ShellModel {
         let nd = l.ul.len();
         let rates = rates.filter(|_| order != Order::Energy);
         l.energy = EnergyParts::default();
-        let Local { energy, ul, r, k, rate, .. } = l;
+        let Local { energy, ul, r, k, rate, batch, .. } = l;
         let (ul, r) = (&ul[..], zeroed(r, nd));
         let k = zeroed(k, if order == Order::Tangent { nd * nd } else { 0 });
         let rate = zeroed(rate, if rates.is_some() { nd } else { 0 });
         let c = &self.config;
+        batch.start(el.functions.len());
         for qi in el.points.clone() {
             let qp = &self.mesh.points[qi];
             let b = qp.basis.derivs();
@@ -575,7 +578,7 @@ impl ShellModel {
                 .map_err(|err| ModelError::Inadmissible(format!("element {e} at (u, v) = {:?}: {err}", qp.uv)))?;
             let request =
                 rates.map(|p| RateRequest { section: &p.sections[qi], natural: &p.naturals[qi], out: &mut *rate });
-            shell::add_point_with_rate(
+            let hess = shell::add_point_terms(
                 &qp.reference,
                 &cur,
                 &c.sections[qi],
@@ -585,9 +588,11 @@ impl ShellModel {
                 order,
                 &mut energy.strain,
                 r,
-                k,
                 request,
             );
+            if let Some(h) = hess {
+                batch.push(&h, &b);
+            }
             if order == Order::Energy {
                 continue;
             }
@@ -601,6 +606,7 @@ impl ShellModel {
                 energy.work += loads::add_pressure(&frame, &x, &qp.basis, lf * c.pressure, qp.param_weight, r, tk);
             }
         }
+        batch.add_to(k);
         for sp in c.springs.iter().filter(|s| s.element == e) {
             let w = loads::displacement(&sp.n, ul);
             for &comp in &sp.components {

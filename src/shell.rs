@@ -469,18 +469,37 @@ pub fn add_point_with_rate(
     tangent: &mut [f64],
     rate: Option<RateRequest>,
 ) {
-    let Some(point) = point_energy(reference, current, section, natural, weight, energy, order) else {
-        return;
-    };
+    let hess = add_point_terms(reference, current, section, natural, basis, weight, order, energy, residual, rate);
+    if let Some(h) = hess {
+        h.add_tangent(basis, tangent);
+    }
+}
+
+/// [`add_point_with_rate`] without the tangent's contraction: adds the energy, residual and rate,
+/// and returns (for `Order::Tangent`) the point's [`FrameHessian`], for the caller to contract
+/// with its basis, one point at a time ([`FrameHessian::add_tangent`]) or an element's points at
+/// once ([`TangentBatch`]).
+#[allow(clippy::too_many_arguments)]
+pub fn add_point_terms(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    basis: &BasisDerivs,
+    weight: f64,
+    order: Order,
+    energy: &mut Energy,
+    residual: &mut [f64],
+    rate: Option<RateRequest>,
+) -> Option<FrameHessian> {
+    let point = point_energy(reference, current, section, natural, weight, energy, order)?;
     let mut dd = [DofDeriv::default(); NY];
     frame_dof_derivs(current, &mut dd);
     add_frame_residual(&frame_gradient(&dd, &point.n_res, &point.m_res, point.w), basis, residual);
     if let Some(req) = rate {
         point.add_rate(&dd, section, req.section, req.natural, weight, basis, req.out);
     }
-    if order == Order::Tangent {
-        FrameHessian::new(current, section, &point, &dd).add_tangent(basis, tangent);
-    }
+    (order == Order::Tangent).then(|| FrameHessian::new(current, section, &point, &dd))
 }
 
 /// The point's parameter derivative `∂R_r/∂p` (length 3n, accumulated into `rate`) alone, for
@@ -583,8 +602,10 @@ fn add_frame_residual(grad: &[f64; NY], basis: &BasisDerivs, residual: &mut [f64
 }
 
 /// Weighted Hessian `H` (15×15, row-major, exactly symmetric) of the energy density with respect
-/// to the frame components (indices as in [`frame_gradient`]).
-struct FrameHessian {
+/// to the frame components `y = (a₁, a₂, x,11, x,22, x,12)` (index `3a + i`, as in
+/// [`frame_gradient`]), J per unit of the components' squares: the kernel's second derivative at a
+/// point, which a model contracts with the derivatives of its own unknowns.
+pub struct FrameHessian {
     hess: [f64; NY * NY],
 }
 
@@ -613,7 +634,7 @@ impl FrameHessian {
     /// value with I < J is computed once and added at (I,i)(J,j) and (J,j)(I,i); diagonal blocks
     /// use their upper triangle only, so K stays exactly symmetric. The I < J part of a block
     /// column J is built in strips of `STRIP` functions so that both writes are contiguous.
-    fn add_tangent(&self, basis: &BasisDerivs, tangent: &mut [f64]) {
+    pub fn add_tangent(&self, basis: &BasisDerivs, tangent: &mut [f64]) {
         const STRIP: usize = 8;
         let ndof = 3 * basis.len();
         for jf in 0..basis.len() {
@@ -672,6 +693,136 @@ fn contract_block(g: &[[f64; 9]; 5], y: &[f64; 5]) -> [f64; 9] {
         blk.iter_mut().zip(ga).for_each(|(b, v)| *b += ya * v);
     }
     blk
+}
+
+/// Cartesian component pairs `(i, j)`, i ≤ j, of the tangent's 3×3 blocks.
+const PAIRS: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
+/// `z[5 × 6n]` (row-major) `= [H^00 Y … H^22 Y]` for one point's Hessian and its 5 × n
+/// derivatives `y` (row-major), on AVX2 where the processor has it: the rows are axpys of
+/// length n, twice as wide in AVX2 registers as in the SSE2 of the default target. Only the
+/// width changes (Rust never fuses a multiply and an add), so both paths give the same bits.
+fn hessian_rows(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (checked just above).
+        unsafe { hessian_rows_avx2(z, y, hess, n) };
+        return;
+    }
+    hessian_rows_any(z, y, hess, n);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn hessian_rows_avx2(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) {
+    hessian_rows_any(z, y, hess, n);
+}
+
+#[inline(always)]
+fn hessian_rows_any(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) {
+    // Four columns at a time, summed over b in registers (a row-at-a-time axpy reloads and
+    // stores z for every b: twice the memory traffic).
+    const W: usize = 4;
+    let full = n - n % W;
+    for (a, row) in z.chunks_exact_mut(6 * n).enumerate() {
+        for (zp, &(i, j)) in row.chunks_exact_mut(n).zip(&PAIRS) {
+            let h_row = &hess[(3 * a + i) * NY..(3 * a + i + 1) * NY];
+            let hb: [f64; 5] = std::array::from_fn(|b| h_row[3 * b + j]);
+            for c in (0..full).step_by(W) {
+                let mut acc = [0.0; W];
+                for (b, h) in hb.iter().enumerate() {
+                    let yb = &y[b * n + c..b * n + c + W];
+                    (0..W).for_each(|l| acc[l] += h * yb[l]);
+                }
+                zp[c..c + W].copy_from_slice(&acc);
+            }
+            for (c, zc) in zp.iter_mut().enumerate().skip(full) {
+                *zc = hb.iter().enumerate().fold(0.0, |acc, (b, h)| acc + h * y[b * n + c]);
+            }
+        }
+    }
+}
+
+/// An element's tangent `K = Σ_q B_qᵀ H_q B_q` from its points' [`FrameHessian`]s as one matrix
+/// product instead of a contraction per point (the same sums, in another order).
+///
+/// With `Y_q` the 5 × n derivatives `(N,1, N,2, N,11, N,22, N,12)` of the n local functions at
+/// point q and `H_q^ij` the 5 × 5 part of H_q for Cartesian components (i, j), the block
+/// `K^ij[I, J] = K_(I,i)(J,j) = Σ_q Y_qᵀ H_q^ij Y_q` is `Ŷᵀ Ẑ^ij`, with Ŷ the points' `Y_q` stacked
+/// (5Q × n) and `Ẑ^ij` the `H_q^ij Y_q` stacked. The six pairs i ≤ j are one product
+/// `Ŷᵀ [Ẑ^00 … Ẑ^22]` (n × 5Q times 5Q × 6n), which runs at the matrix-product kernel's speed; the
+/// per-point contraction it replaces was bound by scalar loops (4× slower for cubics). The
+/// buffers are kept between elements: nothing is allocated once they have grown.
+#[derive(Debug, Default)]
+pub struct TangentBatch {
+    /// Local functions n.
+    n: usize,
+    /// Points pushed, Q.
+    points: usize,
+    /// `Ŷᵀ` column-major (n × 5Q): column `5q + a` is `Y_q[a, ·]`.
+    y: Vec<f64>,
+    /// `[Ẑ^00 … Ẑ^22]` row-major (5Q × 6n): row `5q + a`, column `p n + J` for pair p.
+    z: Vec<f64>,
+    /// The product (n × 6n, column-major).
+    k: Vec<f64>,
+}
+
+impl TangentBatch {
+    /// Starts an element with n local functions.
+    pub fn start(&mut self, n: usize) {
+        self.n = n;
+        self.points = 0;
+        self.y.clear();
+    }
+
+    /// Adds a point's Hessian `h` with the basis derivatives `basis` (n functions).
+    ///
+    /// # Panics
+    /// If `basis` does not have the n functions of [`TangentBatch::start`].
+    pub fn push(&mut self, h: &FrameHessian, basis: &BasisDerivs) {
+        let n = self.n;
+        assert_eq!(basis.len(), n, "TangentBatch::push: {n} functions expected");
+        let y0 = self.y.len();
+        for a in 0..5 {
+            self.y.extend_from_slice(if a < 2 { basis.d[a] } else { basis.dd[a - 2] });
+        }
+        let y = &self.y[y0..];
+        // Rows are assigned, not accumulated: z keeps its length between elements (no zeroing).
+        let z0 = self.points * 5 * 6 * n;
+        if self.z.len() < z0 + 5 * 6 * n {
+            self.z.resize(z0 + 5 * 6 * n, 0.0);
+        }
+        hessian_rows(&mut self.z[z0..z0 + 5 * 6 * n], y, &h.hess, n);
+        self.points += 1;
+    }
+
+    /// Adds the element's tangent to `tangent` (3n × 3n, row-major; DOF `3I + i`), exactly
+    /// symmetric: each value is written to both of its places.
+    pub fn add_to(&mut self, tangent: &mut [f64]) {
+        let (n, rows) = (self.n, 5 * self.points);
+        if rows == 0 {
+            return;
+        }
+        self.k.resize(6 * n * n, 0.0);
+        let lhs = faer::MatRef::from_column_major_slice(&self.y, n, rows);
+        let rhs = faer::MatRef::from_row_major_slice(&self.z[..rows * 6 * n], rows, 6 * n);
+        let dst = faer::MatMut::from_column_major_slice_mut(&mut self.k, n, 6 * n);
+        faer::linalg::matmul::matmul(dst, faer::Accum::Replace, lhs, rhs, 1.0, faer::Par::Seq);
+        let nd = 3 * n;
+        for (p, &(i, j)) in PAIRS.iter().enumerate() {
+            let kp = &self.k[p * n * n..(p + 1) * n * n];
+            for jf in 0..n {
+                let first = if i == j { jf } else { 0 };
+                for (ifn, &v) in kp[jf * n..(jf + 1) * n].iter().enumerate().skip(first) {
+                    let (r, c) = (3 * ifn + i, 3 * jf + j);
+                    tangent[r * nd + c] += v;
+                    if r != c {
+                        tangent[c * nd + r] += v;
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Adds the geometric part `n:ε,rs + m:κ,rs` (unweighted, upper triangle) of the frame Hessian.

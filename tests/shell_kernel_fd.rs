@@ -176,3 +176,40 @@ fn point_rate_agrees_with_residual_difference_along_the_data() {
     }
     eprintln!("point rate: worst relative error {worst:.1e}");
 }
+
+/// The element-level contraction ([`TangentBatch`], one matrix product over the element's points)
+/// against the per-point contraction of each point's Hessian, summed: the same sums in another
+/// order, so they agree to round-off. Measured: 2.5e-16 relative to max |K| (n = 6, 9, 16, 25;
+/// the column blocks of 4 and their remainders); asserted at 2.5e-15. Also exactly symmetric.
+#[test]
+fn element_batch_equals_the_sum_of_point_contractions() {
+    for (n, seed) in [(6, 11), (9, 12), (16, 13), (25, 14)] {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let (nd, mut batch) = (3 * n, TangentBatch::default());
+        let (mut k_points, mut k_batch) = (vec![0.0; nd * nd], vec![0.0; nd * nd]);
+        batch.start(n);
+        for _ in 0..4 {
+            let mut c = case(rng.random(), true);
+            c.basis = (0..5).map(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+            let b = BasisDerivs { d: [&c.basis[0], &c.basis[1]], dd: [&c.basis[2], &c.basis[3], &c.basis[4]] };
+            let u: Vec<f64> = (0..nd).map(|_| rng.random_range(-0.15..0.15)).collect();
+            let rf = Forms::new(c.reference).unwrap();
+            let cur = Forms::new(current_frame(&c.reference, &b, &u)).unwrap();
+            let (mut e, mut r) = (Energy::default(), vec![0.0; nd]);
+            let h = add_point_terms(&rf, &cur, &c.section, &c.natural, &b, 0.7, Order::Tangent, &mut e, &mut r, None)
+                .expect("a tangent order gives the Hessian");
+            h.add_tangent(&b, &mut k_points);
+            batch.push(&h, &b);
+        }
+        batch.add_to(&mut k_batch);
+        let kmax = k_points.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = k_points.iter().zip(&k_batch).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / kmax;
+        println!("n = {n}: batch vs points {diff:.1e}");
+        assert!(diff < 2.5e-15, "n = {n}: {diff:e}");
+        for r in 0..nd {
+            for s in 0..nd {
+                assert!(k_batch[r * nd + s] == k_batch[s * nd + r], "n = {n}: K[{r}][{s}] not symmetric");
+            }
+        }
+    }
+}
