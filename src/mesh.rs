@@ -51,21 +51,28 @@ impl LocalBasis {
 
     /// Tensor product of the two 1-D evaluations; local index `a + (p+1) b`.
     fn tensor(bu: &BasisValues, bv: &BasisValues) -> Self {
+        let mut lb = LocalBasis::default();
+        lb.tensor_into(bu, bv);
+        lb
+    }
+
+    /// [`LocalBasis::tensor`] into these buffers (kept: no allocation once they have grown).
+    fn tensor_into(&mut self, bu: &BasisValues, bv: &BasisValues) {
         let (nu, nv) = (bu.indices.len(), bv.indices.len());
-        let vec = || Vec::with_capacity(nu * nv);
-        let mut lb = LocalBasis { n: vec(), d: [vec(), vec()], dd: [vec(), vec(), vec()] };
+        let LocalBasis { n, d, dd } = self;
+        n.clear();
+        d.iter_mut().chain(dd.iter_mut()).for_each(Vec::clear);
         for b in 0..nv {
             for a in 0..nu {
                 let (u, v) = (&bu.ders, &bv.ders);
-                lb.n.push(u[0][a] * v[0][b]);
-                lb.d[0].push(u[1][a] * v[0][b]);
-                lb.d[1].push(u[0][a] * v[1][b]);
-                lb.dd[0].push(u[2][a] * v[0][b]);
-                lb.dd[1].push(u[0][a] * v[2][b]);
-                lb.dd[2].push(u[1][a] * v[1][b]);
+                n.push(u[0][a] * v[0][b]);
+                d[0].push(u[1][a] * v[0][b]);
+                d[1].push(u[0][a] * v[1][b]);
+                dd[0].push(u[2][a] * v[0][b]);
+                dd[1].push(u[0][a] * v[2][b]);
+                dd[2].push(u[1][a] * v[1][b]);
             }
         }
-        lb
     }
 }
 
@@ -82,8 +89,6 @@ pub struct QuadPoint {
     pub x: V3,
     /// Reference fundamental forms.
     pub reference: Forms,
-    /// Local basis of the element.
-    pub basis: LocalBasis,
 }
 
 /// An element: a knot-span rectangle.
@@ -163,6 +168,11 @@ pub struct Mesh {
     pub gauss: usize,
     /// Per direction, the field functions' NURBS weights when the field is isoparametric there.
     pub weights: [Option<Vec<f64>>; 2],
+    /// Per direction, the 1-D field basis (rational where `weights` is) at the Gauss points of
+    /// every element span: `tables[d][span · gauss + g]`. A point's basis is their tensor
+    /// product ([`Mesh::point_basis_into`]); storing it per point instead was a quarter of a
+    /// large model's memory (768 B per cubic point, 240 MB at 128² elements).
+    tables: [Vec<BasisValues>; 2],
 }
 
 impl Mesh {
@@ -174,7 +184,8 @@ impl Mesh {
         let bases = [bu?, bv?];
         let gauss = gauss.unwrap_or(degree + 1);
         let weights = [0, 1].map(|d| field_weights(&patch, d, &bases[d]));
-        let mut mesh = Mesh { patch, bases, elements: Vec::new(), points: Vec::new(), gauss, weights };
+        let tables = [0, 1].map(|d| gauss_tables(&bases[d], weights[d].as_deref(), gauss));
+        let mut mesh = Mesh { patch, bases, elements: Vec::new(), points: Vec::new(), gauss, weights, tables };
         mesh.build_elements()?;
         Ok(mesh)
     }
@@ -218,20 +229,45 @@ impl Mesh {
             gauss_legendre(self.gauss, brk[1][j], brk[1][j + 1]),
         ];
         let mut points = Vec::with_capacity(rule[0].len() * rule[1].len());
-        let mut functions = Vec::new();
         for &(v, wv) in &rule[1] {
             for &(u, wu) in &rule[0] {
-                let (f, basis) = self.basis_in([i, j], [u, v]);
-                functions = f;
                 let s = self.patch.surface.eval_derivs(u, v);
                 let frame = SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] };
                 let reference = Forms::new(frame).map_err(|source| MeshError::Degenerate { uv: [u, v], source })?;
                 let param_weight = wu * wv;
                 let area = param_weight * reference.jacobian;
-                points.push(QuadPoint { uv: [u, v], param_weight, area, x: s.x, reference, basis });
+                points.push(QuadPoint { uv: [u, v], param_weight, area, x: s.x, reference });
             }
         }
-        Ok((functions, points))
+        Ok((self.cell_functions([i, j]), points))
+    }
+
+    /// Global functions of element `cell`, local order `a + (p+1) b`.
+    fn cell_functions(&self, [i, j]: [usize; 2]) -> Vec<usize> {
+        let (tu, tv) = (&self.tables[0][i * self.gauss], &self.tables[1][j * self.gauss]);
+        let nu = self.bases[0].n_functions();
+        tv.indices.iter().flat_map(|&jv| tu.indices.iter().map(move |&iu| iu + nu * jv)).collect()
+    }
+
+    /// The local basis of element `e` at its Gauss point `qi` (an index into [`Mesh::points`]
+    /// within the element's range) into `out`, from the 1-D tables.
+    ///
+    /// # Panics
+    /// If `qi` is not one of element `e`'s points.
+    pub fn point_basis_into(&self, e: usize, qi: usize, out: &mut LocalBasis) {
+        let el = &self.elements[e];
+        assert!(el.points.contains(&qi), "point {qi} is not in element {e}");
+        let l = qi - el.points.start;
+        let (gu, gv) = (l % self.gauss, l / self.gauss);
+        let [i, j] = el.cell;
+        out.tensor_into(&self.tables[0][i * self.gauss + gu], &self.tables[1][j * self.gauss + gv]);
+    }
+
+    /// [`Mesh::point_basis_into`] into new buffers.
+    pub fn point_basis(&self, e: usize, qi: usize) -> LocalBasis {
+        let mut b = LocalBasis::default();
+        self.point_basis_into(e, qi, &mut b);
+        b
     }
 
     /// Number of field functions (control points of the displacement).
@@ -354,6 +390,23 @@ fn field_basis(patch: &Patch, d: usize, degree: usize, elements: usize) -> Resul
     } else {
         BsplineBasis::open_from_breakpoints(degree, &brk)?
     })
+}
+
+/// The 1-D basis `basis` (rationalized with `weights`) with two derivatives at the `gauss`
+/// Gauss points of each element span, span by span.
+fn gauss_tables(basis: &BsplineBasis, weights: Option<&[f64]>, gauss: usize) -> Vec<BasisValues> {
+    let brk = basis.breakpoints();
+    let mut out = Vec::with_capacity((brk.len() - 1) * gauss);
+    for (k, span) in brk.windows(2).enumerate() {
+        for (t, _) in gauss_legendre(gauss, span[0], span[1]) {
+            let mut b = basis.eval_in_element(k, t, 2);
+            if let Some(w) = weights {
+                rationalize(&mut b, w);
+            }
+            out.push(b);
+        }
+    }
+    out
 }
 
 /// Turns B-spline values and derivatives into those of the rational basis `N_j ω_j / W`,

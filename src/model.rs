@@ -32,7 +32,7 @@ use crate::geometry::{self, Patch};
 use crate::linalg::{SymmetricMatrix, SymmetricPattern};
 use crate::loads::{self, EdgeLoad};
 use crate::material::SectionModel;
-use crate::mesh::{gather, Edge, EdgePoint, Mesh, MeshError};
+use crate::mesh::{gather, Edge, EdgePoint, LocalBasis, Mesh, MeshError};
 use crate::shell::{self, Energy, Forms, Natural, NaturalRate, Order, RateRequest, Section, SectionRate, V3};
 use crate::stimulus::Stimulus;
 use crate::study::{FieldError, GeometrySpec, LoadSpec, Study};
@@ -214,6 +214,7 @@ struct Local {
     k: Vec<f64>,
     rate: Vec<f64>,
     batch: shell::TangentBatch,
+    basis: LocalBasis,
     status: Result<(), ModelError>,
 }
 
@@ -226,6 +227,7 @@ impl Default for Local {
             k: Vec::new(),
             rate: Vec::new(),
             batch: shell::TangentBatch::default(),
+            basis: LocalBasis::default(),
             status: Ok(()),
         }
     }
@@ -564,7 +566,7 @@ impl ShellModel {
         let nd = l.ul.len();
         let rates = rates.filter(|_| order != Order::Energy);
         l.energy = EnergyParts::default();
-        let Local { energy, ul, r, k, rate, batch, .. } = l;
+        let Local { energy, ul, r, k, rate, batch, basis, .. } = l;
         let (ul, r) = (&ul[..], zeroed(r, nd));
         let k = zeroed(k, if order == Order::Tangent { nd * nd } else { 0 });
         let rate = zeroed(rate, if rates.is_some() { nd } else { 0 });
@@ -572,7 +574,8 @@ impl ShellModel {
         batch.start(el.functions.len());
         for qi in el.points.clone() {
             let qp = &self.mesh.points[qi];
-            let b = qp.basis.derivs();
+            self.mesh.point_basis_into(e, qi, basis);
+            let b = basis.derivs();
             let frame = shell::current_frame(&qp.reference.frame, &b, ul);
             let cur = Forms::new(frame)
                 .map_err(|err| ModelError::Inadmissible(format!("element {e} at (u, v) = {:?}: {err}", qp.uv)))?;
@@ -598,12 +601,12 @@ impl ShellModel {
             }
             let lf = c.load_factor;
             if c.traction != V3::zeros() {
-                energy.work += loads::add_dead(&qp.basis.n, &c.traction, ul, lf * qp.area, r);
+                energy.work += loads::add_dead(&basis.n, &c.traction, ul, lf * qp.area, r);
             }
             if c.pressure != 0.0 {
-                let x = qp.x + loads::displacement(&qp.basis.n, ul);
+                let x = qp.x + loads::displacement(&basis.n, ul);
                 let tk = (order == Order::Tangent && c.load_stiffness).then_some(&mut *k);
-                energy.work += loads::add_pressure(&frame, &x, &qp.basis, lf * c.pressure, qp.param_weight, r, tk);
+                energy.work += loads::add_pressure(&frame, &x, basis, lf * c.pressure, qp.param_weight, r, tk);
             }
         }
         batch.add_to(k);
@@ -677,11 +680,14 @@ impl ShellModel {
     /// `M_(I,i)(J,j) = δ_ij ∫ N_I N_J dA` (reference area, m²), in the tangent's pattern.
     pub fn mass_matrix(&self) -> SymmetricMatrix {
         let mut m = self.pattern.zeros();
+        let mut basis = LocalBasis::default();
         for (e, el) in self.mesh.elements.iter().enumerate() {
             let nd = 3 * el.functions.len();
             let mut local = vec![0.0; nd * nd];
-            for qp in &self.mesh.points[el.points.clone()] {
-                let n = &qp.basis.n;
+            for qi in el.points.clone() {
+                let qp = &self.mesh.points[qi];
+                self.mesh.point_basis_into(e, qi, &mut basis);
+                let n = &basis.n;
                 for a in 0..n.len() {
                     for b in 0..n.len() {
                         let v = qp.area * n[a] * n[b];
@@ -926,7 +932,7 @@ impl ShellModel {
                 }
             }
         };
-        let mut r = Vec::new();
+        let (mut r, mut basis) = (Vec::new(), LocalBasis::default());
         for (e, el) in self.mesh.elements.iter().enumerate() {
             if c.traction == V3::zeros() && c.pressure == 0.0 && c.edges[e].is_empty() {
                 continue;
@@ -934,14 +940,16 @@ impl ShellModel {
             let ul = gather(&el.functions, &u);
             r.clear();
             r.resize(ul.len(), 0.0);
-            for qp in &self.mesh.points[el.points.clone()] {
+            for qi in el.points.clone() {
+                let qp = &self.mesh.points[qi];
+                self.mesh.point_basis_into(e, qi, &mut basis);
                 if c.traction != V3::zeros() {
-                    loads::add_dead(&qp.basis.n, &c.traction, &ul, qp.area, &mut r);
+                    loads::add_dead(&basis.n, &c.traction, &ul, qp.area, &mut r);
                 }
                 if c.pressure != 0.0 {
-                    let frame = shell::current_frame(&qp.reference.frame, &qp.basis.derivs(), &ul);
-                    let x = qp.x + loads::displacement(&qp.basis.n, &ul);
-                    loads::add_pressure(&frame, &x, &qp.basis, c.pressure, qp.param_weight, &mut r, None);
+                    let frame = shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul);
+                    let x = qp.x + loads::displacement(&basis.n, &ul);
+                    loads::add_pressure(&frame, &x, &basis, c.pressure, qp.param_weight, &mut r, None);
                 }
             }
             for item in &c.edges[e] {

@@ -8,10 +8,13 @@ use std::collections::BTreeMap;
 /// Area-averaged (reference area) mean and Gaussian curvature of the current surface.
 pub fn average_curvatures(model: &ShellModel, u: &[f64]) -> Result<(f64, f64), String> {
     let (mut h, mut k, mut area) = (0.0, 0.0, 0.0);
-    for el in &model.mesh.elements {
+    let mut basis = crate::mesh::LocalBasis::default();
+    for (e, el) in model.mesh.elements.iter().enumerate() {
         let ul = crate::mesh::gather(&el.functions, u);
-        for qp in &model.mesh.points[el.points.clone()] {
-            let frame = shell::current_frame(&qp.reference.frame, &qp.basis.derivs(), &ul);
+        for qi in el.points.clone() {
+            let qp = &model.mesh.points[qi];
+            model.mesh.point_basis_into(e, qi, &mut basis);
+            let frame = shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul);
             let cur = Forms::new(frame).map_err(|e| e.to_string())?;
             h += cur.mean_curvature() * qp.area;
             k += cur.gaussian_curvature() * qp.area;

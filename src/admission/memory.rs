@@ -3,9 +3,9 @@
 //! is refused at once instead of aborting on an allocation hours into a run.
 //!
 //! What a run holds, per item (sizes from the types, `size_of`):
-//! - per Gauss point: the point (`QuadPoint`, with its basis values and two derivative orders
-//!   on the heap) and, for the configuration and the runner's cache of 3 more, a `Section` and
-//!   a `Natural`;
+//! - per Gauss point: the point (`QuadPoint`: position, weights, reference forms; its basis
+//!   is the tensor product of 1-D tables, negligible) and, for the configuration and the
+//!   runner's cache of 3 more, a `Section` and a `Natural`;
 //! - per element: its function list and the tangent pattern's scatter map (`u32` per local
 //!   pair);
 //! - per stored tangent entry (lower triangle): its row index and 8 bytes in each of
@@ -99,7 +99,6 @@ pub fn memory_estimate(study: &Study) -> MemoryEstimate {
     let width = (2 * p + 1) as f64;
     let factor_nnz = (FACTOR_C * width * width * (functions as f64).powf(4.0 / 3.0)).min(u64::MAX as f64) as u64;
     let per_point = std::mem::size_of::<QuadPoint>() as u64
-        + 6 * (p + 1) * (p + 1) * 8
         + CONFIGURATIONS * (std::mem::size_of::<Section>() + std::mem::size_of::<Natural>()) as u64;
     let per_element = 120 + (p + 1) * (p + 1) * 8 + local * (local + 1) / 2 * 4 + local * 16;
     let bytes = [
