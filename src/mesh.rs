@@ -60,17 +60,21 @@ impl LocalBasis {
     fn tensor_into(&mut self, bu: &BasisValues, bv: &BasisValues) {
         let (nu, nv) = (bu.indices.len(), bv.indices.len());
         let LocalBasis { n, d, dd } = self;
-        n.clear();
-        d.iter_mut().chain(dd.iter_mut()).for_each(Vec::clear);
+        for v in std::iter::once(&mut *n).chain(d.iter_mut()).chain(dd.iter_mut()) {
+            v.resize(nu * nv, 0.0);
+        }
+        let ([u0, u1, u2], [v0, v1, v2]) = (&bu.ders[..3], &bv.ders[..3]) else {
+            unreachable!("1-D tables carry two derivatives")
+        };
         for b in 0..nv {
             for a in 0..nu {
-                let (u, v) = (&bu.ders, &bv.ders);
-                n.push(u[0][a] * v[0][b]);
-                d[0].push(u[1][a] * v[0][b]);
-                d[1].push(u[0][a] * v[1][b]);
-                dd[0].push(u[2][a] * v[0][b]);
-                dd[1].push(u[0][a] * v[2][b]);
-                dd[2].push(u[1][a] * v[1][b]);
+                let k = a + nu * b;
+                n[k] = u0[a] * v0[b];
+                d[0][k] = u1[a] * v0[b];
+                d[1][k] = u0[a] * v1[b];
+                dd[0][k] = u2[a] * v0[b];
+                dd[1][k] = u0[a] * v2[b];
+                dd[2][k] = u1[a] * v1[b];
             }
         }
     }

@@ -680,26 +680,59 @@ impl ShellModel {
     /// `M_(I,i)(J,j) = δ_ij ∫ N_I N_J dA` (reference area, m²), in the tangent's pattern.
     pub fn mass_matrix(&self) -> SymmetricMatrix {
         let mut m = self.pattern.zeros();
-        let mut basis = LocalBasis::default();
-        for (e, el) in self.mesh.elements.iter().enumerate() {
-            let nd = 3 * el.functions.len();
-            let mut local = vec![0.0; nd * nd];
-            for qi in el.points.clone() {
-                let qp = &self.mesh.points[qi];
-                self.mesh.point_basis_into(e, qi, &mut basis);
-                let n = &basis.n;
-                for a in 0..n.len() {
-                    for b in 0..n.len() {
-                        let v = qp.area * n[a] * n[b];
-                        for i in 0..3 {
-                            local[(3 * a + i) * nd + 3 * b + i] += v;
-                        }
-                    }
-                }
+        let (mut basis, mut scalar, mut local) = (LocalBasis::default(), Vec::new(), Vec::new());
+        for e in 0..self.mesh.elements.len() {
+            let nf = self.element_mass(e, &mut basis, &mut scalar);
+            let nd = 3 * nf;
+            // ∫ N_a N_b dA on each component's diagonal.
+            local.clear();
+            local.resize(nd * nd, 0.0);
+            for (ab, v) in scalar.iter().enumerate() {
+                let (a, b) = (ab / nf, ab % nf);
+                (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
             }
             self.pattern.add_element(&mut m, e, &local);
         }
         m
+    }
+
+    /// The diagonal of [`ShellModel::mass_matrix`] (one value per equation, m²) without the
+    /// matrix.
+    pub fn mass_diagonal(&self) -> Vec<f64> {
+        let mut diag = vec![0.0; self.n_equations()];
+        let (mut basis, mut scalar) = (LocalBasis::default(), Vec::new());
+        for e in 0..self.mesh.elements.len() {
+            let nf = self.element_mass(e, &mut basis, &mut scalar);
+            let eqs = self.scatter.of(e);
+            // A pair of functions adds to a diagonal entry where both carry the same equation
+            // (a = b, or a periodic seam's duplicate).
+            for (ab, v) in scalar.iter().enumerate() {
+                let (a, b) = (ab / nf, ab % nf);
+                for i in 0..3 {
+                    if let (Some(q), true) = (eqs[3 * a + i], eqs[3 * a + i] == eqs[3 * b + i]) {
+                        diag[q] += v;
+                    }
+                }
+            }
+        }
+        diag
+    }
+
+    /// Element `e`'s scalar Gram matrix `∫ N_a N_b dA` (nf × nf, row-major) into `scalar`;
+    /// returns nf.
+    fn element_mass(&self, e: usize, basis: &mut LocalBasis, scalar: &mut Vec<f64>) -> usize {
+        let el = &self.mesh.elements[e];
+        let nf = el.functions.len();
+        scalar.clear();
+        scalar.resize(nf * nf, 0.0);
+        for qi in el.points.clone() {
+            self.mesh.point_basis_into(e, qi, basis);
+            let w = self.mesh.points[qi].area;
+            for (row, na) in scalar.chunks_exact_mut(nf).zip(&basis.n) {
+                row.iter_mut().zip(&basis.n).for_each(|(s, nb)| *s += w * na * nb);
+            }
+        }
+        nf
     }
 
     /// Current position and frame at parameters `uv` for full DOFs `u`.

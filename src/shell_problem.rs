@@ -38,8 +38,9 @@ pub struct ShellProblem {
     cache: Vec<(f64, crate::model::Configuration, Study)>,
     /// Size of the reference surface (bounding-box diagonal of its Gauss points), m.
     size: f64,
-    /// Gram matrix of the unknowns (for eigenvalues; the reference never changes).
-    mass: crate::linalg::SymmetricMatrix,
+    /// Gram matrix of the unknowns (for eigenvalues; the reference never changes), built on
+    /// first use: a run without eigenvalues (a linear solve) never holds it.
+    mass: std::cell::OnceCell<crate::linalg::SymmetricMatrix>,
     /// max|K_ii| / max|M_ii| of the reference tangent: the scale of the eigenvalues ω, N/m³.
     spectral: f64,
     solver: LdltSolver,
@@ -132,7 +133,6 @@ impl ShellProblem {
             ..Default::default()
         };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
-        let mass = model.mass_matrix();
         let size = bounding_diagonal(&model);
         // The reference tangent K(0, p₀) sets the eigenvalue scale and is kept as the first
         // tangent asked for there (a linear analysis's, a path's start from u = 0).
@@ -141,7 +141,7 @@ impl ShellProblem {
         let mut timing = timing;
         timing.assembly_s += t.elapsed().as_secs_f64();
         timing.tangent_assemblies += 1;
-        let spectral = reference.as_ref().map_or(1.0, |a| spectral_scale(&model, &mass, a));
+        let spectral = reference.as_ref().map_or(1.0, |a| spectral_scale(&model, a));
         Ok(ShellProblem {
             model,
             study,
@@ -153,7 +153,7 @@ impl ShellProblem {
             tangent: None,
             cache: Vec::new(),
             size,
-            mass,
+            mass: std::cell::OnceCell::new(),
             spectral,
             solver,
             side: None,
@@ -222,10 +222,10 @@ fn binding_of(loaded: &LoadedStudy) -> Binding {
 
 /// max|K_ii| / max|M_ii| of the `reference` tangent at u = 0: the scale of the eigenvalues ω
 /// of K φ = ω M φ (N/m³), for shifts that must be small against the spectrum but resolvable.
-fn spectral_scale(model: &ShellModel, mass: &crate::linalg::SymmetricMatrix, reference: &Assembled) -> f64 {
+fn spectral_scale(model: &ShellModel, reference: &Assembled) -> f64 {
     let k = reference.tangent.as_ref().expect("tangent requested");
     let max = |d: Vec<f64>| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let (kd, md) = (max(model.pattern.diagonal(k)), max(model.pattern.diagonal(mass)));
+    let (kd, md) = (max(model.pattern.diagonal(k)), max(model.mass_diagonal()));
     if kd > 0.0 && md > 0.0 && (kd / md).is_finite() {
         kd / md
     } else {
@@ -289,7 +289,7 @@ impl ShellProblem {
         let factorized = if sigma == 0.0 {
             self.solver.factorize(&self.model.pattern, &k)
         } else {
-            let mut shifted = self.mass.clone();
+            let mut shifted = self.mass().clone();
             shifted.scale(-sigma);
             shifted.add_assign(&k);
             self.solver.factorize(&self.model.pattern, &shifted)
@@ -392,6 +392,11 @@ impl ShellProblem {
 
     /// The counts of work so far (factorizations, assemblies, solves, …) with the solves'
     /// time, which [`Problem::solve`] accumulates in cells.
+    /// The Gram matrix of the unknowns, built on first use.
+    fn mass(&self) -> &crate::linalg::SymmetricMatrix {
+        self.mass.get_or_init(|| self.model.mass_matrix())
+    }
+
     pub fn costs(&self) -> Timing {
         let mut t = self.timing.clone();
         t.solves = self.solves.get();
@@ -517,7 +522,7 @@ impl Problem for ShellProblem {
     }
 
     fn apply_mass(&self, x: &[f64], y: &mut [f64]) {
-        self.model.pattern.mul_vec(&self.mass, x, y);
+        self.model.pattern.mul_vec(self.mass(), x, y);
     }
 
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {

@@ -164,3 +164,26 @@ fn local_tangents_without_pressure_are_exactly_symmetric() {
         }
     }
 }
+
+/// The mass matrix's diagonal computed alone (the eigenvalue scale of a run that never builds
+/// the matrix) against the assembled matrix's diagonal, on an open panel and on a closed zone
+/// with the fewest elements around that a periodic cubic field allows (4) and with 8. The same
+/// sums in the same order: equal bit for bit.
+#[test]
+fn mass_diagonal_equals_the_assembled_diagonal() {
+    let zone = |elements: &str| {
+        let text = format!(
+            r#"{{"name": "mass", "geometry": {CAP}, "discretization": {{"degree": 3, "elements": {elements}}},
+                "material": {{"young": 1000.0, "poisson": 0.3, "thickness": 0.05}},
+                "parameter": {{"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1}},
+                "outputs": [] }}"#
+        );
+        ShellModel::new(&study::parse(&text, "test").unwrap_or_else(|e| panic!("{e}")).study, 1.0, None).unwrap()
+    };
+    for (name, m) in [("panel", model(PANEL, "")), ("zone", zone("[3, 4]")), ("zone", zone("[5, 8]"))] {
+        let full = m.pattern.diagonal(&m.mass_matrix());
+        let alone = m.mass_diagonal();
+        assert!(full.iter().all(|x| *x > 0.0), "{name}: a Gram matrix has a positive diagonal");
+        assert_eq!(full, alone, "{name}");
+    }
+}
