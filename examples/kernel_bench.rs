@@ -13,6 +13,11 @@ use std::hint::black_box;
 use std::time::Instant;
 use stimshell::shell::*;
 
+#[path = "../tests/common/kernel_reference.rs"]
+mod kernel_reference;
+
+use kernel_reference::add_point_reference;
+
 type Kernel = fn(&Forms, &Forms, &Section, &Natural, &BasisDerivs, f64, Order, &mut Energy, &mut [f64], &mut [f64]);
 
 /// A random quadrature point with n local functions.

@@ -7,6 +7,11 @@ use nalgebra::Vector3;
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use stimshell::shell::*;
 
+#[path = "common/kernel_reference.rs"]
+mod kernel_reference;
+
+use kernel_reference::add_point_reference;
+
 fn rv(rng: &mut StdRng, s: f64) -> V3 {
     Vector3::new(rng.random_range(-s..s), rng.random_range(-s..s), rng.random_range(-s..s))
 }
