@@ -1501,6 +1501,9 @@ struct Bracket {
     jump: Option<String>,
 }
 
+/// An end of a bracket: the state `(u, p)`.
+type End = (Vec<f64>, f64);
+
 /// Bisection on the path length in (σ_lo, σ_hi) from `a` for the first point where the unstable
 /// count leaves `na` (an eigenvalue crosses zero while p moves on), until p moves by less than
 /// `tol`. None when the count at σ_hi is `na` (nothing to find).
@@ -1534,8 +1537,7 @@ fn bisect_inertia<P: Problem>(
     // other with the bracket; when they do not, the corrector converges to two different
     // branches on either side (the step jumped between them), and the change of the count is no
     // crossing on this path.
-    let mut ends: (Option<(Vec<f64>, f64)>, (Vec<f64>, f64)) =
-        ((sigma_lo == 0.0).then(|| (a.u.clone(), a.p)), (hi_pt.state.u, hi_pt.state.p));
+    let mut ends: (Option<End>, End) = ((sigma_lo == 0.0).then(|| (a.u.clone(), a.p)), (hi_pt.state.u, hi_pt.state.p));
     let mut best: Option<Point> = None;
     let mut p_error = f64::INFINITY;
     for _ in 0..80 {

@@ -14,7 +14,8 @@ pub enum Field {
     /// A constant value.
     Constant(f64),
     /// A compiled expression and, for each of its variables (in exmex's order), where its value comes from.
-    Expr { text: String, expr: FlatEx<f64>, slots: Vec<Slot> },
+    /// (Boxed: a compiled expression is ~1 kB, a constant 8 bytes, and most fields are constants.)
+    Expr { text: String, expr: Box<FlatEx<f64>>, slots: Vec<Slot> },
 }
 
 /// Source of one expression variable.
@@ -69,7 +70,7 @@ impl Field {
                 ));
             }
         }
-        Ok(Field::Expr { text, expr, slots })
+        Ok(Field::Expr { text, expr: Box::new(expr), slots })
     }
 
     /// Value at a point; a non-finite value is an error naming the expression.

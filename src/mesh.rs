@@ -378,7 +378,7 @@ pub fn gather(functions: &[usize], u: &[f64]) -> Vec<f64> {
 fn field_basis(patch: &Patch, d: usize, degree: usize, elements: usize) -> Result<BsplineBasis, MeshError> {
     let geo = patch.breakpoints(d);
     let spans = geo.len() - 1;
-    if elements % spans != 0 {
+    if !elements.is_multiple_of(spans) {
         return Err(MeshError::Alignment { dir: d, spans, elements });
     }
     let per = elements / spans;

@@ -7,6 +7,8 @@ use crate::shell::{Forms, Natural, V3};
 use crate::study::{DensitySpec, DirectionSpec, FieldSpec, StimulusSpec, Study};
 
 /// A compiled stimulus.
+// One per model: boxing the large variant would only add an indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum Stimulus {
     /// No stimulus: ā = A, b̄ = B.

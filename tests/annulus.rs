@@ -4,7 +4,6 @@
 //! solve and the Cartesian energy).
 
 #[path = "common/annulus_reference.rs"]
-#[allow(dead_code)]
 mod annulus_reference;
 
 use std::path::Path;

@@ -313,7 +313,7 @@ fn mirror_image_branches_have_no_maxwell_point() {
         ..Default::default()
     };
     let mut steps: Vec<StepRecord> = (0..=20).map(|k| 0.05 * k as f64).map(|p| record(1, p, p * p)).collect();
-    let noise = |k: usize| if k % 2 == 0 { 1.0 + 1e-9 } else { 1.0 - 1e-9 };
+    let noise = |k: usize| if k.is_multiple_of(2) { 1.0 + 1e-9 } else { 1.0 - 1e-9 };
     steps.extend((0..20).map(|k| (0.025 + 0.05 * k as f64, k)).map(|(p, k)| record(2, p, p * p * noise(k))));
     assert_eq!(stimshell::maxwell::maxwell_points(&steps), vec![]);
     // The same copy tilted by 1e-2 (p − 0.5), a genuine crossing at p = 0.5, is found.

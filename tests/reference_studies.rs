@@ -15,8 +15,11 @@ fn load_json(name: &str) -> Value {
 #[path = "common/converged.rs"]
 mod converged;
 
-/// Runs a study document; returns parameter → outputs of every accepted step.
-fn run(doc: &Value, tag: &str) -> (Vec<(f64, BTreeMap<String, f64>)>, runner::RunSummary) {
+/// Parameter → outputs of every accepted step.
+type Steps = Vec<(f64, BTreeMap<String, f64>)>;
+
+/// Runs a study document; returns its [`Steps`] and summary.
+fn run(doc: &Value, tag: &str) -> (Steps, runner::RunSummary) {
     let loaded = study::parse(&doc.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
     let dir = std::env::temp_dir().join(format!("stimshell-ref-{tag}-{}", std::process::id()));
     let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();

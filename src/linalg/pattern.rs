@@ -316,7 +316,7 @@ struct ScatterMaps {
 
 /// Builds the [`ScatterMaps`] of all elements (each element's in parallel, joined in order).
 fn scatter_maps(col_ptr: &[usize], row_idx: &[usize], element_dofs: &[Vec<Option<usize>>]) -> ScatterMaps {
-    let per_element: Vec<(Vec<u32>, Vec<(u32, u32)>)> =
+    let per_element: Vec<ElementMap> =
         element_dofs.par_iter().map(|dofs| element_map(col_ptr, row_idx, dofs)).collect();
     let total: usize = per_element.iter().map(|(m, _)| m.len()).sum();
     let mut map = Vec::with_capacity(total);
@@ -333,8 +333,12 @@ fn scatter_maps(col_ptr: &[usize], row_idx: &[usize], element_dofs: &[Vec<Option
     ScatterMaps { map_ptr, map, dup_ptr, dup }
 }
 
-/// One element's storage positions of its upper-triangle entries and its duplicate pairs.
-fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> (Vec<u32>, Vec<(u32, u32)>) {
+/// One element's storage positions of its upper-triangle entries, and its duplicate pairs
+/// (local index, position).
+type ElementMap = (Vec<u32>, Vec<(u32, u32)>);
+
+/// One element's [`ElementMap`].
+fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> ElementMap {
     let nloc = dofs.len();
     let mut map = Vec::with_capacity(nloc * (nloc + 1) / 2);
     let mut dup = Vec::new();
