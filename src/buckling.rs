@@ -24,9 +24,9 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
         Ok(pr.model.assemble(u, Order::Tangent).map_err(|e| e.to_string())?.tangent.expect("tangent"))
     };
     // Linear prebuckling direction z = −K₀⁻¹ R_p.
-    pr.factorize(&zero, p0).map_err(|e| e.to_string())?;
+    let f = pr.factorize(&zero, p0).map_err(|e| e.to_string())?;
     let mut z = pr.parameter_derivative(&zero, p0).map_err(|e| e.to_string())?;
-    pr.solve(&mut z);
+    pr.solve(&f, &mut z);
     z.iter_mut().for_each(|x| *x = -*x);
     let h = 1e-4 * pr.step_scale;
     let up: Vec<f64> = zero.iter().zip(&z).map(|(u, x)| u + h * x).collect();

@@ -10,7 +10,7 @@
 
 use crate::hermite;
 use crate::linalg::Inertia;
-use crate::problem::{dot, norm, Convergence, Problem, ProblemError};
+use crate::problem::{dot, norm, Convergence, Factorization, Problem, ProblemError};
 use crate::solver::{self, newton, NewtonError, NewtonSettings};
 use serde::{Deserialize, Serialize};
 
@@ -223,9 +223,10 @@ fn tangent<P: Problem>(
     prev: Option<(&[f64], f64)>,
     direction: f64,
 ) -> Result<Tangent, ProblemError> {
-    let inertia = pr.factorize(u, p)?;
+    let f = pr.factorize(u, p)?;
+    let inertia = f.inertia;
     let mut z = pr.parameter_derivative(u, p)?;
-    pr.solve(&mut z);
+    pr.solve(&f, &mut z);
     z.iter_mut().for_each(|x| *x = -*x);
     let zn = norm(&z);
     let w = match w {
@@ -332,12 +333,13 @@ fn correct_from<P: Problem>(
     // K⁻¹R_p with the factorization in use, while it is kept.
     let mut b: Option<Vec<f64>> = None;
     let mut rp: Option<Vec<f64>> = None;
-    let (held, keep) = match chord {
-        Chord::None => (false, false),
-        Chord::At(cu, cp) => (pr.has_factorization(cu, cp), false),
-        Chord::Keep(cu, cp) => (pr.has_factorization(cu, cp), true),
+    // The factorization the solves use: the chord's, or the last Newton iterate's.
+    let (mut held, keep) = match chord {
+        Chord::None => (None, false),
+        Chord::At(cu, cp) => (pr.factorization_at(cu, cp), false),
+        Chord::Keep(cu, cp) => (pr.factorization_at(cu, cp), true),
     };
-    let mut next = if held { Next::Chord } else { Next::Factorize };
+    let mut next = if held.is_some() { Next::Chord } else { Next::Factorize };
     let mut last_rn = f64::INFINITY;
     // The iterate before the last chord step: a chord step that makes the residual grow is
     // undone and Newton's step taken from there instead (a factorization of a state too far
@@ -415,15 +417,16 @@ fn correct_from<P: Problem>(
             next = if converges && !keep { Next::Factorize } else { Next::Chord };
         } else {
             // Newton's step, then its matrix as the chord if the contraction allows.
-            match factorized.take() {
+            held = Some(match factorized.take() {
                 Some(f) => f?,
                 None => pr.factorize(&u, p)?,
-            };
+            });
             b = None;
             next = Next::AfterNewton;
         }
+        let f = held.expect("a chord step follows a held factorization, a Newton step makes one");
         let mut a = r;
-        pr.solve(&mut a);
+        pr.solve(&f, &mut a);
         if b.is_none() {
             // R_p at the first iterate serves every iteration (a chord in the border column):
             // R_p at `from` is off by the whole step where it turns with the state (a rolling
@@ -432,7 +435,7 @@ fn correct_from<P: Problem>(
                 rp = Some(pr.parameter_derivative(&u, p)?);
             }
             let mut k_rp = rp.clone().expect("set above");
-            pr.solve(&mut k_rp);
+            pr.solve(&f, &mut k_rp);
             b = Some(k_rp);
         }
         let b = b.as_deref().expect("set above");
@@ -478,7 +481,7 @@ pub fn follow_with<P: Problem>(
     let range = (set.bounds.1 - set.bounds.0).abs().max(f64::MIN_POSITIVE);
     let (mut state, mut negative) = match start {
         Start::Restart(s) => {
-            let n = pr.factorize(&s.u, s.p).ok().map(|i| i.negative);
+            let n = pr.factorize(&s.u, s.p).ok().map(|f| f.inertia.negative);
             (s, n)
         }
         // Leaving a bifurcation point: its own count is ambiguous (K singular there), so the
@@ -925,7 +928,7 @@ fn hermite_root_of_slope(a: &State, b: &State) -> Option<f64> {
 /// tangent, so no new one): the border of the test function for a crossing just before `b`.
 fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec<f64>>, ContinuationError> {
     match pr.factorize(&b.u, b.p) {
-        Ok(_) => Ok(Some(inverse_iteration_steps(pr, b.u.len(), 0.0, steps).0)),
+        Ok(f) => Ok(Some(inverse_iteration_steps(pr, &f, b.u.len(), 0.0, steps).0)),
         Err(ProblemError::Recoverable(_)) => Ok(None),
         Err(e) => Err(lift(e)),
     }
@@ -1039,8 +1042,8 @@ fn bifurcation_by_secant<P: Problem>(
     // just below the tolerance, Newton's far below): each iterate is polished.
     let mut near_mode: Option<Vec<f64>> = None;
     let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
-        let Some(g_b) = crate::critical::test_function(pr, &b.u, b.p, &phi)? else { return Ok(None) };
-        let Some(g_a) = crate::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
+        let Some((g_b, _)) = crate::critical::test_function(pr, &b.u, b.p, &phi)? else { return Ok(None) };
+        let Some((g_a, _)) = crate::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
         if !(g_a * g_b < 0.0) {
             return Ok(None);
         }
@@ -1068,11 +1071,11 @@ fn bifurcation_by_secant<P: Problem>(
             }
             // Singular to machine precision: g = 0 to round-off, this is the point.
             let g = match crate::critical::test_function(pr, &c.u, c.p, &phi)? {
-                Some(g) => {
+                Some((g, f)) => {
                     // Close to the point: its mode from this factorization (solves only), the
                     // mode recorded should the point itself be singular to round-off.
                     if g.abs() < 1e-6 * g_a.abs() {
-                        *near = Some(inverse_iteration(pr, c.u.len(), 0.0).0);
+                        *near = Some(inverse_iteration(pr, &f, c.u.len(), 0.0).0);
                     }
                     g
                 }
@@ -1350,7 +1353,7 @@ fn bifurcation_on_path<P: Problem>(
         let c = correct(pr, a, sigma, set, scale)?;
         // Singular to machine precision: g = 0 to round-off, this is the point (its
         // classification then notes the singular tangent and shifts to find the mode).
-        let g = crate::critical::test_function(pr, &c.u, c.p, phi)?.unwrap_or(0.0);
+        let g = crate::critical::test_function(pr, &c.u, c.p, phi)?.map_or(0.0, |(g, _)| g);
         Ok((g, segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
     };
     // A corrector that fails near the singular point ends this method: bisection takes over.
@@ -1526,7 +1529,7 @@ fn bisect_inertia<P: Problem>(
             Err(ProblemError::Recoverable(_)) => return Ok(None),
             Err(e) => return Err(lift(e)),
         };
-        let negative = pr.factorize(&c.u, c.p).ok().map(|i| i.negative);
+        let negative = pr.factorize(&c.u, c.p).ok().map(|f| f.inertia.negative);
         let pt = segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation);
         Ok(Some((pt, negative)))
     };
@@ -1662,15 +1665,15 @@ fn classify<P: Problem>(
 ) -> Result<Point, ContinuationError> {
     let (u, p) = (pt.state.u.clone(), pt.state.p);
     let mut notes = Vec::new();
-    let sigma = match pr.factorize(&u, p) {
-        Ok(_) => Some(0.0),
+    let shifted = match pr.factorize(&u, p) {
+        Ok(f) => Some((0.0, f)),
         Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
         Err(ProblemError::Recoverable(why)) => {
             let sigma = -1e3 * f64::EPSILON * pr.spectral_scale();
             match pr.factorize_shifted(&u, p, sigma) {
-                Ok(_) => {
+                Ok(f) => {
                     notes.push(format!("the tangent is singular to machine precision at the point ({why}); its mode and eigenvalue come from shift-invert about σ = {sigma:.3e}"));
-                    Some(sigma)
+                    Some((sigma, f))
                 }
                 Err(e) => {
                     notes.push(format!("no mode could be computed: the tangent is singular ({why}) and K − σM with σ = {sigma:.3e} failed too ({e}); the mode recorded is that of a nearby point and the eigenvalue is unknown"));
@@ -1679,8 +1682,8 @@ fn classify<P: Problem>(
             }
         }
     };
-    let (x, omega) = match sigma {
-        Some(sigma) => inverse_iteration(pr, u.len(), sigma),
+    let (x, omega) = match shifted {
+        Some((sigma, f)) => inverse_iteration(pr, &f, u.len(), sigma),
         None => (guess.unwrap_or(&pt.state.tu).to_vec(), f64::NAN),
     };
     let (x, alignment) = normalized_mode(pr, x, &u, p)?;
@@ -1699,15 +1702,21 @@ fn classify<P: Problem>(
     Ok(pt)
 }
 
-/// Six steps of inverse iteration with the factorization of K − σM (made by the caller) from a
-/// deterministic start with all components (a constant start misses antisymmetric modes):
+/// Six steps of inverse iteration with the factorization `f` of K − σM (made by the caller) from
+/// a deterministic start with all components (a constant start misses antisymmetric modes):
 /// the eigenvector nearest σ and its eigenvalue σ + 1/(xᵀM(K − σM)⁻¹Mx) for M-normalized x.
-fn inverse_iteration<P: Problem>(pr: &mut P, n: usize, sigma: f64) -> (Vec<f64>, f64) {
-    inverse_iteration_steps(pr, n, sigma, 6)
+fn inverse_iteration<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma: f64) -> (Vec<f64>, f64) {
+    inverse_iteration_steps(pr, f, n, sigma, 6)
 }
 
 /// [`inverse_iteration`] with `steps` steps.
-fn inverse_iteration_steps<P: Problem>(pr: &mut P, n: usize, sigma: f64, steps: usize) -> (Vec<f64>, f64) {
+fn inverse_iteration_steps<P: Problem>(
+    pr: &mut P,
+    f: &Factorization,
+    n: usize,
+    sigma: f64,
+    steps: usize,
+) -> (Vec<f64>, f64) {
     let mut x: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
     let mut mx = vec![0.0; n];
     let mut omega = sigma;
@@ -1717,7 +1726,7 @@ fn inverse_iteration_steps<P: Problem>(pr: &mut P, n: usize, sigma: f64, steps: 
         x.iter_mut().for_each(|v| *v /= m_norm);
         mx.iter_mut().for_each(|v| *v /= m_norm);
         let mut y = mx.clone();
-        pr.solve(&mut y);
+        pr.solve(f, &mut y);
         omega = sigma + 1.0 / dot(&mx, &y);
         x = y;
     }

@@ -15,7 +15,7 @@
 //! g_p = −v·(R_p(u + hv) − R_p(u − hv))/2h. They only set the rate of convergence; the located
 //! point is defined by R and g themselves, which are exact.
 
-use crate::problem::{dot, norm, Convergence, Problem, ProblemError};
+use crate::problem::{dot, norm, Convergence, Factorization, Problem, ProblemError};
 
 /// Settings of the augmented Newton iteration.
 #[derive(Clone, Copy, Debug)]
@@ -88,15 +88,16 @@ pub fn locate<P: Problem>(
         let rn = norm(&r);
         let (scale, limit) = (test.scale(internal), test.limit(internal));
         let ok_r = test.met(rn, internal);
-        let (v, g, singular) = match border(pr, &u, p, &phi) {
-            Ok((v, g)) => (v, g, false),
+        let (v, g, held) = match border(pr, &u, p, &phi) {
+            Ok((v, g, f)) => (v, g, Some(f)),
             // K singular to machine precision after a Newton update (its smallest pivot below
             // ε·max|K_ij|): the factorization cannot resolve g from zero, so the point is
             // critical to round-off; it is accepted once R has converged, with the last null
             // vector, and reported as such (`Located::singular`).
-            Err(ProblemError::Recoverable(_)) if ok_r && it > 0 => (last_v.clone(), 0.0, true),
+            Err(ProblemError::Recoverable(_)) if ok_r && it > 0 => (last_v.clone(), 0.0, None),
             Err(e) => return Err(e),
         };
+        let singular = held.is_none();
         if ok_r && (last_dp <= set.parameter_tolerance * set.parameter_scale || singular) {
             let mut mv = vec![0.0; v.len()];
             pr.apply_mass(&v, &mut mv);
@@ -122,7 +123,8 @@ pub fn locate<P: Problem>(
         if it == set.max_iterations {
             break;
         }
-        let (du, dp) = newton_step(pr, &u, p, &r, &v, g)?;
+        let f = held.expect("a singular tangent returned above");
+        let (du, dp) = newton_step(pr, &f, &u, p, &r, &v, g)?;
         last_v = v;
         u.iter_mut().zip(&du).for_each(|(x, d)| *x += d);
         p += dp;
@@ -140,33 +142,46 @@ pub fn locate<P: Problem>(
     Err(ProblemError::Recoverable(format!("augmented Newton did not converge in {} iterations", set.max_iterations)))
 }
 
-/// The test function g(u, p) of border φ: None when K is singular to round-off (g = 0 there).
-pub fn test_function<P: Problem>(pr: &mut P, u: &[f64], p: f64, phi: &[f64]) -> Result<Option<f64>, ProblemError> {
+/// The test function g(u, p) of border φ and the factorization of K(u, p) it was solved with:
+/// None when K is singular to round-off (g = 0 there).
+pub fn test_function<P: Problem>(
+    pr: &mut P,
+    u: &[f64],
+    p: f64,
+    phi: &[f64],
+) -> Result<Option<(f64, Factorization)>, ProblemError> {
     match border(pr, u, p, phi) {
-        Ok((_, g)) => Ok(Some(g)),
+        Ok((_, g, f)) => Ok(Some((g, f))),
         Err(ProblemError::Recoverable(_)) => Ok(None),
         Err(e) => Err(e),
     }
 }
 
-/// Factorizes K(u, p) and solves the bordered system: v = z/(φᵀz), g = −1/(φᵀz) with K z = φ.
-fn border<P: Problem>(pr: &mut P, u: &[f64], p: f64, phi: &[f64]) -> Result<(Vec<f64>, f64), ProblemError> {
-    pr.factorize(u, p)?;
+/// Factorizes K(u, p) and solves the bordered system: v = z/(φᵀz), g = −1/(φᵀz) with K z = φ;
+/// returns v, g and the factorization.
+fn border<P: Problem>(
+    pr: &mut P,
+    u: &[f64],
+    p: f64,
+    phi: &[f64],
+) -> Result<(Vec<f64>, f64, Factorization), ProblemError> {
+    let f = pr.factorize(u, p)?;
     let mut z = phi.to_vec();
-    pr.solve(&mut z);
+    pr.solve(&f, &mut z);
     let c = dot(phi, &z);
     if !(c.is_finite() && c != 0.0) {
         return Err(ProblemError::Recoverable("bordered system singular (φ orthogonal to K⁻¹φ)".into()));
     }
-    Ok((z.iter().map(|x| x / c).collect(), -1.0 / c))
+    Ok((z.iter().map(|x| x / c).collect(), -1.0 / c, f))
 }
 
 /// The Newton update of (u, p) for [K R_p; g_uᵀ g_p] [Δu; Δp] = −[R; g] by block elimination on
-/// the factorization left by [`border`], with two steps of iterative refinement: near the
+/// the factorization `f` of K made by [`border`], with two steps of iterative refinement: near the
 /// critical point K is nearly singular and plain block elimination loses the component along
 /// the null vector (Govaerts), while the augmented matrix itself is well conditioned.
 fn newton_step<P: Problem>(
     pr: &mut P,
+    f: &Factorization,
     u: &[f64],
     p: f64,
     r: &[f64],
@@ -176,12 +191,12 @@ fn newton_step<P: Problem>(
     let rp = pr.parameter_derivative(u, p)?;
     let (gu, gp) = border_gradient(pr, u, p, v, r)?;
     let mut b = rp.clone();
-    pr.solve(&mut b);
+    pr.solve(f, &mut b);
     let denominator = gp - dot(&gu, &b);
     // Solves [K R_p; g_uᵀ g_p] [x; y] = [f; h].
-    let eliminate = |pr: &P, f: &[f64], h: f64| -> (Vec<f64>, f64) {
-        let mut a = f.to_vec();
-        pr.solve(&mut a);
+    let eliminate = |pr: &P, rhs: &[f64], h: f64| -> (Vec<f64>, f64) {
+        let mut a = rhs.to_vec();
+        pr.solve(f, &mut a);
         let y = (h - dot(&gu, &a)) / denominator;
         (a.iter().zip(&b).map(|(ai, bi)| ai - y * bi).collect(), y)
     };

@@ -15,18 +15,43 @@ pub enum ProblemError {
     Fatal(String),
 }
 
+/// A factorization a problem holds, as [`Problem::factorize`] hands it out: the inertia of the
+/// factorized matrix and the serial number that [`Problem::solve`] checks. A solve names the
+/// factorization it means; a handle the problem no longer holds (another state was factorized
+/// since) is a driver's bug, and the solve panics instead of using the wrong matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Factorization {
+    /// Sylvester inertia of the factorized matrix.
+    pub inertia: Inertia,
+    serial: u64,
+}
+
+impl Factorization {
+    /// The handle of an implementor's factorization number `serial` (distinct for every
+    /// factorization it makes).
+    pub fn new(inertia: Inertia, serial: u64) -> Self {
+        Factorization { inertia, serial }
+    }
+
+    /// The implementor's serial number.
+    pub fn serial(&self) -> u64 {
+        self.serial
+    }
+}
+
 /// A nonlinear problem R(u, p) = 0 in unknowns u (length [`Problem::dim`]) and a scalar parameter p.
 pub trait Problem {
     /// Number of unknowns.
     fn dim(&self) -> usize;
     /// Residual R(u, p).
     fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError>;
-    /// Factorizes the tangent ∂R/∂u at (u, p) for later [`Problem::solve`] calls; returns its inertia.
-    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError>;
+    /// Factorizes the tangent ∂R/∂u at (u, p), replacing the factorization held so far; returns
+    /// its handle for [`Problem::solve`].
+    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Factorization, ProblemError>;
     /// Factorizes `K − σM` at (u, p) (M of [`Problem::apply_mass`]) for later solves: shift-invert
     /// where K itself is singular to machine precision (at a located critical point). The
     /// default cannot.
-    fn factorize_shifted(&mut self, _u: &[f64], _p: f64, _sigma: f64) -> Result<Inertia, ProblemError> {
+    fn factorize_shifted(&mut self, _u: &[f64], _p: f64, _sigma: f64) -> Result<Factorization, ProblemError> {
         Err(ProblemError::Recoverable("this problem has no shifted factorization".into()))
     }
     /// A typical magnitude of the eigenvalues ω of K φ = ω M φ (max K_ii / max M_ii), in K's
@@ -34,17 +59,20 @@ pub trait Problem {
     fn spectral_scale(&self) -> f64 {
         1.0
     }
-    /// Solves K x = b in place with the last factorization.
-    fn solve(&self, b: &mut [f64]);
-    /// Whether the last factorization is that of K itself at exactly (u, p) and succeeded: a
-    /// [`Problem::factorize`] there would cost nothing, and [`Problem::solve`] solves with it.
-    fn has_factorization(&self, _u: &[f64], _p: f64) -> bool {
-        false
+    /// Solves A x = b in place with the factorization `f` of A.
+    ///
+    /// # Panics
+    /// If the problem no longer holds `f`.
+    fn solve(&self, f: &Factorization, b: &mut [f64]);
+    /// The handle of the factorization held, if it is that of K itself at exactly (u, p): a
+    /// [`Problem::factorize`] there would cost nothing.
+    fn factorization_at(&self, _u: &[f64], _p: f64) -> Option<Factorization> {
+        None
     }
-    /// The inertia of K(u, p) without replacing the factorization [`Problem::solve`] uses (a
-    /// count at a side point, e.g. inside a step). The default factorizes in place.
+    /// The inertia of K(u, p) without replacing the factorization held (a count at a side
+    /// point, e.g. inside a step). The default factorizes in place.
     fn inertia_elsewhere(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
-        self.factorize(u, p)
+        self.factorize(u, p).map(|f| f.inertia)
     }
     /// Numeric factorizations so far (for per-event costs).
     fn factorizations(&self) -> usize {
@@ -55,7 +83,8 @@ pub trait Problem {
         0
     }
     /// y = K x with the tangent of the last [`Problem::factorize`] call (also when that
-    /// factorization failed as singular); false when the problem cannot form products.
+    /// factorization failed as singular, so there is no handle to name it); false when the
+    /// problem cannot form products.
     fn apply_tangent(&self, _x: &[f64], _y: &mut [f64]) -> bool {
         false
     }

@@ -131,7 +131,7 @@ impl Recorder<'_> {
     /// Lowest eigenvalues (and the inertia, where the driver did not record it) at the state.
     pub(crate) fn spectrum(&mut self, pr: &mut ShellProblem, state: &StateRecord, rec: &mut StepRecord) {
         if rec.negative_eigenvalues.is_none() {
-            match pr.factorize(&state.u, state.p) {
+            match pr.factorize(&state.u, state.p).map(|f| f.inertia) {
                 Ok(i) => {
                     rec.negative_eigenvalues = Some(i.negative);
                     rec.stable = Some(i.negative == 0 && i.zero == 0);

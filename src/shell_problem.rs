@@ -4,7 +4,7 @@
 
 use crate::linalg::{Inertia, LdltSolver};
 use crate::model::{Assembled, ModelError, ShellModel};
-use crate::problem::{norm, Problem, ProblemError};
+use crate::problem::{norm, Factorization, Problem, ProblemError};
 use crate::results::Timing;
 use crate::shell::Order;
 use crate::study::{self, LoadedStudy, Study};
@@ -85,7 +85,7 @@ struct Factored {
     u: Vec<f64>,
     p: f64,
     sigma: f64,
-    outcome: Result<Inertia, String>,
+    outcome: Result<Factorization, String>,
 }
 
 fn fatal(e: ModelError) -> ProblemError {
@@ -269,7 +269,7 @@ fn at_parameter(p: f64) -> impl Fn(ModelError) -> ProblemError {
 impl ShellProblem {
     /// Assembles the tangent at (u, p) and factorizes `K − σM` (σ = 0: K itself), unless the
     /// solver already holds that factorization.
-    fn factorize_with_shift(&mut self, u: &[f64], p: f64, sigma: f64) -> Result<Inertia, ProblemError> {
+    fn factorize_with_shift(&mut self, u: &[f64], p: f64, sigma: f64) -> Result<Factorization, ProblemError> {
         // A linear analysis has one operator, the reference stiffness K(0, p) (independent of p
         // for the load factor): its solves, inertia and eigenvalues all use that factorization.
         let zero;
@@ -298,7 +298,8 @@ impl ShellProblem {
         self.timing.factorization_s += t.elapsed().as_secs_f64();
         self.timing.factorizations += 1;
         self.timing.factor_nnz = self.solver.factor_nnz();
-        let outcome = factorized.map_err(|e| e.to_string());
+        let serial = self.timing.factorizations as u64;
+        let outcome = factorized.map(|i| Factorization::new(i, serial)).map_err(|e| e.to_string());
         self.factored = Some(Factored { u: u.to_vec(), p, sigma, outcome: outcome.clone() });
         outcome.map_err(ProblemError::Recoverable)
     }
@@ -425,11 +426,11 @@ impl Problem for ShellProblem {
         Ok(a.residual)
     }
 
-    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
+    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Factorization, ProblemError> {
         self.factorize_with_shift(u, p, 0.0)
     }
 
-    fn factorize_shifted(&mut self, u: &[f64], p: f64, sigma: f64) -> Result<Inertia, ProblemError> {
+    fn factorize_shifted(&mut self, u: &[f64], p: f64, sigma: f64) -> Result<Factorization, ProblemError> {
         self.factorize_with_shift(u, p, sigma)
     }
 
@@ -437,15 +438,18 @@ impl Problem for ShellProblem {
         self.spectral
     }
 
-    fn solve(&self, b: &mut [f64]) {
+    fn solve(&self, f: &Factorization, b: &mut [f64]) {
+        let held = self.factored.as_ref().and_then(|h| h.outcome.as_ref().ok());
+        assert!(held == Some(f), "solve with factorization {} while the problem holds {held:?}", f.serial());
         let t = Instant::now();
         self.solver.solve_in_place(b);
         self.solve_s.set(self.solve_s.get() + t.elapsed().as_secs_f64());
         self.solves.set(self.solves.get() + 1);
     }
 
-    fn has_factorization(&self, u: &[f64], p: f64) -> bool {
-        self.factored.as_ref().is_some_and(|f| f.p == p && f.sigma == 0.0 && f.outcome.is_ok() && f.u == u)
+    fn factorization_at(&self, u: &[f64], p: f64) -> Option<Factorization> {
+        let f = self.factored.as_ref().filter(|f| f.p == p && f.sigma == 0.0 && f.u == u)?;
+        f.outcome.as_ref().ok().copied()
     }
 
     fn factorizations(&self) -> usize {
@@ -458,7 +462,7 @@ impl Problem for ShellProblem {
 
     fn inertia_elsewhere(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
         if self.factored.as_ref().is_some_and(|f| f.p == p && f.sigma == 0.0 && f.u == u) {
-            return self.factorize(u, p);
+            return self.factorize(u, p).map(|f| f.inertia);
         }
         if self.side.is_none() {
             let mut side = LdltSolver::new(&self.model.pattern).map_err(|e| ProblemError::Fatal(e.to_string()))?;

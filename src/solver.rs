@@ -93,9 +93,9 @@ pub fn newton(
         if rn > 1e8 * test.scale(internal) {
             return Err(fail(format!("diverged: ‖R‖ = {rn:e} against scale {:e}", test.scale(internal))));
         }
-        factorized.map_err(lift)?;
+        let f = factorized.map_err(lift)?;
         let mut du = r.clone();
-        problem.solve(&mut du);
+        problem.solve(&f, &mut du);
         previous_update = last_update;
         last_update = norm(&du) / norm(&u).max(f64::MIN_POSITIVE);
         u.iter_mut().zip(&du).for_each(|(x, d)| *x -= d);

@@ -3,7 +3,7 @@
 //! shift-invert mode around σ = 0 reusing the tangent's own factorization. The count of
 //! negative eigenvalues comes from the LDLᵀ inertia (Sylvester) and needs no eigen-solve.
 
-use crate::problem::{Problem, ProblemError};
+use crate::problem::{Factorization, Problem, ProblemError};
 use stimshell_arpack::{eigs_shift_invert_which, Eigenpairs, Options, Which};
 
 /// The lowest eigenvalues (nearest zero) of the tangent at a state.
@@ -40,16 +40,17 @@ pub fn lowest_eigenvalues<P: Problem>(
     if let Some(bad) = u.iter().find(|x| !x.is_finite()) {
         return Err(format!("the state is not finite ({bad})"));
     }
-    let (sigma, below) = match pr.factorize(u, p) {
-        Ok(i) => (0.0, i.negative),
+    let (sigma, f) = match pr.factorize(u, p) {
+        Ok(f) => (0.0, f),
         Err(ProblemError::Recoverable(why)) => {
             let sigma = -1e3 * f64::EPSILON * pr.spectral_scale();
-            let i = pr.factorize_shifted(u, p, sigma).map_err(|e| format!("K singular ({why}) and K − σM too: {e}"))?;
-            (sigma, i.negative)
+            let f = pr.factorize_shifted(u, p, sigma).map_err(|e| format!("K singular ({why}) and K − σM too: {e}"))?;
+            (sigma, f)
         }
         Err(e) => return Err(e.to_string()),
     };
     let warm = warm.filter(|w| w.len() == n && w.iter().any(|x| *x != 0.0));
+    let below = f.inertia.negative;
     let negative = below.min(k);
     let mut values = Vec::with_capacity(k);
     let mut vectors = Vec::with_capacity(k);
@@ -58,7 +59,7 @@ pub fn lowest_eigenvalues<P: Problem>(
     for (which, count) in parts.into_iter().filter(|(_, c)| *c > 0) {
         // Without negative eigenvalues the k just above σ are the k nearest it: one solve.
         let which = if below == 0 { Which::LargestMagnitude } else { which };
-        let pairs = shifted_pairs(pr, sigma, which, count, warm)?;
+        let pairs = shifted_pairs(pr, &f, sigma, which, count, warm)?;
         solves += pairs.op_applications;
         values.extend(pairs.values);
         vectors.extend(pairs.vectors);
@@ -71,12 +72,13 @@ pub fn lowest_eigenvalues<P: Problem>(
 }
 
 /// `count` eigenpairs at the `which` end of θ = 1/(ω − σ) by ARPACK's shift-invert with the
-/// problem's last factorization (of K − σM). ARPACK sees K/s with s the spectral scale, so that
+/// factorization `f` of K − σM. ARPACK sees K/s with s the spectral scale, so that
 /// its Lanczos values are O(1) whatever the units (a modulus of 1e-200 Pa would otherwise drive
 /// LAPACK's scaling out of range): (K − σM)⁻¹ = (K/s − (σ/s)M)⁻¹ / s, and the eigenvalues come
 /// back times s.
 fn shifted_pairs<P: Problem>(
     pr: &P,
+    f: &Factorization,
     sigma: f64,
     which: Which,
     count: usize,
@@ -90,7 +92,7 @@ fn shifted_pairs<P: Problem>(
     opts.start = warm.map(|w| w.to_vec());
     let s = pr.spectral_scale();
     let mut pairs =
-        eigs_shift_invert_which(n, sigma / s, which, &opts, &mut |x| scaled_solve(pr, s, x), &mut |x, y| {
+        eigs_shift_invert_which(n, sigma / s, which, &opts, &mut |x| scaled_solve(pr, f, s, x), &mut |x, y| {
             pr.apply_mass(x, y)
         })
         .map_err(|e| e.to_string())?;
@@ -101,8 +103,8 @@ fn shifted_pairs<P: Problem>(
     Ok(pairs)
 }
 
-/// x ← s·(K − σM)⁻¹x with the problem's last factorization.
-fn scaled_solve<P: Problem>(pr: &P, s: f64, x: &mut [f64]) {
-    pr.solve(x);
+/// x ← s·(K − σM)⁻¹x with the factorization `f` of K − σM.
+fn scaled_solve<P: Problem>(pr: &P, f: &Factorization, s: f64, x: &mut [f64]) {
+    pr.solve(f, x);
     x.iter_mut().for_each(|v| *v *= s);
 }

@@ -6,7 +6,7 @@
 
 use stimshell::continuation::{follow, Kind, Location, Point, Settings, Start, Stop};
 use stimshell::linalg::Inertia;
-use stimshell::problem::{Problem, ProblemError};
+use stimshell::problem::{Factorization, Problem, ProblemError};
 
 const L: f64 = 1.0;
 const H: f64 = 0.5;
@@ -28,14 +28,23 @@ fn dforce(w: f64) -> f64 {
     2.0 * K * (dl * dl + (lw - l0()) * ddl)
 }
 
-/// The inverse and inertia of a symmetric 2×2 tangent [a b; b c] (both test problems).
+/// The inverse and inertia of a symmetric 2×2 tangent [a b; b c] (both test problems), and the
+/// serial number of its factorization: a solve with any other handle is a driver's bug.
 #[derive(Clone, Copy, Default)]
 struct Sym2 {
     inv: [[f64; 2]; 2],
     inertia: Inertia,
+    serial: u64,
 }
 
 impl Sym2 {
+    /// Replaces `self` by the factorization of [a b; b c]; returns its handle.
+    fn refactorize(&mut self, a: f64, b: f64, c: f64) -> Result<Factorization, ProblemError> {
+        let serial = self.serial + 1;
+        *self = Sym2 { serial, ..Sym2::factorize(a, b, c)? };
+        Ok(Factorization::new(self.inertia, serial))
+    }
+
     fn factorize(a: f64, b: f64, c: f64) -> Result<Self, ProblemError> {
         let det = a * c - b * b;
         if det == 0.0 {
@@ -44,10 +53,11 @@ impl Sym2 {
         let (tr, disc) = (a + c, ((a - c).powi(2) + 4.0 * b * b).sqrt());
         let neg = [(tr - disc) / 2.0, (tr + disc) / 2.0].iter().filter(|e| **e < 0.0).count();
         let inertia = Inertia { negative: neg, zero: 0, positive: 2 - neg };
-        Ok(Sym2 { inv: [[c / det, -b / det], [-b / det, a / det]], inertia })
+        Ok(Sym2 { inv: [[c / det, -b / det], [-b / det, a / det]], inertia, serial: 0 })
     }
 
-    fn solve(&self, b: &mut [f64]) {
+    fn solve(&self, f: &Factorization, b: &mut [f64]) {
+        assert_eq!(f.serial(), self.serial, "solve with a factorization no longer held");
         let m = &self.inv;
         let x = [m[0][0] * b[0] + m[0][1] * b[1], m[1][0] * b[0] + m[1][1] * b[1]];
         b.copy_from_slice(&x);
@@ -67,14 +77,13 @@ impl Problem for Truss {
         let dl = -(H - w) / l(w);
         Ok(vec![2.0 * K * (l(w) - l0()) * dl - KS * (d - w), KS * (d - w) - p])
     }
-    fn factorize(&mut self, u: &[f64], _p: f64) -> Result<Inertia, ProblemError> {
+    fn factorize(&mut self, u: &[f64], _p: f64) -> Result<Factorization, ProblemError> {
         let kww = dforce(u[0]) + KS;
         let (a, b, c) = (kww, -KS, KS);
-        self.inv = Sym2::factorize(a, b, c)?;
-        Ok(self.inv.inertia)
+        self.inv.refactorize(a, b, c)
     }
-    fn solve(&self, b: &mut [f64]) {
-        self.inv.solve(b);
+    fn solve(&self, f: &Factorization, b: &mut [f64]) {
+        self.inv.solve(f, b);
     }
     fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
         Ok(0.1)
@@ -178,14 +187,13 @@ impl Problem for Pitchfork {
         let (x, y) = (u[0], u[1]);
         Ok(vec![(1.0 - p) * x + x * x * x - 2.0 * C * x * y, y - p - C * x * x])
     }
-    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
+    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Factorization, ProblemError> {
         let (x, y) = (u[0], u[1]);
         let (a, b, c) = (1.0 - p + 3.0 * x * x - 2.0 * C * y, -2.0 * C * x, 1.0);
-        self.inv = Sym2::factorize(a, b, c)?;
-        Ok(self.inv.inertia)
+        self.inv.refactorize(a, b, c)
     }
-    fn solve(&self, b: &mut [f64]) {
-        self.inv.solve(b);
+    fn solve(&self, f: &Factorization, b: &mut [f64]) {
+        self.inv.solve(f, b);
     }
     fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
         Ok(1.0)
@@ -338,24 +346,23 @@ impl Problem for CoarsePitchfork {
     fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
         self.0.residual(u, p)
     }
-    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Inertia, ProblemError> {
+    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Factorization, ProblemError> {
         self.factorize_shifted(u, p, 0.0)
     }
-    fn factorize_shifted(&mut self, u: &[f64], p: f64, sigma: f64) -> Result<Inertia, ProblemError> {
+    fn factorize_shifted(&mut self, u: &[f64], p: f64, sigma: f64) -> Result<Factorization, ProblemError> {
         let (x, y) = (u[0], u[1]);
         let (a, b, c) = (1.0 - p + 3.0 * x * x - 2.0 * C * y - sigma, -2.0 * C * x, 1.0 - sigma);
         if (a * c - b * b).abs() < 1e-9 {
             return Err(ProblemError::Recoverable("singular to the pivot tolerance".into()));
         }
-        self.0.inv = Sym2::factorize(a, b, c)?;
-        Ok(self.0.inv.inertia)
+        self.0.inv.refactorize(a, b, c)
     }
     fn spectral_scale(&self) -> f64 {
         // A shift of −10³ε·s must clear the 1e-9 tolerance of this toy factorization.
         1e7
     }
-    fn solve(&self, b: &mut [f64]) {
-        self.0.solve(b);
+    fn solve(&self, f: &Factorization, b: &mut [f64]) {
+        self.0.solve(f, b);
     }
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError> {
         self.0.residual_scale(p)

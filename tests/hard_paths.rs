@@ -3,12 +3,14 @@
 
 use stimshell::continuation::{follow, Kind, Point, Settings, Start};
 use stimshell::linalg::Inertia;
-use stimshell::problem::{Problem, ProblemError};
+use stimshell::problem::{Factorization, Problem, ProblemError};
 
 /// R(u, p) = u³ − εu − p: two folds close together, at u = ∓√(ε/3), p = ±(2ε/3)√(ε/3).
 struct TwoFolds {
     eps: f64,
     k: f64,
+    /// Serial number of the factorization held.
+    serial: u64,
 }
 
 impl Problem for TwoFolds {
@@ -18,15 +20,17 @@ impl Problem for TwoFolds {
     fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
         Ok(vec![u[0].powi(3) - self.eps * u[0] - p])
     }
-    fn factorize(&mut self, u: &[f64], _p: f64) -> Result<Inertia, ProblemError> {
+    fn factorize(&mut self, u: &[f64], _p: f64) -> Result<Factorization, ProblemError> {
         self.k = 3.0 * u[0] * u[0] - self.eps;
+        self.serial += 1;
         if self.k == 0.0 {
             return Err(ProblemError::Recoverable("singular".into()));
         }
         let negative = (self.k < 0.0) as usize;
-        Ok(Inertia { negative, zero: 0, positive: 1 - negative })
+        Ok(Factorization::new(Inertia { negative, zero: 0, positive: 1 - negative }, self.serial))
     }
-    fn solve(&self, b: &mut [f64]) {
+    fn solve(&self, f: &Factorization, b: &mut [f64]) {
+        assert_eq!(f.serial(), self.serial, "solve with a factorization no longer held");
         b[0] /= self.k;
     }
     fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
@@ -74,7 +78,7 @@ fn two_close_folds_are_each_found_at_any_initial_step_length() {
             Ok(())
         };
         let start = Start::Fresh { u0: vec![-1.0], p0: -1.0 + eps };
-        let stop = follow(&mut TwoFolds { eps, k: 1.0 }, start, &settings(ds), &mut emit).unwrap();
+        let stop = follow(&mut TwoFolds { eps, k: 1.0, serial: 0 }, start, &settings(ds), &mut emit).unwrap();
         for q in &pts {
             eprintln!(
                 "{:?} p={:.6} u={:.5} tp={:.3e} s={:.4} n={:?}",

@@ -33,7 +33,7 @@ fn failed_increments_are_halved_and_every_accepted_state_is_converged() {
 #[test]
 fn a_step_that_cannot_advance_the_parameter_is_a_failure() {
     use stimshell::linalg::Inertia;
-    use stimshell::problem::{Problem, ProblemError};
+    use stimshell::problem::{Factorization, Problem, ProblemError};
     use stimshell::solver::{step_parameter, NewtonSettings, Resume, SteppingSettings};
     struct Pole;
     impl Problem for Pole {
@@ -46,10 +46,10 @@ fn a_step_that_cannot_advance_the_parameter_is_a_failure() {
             }
             Ok(vec![u[0] - p / (1.0 - p)])
         }
-        fn factorize(&mut self, _u: &[f64], _p: f64) -> Result<Inertia, ProblemError> {
-            Ok(Inertia { negative: 0, zero: 0, positive: 1 })
+        fn factorize(&mut self, _u: &[f64], _p: f64) -> Result<Factorization, ProblemError> {
+            Ok(Factorization::new(Inertia { negative: 0, zero: 0, positive: 1 }, 0))
         }
-        fn solve(&self, _b: &mut [f64]) {}
+        fn solve(&self, _f: &Factorization, _b: &mut [f64]) {}
         fn residual_scale(&mut self, _p: f64) -> Result<f64, ProblemError> {
             Ok(1.0)
         }
