@@ -66,17 +66,19 @@ impl LocalBasis {
         let ([u0, u1, u2], [v0, v1, v2]) = (&bu.ders[..3], &bv.ders[..3]) else {
             unreachable!("1-D tables carry two derivatives")
         };
-        for b in 0..nv {
-            for a in 0..nu {
-                let k = a + nu * b;
-                n[k] = u0[a] * v0[b];
-                d[0][k] = u1[a] * v0[b];
-                d[1][k] = u0[a] * v1[b];
-                dd[0][k] = u2[a] * v0[b];
-                dd[1][k] = u0[a] * v2[b];
-                dd[2][k] = u1[a] * v1[b];
-            }
-        }
+        outer(n, u0, v0);
+        outer(&mut d[0], u1, v0);
+        outer(&mut d[1], u0, v1);
+        outer(&mut dd[0], u2, v0);
+        outer(&mut dd[1], u0, v2);
+        outer(&mut dd[2], u1, v1);
+    }
+}
+
+/// `out[a + nu b] = x[a] y[b]` (nu = x.len()).
+fn outer(out: &mut [f64], x: &[f64], y: &[f64]) {
+    for (row, yb) in out.chunks_exact_mut(x.len()).zip(y) {
+        row.iter_mut().zip(x).for_each(|(o, xa)| *o = xa * yb);
     }
 }
 

@@ -18,7 +18,8 @@
 //! dissection's N log N and a band's N^{3/2}.
 //!
 //! The whole estimate against a run: Scordelis–Lo at 96×96 elements (29006 unknowns, linear,
-//! 3 eigenvalues per step) peaked at 0.572 GB resident (`/usr/bin/time -v`), estimated 0.626 GB.
+//! 3 eigenvalues per step) peaked at 0.419 GB resident (`/usr/bin/time -v stimshell run`),
+//! estimated 0.492 GB; at 128×128 without eigenvalues 0.722 GB, estimated 0.927 GB.
 
 use crate::mesh::QuadPoint;
 use crate::shell::{Natural, Section};

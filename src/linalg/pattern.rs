@@ -299,13 +299,6 @@ fn lower_structure(n: usize, element_dofs: &[Vec<Option<usize>>]) -> (Vec<usize>
     (col_ptr, row_idx)
 }
 
-/// Storage position of global entry (i, j), i ≥ j, by binary search (only at pattern build time).
-fn position(col_ptr: &[usize], row_idx: &[usize], i: usize, j: usize) -> u32 {
-    let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
-    let k = col.binary_search(&i).expect("entry missing from the pattern it was built from");
-    (col_ptr[j] + k) as u32
-}
-
 /// Per-element scatter maps (see the field docs of [`SymmetricPattern`]).
 struct ScatterMaps {
     map_ptr: Vec<usize>,
@@ -337,17 +330,33 @@ fn scatter_maps(col_ptr: &[usize], row_idx: &[usize], element_dofs: &[Vec<Option
 /// (local index, position).
 type ElementMap = (Vec<u32>, Vec<(u32, u32)>);
 
-/// One element's [`ElementMap`].
+/// One element's [`ElementMap`]. Its equations sorted, the rows of each one's column that
+/// the element touches are found by one forward walk down that column (a merge of two sorted
+/// lists) instead of a binary search per entry.
 fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> ElementMap {
     let nloc = dofs.len();
+    let mut order: Vec<usize> = (0..nloc).filter(|&a| dofs[a].is_some()).collect();
+    order.sort_by_key(|&a| dofs[a]);
+    // pos[a * nloc + b]: storage position of the entry of local DOFs a and b.
+    let mut pos = vec![NO_POS; nloc * nloc];
+    for (k, &b) in order.iter().enumerate() {
+        let j = dofs[b].expect("free DOFs only");
+        let (mut at, end) = (col_ptr[j], col_ptr[j + 1]);
+        for &a in &order[k..] {
+            let i = dofs[a].expect("free DOFs only");
+            while at < end && row_idx[at] < i {
+                at += 1;
+            }
+            assert!(at < end && row_idx[at] == i, "entry ({i}, {j}) missing from the pattern it was built from");
+            pos[a * nloc + b] = at as u32;
+            pos[b * nloc + a] = at as u32;
+        }
+    }
     let mut map = Vec::with_capacity(nloc * (nloc + 1) / 2);
     let mut dup = Vec::new();
     for a in 0..nloc {
         for b in a..nloc {
-            let p = match (dofs[a], dofs[b]) {
-                (Some(ga), Some(gb)) => position(col_ptr, row_idx, ga.max(gb), ga.min(gb)),
-                _ => NO_POS,
-            };
+            let p = pos[a * nloc + b];
             map.push(p);
             if a != b && p != NO_POS && dofs[a] == dofs[b] {
                 dup.push(((a * nloc + b) as u32, p));
