@@ -151,3 +151,38 @@ fn matrix_of_other_pattern_is_rejected() {
     let mut m = q.zeros();
     p.add_element(&mut m, 0, &[1.0; 4]);
 }
+
+/// Elements of whole functions (three consecutive equations each, in random local order, so
+/// both orientations of an off-diagonal block occur) take the per-function scatter map; mixed
+/// in, elements with an eliminated DOF or a DOF tied to another function's take the per-DOF
+/// one. Both against the dense assembly, exactly (integer values).
+#[test]
+fn whole_function_elements_assemble_like_dense() {
+    let mut rng = StdRng::seed_from_u64(7);
+    for &(functions, n_el) in &[(1, 2), (6, 8), (40, 120)] {
+        let n = 3 * functions;
+        let els: Vec<Vec<Option<usize>>> = (0..n_el)
+            .map(|_| {
+                let nf = rng.random_range(1..=5.min(functions));
+                let mut chosen: Vec<usize> = Vec::new();
+                while chosen.len() < nf {
+                    let f = rng.random_range(0..functions);
+                    if !chosen.contains(&f) {
+                        chosen.push(f);
+                    }
+                }
+                let mut dofs: Vec<Option<usize>> =
+                    chosen.iter().flat_map(|f| (0..3).map(move |i| Some(3 * f + i))).collect();
+                match rng.random_range(0..10) {
+                    0 => dofs[rng.random_range(0..3 * nf)] = None,
+                    1 => dofs[rng.random_range(0..3 * nf)] = Some(rng.random_range(0..n)),
+                    _ => {}
+                }
+                dofs
+            })
+            .collect();
+        let locals: Vec<_> = els.iter().map(|d| random_local(&mut rng, d.len(), true)).collect();
+        let p = SymmetricPattern::new(n, &els).unwrap();
+        assert_eq!(p.to_dense(&assemble(&p, &locals)), dense_assembly(n, &els, &locals), "{functions} functions");
+    }
+}

@@ -20,17 +20,24 @@ static NEXT_PATTERN_ID: AtomicU64 = AtomicU64::new(1);
 
 /// Fixed sparsity pattern of a symmetric n×n operator assembled from elements. Built once per model.
 ///
-/// Holds the faer symbolic CSC of the lower triangle and, per element, the storage position of every
-/// local pair `(a, b)` with `a ≤ b`, so that assembly is a plain indexed add.
+/// Holds the faer symbolic CSC of the lower triangle and, per element, where its local pairs are
+/// stored, so that assembly is a plain indexed add: for an element of whole free functions (three
+/// DOFs of consecutive equations each, the usual case) one position per function pair and column
+/// component, the 3 rows of a block being consecutive in their column; otherwise the position of
+/// every local pair `(a, b)` with `a ≤ b`.
 #[derive(Debug)]
 pub struct SymmetricPattern {
     id: u64,
     symbolic: SymbolicSparseColMat<usize>,
     /// Local size of each element.
     nloc: Vec<usize>,
-    /// `map[map_ptr[e]..map_ptr[e+1]]`: positions of element e's local pairs a ≤ b, row-major.
+    /// `map[map_ptr[e]..map_ptr[e+1]]`: element e's map. Per DOF (`blocks[e]` false): the
+    /// positions of its local pairs a ≤ b, row-major. Per function (true): the nf first equations
+    /// of its functions, then for each function pair a ≤ b (row-major) the three positions of the
+    /// block's first row in its three columns (see [`block_map`]).
     map_ptr: Vec<usize>,
     map: Vec<u32>,
+    blocks: Vec<bool>,
     /// Extra contributions of local pairs a < b whose two dofs are the same global equation
     /// (periodic wrap): such a pair lands on a diagonal entry and must be added twice.
     /// `dup[dup_ptr[e]..dup_ptr[e+1]]` = (index a·nloc+b into the local matrix, position).
@@ -97,7 +104,7 @@ impl SymmetricPattern {
         if nnz >= NO_POS as usize {
             return Err(LinalgError::PatternTooLarge { nnz, max: NO_POS as usize - 1 });
         }
-        let ScatterMaps { map_ptr, map, dup_ptr, dup } = scatter_maps(&col_ptr, &row_idx, element_dofs);
+        let ScatterMaps { map_ptr, map, blocks, dup_ptr, dup } = scatter_maps(&col_ptr, &row_idx, element_dofs);
         // `new_checked` validates the CSC invariants: cheap, once per model, and no `unsafe` needed.
         let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
         Ok(Self {
@@ -106,6 +113,7 @@ impl SymmetricPattern {
             nloc: element_dofs.iter().map(Vec::len).collect(),
             map_ptr,
             map,
+            blocks,
             dup_ptr,
             dup,
         })
@@ -159,7 +167,12 @@ impl SymmetricPattern {
         let nloc = self.nloc[e];
         assert_eq!(local.len(), nloc * nloc, "add_element: element {e} expects {nloc}×{nloc} values");
         let vals = &mut m.values;
-        let mut pos = self.map[self.map_ptr[e]..self.map_ptr[e + 1]].iter();
+        let map = &self.map[self.map_ptr[e]..self.map_ptr[e + 1]];
+        if self.blocks[e] {
+            add_blocks(vals, map, local, nloc / 3);
+            return;
+        }
+        let mut pos = map.iter();
         for a in 0..nloc {
             let row = &local[a * nloc + a..(a + 1) * nloc];
             for (&v, &p) in row.iter().zip(pos.by_ref()) {
@@ -299,10 +312,43 @@ fn lower_structure(n: usize, element_dofs: &[Vec<Option<usize>>]) -> (Vec<usize>
     (col_ptr, row_idx)
 }
 
+/// Adds the upper triangle of an element of `nf` whole functions (row-major `local`, 3nf × 3nf)
+/// through its per-function `map`.
+fn add_blocks(vals: &mut [f64], map: &[u32], local: &[f64], nf: usize) {
+    let nd = 3 * nf;
+    let (first, pairs) = map.split_at(nf);
+    let mut pairs = pairs.chunks_exact(3);
+    for a in 0..nf {
+        for b in a..nf {
+            let base = pairs.next().expect("a position triple per function pair");
+            let at = |i: usize, j: usize| local[(3 * a + i) * nd + 3 * b + j];
+            if a == b {
+                // Column first + i holds rows first + i, first + i + 1, … (its diagonal first).
+                for i in 0..3 {
+                    for j in i..3 {
+                        vals[(base[i] as usize) + j - i] += at(i, j);
+                    }
+                }
+            } else if first[a] > first[b] {
+                // a's rows in b's columns.
+                for (j, &p) in base.iter().enumerate() {
+                    (0..3).for_each(|i| vals[p as usize + i] += at(i, j));
+                }
+            } else {
+                // b's rows in a's columns.
+                for (i, &p) in base.iter().enumerate() {
+                    (0..3).for_each(|j| vals[p as usize + j] += at(i, j));
+                }
+            }
+        }
+    }
+}
+
 /// Per-element scatter maps (see the field docs of [`SymmetricPattern`]).
 struct ScatterMaps {
     map_ptr: Vec<usize>,
     map: Vec<u32>,
+    blocks: Vec<bool>,
     dup_ptr: Vec<usize>,
     dup: Vec<(u32, u32)>,
 }
@@ -311,24 +357,30 @@ struct ScatterMaps {
 fn scatter_maps(col_ptr: &[usize], row_idx: &[usize], element_dofs: &[Vec<Option<usize>>]) -> ScatterMaps {
     let per_element: Vec<ElementMap> =
         element_dofs.par_iter().map(|dofs| element_map(col_ptr, row_idx, dofs)).collect();
-    let total: usize = per_element.iter().map(|(m, _)| m.len()).sum();
+    let total: usize = per_element.iter().map(|em| em.map.len()).sum();
     let mut map = Vec::with_capacity(total);
     let mut map_ptr = Vec::with_capacity(element_dofs.len() + 1);
+    let mut blocks = Vec::with_capacity(element_dofs.len());
     let (mut dup, mut dup_ptr) = (Vec::new(), Vec::with_capacity(element_dofs.len() + 1));
     map_ptr.push(0);
     dup_ptr.push(0);
-    for (m, d) in per_element {
-        map.extend(m);
-        dup.extend(d);
+    for em in per_element {
+        map.extend(em.map);
+        blocks.push(em.blocks);
+        dup.extend(em.dup);
         map_ptr.push(map.len());
         dup_ptr.push(dup.len());
     }
-    ScatterMaps { map_ptr, map, dup_ptr, dup }
+    ScatterMaps { map_ptr, map, blocks, dup_ptr, dup }
 }
 
-/// One element's storage positions of its upper-triangle entries, and its duplicate pairs
-/// (local index, position).
-type ElementMap = (Vec<u32>, Vec<(u32, u32)>);
+/// One element's map (see the field docs of [`SymmetricPattern`]), whether it is per function,
+/// and its duplicate pairs (local index, position).
+struct ElementMap {
+    map: Vec<u32>,
+    blocks: bool,
+    dup: Vec<(u32, u32)>,
+}
 
 /// One element's [`ElementMap`]. Its equations sorted, the rows of each one's column that
 /// the element touches are found by one forward walk down that column (a merge of two sorted
@@ -352,6 +404,9 @@ fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> 
             pos[b * nloc + a] = at as u32;
         }
     }
+    if let Some(map) = block_map(dofs, &pos) {
+        return ElementMap { map, blocks: true, dup: Vec::new() };
+    }
     let mut map = Vec::with_capacity(nloc * (nloc + 1) / 2);
     let mut dup = Vec::new();
     for a in 0..nloc {
@@ -363,5 +418,49 @@ fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> 
             }
         }
     }
-    (map, dup)
+    ElementMap { map, blocks: false, dup }
+}
+
+/// The per-function map of an element whose DOFs are whole functions — three free DOFs of
+/// consecutive equations each, no two sharing an equation — from its per-DOF positions `pos`
+/// (nloc × nloc): each function's first equation, then for each pair a ≤ b the position of the
+/// block's first row in each of its three columns. None when the element is not of that kind or
+/// a block's rows are not consecutive in its columns (checked entry by entry).
+fn block_map(dofs: &[Option<usize>], pos: &[u32]) -> Option<Vec<u32>> {
+    let (nloc, nf) = (dofs.len(), dofs.len() / 3);
+    if nloc % 3 != 0 {
+        return None;
+    }
+    let first: Vec<usize> = (0..nf)
+        .map(|a| dofs[3 * a].filter(|&e| (1..3).all(|i| dofs[3 * a + i] == Some(e + i))))
+        .collect::<Option<_>>()?;
+    let mut sorted = first.clone();
+    sorted.sort_unstable();
+    // Disjoint equation ranges: no two local DOFs share an equation (no duplicates to double).
+    if sorted.windows(2).any(|w| w[1] < w[0] + 3) {
+        return None;
+    }
+    let at = |r: usize, c: usize| pos[r * nloc + c] as usize;
+    let mut map: Vec<u32> = first.iter().map(|&e| e as u32).collect();
+    map.reserve(3 * nf * (nf + 1) / 2);
+    for a in 0..nf {
+        for b in a..nf {
+            for k in 0..3 {
+                // Entry (row offset, column offset) of the block relative to the stored base.
+                let (base, entries): (usize, Vec<(usize, (usize, usize))>) = if a == b {
+                    (at(3 * a + k, 3 * a + k), (k..3).map(|j| (j - k, (k, j))).collect())
+                } else if first[a] > first[b] {
+                    (at(3 * a, 3 * b + k), (0..3).map(|i| (i, (i, k))).collect())
+                } else {
+                    (at(3 * a + k, 3 * b), (0..3).map(|j| (j, (k, j))).collect())
+                };
+                let consecutive = entries.iter().all(|&(d, (i, j))| at(3 * a + i, 3 * b + j) == base + d);
+                if !consecutive {
+                    return None;
+                }
+                map.push(base as u32);
+            }
+        }
+    }
+    Some(map)
 }
