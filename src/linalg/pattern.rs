@@ -421,6 +421,10 @@ fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> 
     ElementMap { map, blocks: false, dup }
 }
 
+/// An entry of a 3×3 block: its offset from the stored base position and its (row, column) in
+/// the block.
+type BlockEntry = (usize, (usize, usize));
+
 /// The per-function map of an element whose DOFs are whole functions — three free DOFs of
 /// consecutive equations each, no two sharing an equation — from its per-DOF positions `pos`
 /// (nloc × nloc): each function's first equation, then for each pair a ≤ b the position of the
@@ -447,7 +451,7 @@ fn block_map(dofs: &[Option<usize>], pos: &[u32]) -> Option<Vec<u32>> {
         for b in a..nf {
             for k in 0..3 {
                 // Entry (row offset, column offset) of the block relative to the stored base.
-                let (base, entries): (usize, Vec<(usize, (usize, usize))>) = if a == b {
+                let (base, entries): (usize, Vec<BlockEntry>) = if a == b {
                     (at(3 * a + k, 3 * a + k), (k..3).map(|j| (j - k, (k, j))).collect())
                 } else if first[a] > first[b] {
                     (at(3 * a, 3 * b + k), (0..3).map(|i| (i, (i, k))).collect())
