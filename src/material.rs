@@ -3,7 +3,6 @@
 //! so there is no membrane–bending coupling.
 
 use crate::shell::{lame_plane_stress, Forms, Section};
-use crate::study::MaterialSpec;
 
 /// One layer, through-thickness coordinate z along +a₃ measured from the bottom face.
 #[derive(Clone, Debug, PartialEq)]
@@ -30,14 +29,11 @@ pub struct SectionModel {
 }
 
 impl SectionModel {
-    /// From a validated material spec.
-    pub fn from_spec(m: &MaterialSpec) -> Self {
-        let specs: Vec<(f64, f64, [f64; 2])> = match &m.layers {
-            Some(l) => l.iter().map(|l| (l.thickness, l.young, l.expansion)).collect(),
-            None => vec![(m.thickness.unwrap_or(0.0), m.young.unwrap_or(0.0), [0.0; 2])],
-        };
+    /// Layers stacked bottom to top, each `(thickness m, Young's modulus Pa, expansion strains
+    /// along the stimulus directions at full amount)`, with one Poisson's ratio.
+    pub fn stacked(poisson: f64, layers: &[(f64, f64, [f64; 2])]) -> Self {
         let mut z = 0.0;
-        let layers: Vec<Layer> = specs
+        let layers: Vec<Layer> = layers
             .iter()
             .map(|&(t, young, expansion)| {
                 let l = Layer { z: (z, z + t), young, expansion };
@@ -47,7 +43,7 @@ impl SectionModel {
             .collect();
         let stiff: f64 = layers.iter().map(|l| l.young * (l.z.1 - l.z.0)).sum();
         let moment: f64 = layers.iter().map(|l| l.young * 0.5 * (l.z.1 * l.z.1 - l.z.0 * l.z.0)).sum();
-        SectionModel { poisson: m.poisson, thickness: z, layers, neutral: moment / stiff }
+        SectionModel { poisson, thickness: z, layers, neutral: moment / stiff }
     }
 
     /// `Σ E_i t_i`, N/m · (1/strain): the membrane modulus–thickness product.

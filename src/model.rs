@@ -34,7 +34,6 @@ use crate::loads::{self, EdgeLoad};
 use crate::material::SectionModel;
 use crate::mesh::{gather, Edge, EdgePoint, LocalBasis, Mesh, MeshError};
 use crate::shell::{self, Energy, Forms, Natural, NaturalRate, Order, RateRequest, Section, SectionRate, V3};
-use crate::stimulus::Stimulus;
 use crate::study::{FieldError, GeometrySpec, LoadSpec, Study};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -797,7 +796,7 @@ pub fn configure(
         traction: V3::zeros(),
         pressure: 0.0,
         load_factor,
-        section_model: SectionModel::from_spec(&study.material),
+        section_model: crate::study::compile::section_model(&study.material),
         points: Vec::new(),
         edges: Vec::new(),
         moments: Vec::new(),
@@ -820,7 +819,7 @@ impl Configuration {
     /// Errors: a stimulus that cannot be evaluated (`/stimulus`), a support or load that is
     /// inconsistent (its path). On an error `self` may be partly updated.
     pub fn update(&mut self, mesh: &Mesh, study: &Study, parts: Parts) -> Result<(), ModelError> {
-        self.section_model = SectionModel::from_spec(&study.material);
+        self.section_model = crate::study::compile::section_model(&study.material);
         if parts.sections {
             self.update_sections(mesh);
         }
@@ -845,7 +844,8 @@ impl Configuration {
 
     /// Natural data per Gauss point from `/stimulus`, `/constants` and the section model.
     fn update_naturals(&mut self, mesh: &Mesh, study: &Study) -> Result<(), ModelError> {
-        let stimulus = Stimulus::from_study(study, &self.section_model).map_err(|m| FieldError::new("/stimulus", m))?;
+        let stimulus =
+            crate::study::compile::stimulus(study, &self.section_model).map_err(|m| FieldError::new("/stimulus", m))?;
         self.naturals.clear();
         for qp in &mesh.points {
             let at = PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv);

@@ -4,7 +4,6 @@
 use crate::expr::{Field, PointVars};
 use crate::material::SectionModel;
 use crate::shell::{Forms, Natural, V3};
-use crate::study::{DensitySpec, DirectionSpec, FieldSpec, StimulusSpec, Study};
 
 /// A compiled stimulus.
 // One per model: boxing the large variant would only add an indirection.
@@ -47,53 +46,6 @@ pub enum Density {
 }
 
 impl Stimulus {
-    /// Compiles the study's stimulus (validated study: errors here are unexpected but reported).
-    pub fn from_study(s: &Study, section: &SectionModel) -> Result<Self, String> {
-        let c = |f: &FieldSpec| Field::compile(f, &s.constants);
-        let spec = match &s.stimulus {
-            None => return Ok(Stimulus::None),
-            Some(spec) => spec,
-        };
-        Ok(match spec {
-            StimulusSpec::Isotropic { stretch, curvature, density_ratio } => Stimulus::Principal {
-                direction: None,
-                stretch: [c(stretch)?, c(stretch)?],
-                curvature: [c(curvature)?, c(curvature)?],
-                density: density(density_ratio, s)?,
-            },
-            StimulusSpec::Orthotropic { direction: d, stretch, curvature, density_ratio } => Stimulus::Principal {
-                direction: Some(direction(d)),
-                stretch: [c(&stretch[0])?, c(&stretch[1])?],
-                curvature: [c(&curvature[0])?, c(&curvature[1])?],
-                density: density(density_ratio, s)?,
-            },
-            StimulusSpec::Layers { direction: d, amount } => {
-                let amount = c(amount)?;
-                let s_val = if amount.is_constant() {
-                    amount.eval(&PointVars::new([0.0; 3], [0.0; 2]))?
-                } else {
-                    return Err("a layers stimulus needs a constant `amount` (number or constants only)".into());
-                };
-                let (lam, kap) = equivalent_monolayer(section, s_val);
-                Stimulus::Principal {
-                    direction: Some(direction(d)),
-                    stretch: lam.map(Field::Constant),
-                    curvature: kap.map(Field::Constant),
-                    density: Density::One,
-                }
-            }
-            StimulusSpec::Dielectric { voltage, permittivity } => {
-                let lam = dielectric_stretch(section, *voltage, *permittivity);
-                Stimulus::Principal {
-                    direction: None,
-                    stretch: [Field::Constant(lam), Field::Constant(lam)],
-                    curvature: [Field::Constant(0.0), Field::Constant(0.0)],
-                    density: Density::One,
-                }
-            }
-        })
-    }
-
     /// Natural strains at a point with reference forms `reference` and position variables `at`.
     pub fn natural(&self, reference: &Forms, at: &PointVars) -> Result<Natural, String> {
         let Stimulus::Principal { direction, stretch, curvature, density } = self else {
@@ -113,22 +65,6 @@ impl Stimulus {
         };
         Ok(Natural::from_forms(reference, abar, bbar, rho))
     }
-}
-
-fn direction(d: &DirectionSpec) -> Direction {
-    match d {
-        DirectionSpec::Parameter(p) => Direction::Parameter(if p == "u" { 0 } else { 1 }),
-        DirectionSpec::Vector(v) => Direction::Vector(V3::new(v[0], v[1], v[2])),
-    }
-}
-
-fn density(d: &DensitySpec, s: &Study) -> Result<Density, String> {
-    Ok(match d {
-        DensitySpec::Named(n) if n == "one" => Density::One,
-        DensitySpec::Named(n) if n == "growth" => Density::Growth,
-        DensitySpec::Named(n) => Density::Field(Field::compile(&FieldSpec::Expr(n.clone()), &s.constants)?),
-        DensitySpec::Field(f) => Density::Field(Field::compile(f, &s.constants)?),
-    })
 }
 
 /// Covariant components `c[i][α] = d_i · A_α` of an orthonormal tangent frame `d₁`, `d₂ = A₃ × d₁`.

@@ -40,7 +40,7 @@ pub struct FieldEvaluator<'a> {
 impl<'a> FieldEvaluator<'a> {
     /// An evaluator for `model` configured by `study` (the study at the state's parameter).
     pub fn new(model: &'a ShellModel, study: &Study) -> Result<Self, String> {
-        let stimulus = Stimulus::from_study(study, &model.config.section_model)?;
+        let stimulus = crate::study::compile::stimulus(study, &model.config.section_model)?;
         Ok(FieldEvaluator { model, stimulus })
     }
 

@@ -16,7 +16,7 @@ fn bilayer(t1: f64, t2: f64, e1: f64, e2: f64, x1: f64, x2: f64) -> SectionModel
         thickness: None,
         layers: Some(vec![layer(t1, e1, x1), layer(t2, e2, x2)]),
     };
-    SectionModel::from_spec(&spec)
+    stimshell::study::compile::section_model(&spec)
 }
 
 #[test]
@@ -58,7 +58,7 @@ fn equivalent_moduli_of_a_homogeneous_stack_are_the_material_moduli() {
 fn incompressible_dielectric_film_carries_the_resultant_eps_v2_over_t() {
     // THEORY §3, §6: ν = ½ gives N = t E e / (1 − ν) = ε V² / t.
     let spec = MaterialSpec { poisson: 0.5, young: Some(1.0e6), thickness: Some(1.0e-4), layers: None };
-    let s = SectionModel::from_spec(&spec);
+    let s = stimshell::study::compile::section_model(&spec);
     let (eps, v) = (4.0 * 8.854e-12, 300.0);
     let lam = dielectric_stretch(&s, v, eps);
     let e = 0.5 * (lam * lam - 1.0);

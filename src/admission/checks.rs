@@ -4,10 +4,9 @@
 
 use crate::dofs::{edge_row, DofMap};
 use crate::expr::{Field, PointVars};
-use crate::material::SectionModel;
 use crate::mesh::{Edge, Mesh};
 use crate::shell::V3;
-use crate::stimulus::{self, Stimulus};
+use crate::stimulus;
 use crate::study::{Component, DensitySpec, FieldError, FieldSpec, StimulusSpec, Study, SupportSpec};
 
 /// "(0.125, 0.5)".
@@ -180,7 +179,7 @@ pub fn stimulus(mesh: &Mesh, study: &Study, label: &str) -> Vec<FieldError> {
 
 /// The natural stretch of a dielectric or layers stimulus (uniform) must be a positive number.
 fn uniform_stretch(spec: &StimulusSpec, study: &Study, label: &str) -> Option<FieldError> {
-    let section = SectionModel::from_spec(&study.material);
+    let section = crate::study::compile::section_model(&study.material);
     let (path, lam) = match spec {
         StimulusSpec::Dielectric { voltage, permittivity } => {
             ("/stimulus/voltage", vec![stimulus::dielectric_stretch(&section, *voltage, *permittivity)])
@@ -197,8 +196,8 @@ fn uniform_stretch(spec: &StimulusSpec, study: &Study, label: &str) -> Option<Fi
 
 /// The natural strains at every Gauss point (what the model builds), finite.
 fn naturals(mesh: &Mesh, study: &Study, label: &str) -> Option<FieldError> {
-    let section = SectionModel::from_spec(&study.material);
-    let stim = match Stimulus::from_study(study, &section) {
+    let section = crate::study::compile::section_model(&study.material);
+    let stim = match crate::study::compile::stimulus(study, &section) {
         Ok(s) => s,
         Err(m) => return Some(FieldError::new("/stimulus", format!("{m}{label}"))),
     };

@@ -4,6 +4,7 @@
 #[macro_use]
 mod tagged;
 mod binding;
+pub mod compile;
 pub mod json;
 mod messages;
 mod schema;

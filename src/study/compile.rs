@@ -1,0 +1,83 @@
+//! Study specs turned into the physics' own types: the material's section model and the
+//! compiled stimulus. The physics modules (`material`, `stimulus`) know nothing of the schema;
+//! this is where a spec becomes their data.
+
+use super::{DensitySpec, DirectionSpec, FieldSpec, MaterialSpec, StimulusSpec, Study};
+use crate::expr::{Field, PointVars};
+use crate::material::SectionModel;
+use crate::shell::V3;
+use crate::stimulus::{dielectric_stretch, equivalent_monolayer, Density, Direction, Stimulus};
+
+/// The section model of a validated material spec: its layers bottom to top, or one layer of
+/// the given thickness and modulus.
+pub fn section_model(m: &MaterialSpec) -> SectionModel {
+    let layers: Vec<(f64, f64, [f64; 2])> = match &m.layers {
+        Some(l) => l.iter().map(|l| (l.thickness, l.young, l.expansion)).collect(),
+        None => vec![(m.thickness.unwrap_or(0.0), m.young.unwrap_or(0.0), [0.0; 2])],
+    };
+    SectionModel::stacked(m.poisson, &layers)
+}
+
+/// The study's stimulus, compiled for the section `section` (a validated study: errors here
+/// are unexpected but reported).
+pub fn stimulus(s: &Study, section: &SectionModel) -> Result<Stimulus, String> {
+    let c = |f: &FieldSpec| Field::compile(f, &s.constants);
+    let spec = match &s.stimulus {
+        None => return Ok(Stimulus::None),
+        Some(spec) => spec,
+    };
+    Ok(match spec {
+        StimulusSpec::Isotropic { stretch, curvature, density_ratio } => Stimulus::Principal {
+            direction: None,
+            stretch: [c(stretch)?, c(stretch)?],
+            curvature: [c(curvature)?, c(curvature)?],
+            density: density(density_ratio, s)?,
+        },
+        StimulusSpec::Orthotropic { direction: d, stretch, curvature, density_ratio } => Stimulus::Principal {
+            direction: Some(direction(d)),
+            stretch: [c(&stretch[0])?, c(&stretch[1])?],
+            curvature: [c(&curvature[0])?, c(&curvature[1])?],
+            density: density(density_ratio, s)?,
+        },
+        StimulusSpec::Layers { direction: d, amount } => {
+            let amount = c(amount)?;
+            let s_val = if amount.is_constant() {
+                amount.eval(&PointVars::new([0.0; 3], [0.0; 2]))?
+            } else {
+                return Err("a layers stimulus needs a constant `amount` (number or constants only)".into());
+            };
+            let (lam, kap) = equivalent_monolayer(section, s_val);
+            Stimulus::Principal {
+                direction: Some(direction(d)),
+                stretch: lam.map(Field::Constant),
+                curvature: kap.map(Field::Constant),
+                density: Density::One,
+            }
+        }
+        StimulusSpec::Dielectric { voltage, permittivity } => {
+            let lam = dielectric_stretch(section, *voltage, *permittivity);
+            Stimulus::Principal {
+                direction: None,
+                stretch: [Field::Constant(lam), Field::Constant(lam)],
+                curvature: [Field::Constant(0.0), Field::Constant(0.0)],
+                density: Density::One,
+            }
+        }
+    })
+}
+
+fn direction(d: &DirectionSpec) -> Direction {
+    match d {
+        DirectionSpec::Parameter(p) => Direction::Parameter(if p == "u" { 0 } else { 1 }),
+        DirectionSpec::Vector(v) => Direction::Vector(V3::new(v[0], v[1], v[2])),
+    }
+}
+
+fn density(d: &DensitySpec, s: &Study) -> Result<Density, String> {
+    Ok(match d {
+        DensitySpec::Named(n) if n == "one" => Density::One,
+        DensitySpec::Named(n) if n == "growth" => Density::Growth,
+        DensitySpec::Named(n) => Density::Field(Field::compile(&FieldSpec::Expr(n.clone()), &s.constants)?),
+        DensitySpec::Field(f) => Density::Field(Field::compile(f, &s.constants)?),
+    })
+}
