@@ -312,10 +312,20 @@ impl ShellProblem {
         let a = match reference {
             Some((_, a)) => a,
             None => {
+                // A stimulus or material parameter's exact rate costs the tangent's pass little
+                // more (the frame derivatives are shared), and the drivers ask for it at most
+                // states they factorize (the predictor's tangent, the corrector's border, the
+                // augmented Newton of a critical point): computed here, a later ask is free.
+                let rates = self.tangent_rates(p);
+                self.set_parameter(p).map_err(at_parameter(p))?;
                 let t = Instant::now();
-                let a = self.model.assemble(u, Order::Tangent).map_err(fatal)?;
+                let a = self.model.assemble_with_rate(u, Order::Tangent, rates.as_ref()).map_err(fatal)?;
                 self.timing.assembly_s += t.elapsed().as_secs_f64();
                 self.timing.tangent_assemblies += 1;
+                if let Some(rate) = a.rate.clone() {
+                    self.timing.rates_exact += 1;
+                    self.rate = Some((u.to_vec(), p, rate));
+                }
                 a
             }
         };
@@ -359,6 +369,16 @@ impl ShellProblem {
         Ok((rate, false))
     }
 
+    /// The point rates for a tangent pass at p: those of a stimulus or material parameter
+    /// (none for the load factor, whose rate is the load vector, nor for a parameter that also
+    /// moves loads or supports).
+    fn tangent_rates(&mut self, p: f64) -> Option<crate::model::PointRates> {
+        if self.affine() || self.binding == Binding::LoadFactor {
+            return None;
+        }
+        self.point_rates(p, 1e-6 * p.abs().max(self.step_scale))
+    }
+
     /// The rates of the per-point sections and natural strains at p (central differences of the
     /// point data at p ± h, no assembly), when nothing else depends on the parameter.
     fn point_rates(&mut self, p: f64, h: f64) -> Option<crate::model::PointRates> {
@@ -387,17 +407,27 @@ impl ShellProblem {
             let load = r0.iter().zip(f).map(|(a, b)| (a + p * b).powi(2)).sum::<f64>().sqrt();
             return Ok((load, norm(f)));
         }
+        if let Some(rates) = self.tangent_rates(p) {
+            // R(0, p) and its exact rate in one pass.
+            self.set_parameter(p).map_err(at_parameter(p))?;
+            let t = Instant::now();
+            let a = self.model.assemble_with_rate(&zero, Order::Residual, Some(&rates)).map_err(fatal)?;
+            self.timing.assembly_s += t.elapsed().as_secs_f64();
+            self.timing.residual_evaluations += 1;
+            self.timing.rates_exact += 1;
+            return Ok((norm(&a.residual), norm(a.rate.as_deref().expect("rates requested"))));
+        }
         let load = norm(&self.residual(&zero, p)?);
         Ok((load, norm(&self.parameter_derivative(&zero, p)?)))
     }
 
-    /// The counts of work so far (factorizations, assemblies, solves, …) with the solves'
-    /// time, which [`Problem::solve`] accumulates in cells.
     /// The Gram matrix of the unknowns, built on first use.
     fn mass(&self) -> &crate::linalg::SymmetricMatrix {
         self.mass.get_or_init(|| self.model.mass_matrix())
     }
 
+    /// The counts of work so far (factorizations, assemblies, solves, …) with the solves'
+    /// time, which [`Problem::solve`] accumulates in cells.
     pub fn costs(&self) -> Timing {
         let mut t = self.timing.clone();
         t.solves = self.solves.get();

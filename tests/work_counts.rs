@@ -57,12 +57,36 @@ fn snap_through_events_cost_at_most_fifteen_factorizations() {
     assert_eq!(t.rates_differenced, 0);
 }
 
-/// The clamped disc's bifurcation (a stimulus parameter: rates by difference) within budget.
+/// The clamped disc's bifurcation (a stimulus parameter, its rate exact from the point data)
+/// within budget.
 #[test]
 fn disc_bifurcation_costs_at_most_fifteen_factorizations() {
     let s = run("clamped_disc_compression");
     let e = s.events.iter().find(|e| e.kind == "bifurcation").expect("the disc buckles");
     assert!(e.factorizations.unwrap() <= 15, "{e:?}");
+    assert_eq!(s.timing.rates_differenced, 0);
+}
+
+/// For a stimulus parameter the exact ∂R/∂p comes with passes that are made anyway: the
+/// effective load R(0, p) and its rate in one residual pass, and the rate at a factorized
+/// state from the tangent's pass, so asking for it there costs no assembly.
+#[test]
+fn a_stimulus_rate_rides_on_the_residual_and_tangent_passes() {
+    let loaded = study::load(std::path::Path::new("studies/clamped_disc_compression.json")).unwrap();
+    let mut pr = ShellProblem::new(&loaded).unwrap();
+    let p = 0.5 * loaded.study.parameter.end;
+    let (r0, t0) = (pr.residual_evaluations(), pr.costs().tangent_assemblies);
+    pr.residual_scale(p).unwrap();
+    assert_eq!(pr.residual_evaluations() - r0, 1, "R(0, p) and its rate: one pass");
+    let u: Vec<f64> = (0..pr.dim()).map(|i| 1e-9 * ((i % 7) as f64 - 3.0)).collect();
+    pr.factorize(&u, p).unwrap();
+    let r1 = pr.residual_evaluations();
+    let rate = pr.parameter_derivative(&u, p).unwrap();
+    assert_eq!(pr.residual_evaluations(), r1, "the rate at a factorized state is the tangent pass's");
+    assert_eq!(pr.costs().tangent_assemblies - t0, 1);
+    // The same rate as a pass of its own (a fresh problem, no factorization there).
+    let mut fresh = ShellProblem::new(&loaded).unwrap();
+    assert_eq!(fresh.parameter_derivative(&u, p).unwrap(), rate);
 }
 
 /// The shift-invert eigenvalues served from the factorization held since the tangent (no new
