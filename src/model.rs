@@ -580,18 +580,15 @@ impl ShellModel {
                 .map_err(|err| ModelError::Inadmissible(format!("element {e} at (u, v) = {:?}: {err}", qp.uv)))?;
             let request =
                 rates.map(|p| RateRequest { section: &p.sections[qi], natural: &p.naturals[qi], out: &mut *rate });
-            let hess = shell::add_point_terms(
-                &qp.reference,
-                &cur,
-                &c.sections[qi],
-                &c.naturals[qi],
-                &b,
-                qp.area,
-                order,
-                &mut energy.strain,
-                r,
-                request,
-            );
+            let point = shell::PointData {
+                reference: &qp.reference,
+                current: &cur,
+                section: &c.sections[qi],
+                natural: &c.naturals[qi],
+                basis: b,
+                weight: qp.area,
+            };
+            let hess = shell::add_point_terms(&point, order, &mut energy.strain, r, request);
             if let Some(h) = hess {
                 batch.push(&h, &b);
             }

@@ -389,29 +389,41 @@ pub fn add_point_with_rate(
     tangent: &mut [f64],
     rate: Option<RateRequest>,
 ) {
-    let hess = add_point_terms(reference, current, section, natural, basis, weight, order, energy, residual, rate);
-    if let Some(h) = hess {
+    let point = PointData { reference, current, section, natural, basis: *basis, weight };
+    if let Some(h) = add_point_terms(&point, order, energy, residual, rate) {
         h.add_tangent(basis, tangent);
     }
+}
+
+/// What the kernel reads at one quadrature point.
+#[derive(Clone, Copy)]
+pub struct PointData<'a> {
+    /// Reference forms.
+    pub reference: &'a Forms,
+    /// Current forms.
+    pub current: &'a Forms,
+    /// Section stiffness.
+    pub section: &'a Section,
+    /// Natural strains and density ratio.
+    pub natural: &'a Natural,
+    /// The local functions' derivatives.
+    pub basis: BasisDerivs<'a>,
+    /// Reference area of the point (quadrature weight × dA), m².
+    pub weight: f64,
 }
 
 /// [`add_point_with_rate`] without the tangent's contraction: adds the energy, residual and rate,
 /// and returns (for `Order::Tangent`) the point's [`FrameHessian`], for the caller to contract
 /// with its basis, one point at a time ([`FrameHessian::add_tangent`]) or an element's points at
 /// once ([`TangentBatch`]).
-#[allow(clippy::too_many_arguments)]
 pub fn add_point_terms(
-    reference: &Forms,
-    current: &Forms,
-    section: &Section,
-    natural: &Natural,
-    basis: &BasisDerivs,
-    weight: f64,
+    pt: &PointData,
     order: Order,
     energy: &mut Energy,
     residual: &mut [f64],
     rate: Option<RateRequest>,
 ) -> Option<FrameHessian> {
+    let PointData { reference, current, section, natural, ref basis, weight } = *pt;
     let point = point_energy(reference, current, section, natural, weight, energy, order)?;
     let mut dd = [DofDeriv::default(); NY];
     frame_dof_derivs(current, &mut dd);

@@ -196,8 +196,16 @@ fn element_batch_equals_the_sum_of_point_contractions() {
             let rf = Forms::new(c.reference).unwrap();
             let cur = Forms::new(current_frame(&c.reference, &b, &u)).unwrap();
             let (mut e, mut r) = (Energy::default(), vec![0.0; nd]);
-            let h = add_point_terms(&rf, &cur, &c.section, &c.natural, &b, 0.7, Order::Tangent, &mut e, &mut r, None)
-                .expect("a tangent order gives the Hessian");
+            let pt = PointData {
+                reference: &rf,
+                current: &cur,
+                section: &c.section,
+                natural: &c.natural,
+                basis: b,
+                weight: 0.7,
+            };
+            let h =
+                add_point_terms(&pt, Order::Tangent, &mut e, &mut r, None).expect("a tangent order gives the Hessian");
             h.add_tangent(&b, &mut k_points);
             batch.push(&h, &b);
         }
