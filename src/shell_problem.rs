@@ -137,11 +137,12 @@ impl ShellProblem {
         // The reference tangent K(0, p₀) sets the eigenvalue scale and is kept as the first
         // tangent asked for there (a linear analysis's, a path's start from u = 0).
         let t = Instant::now();
-        let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent).ok();
+        // A failure here is the study's own reference state failing: an error, not a default.
+        let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent)?;
         let mut timing = timing;
         timing.assembly_s += t.elapsed().as_secs_f64();
         timing.tangent_assemblies += 1;
-        let spectral = reference.as_ref().map_or(1.0, |a| spectral_scale(&model, a));
+        let spectral = spectral_scale(&model, &reference)?;
         Ok(ShellProblem {
             model,
             study,
@@ -158,16 +159,16 @@ impl ShellProblem {
             solver,
             side: None,
             factored: None,
-            last_residual: reference.as_ref().map(|a| LastResidual {
-                u: vec![0.0; a.residual.len()],
+            last_residual: Some(LastResidual {
+                u: vec![0.0; reference.residual.len()],
                 p: p.start,
-                r: a.residual.clone(),
-                internal: norm(&a.magnitude),
+                r: reference.residual.clone(),
+                internal: norm(&reference.magnitude),
             }),
             loads: Vec::new(),
             affine_load: None,
             rate: None,
-            reference: reference.map(|a| (p.start, a)),
+            reference: Some((p.start, reference)),
             solves: Default::default(),
             solve_s: Default::default(),
             timing,
@@ -222,14 +223,18 @@ fn binding_of(loaded: &LoadedStudy) -> Binding {
 
 /// max|K_ii| / max|M_ii| of the `reference` tangent at u = 0: the scale of the eigenvalues ω
 /// of K φ = ω M φ (N/m³), for shifts that must be small against the spectrum but resolvable.
-fn spectral_scale(model: &ShellModel, reference: &Assembled) -> f64 {
+/// An error when either diagonal is zero or not finite (a model without stiffness or area):
+/// a scale of 1 in whatever units the study uses would set shifts that mean nothing.
+fn spectral_scale(model: &ShellModel, reference: &Assembled) -> Result<f64, ModelError> {
     let k = reference.tangent.as_ref().expect("tangent requested");
     let max = |d: Vec<f64>| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let (kd, md) = (max(model.pattern.diagonal(k)), max(model.mass_diagonal()));
     if kd > 0.0 && md > 0.0 && (kd / md).is_finite() {
-        kd / md
+        Ok(kd / md)
     } else {
-        1.0
+        Err(ModelError::Inadmissible(format!(
+            "the reference state has max |K_ii| = {kd:e} and max |M_ii| = {md:e}: its eigenvalues have no scale"
+        )))
     }
 }
 

@@ -111,3 +111,14 @@ fn reused_factorization_gives_the_eigenvalues_of_a_fresh_one() {
         assert!((a - b).abs() <= 1e-9 * b.abs(), "{a} vs {b}");
     }
 }
+
+/// A reference state without stiffness (Young's modulus 0, which validation refuses, set after
+/// it) gives the eigenvalues no scale: building the problem is an error, not a scale of 1.
+#[test]
+fn a_reference_state_without_stiffness_is_an_error() {
+    let mut loaded = study::load(std::path::Path::new("studies/panel_snap_through.json")).unwrap();
+    loaded.study.material.young = Some(0.0);
+    let model = stimshell::model::ShellModel::new(&loaded.study, 0.0, None).unwrap();
+    let err = ShellProblem::with_model(&loaded, model).err().expect("no scale, no problem");
+    assert!(err.to_string().contains("no scale"), "{err}");
+}
