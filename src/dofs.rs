@@ -9,7 +9,48 @@
 //! holds the in-plane stretch across the edge within the first element.
 
 use crate::mesh::{Edge, Mesh};
-use crate::study::{Component, FieldError, Study, SupportSpec};
+
+/// Where a support acts: an edge, or a corner point (parameters, validated to be a corner).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Place {
+    /// A patch edge.
+    Edge(Edge),
+    /// A corner of the patch at parameters (u, v), each 0 or 1.
+    Corner([f64; 2]),
+}
+
+/// A support as the DOF map sees it (the study's supports become these in
+/// `study::compile::supports`). Components are Cartesian indices 0, 1, 2 (x, y, z).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Support {
+    /// Displacement and rotation held.
+    Clamped(Place),
+    /// Displacement held, rotation free.
+    Pinned(Place),
+    /// The given displacement components held.
+    Fixed(Place, Vec<usize>),
+    /// Symmetry plane with Cartesian normal `normal`: that component held, the others of the
+    /// first two rows tied.
+    Symmetry(Place, usize),
+    /// Component `component` prescribed to `value`, m (scaled by the load factor).
+    Displacement {
+        /// Where.
+        at: Place,
+        /// Cartesian component.
+        component: usize,
+        /// Value at load factor 1, m.
+        value: f64,
+    },
+    /// Nothing for the DOF map (a spring or an explicitly free edge).
+    None,
+}
+
+/// Support `index` prescribes a DOF that an earlier support already holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SupportConflict {
+    /// Index of the support in the list given to [`DofMap::new`].
+    pub index: usize,
+}
 
 /// Map from DOFs (3 per field function, `3 I + i`) to equations.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,51 +114,50 @@ fn corner_function(mesh: &Mesh, uv: [f64; 2]) -> usize {
 }
 
 impl DofMap {
-    /// Builds the map from the study's supports (validated study). `stepped_support` is the
+    /// Builds the map from the supports (of a validated study). `stepped_support` is the
     /// index of a support whose `value` is the stepped parameter (its value is then not scaled
     /// by the load factor).
-    pub fn new(mesh: &Mesh, study: &Study, stepped_support: Option<usize>) -> Result<Self, FieldError> {
+    pub fn new(mesh: &Mesh, supports: &[Support], stepped_support: Option<usize>) -> Result<Self, SupportConflict> {
         let n = 3 * mesh.n_functions();
         let mut ties = Ties { parent: (0..n).collect(), fixed: vec![false; n] };
         let mut prescribed = vec![0.0; n];
-        for (k, s) in study.supports.iter().enumerate() {
-            let rows = |row| targets(mesh, study, s.at(), row);
-            let all = [Component::X, Component::Y, Component::Z];
+        const ALL: [usize; 3] = [0, 1, 2];
+        for (k, s) in supports.iter().enumerate() {
+            let rows = |at: &Place, row| targets(mesh, at, row);
             match s {
-                SupportSpec::Clamped { at } => {
-                    fix(&mut ties, &rows(0), &all);
+                Support::Clamped(at) => {
+                    fix(&mut ties, &rows(at, 0), &ALL);
                     // Holding the normal displacement of row 1 holds the rotation and leaves
                     // the in-plane stretch free; that needs a Cartesian normal along the edge.
-                    let comps =
-                        Edge::parse(at).and_then(|e| cartesian_normal(mesh, e)).map_or(all.to_vec(), |c| vec![c]);
-                    fix(&mut ties, &rows(1), &comps);
+                    let normal = match at {
+                        Place::Edge(e) => cartesian_normal(mesh, *e),
+                        Place::Corner(_) => None,
+                    };
+                    fix(&mut ties, &rows(at, 1), normal.as_ref().map_or(&ALL[..], std::slice::from_ref));
                 }
-                SupportSpec::Pinned { .. } => fix(&mut ties, &rows(0), &all),
-                SupportSpec::Fixed { components, .. } => fix(&mut ties, &rows(0), components),
-                SupportSpec::Symmetry { normal, .. } => {
-                    fix(&mut ties, &rows(0), &[*normal]);
-                    let (r0, r1) = (rows(0), rows(1));
-                    for c in all.iter().filter(|c| *c != normal) {
+                Support::Pinned(at) => fix(&mut ties, &rows(at, 0), &ALL),
+                Support::Fixed(at, components) => fix(&mut ties, &rows(at, 0), components),
+                Support::Symmetry(at, normal) => {
+                    fix(&mut ties, &rows(at, 0), &[*normal]);
+                    let (r0, r1) = (rows(at, 0), rows(at, 1));
+                    for c in ALL.iter().filter(|c| *c != normal) {
                         for (a, b) in r0.iter().zip(&r1) {
-                            ties.tie(3 * a + c.index(), 3 * b + c.index());
+                            ties.tie(3 * a + c, 3 * b + c);
                         }
                     }
                 }
-                SupportSpec::Displacement { component, value, .. } => {
-                    for f in rows(0) {
-                        let d = 3 * f + component.index();
+                Support::Displacement { at, component, value } => {
+                    for f in rows(at, 0) {
+                        let d = 3 * f + component;
                         let r = ties.root(d);
                         if ties.fixed[r] && prescribed[d] != *value {
-                            return Err(FieldError::new(
-                                format!("/supports/{k}"),
-                                "prescribes a DOF that another support already holds",
-                            ));
+                            return Err(SupportConflict { index: k });
                         }
                         ties.fix(d);
                         prescribed[d] = *value;
                     }
                 }
-                SupportSpec::Free { .. } | SupportSpec::Spring { .. } => {}
+                Support::None => {}
             }
         }
         tie_poles(mesh, &mut ties);
@@ -179,7 +219,7 @@ fn tie_poles(mesh: &Mesh, ties: &mut Ties) {
 
 /// The Cartesian axis the reference normal follows all along an edge, if any (flat plates,
 /// generators of a cylinder aligned with an axis...).
-pub fn cartesian_normal(mesh: &Mesh, edge: Edge) -> Option<Component> {
+pub fn cartesian_normal(mesh: &Mesh, edge: Edge) -> Option<usize> {
     let (across, fixed) = edge.across();
     let mut axis = None;
     for k in 0..=16 {
@@ -193,21 +233,21 @@ pub fn cartesian_normal(mesh: &Mesh, edge: Edge) -> Option<Component> {
         }
         axis = Some(c);
     }
-    axis.map(|c| [Component::X, Component::Y, Component::Z][c])
+    axis
 }
 
 /// Functions of row `row` of an edge, or the function of a corner point.
-fn targets(mesh: &Mesh, study: &Study, at: &str, row: usize) -> Vec<usize> {
-    match Edge::parse(at) {
-        Some(edge) => edge_row(mesh, edge, row),
-        None => vec![corner_function(mesh, study.points[at].uv)],
+fn targets(mesh: &Mesh, at: &Place, row: usize) -> Vec<usize> {
+    match at {
+        Place::Edge(edge) => edge_row(mesh, *edge, row),
+        Place::Corner(uv) => vec![corner_function(mesh, *uv)],
     }
 }
 
-fn fix(ties: &mut Ties, functions: &[usize], components: &[Component]) {
+fn fix(ties: &mut Ties, functions: &[usize], components: &[usize]) {
     for f in functions {
         for c in components {
-            ties.fix(3 * f + c.index());
+            ties.fix(3 * f + c);
         }
     }
 }

@@ -798,7 +798,7 @@ pub fn configure(
         edges: Vec::new(),
         moments: Vec::new(),
         springs: Vec::new(),
-        dofs: DofMap::new(mesh, study, stepped_support)?,
+        dofs: crate::study::compile::dof_map(mesh, study, stepped_support)?,
         load_stiffness: !study.solver.linear,
         stepped_support,
     };
@@ -827,7 +827,7 @@ impl Configuration {
             self.update_loads(mesh, study)?;
         }
         if parts.dofs {
-            self.dofs = DofMap::new(mesh, study, self.stepped_support)?;
+            self.dofs = crate::study::compile::dof_map(mesh, study, self.stepped_support)?;
             self.springs = springs(mesh, study);
         }
         Ok(())

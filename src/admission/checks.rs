@@ -278,7 +278,7 @@ pub fn support_conflicts(mesh: &Mesh, study: &Study, stepped: Option<usize>) -> 
         }
     }
     let others = with_supports(study, |_, s| !matches!(s, SupportSpec::Displacement { .. }));
-    let Ok(map) = DofMap::new(mesh, &others, None) else { return errors };
+    let Ok(map) = crate::study::compile::dof_map(mesh, &others, None) else { return errors };
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); map.n_equations];
     for (d, eq) in map.equation.iter().enumerate() {
         if let Some(e) = eq {
@@ -312,7 +312,7 @@ fn conflict_with_others(
                 let holder = (0..study.supports.len()).find(|&j| {
                     j != k
                         && !matches!(study.supports[j], SupportSpec::Displacement { .. })
-                        && DofMap::new(mesh, &with_supports(study, |i, _| i == j), None)
+                        && crate::study::compile::dof_map(mesh, &with_supports(study, |i, _| i == j), None)
                             .is_ok_and(|m| m.equation[d].is_none())
                 });
                 let by = holder.map_or("another support".to_string(), |j| format!("/supports/{j}"));

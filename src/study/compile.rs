@@ -2,11 +2,44 @@
 //! compiled stimulus. The physics modules (`material`, `stimulus`) know nothing of the schema;
 //! this is where a spec becomes their data.
 
-use super::{DensitySpec, DirectionSpec, FieldSpec, MaterialSpec, StimulusSpec, Study};
+use super::{DensitySpec, DirectionSpec, FieldError, FieldSpec, MaterialSpec, StimulusSpec, Study, SupportSpec};
+use crate::dofs::{DofMap, Place, Support};
 use crate::expr::{Field, PointVars};
 use crate::material::SectionModel;
+use crate::mesh::{Edge, Mesh};
 use crate::shell::V3;
 use crate::stimulus::{dielectric_stretch, equivalent_monolayer, Density, Direction, Stimulus};
+
+/// The study's supports for the DOF map, in study order (springs and free edges as
+/// [`Support::None`], so that indices stay the study's).
+pub fn supports(s: &Study) -> Vec<Support> {
+    let place = |at: &str| match Edge::parse(at) {
+        Some(e) => Place::Edge(e),
+        None => Place::Corner(s.points[at].uv),
+    };
+    let indices = |c: &[super::Component]| c.iter().map(|c| c.index()).collect();
+    s.supports
+        .iter()
+        .map(|sup| match sup {
+            SupportSpec::Clamped { at } => Support::Clamped(place(at)),
+            SupportSpec::Pinned { at } => Support::Pinned(place(at)),
+            SupportSpec::Fixed { at, components } => Support::Fixed(place(at), indices(components)),
+            SupportSpec::Symmetry { at, normal } => Support::Symmetry(place(at), normal.index()),
+            SupportSpec::Displacement { at, component, value } => {
+                Support::Displacement { at: place(at), component: component.index(), value: *value }
+            }
+            SupportSpec::Free { .. } | SupportSpec::Spring { .. } => Support::None,
+        })
+        .collect()
+}
+
+/// The DOF map of the study's supports on `mesh` (see [`DofMap::new`]), a conflict reported
+/// at the support's path.
+pub fn dof_map(mesh: &Mesh, s: &Study, stepped_support: Option<usize>) -> Result<DofMap, FieldError> {
+    DofMap::new(mesh, &supports(s), stepped_support).map_err(|c| {
+        FieldError::new(format!("/supports/{}", c.index), "prescribes a DOF that another support already holds")
+    })
+}
 
 /// The section model of a validated material spec: its layers bottom to top, or one layer of
 /// the given thickness and modulus.
