@@ -250,9 +250,13 @@ impl Mesh {
 
     /// Global functions of element `cell`, local order `a + (p+1) b`.
     fn cell_functions(&self, [i, j]: [usize; 2]) -> Vec<usize> {
-        let (tu, tv) = (&self.tables[0][i * self.gauss], &self.tables[1][j * self.gauss]);
+        self.tensor_functions(&self.tables[0][i * self.gauss], &self.tables[1][j * self.gauss])
+    }
+
+    /// Global functions of the tensor product of two 1-D evaluations, local order `a + (p+1) b`.
+    fn tensor_functions(&self, bu: &BasisValues, bv: &BasisValues) -> Vec<usize> {
         let nu = self.bases[0].n_functions();
-        tv.indices.iter().flat_map(|&jv| tu.indices.iter().map(move |&iu| iu + nu * jv)).collect()
+        bv.indices.iter().flat_map(|&jv| bu.indices.iter().map(move |&iu| iu + nu * jv)).collect()
     }
 
     /// The local basis of element `e` at its Gauss point `qi` (an index into [`Mesh::points`]
@@ -298,21 +302,8 @@ impl Mesh {
 
     /// Global functions and local basis of element `cell` at `uv`.
     pub fn basis_in(&self, cell: [usize; 2], uv: [f64; 2]) -> (Vec<usize>, LocalBasis) {
-        let mut bu = self.bases[0].eval_in_element(cell[0], uv[0], 2);
-        let mut bv = self.bases[1].eval_in_element(cell[1], uv[1], 2);
-        for (b, w) in [(&mut bu, &self.weights[0]), (&mut bv, &self.weights[1])] {
-            if let Some(w) = w {
-                rationalize(b, w);
-            }
-        }
-        let nu = self.bases[0].n_functions();
-        let mut f = Vec::with_capacity(bu.indices.len() * bv.indices.len());
-        for &jv in &bv.indices {
-            for &iu in &bu.indices {
-                f.push(iu + nu * jv);
-            }
-        }
-        (f, LocalBasis::tensor(&bu, &bv))
+        let [bu, bv] = [0, 1].map(|d| field_values(&self.bases[d], self.weights[d].as_deref(), cell[d], uv[d]));
+        (self.tensor_functions(&bu, &bv), LocalBasis::tensor(&bu, &bv))
     }
 
     /// Element containing `uv` (a point on an element boundary goes to the upper element, the
@@ -404,15 +395,21 @@ fn gauss_tables(basis: &BsplineBasis, weights: Option<&[f64]>, gauss: usize) -> 
     let brk = basis.breakpoints();
     let mut out = Vec::with_capacity((brk.len() - 1) * gauss);
     for (k, span) in brk.windows(2).enumerate() {
-        for (t, _) in gauss_legendre(gauss, span[0], span[1]) {
-            let mut b = basis.eval_in_element(k, t, 2);
-            if let Some(w) = weights {
-                rationalize(&mut b, w);
-            }
-            out.push(b);
-        }
+        out.extend(
+            gauss_legendre(gauss, span[0], span[1]).into_iter().map(|(t, _)| field_values(basis, weights, k, t)),
+        );
     }
     out
+}
+
+/// The 1-D field basis `basis` (rationalized with `weights`) with two derivatives at `t` in
+/// element `element`.
+fn field_values(basis: &BsplineBasis, weights: Option<&[f64]>, element: usize, t: f64) -> BasisValues {
+    let mut b = basis.eval_in_element(element, t, 2);
+    if let Some(w) = weights {
+        rationalize(&mut b, w);
+    }
+    b
 }
 
 /// Turns B-spline values and derivatives into those of the rational basis `N_j ω_j / W`,

@@ -125,7 +125,7 @@ impl ShellProblem {
         // the path solvers work right next to singular points (folds), where the bordered
         // block elimination stays accurate with a tiny but non-zero pivot.
         solver.set_pivot_tolerance(f64::EPSILON);
-        let timing = Timing {
+        let mut timing = Timing {
             equations: model.n_equations(),
             elements: model.mesh.elements.len(),
             tangent_nnz: model.pattern.nnz(),
@@ -139,7 +139,6 @@ impl ShellProblem {
         let t = Instant::now();
         // A failure here is the study's own reference state failing: an error, not a default.
         let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent)?;
-        let mut timing = timing;
         timing.assembly_s += t.elapsed().as_secs_f64();
         timing.tangent_assemblies += 1;
         let spectral = spectral_scale(&model, &reference)?;
@@ -321,7 +320,7 @@ impl ShellProblem {
                 // more (the frame derivatives are shared), and the drivers ask for it at most
                 // states they factorize (the predictor's tangent, the corrector's border, the
                 // augmented Newton of a critical point): computed here, a later ask is free.
-                let rates = self.tangent_rates(p);
+                let rates = self.exact_rates(p);
                 self.set_parameter(p).map_err(at_parameter(p))?;
                 let t = Instant::now();
                 let a = self.model.assemble_with_rate(u, Order::Tangent, rates.as_ref()).map_err(fatal)?;
@@ -349,16 +348,11 @@ impl ShellProblem {
             self.timing.assembly_s += t.elapsed().as_secs_f64();
             return Ok((rate, true));
         }
-        let h = 1e-6 * p.abs().max(self.step_scale);
-        if let Some(rates) = self.point_rates(p, h) {
+        if let Some(rates) = self.exact_rates(p) {
             // The kernel's rate in the pass of one residual, from the rates of the point data.
-            self.set_parameter(p).map_err(at_parameter(p))?;
-            let t = Instant::now();
-            let a = self.model.assemble_with_rate(u, Order::Residual, Some(&rates)).map_err(fatal)?;
-            self.timing.assembly_s += t.elapsed().as_secs_f64();
-            self.timing.residual_evaluations += 1;
-            return Ok((a.rate.expect("rates requested"), true));
+            return Ok((self.residual_with_rate(u, p, &rates)?.1, true));
         }
+        let h = 1e-6 * p.abs().max(self.step_scale);
         let (pa, pb) = (p - h, p + h);
         // A central difference (error O(h²)), or next to the end of the parameter's valid range
         // the one-sided three-point formula (also O(h²)).
@@ -374,14 +368,29 @@ impl ShellProblem {
         Ok((rate, false))
     }
 
-    /// The point rates for a tangent pass at p: those of a stimulus or material parameter
-    /// (none for the load factor, whose rate is the load vector, nor for a parameter that also
-    /// moves loads or supports).
-    fn tangent_rates(&mut self, p: f64) -> Option<crate::model::PointRates> {
-        if self.affine() || self.binding == Binding::LoadFactor {
+    /// The point rates of a stimulus or material parameter at p, which make its ∂R/∂p exact
+    /// in an assembly pass (none for the load factor, whose rate is the load vector, nor for a
+    /// parameter that also moves loads or supports).
+    fn exact_rates(&mut self, p: f64) -> Option<crate::model::PointRates> {
+        if self.binding == Binding::LoadFactor {
             return None;
         }
         self.point_rates(p, 1e-6 * p.abs().max(self.step_scale))
+    }
+
+    /// R and the exact ∂R/∂p at (u, p) in one residual pass, for the point `rates` at p.
+    fn residual_with_rate(
+        &mut self,
+        u: &[f64],
+        p: f64,
+        rates: &crate::model::PointRates,
+    ) -> Result<(Vec<f64>, Vec<f64>), ProblemError> {
+        self.set_parameter(p).map_err(at_parameter(p))?;
+        let t = Instant::now();
+        let a = self.model.assemble_with_rate(u, Order::Residual, Some(rates)).map_err(fatal)?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.residual_evaluations += 1;
+        Ok((a.residual, a.rate.expect("rates requested")))
     }
 
     /// The rates of the per-point sections and natural strains at p (central differences of the
@@ -412,15 +421,11 @@ impl ShellProblem {
             let load = r0.iter().zip(f).map(|(a, b)| (a + p * b).powi(2)).sum::<f64>().sqrt();
             return Ok((load, norm(f)));
         }
-        if let Some(rates) = self.tangent_rates(p) {
+        if let Some(rates) = self.exact_rates(p) {
             // R(0, p) and its exact rate in one pass.
-            self.set_parameter(p).map_err(at_parameter(p))?;
-            let t = Instant::now();
-            let a = self.model.assemble_with_rate(&zero, Order::Residual, Some(&rates)).map_err(fatal)?;
-            self.timing.assembly_s += t.elapsed().as_secs_f64();
-            self.timing.residual_evaluations += 1;
+            let (r, rate) = self.residual_with_rate(&zero, p, &rates)?;
             self.timing.rates_exact += 1;
-            return Ok((norm(&a.residual), norm(a.rate.as_deref().expect("rates requested"))));
+            return Ok((norm(&r), norm(&rate)));
         }
         let load = norm(&self.residual(&zero, p)?);
         Ok((load, norm(&self.parameter_derivative(&zero, p)?)))
