@@ -421,10 +421,6 @@ fn element_map(col_ptr: &[usize], row_idx: &[usize], dofs: &[Option<usize>]) -> 
     ElementMap { map, blocks: false, dup }
 }
 
-/// An entry of a 3×3 block: its offset from the stored base position and its (row, column) in
-/// the block.
-type BlockEntry = (usize, (usize, usize));
-
 /// The per-function map of an element whose DOFs are whole functions — three free DOFs of
 /// consecutive equations each, no two sharing an equation — from its per-DOF positions `pos`
 /// (nloc × nloc): each function's first equation, then for each pair a ≤ b the position of the
@@ -450,15 +446,21 @@ fn block_map(dofs: &[Option<usize>], pos: &[u32]) -> Option<Vec<u32>> {
     for a in 0..nf {
         for b in a..nf {
             for k in 0..3 {
-                // Entry (row offset, column offset) of the block relative to the stored base.
-                let (base, entries): (usize, Vec<BlockEntry>) = if a == b {
-                    (at(3 * a + k, 3 * a + k), (k..3).map(|j| (j - k, (k, j))).collect())
-                } else if first[a] > first[b] {
-                    (at(3 * a, 3 * b + k), (0..3).map(|i| (i, (i, k))).collect())
-                } else {
-                    (at(3 * a + k, 3 * b), (0..3).map(|j| (j, (k, j))).collect())
+                // The block entry (i, j) at offset d from the stored base: down a column of the
+                // diagonal block from its diagonal, or a's rows in b's column k (or b's in a's).
+                let rows_of_a = first[a] > first[b];
+                let entry = |d: usize| match (a == b, rows_of_a) {
+                    (true, _) => (k, k + d),
+                    (false, true) => (d, k),
+                    (false, false) => (k, d),
                 };
-                let consecutive = entries.iter().all(|&(d, (i, j))| at(3 * a + i, 3 * b + j) == base + d);
+                let (i0, j0) = entry(0);
+                let base = at(3 * a + i0, 3 * b + j0);
+                let len = if a == b { 3 - k } else { 3 };
+                let consecutive = (0..len).all(|d| {
+                    let (i, j) = entry(d);
+                    at(3 * a + i, 3 * b + j) == base + d
+                });
                 if !consecutive {
                     return None;
                 }
