@@ -30,8 +30,8 @@ fn a_linear_solve_is_one_assembly_one_factorization_one_solve() {
 }
 
 /// The snap-through roof (two folds, two bifurcations): every event within 15 factorizations
-/// (the budget; measured 3, 7, 13, 3) and the path, less its events, within 1.2 per
-/// Newton iteration (the budget; measured 83 for 94 iterations: per step Newton at the
+/// (the budget; measured 3, 7, 14, 4) and the path, less its events, within 1.2 per
+/// Newton iteration (the budget; measured 83 for 95 iterations: per step Newton at the
 /// predictor, a chord to the tolerance on its factorization, the converged point's tangent and
 /// the count in the step's middle), and so are the path's residuals within 1.5.
 #[test]
@@ -48,8 +48,8 @@ fn snap_through_events_cost_at_most_fifteen_factorizations() {
     let t = &s.timing;
     let path = t.factorizations - located;
     assert!((path as f64) <= 1.2 * iterations as f64, "{path} factorizations for {iterations} Newton iterations");
-    // Residuals (R alone) on the path, less the events' (measured 131 of 189 for 94 iterations;
-    // the events' 7, 16, 28, 7): within the 1.5 per iteration.
+    // Residuals (R alone) on the path, less the events' (measured 131 of 193 for 95 iterations;
+    // the events' 7, 16, 29, 10): within the 1.5 per iteration.
     let located_r: usize = critical.iter().map(|e| e.residual_evaluations.expect("located events record it")).sum();
     let path_r = t.residual_evaluations - located_r;
     assert!((path_r as f64) <= 1.5 * iterations as f64, "{path_r} residuals for {iterations} Newton iterations");
