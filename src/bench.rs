@@ -19,7 +19,6 @@
 pub mod cases;
 pub mod measure;
 pub mod newton;
-pub mod ordering;
 pub mod report;
 
 use serde::{Deserialize, Serialize};

@@ -1,6 +1,5 @@
 //! Linear buckling estimate about the start state: `(K₀ + λ K_G) φ = 0`.
 
-use crate::linalg::LdltSolver;
 use crate::problem::Problem;
 use crate::shell::Order;
 use crate::shell_problem::ShellProblem;
@@ -45,7 +44,7 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
     let mut neg_kg = kg;
     neg_kg.scale(-1.0);
     let pattern = &pr.model.pattern;
-    let mut solver = LdltSolver::new(pattern).map_err(|e| e.to_string())?;
+    let mut solver = pr.model.tangent_solver().map_err(|e| e.to_string())?;
     solver.set_pivot_tolerance(f64::EPSILON);
     let inertia = solver.factorize(pattern, &k0).map_err(|e| format!("K₀ at the start: {e}"))?;
     if inertia.negative > 0 {

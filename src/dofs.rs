@@ -164,6 +164,21 @@ impl DofMap {
         Ok(number(ties, prescribed, stepped_support.is_none()))
     }
 
+    /// Numbers the equations anew: the equation `order[k]` becomes equation k (ties and
+    /// prescribed DOFs unchanged). `order` must be a permutation of the equations.
+    ///
+    /// # Panics
+    /// If `order` is not a permutation of `0..n_equations`.
+    pub fn renumber(&mut self, order: &[usize]) {
+        assert_eq!(order.len(), self.n_equations, "renumber: one position per equation");
+        let mut new_of_old = vec![usize::MAX; self.n_equations];
+        for (k, &e) in order.iter().enumerate() {
+            assert!(new_of_old[e] == usize::MAX, "renumber: equation {e} appears twice");
+            new_of_old[e] = k;
+        }
+        self.equation.iter_mut().flatten().for_each(|e| *e = new_of_old[*e]);
+    }
+
     /// True when some DOF is prescribed to a non-zero value.
     pub fn prescribes_nonzero(&self) -> bool {
         self.prescribed.iter().any(|v| *v != 0.0)
@@ -270,4 +285,97 @@ fn number(mut ties: Ties, prescribed: Vec<f64>, scale_prescribed: bool) -> DofMa
         equation[d] = Some(e);
     }
     DofMap { equation, n_equations: next, prescribed, scale_prescribed }
+}
+
+/// How a model numbers its equations. The factorization eliminates them in this order when
+/// it is a fill-reducing one, and then needs neither its own ordering nor a permuted copy of
+/// the tangent (Scordelis–Lo 128², p = 3: 59 MB).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EquationOrder {
+    /// [`EquationOrder::NestedDissection`] from [`NESTED_DISSECTION_MIN`] equations on,
+    /// [`EquationOrder::Natural`] below (where AMD's fill is as low or lower).
+    #[default]
+    Auto,
+    /// Function by function along the control net, u fastest (the DOF map's own numbering);
+    /// the factorization orders them by AMD.
+    Natural,
+    /// Function by function in [`nested_dissection`]'s order, on an open patch (natural on a
+    /// closed one).
+    NestedDissection,
+}
+
+/// Equations from which [`EquationOrder::Auto`] numbers them by nested dissection. Measured
+/// against AMD (docs/benchmarks.md, "LDLᵀ options"): numeric factorization 0.87–0.96× at
+/// 1.3·10⁴ unknowns, 0.74–0.92× at 5·10⁴, 0.86–0.91× at 2·10⁵; mixed (0.83–1.08×) at 10³.
+pub const NESTED_DISSECTION_MIN: usize = 10_000;
+
+impl EquationOrder {
+    /// The elimination order (`order[k]` = the equation of `dofs` eliminated k-th) this choice
+    /// gives on `mesh`, or `None` to keep the DOF map's numbering.
+    pub fn order(self, mesh: &Mesh, dofs: &DofMap) -> Option<Vec<usize>> {
+        match self {
+            EquationOrder::Natural => None,
+            EquationOrder::Auto if dofs.n_equations < NESTED_DISSECTION_MIN => None,
+            EquationOrder::Auto | EquationOrder::NestedDissection => nested_dissection(mesh, dofs),
+        }
+    }
+}
+
+/// Boxes of the control net with at most this many functions are ordered as they are.
+const DISSECTION_LEAF: usize = 64;
+
+/// Nested-dissection elimination order (`order[k]` = equation eliminated k-th) of the
+/// equations of an open patch on its tensor-product control net, function by function (the
+/// three DOFs of a function stay together); `None` on a closed (periodic) direction, where
+/// one cut does not separate the net.
+///
+/// Two functions of degree p couple when their indices differ by at most p in both directions,
+/// so p consecutive columns (or rows) of control points separate the net: the box is cut along
+/// its longer side, both halves are ordered first (recursively) and the separator last.
+pub fn nested_dissection(mesh: &Mesh, dofs: &DofMap) -> Option<Vec<usize>> {
+    let b = &mesh.bases;
+    if b[0].is_periodic() || b[1].is_periodic() {
+        return None;
+    }
+    let p = b[0].degree().max(b[1].degree());
+    let [nu, nv] = mesh.shape();
+    let mut functions = Vec::with_capacity(nu * nv);
+    dissect(p, [0, nu], [0, nv], &mut |i, j| functions.push(mesh.function(i, j)));
+    let mut seen = vec![false; dofs.n_equations];
+    let mut order = Vec::with_capacity(dofs.n_equations);
+    for f in functions {
+        for q in dofs.equation[3 * f..3 * f + 3].iter().flatten() {
+            if !std::mem::replace(&mut seen[*q], true) {
+                order.push(*q);
+            }
+        }
+    }
+    (order.len() == dofs.n_equations).then_some(order)
+}
+
+/// Visits the functions of the box `[i0, i1) × [j0, j1)` in nested-dissection order.
+fn dissect(p: usize, i: [usize; 2], j: [usize; 2], visit: &mut dyn FnMut(usize, usize)) {
+    let (wi, wj) = (i[1] - i[0], j[1] - j[0]);
+    // A cut needs at least one function on each side of its p separator columns.
+    let can_cut = |w: usize| w >= p + 2;
+    let rows = |i: [usize; 2], j: [usize; 2], visit: &mut dyn FnMut(usize, usize)| {
+        for jj in j[0]..j[1] {
+            for ii in i[0]..i[1] {
+                visit(ii, jj);
+            }
+        }
+    };
+    if wi * wj <= DISSECTION_LEAF || !(can_cut(wi) || can_cut(wj)) {
+        rows(i, j, visit);
+    } else if (wi >= wj && can_cut(wi)) || !can_cut(wj) {
+        let m = i[0] + (wi - p) / 2;
+        dissect(p, [i[0], m], j, visit);
+        dissect(p, [m + p, i[1]], j, visit);
+        rows([m, m + p], j, visit);
+    } else {
+        let m = j[0] + (wj - p) / 2;
+        dissect(p, i, [j[0], m], visit);
+        dissect(p, i, [m + p, j[1]], visit);
+        rows(i, [m, m + p], visit);
+    }
 }

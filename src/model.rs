@@ -26,7 +26,7 @@
 //! # Ok(()) }
 //! ```
 
-use crate::dofs::DofMap;
+use crate::dofs::{DofMap, EquationOrder};
 use crate::expr::PointVars;
 use crate::geometry::{self, Patch};
 use crate::linalg::{SymmetricMatrix, SymmetricPattern};
@@ -305,6 +305,10 @@ pub struct Configuration {
     pub load_stiffness: bool,
     /// The support whose value is the stepped parameter (see [`DofMap::new`]).
     stepped_support: Option<usize>,
+    /// The elimination order the equations are numbered in (`order[k]`: the DOF map's own
+    /// equation numbered k), when the model chose one ([`EquationOrder`]); every DOF map
+    /// rebuilt for this model is numbered by it too.
+    order: Option<std::sync::Arc<Vec<usize>>>,
 }
 
 /// A shell model: discretization fixed, configuration set per parameter value.
@@ -363,6 +367,17 @@ impl ShellModel {
         Self::on_mesh(build_mesh(study)?, study, load_factor, stepped_support)
     }
 
+    /// [`ShellModel::new`] with the equations numbered by `order` (`new` takes
+    /// [`EquationOrder::Auto`]).
+    pub fn with_order(
+        study: &Study,
+        load_factor: f64,
+        stepped_support: Option<usize>,
+        order: EquationOrder,
+    ) -> Result<Self, ModelError> {
+        Self::on_mesh_ordered(build_mesh(study)?, study, load_factor, stepped_support, order)
+    }
+
     /// [`ShellModel::new`] on a mesh already built from `study` ([`build_mesh`]; admission
     /// checks it first and hands it on, so that a large model's mesh is built once).
     pub fn on_mesh(
@@ -371,7 +386,22 @@ impl ShellModel {
         load_factor: f64,
         stepped_support: Option<usize>,
     ) -> Result<Self, ModelError> {
-        let config = configure(&mesh, study, load_factor, stepped_support)?;
+        Self::on_mesh_ordered(mesh, study, load_factor, stepped_support, EquationOrder::Auto)
+    }
+
+    /// [`ShellModel::on_mesh`] with the equations numbered by `order`.
+    pub fn on_mesh_ordered(
+        mesh: Mesh,
+        study: &Study,
+        load_factor: f64,
+        stepped_support: Option<usize>,
+        order: EquationOrder,
+    ) -> Result<Self, ModelError> {
+        let mut config = configure(&mesh, study, load_factor, stepped_support)?;
+        if let Some(order) = order.order(&mesh, &config.dofs) {
+            config.dofs.renumber(&order);
+            config.order = Some(std::sync::Arc::new(order));
+        }
         let mut element_dofs: Vec<Vec<Option<usize>>> =
             mesh.elements.iter().map(|e| config.dofs.equations_of(&e.functions)).collect();
         element_dofs.extend(config.moments.iter().map(|m| config.dofs.equations_of(&m.functions)));
@@ -388,7 +418,9 @@ impl ShellModel {
         load_factor: f64,
         stepped_support: Option<usize>,
     ) -> Result<Configuration, ModelError> {
-        let c = configure(&self.mesh, study, load_factor, stepped_support)?;
+        let mut c = configure(&self.mesh, study, load_factor, stepped_support)?;
+        c.order = self.config.order.clone();
+        c.number_equations();
         self.replace_config(c)
     }
 
@@ -409,6 +441,26 @@ impl ShellModel {
             return Err(FieldError::new("/parameter/path", "the parameter changes the supports' DOF structure").into());
         }
         Ok(std::mem::replace(&mut self.config, c))
+    }
+
+    /// True when the equations are numbered in a fill-reducing elimination order
+    /// ([`EquationOrder`]): the factorization takes them as they are.
+    pub fn equations_in_elimination_order(&self) -> bool {
+        self.config.order.is_some()
+    }
+
+    /// A solver for this model's tangents, its symbolic analysis done: in the equations' own
+    /// order when they are numbered in an elimination order, by AMD otherwise.
+    pub fn tangent_solver(&self) -> Result<crate::linalg::LdltSolver, crate::linalg::LinalgError> {
+        let ordering = if self.equations_in_elimination_order() {
+            crate::linalg::FillOrdering::Identity
+        } else {
+            crate::linalg::FillOrdering::Amd
+        };
+        crate::linalg::LdltSolver::with_options(
+            &self.pattern,
+            crate::linalg::LdltOptions { ordering, ..Default::default() },
+        )
     }
 
     /// Number of unknowns.
@@ -733,12 +785,19 @@ impl ShellModel {
 
     /// Current position and frame at parameters `uv` for full DOFs `u`.
     pub fn current_at(&self, uv: [f64; 2], u: &[f64]) -> (V3, V3) {
+        let mut w = Vec::with_capacity(1);
+        let x0 = self.fields_at(uv, &[u], &mut w);
+        (x0 + w[0], w[0])
+    }
+
+    /// Reference position (m) at parameters `uv`, with the displacement (m) there of each of the
+    /// full-DOF `fields` appended to `out`: one basis evaluation for all of them (a picture of a
+    /// state and its mode samples three fields at every grid point).
+    pub fn fields_at(&self, uv: [f64; 2], fields: &[&[f64]], out: &mut Vec<V3>) -> V3 {
         let cell = self.mesh.cell_of(uv);
         let (f, b) = self.mesh.basis_in(cell, uv);
-        let ul = gather(&f, u);
-        let x0 = self.mesh.patch.surface.eval(uv[0], uv[1]);
-        let w = loads::displacement(&b.n, &ul);
-        (x0 + w, w)
+        out.extend(fields.iter().map(|u| loads::displacement(&b.n, &gather(&f, u))));
+        self.mesh.patch.surface.eval(uv[0], uv[1])
     }
 
     /// Reference and current fundamental forms at parameters `uv` for full DOFs `u`: the
@@ -801,6 +860,7 @@ pub fn configure(
         dofs: crate::study::compile::dof_map(mesh, study, stepped_support)?,
         load_stiffness: !study.solver.linear,
         stepped_support,
+        order: None,
     };
     c.update(mesh, study, Parts { dofs: false, ..Parts::ALL })?;
     c.springs = springs(mesh, study);
@@ -828,9 +888,18 @@ impl Configuration {
         }
         if parts.dofs {
             self.dofs = crate::study::compile::dof_map(mesh, study, self.stepped_support)?;
+            self.number_equations();
             self.springs = springs(mesh, study);
         }
         Ok(())
+    }
+
+    /// Numbers a DOF map just built by the model's elimination order (a map with another
+    /// number of equations is left as it is: installing it fails on its structure anyway).
+    fn number_equations(&mut self) {
+        if let Some(order) = self.order.as_deref().filter(|o| o.len() == self.dofs.n_equations) {
+            self.dofs.renumber(order);
+        }
     }
 
     /// Sections per Gauss point from the section model (`/material`).

@@ -119,8 +119,12 @@ impl ShellProblem {
         let p = &loaded.study.parameter;
         let binding = binding_of(loaded);
         let t = Instant::now();
-        let mut solver = LdltSolver::new(&model.pattern)?;
+        let solver = model.tangent_solver();
         let symbolic_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent);
+        let assembly_s = t.elapsed().as_secs_f64();
+        let mut solver = solver?;
         // Report a singular tangent only when a pivot is at round-off of a single operation:
         // the path solvers work right next to singular points (folds), where the bordered
         // block elimination stays accurate with a tiny but non-zero pivot.
@@ -134,12 +138,11 @@ impl ShellProblem {
         };
         let step_scale = (p.end - p.start).abs().max(f64::MIN_POSITIVE);
         let size = bounding_diagonal(&model);
-        // The reference tangent K(0, p₀) sets the eigenvalue scale and is kept as the first
-        // tangent asked for there (a linear analysis's, a path's start from u = 0).
-        let t = Instant::now();
-        // A failure here is the study's own reference state failing: an error, not a default.
-        let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent)?;
-        timing.assembly_s += t.elapsed().as_secs_f64();
+        // The reference tangent sets the eigenvalue scale and is kept as the first tangent
+        // asked for there (a linear analysis's, a path's start from u = 0). A failure here is
+        // the study's own reference state failing: an error, not a default.
+        let reference = reference?;
+        timing.assembly_s += assembly_s;
         timing.tangent_assemblies += 1;
         let spectral = spectral_scale(&model, &reference)?;
         Ok(ShellProblem {
@@ -505,7 +508,7 @@ impl Problem for ShellProblem {
             return self.factorize(u, p).map(|f| f.inertia);
         }
         if self.side.is_none() {
-            let mut side = LdltSolver::new(&self.model.pattern).map_err(|e| ProblemError::Fatal(e.to_string()))?;
+            let mut side = self.model.tangent_solver().map_err(|e| ProblemError::Fatal(e.to_string()))?;
             side.set_pivot_tolerance(f64::EPSILON);
             self.side = Some(side);
         }

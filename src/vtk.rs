@@ -44,10 +44,21 @@ pub fn write_vts(
     displacement: &[f64],
     fields: &[(&str, &[f64])],
 ) -> std::io::Result<()> {
-    let pos: Vec<V3> = g.uv.iter().map(|&uv| model.current_at(uv, displacement).0).collect();
-    let mut all = vec![PointArray::vectors("displacement", &sample(model, g, displacement))];
-    all.extend(fields.iter().map(|(n, f)| PointArray::vectors(n, &sample(model, g, f))));
-    write_grid(path, g.size, &pos, &[], &all)
+    let all: Vec<&[f64]> = std::iter::once(displacement).chain(fields.iter().map(|f| f.1)).collect();
+    let mut values = vec![Vec::with_capacity(g.uv.len()); all.len()];
+    let mut at = Vec::with_capacity(all.len());
+    let pos: Vec<V3> =
+        g.uv.iter()
+            .map(|&uv| {
+                at.clear();
+                let x0 = model.fields_at(uv, &all, &mut at);
+                values.iter_mut().zip(&at).for_each(|(v, w)| v.push(*w));
+                x0 + at[0]
+            })
+            .collect();
+    let names = std::iter::once("displacement").chain(fields.iter().map(|f| f.0));
+    let arrays: Vec<PointArray> = names.zip(&values).map(|(n, v)| PointArray::vectors(n, v)).collect();
+    write_grid(path, g.size, &pos, &[], &arrays)
 }
 
 /// A point-data array: `components` values per point, point after point.

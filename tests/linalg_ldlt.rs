@@ -8,7 +8,9 @@
 use faer::{Mat, Side};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use stimshell::linalg::{Inertia, LdltOptions, LdltSolver, LinalgError, SymmetricMatrix, SymmetricPattern};
+use stimshell::linalg::{
+    FillOrdering, Inertia, LdltOptions, LdltSolver, LinalgError, SymmetricMatrix, SymmetricPattern,
+};
 
 /// Quadrilateral cells of an nx×ny node grid with `dpn` dofs per node; nodes on the edge x = 0 are
 /// constrained (None) when `clamp`. Then one 1-dof "element" per equation, used to add diagonal shifts.
@@ -226,21 +228,25 @@ fn custom_tolerance_and_ordering_are_used() {
     // custom (reversed) ordering gives the same inertia as AMD.
     let n = 50;
     let (p, m) = laplacian_1d(n, 0.5 * (laplacian_eigenvalue(n, 10) + laplacian_eigenvalue(n, 11)));
-    let mut solver =
-        LdltSolver::with_options(&p, LdltOptions { pivot_tolerance: Some(10.0), ordering: None, ..Default::default() })
-            .unwrap();
+    let mut solver = LdltSolver::with_options(
+        &p,
+        LdltOptions { pivot_tolerance: Some(10.0), ordering: FillOrdering::Amd, ..Default::default() },
+    )
+    .unwrap();
     assert!(matches!(solver.factorize(&p, &m), Err(LinalgError::Singular { .. })));
     solver.set_pivot_tolerance(0.0);
     assert_eq!(solver.factorize(&p, &m).unwrap().negative, 10);
     let rev: Vec<usize> = (0..n).rev().collect();
-    let mut solver =
-        LdltSolver::with_options(&p, LdltOptions { pivot_tolerance: None, ordering: Some(rev), ..Default::default() })
-            .unwrap();
+    let mut solver = LdltSolver::with_options(
+        &p,
+        LdltOptions { pivot_tolerance: None, ordering: FillOrdering::Custom(rev), ..Default::default() },
+    )
+    .unwrap();
     assert_eq!(solver.factorize(&p, &m).unwrap().negative, 10);
     assert!(solve_and_residual(&solver, &p, &m, &mut StdRng::seed_from_u64(5)) < 1e-10);
     let bad = LdltSolver::with_options(
         &p,
-        LdltOptions { pivot_tolerance: None, ordering: Some(vec![0; n]), ..Default::default() },
+        LdltOptions { pivot_tolerance: None, ordering: FillOrdering::Custom(vec![0; n]), ..Default::default() },
     );
     assert!(matches!(bad, Err(LinalgError::InvalidOrdering(_))));
 }

@@ -5,8 +5,8 @@
 //! change the solution's bits.
 
 use super::measure::{self, timed};
-use super::ordering;
-use crate::linalg::{LdltOptions, LdltSolver, Parallelism, AUTO_THREADS};
+use crate::dofs::{self, EquationOrder};
+use crate::linalg::{FillOrdering, LdltOptions, LdltSolver, Parallelism, AUTO_THREADS};
 use crate::model::ShellModel;
 use crate::shell::Order;
 use crate::study;
@@ -157,7 +157,10 @@ fn factorize(
 /// Measures one Newton iteration of the Scordelis–Lo roof, degree `p`, `n × n` elements.
 pub fn run(case: &str, p: usize, n: usize) -> Result<NewtonRow, String> {
     let loaded = scordelis_study(p, n)?;
-    let (model, setup_s, _) = timed(|| ShellModel::new(&loaded.study, 1.0, None));
+    // The equations in the DOF map's own numbering, so that AMD and the nested dissection are
+    // compared on the same matrix (a run numbers them by nested dissection from
+    // dofs::NESTED_DISSECTION_MIN equations on).
+    let (model, setup_s, _) = timed(|| ShellModel::with_order(&loaded.study, 1.0, None, EquationOrder::Natural));
     let model = model.map_err(|e| e.to_string())?;
     let u = vec![0.0; model.n_equations()];
     let (a, assembly_s, assembly_cpu_s) = fastest(|| model.assemble(&u, Order::Tangent));
@@ -173,9 +176,10 @@ pub fn run(case: &str, p: usize, n: usize) -> Result<NewtonRow, String> {
     let scale = x_seq.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
     let par_max_relative_difference = x_seq.iter().zip(&x_par).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale;
     let par_bitwise_equal = x_seq.iter().zip(&x_par).all(|(a, b)| a.to_bits() == b.to_bits());
-    let nd_seq = match ordering::nested_dissection(&model) {
+    let nd_seq = match dofs::nested_dissection(&model.mesh, &model.config.dofs) {
         Some(perm) => {
-            let opts = LdltOptions { ordering: Some(perm), parallel: Parallelism::Seq, ..Default::default() };
+            let opts =
+                LdltOptions { ordering: FillOrdering::Custom(perm), parallel: Parallelism::Seq, ..Default::default() };
             Some(factorize(&model, &k, &r, opts)?.0)
         }
         None => None,

@@ -58,11 +58,23 @@ pub struct Inertia {
 pub struct LdltOptions {
     /// Relative pivot tolerance τ (see the module docs); `None` = [`default_pivot_tolerance`]`(n)`.
     pub pivot_tolerance: Option<f64>,
-    /// Fill-reducing ordering: `None` = AMD; `Some(perm)` = custom, where `perm[k]` is the original
-    /// equation eliminated k-th (e.g. a nested dissection).
-    pub ordering: Option<Vec<usize>>,
+    /// Fill-reducing ordering of the elimination.
+    pub ordering: FillOrdering,
     /// Threads of the numeric factorization.
     pub parallel: Parallelism,
+}
+
+/// The order in which a factorization eliminates the equations.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum FillOrdering {
+    /// faer's approximate minimum degree, computed in the symbolic analysis.
+    #[default]
+    Amd,
+    /// The equations' own order (they are numbered in a fill-reducing order already): faer
+    /// then works on the matrix itself, without a permuted copy of it.
+    Identity,
+    /// `perm[k]` is the equation eliminated k-th (e.g. a nested dissection).
+    Custom(Vec<usize>),
 }
 
 /// Threads of the numeric factorization (faer's `Par`). faer's supernodal Bunch–Kaufman visits
@@ -157,19 +169,20 @@ impl LdltSolver {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
             ..Default::default()
         };
+        let lower = pattern.symbolic().as_ref();
         let symbolic = match &opts.ordering {
-            None => {
-                factorize_symbolic_cholesky(pattern.symbolic().as_ref(), Side::Lower, SymmetricOrdering::Amd, params)?
+            FillOrdering::Amd => factorize_symbolic_cholesky(lower, Side::Lower, SymmetricOrdering::Amd, params)?,
+            FillOrdering::Identity => {
+                // faer 0.24 reads an unpermuted structure as the upper triangle whatever the
+                // side (it converts only permuted ones), so it gets the upper one here; the
+                // numeric factorizations take the lower triangle as it is.
+                let upper = upper_structure(lower);
+                factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, SymmetricOrdering::Identity, params)?
             }
-            Some(fwd) => {
+            FillOrdering::Custom(fwd) => {
                 let inv = inverse_permutation(fwd, n)?;
                 let perm = PermRef::new_checked(fwd, &inv, n);
-                factorize_symbolic_cholesky(
-                    pattern.symbolic().as_ref(),
-                    Side::Lower,
-                    SymmetricOrdering::Custom(perm),
-                    params,
-                )?
+                factorize_symbolic_cholesky(lower, Side::Lower, SymmetricOrdering::Custom(perm), params)?
             }
         };
         let par = opts.parallel.resolve(symbolic_factor_nnz(&symbolic));
@@ -413,6 +426,31 @@ fn max_abs_entry(pattern: &SymmetricPattern, m: &SymmetricMatrix) -> Result<f64,
         Some((row, col, value)) => Err(LinalgError::NonFinite { row, col, value }),
         None => Ok(max),
     }
+}
+
+/// The upper triangle's structure (column-compressed, sorted) of the symmetric matrix whose
+/// lower triangle has the structure `lower`.
+fn upper_structure(
+    lower: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
+) -> faer::sparse::SymbolicSparseColMat<usize> {
+    let n = lower.ncols();
+    let mut col_ptr = vec![0usize; n + 1];
+    for j in 0..n {
+        lower.row_idx_of_col_raw(j).iter().for_each(|&i| col_ptr[i + 1] += 1);
+    }
+    for i in 0..n {
+        col_ptr[i + 1] += col_ptr[i];
+    }
+    let mut next = col_ptr[..n].to_vec();
+    let mut row_idx = vec![0usize; col_ptr[n]];
+    // Columns j in increasing order: each upper column i receives its rows sorted.
+    for j in 0..n {
+        for &i in lower.row_idx_of_col_raw(j) {
+            row_idx[next[i]] = j;
+            next[i] += 1;
+        }
+    }
+    faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
 }
 
 /// Inverse of a custom ordering, validating that it is a permutation of 0..n.

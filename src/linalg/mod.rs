@@ -13,7 +13,7 @@ mod pattern;
 
 pub use error::LinalgError;
 pub use ldlt::{
-    default_pivot_tolerance, FactorStats, Inertia, LdltOptions, LdltSolver, Parallelism, AUTO_THREADS,
+    default_pivot_tolerance, FactorStats, FillOrdering, Inertia, LdltOptions, LdltSolver, Parallelism, AUTO_THREADS,
     PARALLEL_FACTOR_NNZ,
 };
 pub use pattern::{SymmetricMatrix, SymmetricPattern};
