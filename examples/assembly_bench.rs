@@ -1,7 +1,7 @@
 //! Times `ShellModel::assemble` (residual and tangent separately) on a study at a random state
 //! of displacements 1e-3 of the model's size. Usage: `cargo run --release --example
-//! assembly_bench -- STUDY.json [REPEATS] [residual|tangent]` (the last: time only that order,
-//! e.g. under `valgrind --tool=callgrind`).
+//! assembly_bench -- STUDY.json [REPEATS] [residual|tangent|both] [natural]` (the third: time only
+//! that order, e.g. under `valgrind --tool=callgrind`; the fourth: the DOF map's numbering).
 //! Prints the minimum and median wall time over the repeats and the mean CPU time of the process
 //! per assembly (user + system from /proc/self/stat; with `RAYON_NUM_THREADS=1` the work itself,
 //! less sensitive than wall time to other processes on a shared machine).
@@ -19,14 +19,20 @@ fn main() {
     let only = args.get(3).map(String::as_str);
     let text = std::fs::read_to_string(path).expect("read study");
     let loaded = study::parse(&text, path).unwrap_or_else(|e| panic!("{e}"));
-    let m = ShellModel::new(&loaded.study, 1.0, None).expect("model");
+    // `natural` as the 4th argument: the equations in the DOF map's numbering (a model numbers
+    // them by nested dissection from dofs::NESTED_DISSECTION_MIN equations on).
+    let order = match args.get(4).map(String::as_str) {
+        Some("natural") => stimshell::dofs::EquationOrder::Natural,
+        _ => stimshell::dofs::EquationOrder::Auto,
+    };
+    let m = ShellModel::with_order(&loaded.study, 1.0, None, order).expect("model");
     let n = m.n_equations();
     let size = m.mesh.points.iter().map(|q| q.x.norm()).fold(0.0f64, f64::max);
     let mut rng = StdRng::seed_from_u64(1);
     let q: Vec<f64> = (0..n).map(|_| rng.random_range(-1e-3..1e-3) * size).collect();
     println!("{path}: {} elements, {n} equations, {} threads", m.mesh.elements.len(), rayon::current_num_threads());
     for (name, order) in [("residual", Order::Residual), ("tangent", Order::Tangent)] {
-        if only.is_some_and(|o| o != name) {
+        if only.is_some_and(|o| o != name && o != "both") {
             continue;
         }
         let cpu0 = cpu_seconds();
