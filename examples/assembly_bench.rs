@@ -22,8 +22,8 @@ fn main() {
     // `natural` as the 4th argument: the equations in the DOF map's numbering (a model numbers
     // them by nested dissection from dofs::NESTED_DISSECTION_MIN equations on).
     let order = match args.get(4).map(String::as_str) {
-        Some("natural") => stimshell::dofs::EquationOrder::Natural,
-        _ => stimshell::dofs::EquationOrder::Auto,
+        Some("natural") => stimshell::shell::dofs::EquationOrder::Natural,
+        _ => stimshell::shell::dofs::EquationOrder::Auto,
     };
     let m = ShellModel::with_order(&loaded.study, 1.0, None, order).expect("model");
     let n = m.n_equations();

@@ -5,7 +5,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use stimshell::runner::{Progress, RunOptions};
+use stimshell::study::runner::{Progress, RunOptions};
 
 #[derive(Parser)]
 #[command(name = "stimshell", version, about = "Path-following and bifurcation analysis of stimuli-responsive shells")]
@@ -57,7 +57,7 @@ enum Command {
         dir: PathBuf,
         /// What to show.
         #[arg(long, value_enum, default_value = "diagram")]
-        kind: stimshell::plot::Kind,
+        kind: stimshell::results::plot::Kind,
         /// x quantity: `parameter` (default), an output name, or for bench `wall_s` / `equations`.
         #[arg(long)]
         x: Option<String>,
@@ -72,7 +72,7 @@ enum Command {
         ylabel: Option<String>,
         /// Output format (default: from --out's extension, else png).
         #[arg(long, value_enum)]
-        format: Option<stimshell::plot::Format>,
+        format: Option<stimshell::results::plot::Format>,
         /// Output file (default DIR/plots/<kind>_<y>.<format>); with several y, `_<y>` is appended to its stem.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -157,9 +157,9 @@ enum Command {
 fn main() -> ExitCode {
     match Cli::parse().command {
         Command::Check { study, allow_large_memory } => {
-            let opts = stimshell::admission::AdmitOptions { allow_large: allow_large_memory };
+            let opts = stimshell::study::admission::AdmitOptions { allow_large: allow_large_memory };
             match stimshell::study::load(&study)
-                .and_then(|l| stimshell::admission::admit_with(&l, opts).map(|a| (l, a)))
+                .and_then(|l| stimshell::study::admission::admit_with(&l, opts).map(|a| (l, a)))
             {
                 Ok((l, a)) => {
                     println!("{}: valid study `{}`\n{}", study.display(), l.study.name, a.summary());
@@ -188,15 +188,15 @@ fn main() -> ExitCode {
         ),
         // --- end shapes and VTK ---
         Command::Plot { dir, kind, x, y, xlabel, ylabel, format, out } => {
-            let req = stimshell::plot::Request { kind, x, y, xlabel, ylabel, format, out };
+            let req = stimshell::results::plot::Request { kind, x, y, xlabel, ylabel, format, out };
             plot(&dir, &req)
         }
         Command::Export { dir, branch, out } => export(&dir, branch, out),
     }
 }
 
-fn plot(dir: &Path, req: &stimshell::plot::Request) -> ExitCode {
-    match stimshell::plot::plot(dir, req) {
+fn plot(dir: &Path, req: &stimshell::results::plot::Request) -> ExitCode {
+    match stimshell::results::plot::plot(dir, req) {
         Ok(figs) => {
             for f in figs {
                 println!("{}", f.path.display());
@@ -211,7 +211,7 @@ fn plot(dir: &Path, req: &stimshell::plot::Request) -> ExitCode {
 }
 
 fn export(dir: &Path, branch: Option<usize>, out: Option<PathBuf>) -> ExitCode {
-    let text = match stimshell::plot::export(dir, branch) {
+    let text = match stimshell::results::plot::export(dir, branch) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: {e}");
@@ -334,10 +334,10 @@ fn bench(out: &Path, quick: bool, large: bool, cases: Vec<String>) -> ExitCode {
     }
     println!("{}", out.join("bench.json").display());
     println!("{}", out.join("bench.md").display());
-    use stimshell::plot::{Kind, Request};
+    use stimshell::results::plot::{Kind, Request};
     for (kind, x) in [(Kind::Bench, "cpu_s"), (Kind::BenchScaling, "equations"), (Kind::BenchPhases, "equations")] {
         let req = Request { x: Some(x.into()), ..Request::new(kind) };
-        match stimshell::plot::plot(out, &req) {
+        match stimshell::results::plot::plot(out, &req) {
             Ok(figs) => figs.iter().for_each(|f| println!("{}", f.path.display())),
             Err(e) => eprintln!("warning: figure {}: {e}", kind.name()),
         }
@@ -352,9 +352,9 @@ fn bench(out: &Path, quick: bool, large: bool, cases: Vec<String>) -> ExitCode {
 
 fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, Option<usize>)>, large: bool) -> ExitCode {
     // Everything `check` rejects is rejected here too, before any work.
-    let opts = stimshell::admission::AdmitOptions { allow_large: large };
-    let admitted =
-        stimshell::study::load(study).and_then(|l| stimshell::admission::admit_model(&l, opts).map(|a| (l, a.1)));
+    let opts = stimshell::study::admission::AdmitOptions { allow_large: large };
+    let admitted = stimshell::study::load(study)
+        .and_then(|l| stimshell::study::admission::admit_model(&l, opts).map(|a| (l, a.1)));
     let (loaded, model) = match admitted {
         Ok(l) => l,
         Err(mut e) => {
@@ -386,7 +386,7 @@ fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, Option<u
         }
     };
     let opts = RunOptions { restart };
-    let result = stimshell::runner::run_admitted(&loaded, model, out, &mut log, &opts);
+    let result = stimshell::study::runner::run_admitted(&loaded, model, out, &mut log, &opts);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -425,9 +425,9 @@ fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, Option<u
 mod shapes {
     use std::path::{Path, PathBuf};
     use std::process::ExitCode;
-    use stimshell::render::View;
-    use stimshell::rundir::{PostError, RunDir};
-    use stimshell::shape::{self, ShapeOptions};
+    use stimshell::results::render::View;
+    use stimshell::results::rundir::{PostError, RunDir};
+    use stimshell::results::shape::{self, ShapeOptions};
 
     /// The `shape` options as parsed.
     pub struct ShapeArgs {
@@ -464,9 +464,9 @@ mod shapes {
     /// is read (a study that cannot be read is left to `RunDir::open` to report).
     fn sampling_fits(dir: &Path, study: Option<&Path>, per_element: usize, bytes: u64) -> Result<(), PostError> {
         match study_of(dir, study) {
-            Some(s) => {
-                stimshell::admission::check_sampling(&s, per_element, bytes).map(|_| ()).map_err(PostError::Input)
-            }
+            Some(s) => stimshell::study::admission::check_sampling(&s, per_element, bytes)
+                .map(|_| ())
+                .map_err(PostError::Input),
             None => Ok(()),
         }
     }
@@ -483,9 +483,9 @@ mod shapes {
 
     pub fn vtk(dir: &Path, per_element: usize, study: Option<&Path>) -> ExitCode {
         finish((|| {
-            sampling_fits(dir, study, per_element, stimshell::admission::VTK_BYTES_PER_POINT)?;
+            sampling_fits(dir, study, per_element, stimshell::study::admission::VTK_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
-            let s = stimshell::series::write_series(&run, per_element)?;
+            let s = stimshell::results::series::write_series(&run, per_element)?;
             println!("{} step files, {} mode files in {}", s.steps, s.modes, s.dir.display());
             for (b, path, axis) in &s.branches {
                 println!("branch {b}: {} (time = {:?})", path.display(), axis);
@@ -502,7 +502,7 @@ mod shapes {
                     .ok_or_else(|| PostError::Input("unknown --view".into()))?,
             };
             let steps = a.steps.as_deref().map(shape::parse_steps).transpose().map_err(PostError::Input)?;
-            sampling_fits(dir, study, a.per_element, stimshell::admission::SHAPE_BYTES_PER_POINT)?;
+            sampling_fits(dir, study, a.per_element, stimshell::study::admission::SHAPE_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
             let opts = ShapeOptions { steps, events: a.events, view, out: a.out, per_element: a.per_element };
             for p in shape::render(&run, &opts)? {

@@ -8,10 +8,10 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::Instant;
-use stimshell::admission::{self, AdmitOptions};
 use stimshell::linalg::LdltSolver;
 use stimshell::model::ShellModel;
 use stimshell::shell::Order;
+use stimshell::study::admission::{self, AdmitOptions};
 use stimshell::study::{self, LoadedStudy};
 
 fn studies() -> PathBuf {

@@ -7,7 +7,7 @@
 mod annulus_reference;
 
 use std::path::Path;
-use stimshell::{runner, study};
+use stimshell::study::{self, runner};
 
 #[test]
 fn annulus_critical_thickness_matches_the_plate_eigen_solution() {

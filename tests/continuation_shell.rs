@@ -3,8 +3,8 @@
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use stimshell::runner::{self, RunOptions, RunSummary};
 use stimshell::study;
+use stimshell::study::runner::{self, RunOptions, RunSummary};
 
 fn doc(name: &str) -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
@@ -92,7 +92,7 @@ fn panel_snaps_through() {
     }
     // Folds are refined by Newton on the minimally augmented system, to |Δp| ≤ 1e-8 relative.
     for e in s.events.iter().filter(|e| e.kind == "fold") {
-        assert_eq!(e.located_by, Some(stimshell::continuation::Location::MinimallyAugmented), "{e:?}");
+        assert_eq!(e.located_by, Some(stimshell::path::continuation::Location::MinimallyAugmented), "{e:?}");
         assert!(e.parameter_error.unwrap() <= 1e-8 * e.parameter.abs(), "{e:?}");
     }
     // The located critical points have a zero eigenvalue of (K_T, M).

@@ -4,9 +4,9 @@
 //! 2k(l0 − l)(h − w)/l and d = w + λ/ks; λ has folds where F'(w) = 0 and, with ks < |F'(h)|,
 //! d turns back too (snap-back). The driver must pass all turning points and locate both folds.
 
-use stimshell::continuation::{follow, Kind, Location, Point, Settings, Start, Stop};
 use stimshell::linalg::Inertia;
-use stimshell::problem::{Factorization, Problem, ProblemError};
+use stimshell::path::continuation::{follow, Kind, Location, Point, Settings, Start, Stop};
+use stimshell::path::problem::{Factorization, Problem, ProblemError};
 
 const L: f64 = 1.0;
 const H: f64 = 0.5;
@@ -284,7 +284,7 @@ fn maxwell_point_of_sampled_stable_stretches() {
     let grid = |a: f64| (0..=10).map(move |k| a + 0.1 * k as f64);
     let mut steps: Vec<StepRecord> = grid(0.0).map(|p| record(0, p, p * p)).collect();
     steps.extend(grid(0.05).map(|p| record(1, p, 1.0 - p)));
-    let events = stimshell::maxwell::maxwell_points(&steps);
+    let events = stimshell::path::maxwell::maxwell_points(&steps);
     assert_eq!(events.len(), 1);
     let exact = (5f64.sqrt() - 1.0) / 2.0;
     let e = &events[0];
@@ -323,13 +323,13 @@ fn mirror_image_branches_have_no_maxwell_point() {
     let mut steps: Vec<StepRecord> = (0..=20).map(|k| 0.05 * k as f64).map(|p| record(1, p, p * p)).collect();
     let noise = |k: usize| if k.is_multiple_of(2) { 1.0 + 1e-9 } else { 1.0 - 1e-9 };
     steps.extend((0..20).map(|k| (0.025 + 0.05 * k as f64, k)).map(|(p, k)| record(2, p, p * p * noise(k))));
-    assert_eq!(stimshell::maxwell::maxwell_points(&steps), vec![]);
+    assert_eq!(stimshell::path::maxwell::maxwell_points(&steps), vec![]);
     // The same copy tilted by 1e-2 (p − 0.5), a genuine crossing at p = 0.5, is found.
     let n = steps.len();
     for r in &mut steps[21..n] {
         r.energy = r.energy.map(|e| e + 1e-2 * (r.parameter - 0.5));
     }
-    let events = stimshell::maxwell::maxwell_points(&steps);
+    let events = stimshell::path::maxwell::maxwell_points(&steps);
     assert_eq!(events.len(), 1, "{events:?}");
     assert!((events[0].parameter - 0.5).abs() < 1e-6, "{}", events[0].parameter);
 }

@@ -3,9 +3,9 @@
 //! factorization in the equations' own order with exactly the fill and the bits of the
 //! dissection passed to faer as a custom ordering, and a numbering that survives parameter changes.
 
-use stimshell::dofs::{self, EquationOrder, NESTED_DISSECTION_MIN};
 use stimshell::linalg::{FillOrdering, LdltOptions, LdltSolver};
 use stimshell::model::{Parts, ShellModel};
+use stimshell::shell::dofs::{self, EquationOrder, NESTED_DISSECTION_MIN};
 use stimshell::shell::Order;
 use stimshell::study::{self, Study};
 

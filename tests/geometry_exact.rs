@@ -6,8 +6,8 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use nalgebra::{Matrix2, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use stimshell::geometry::spline::SurfaceDerivs;
 use stimshell::geometry::{self, GeometryError, Patch};
-use stimshell::spline::SurfaceDerivs;
 
 /// An analytic check of one patch: implicit-equation residual (relative) and (H, K) at a point,
 /// both for the patch's own normal A_u × A_v.

@@ -7,8 +7,8 @@
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use stimshell::results::{EventRecord, StepRecord};
-use stimshell::runner::{self, RunSummary};
 use stimshell::study;
+use stimshell::study::runner::{self, RunSummary};
 
 #[path = "common/converged.rs"]
 mod converged;

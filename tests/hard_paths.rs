@@ -1,9 +1,9 @@
 //! Hard paths: folds hidden inside one step, turning points of outputs, and paths that come back
 //! onto computed states.
 
-use stimshell::continuation::{follow, Kind, Point, Settings, Start};
 use stimshell::linalg::Inertia;
-use stimshell::problem::{Factorization, Problem, ProblemError};
+use stimshell::path::continuation::{follow, Kind, Point, Settings, Start};
+use stimshell::path::problem::{Factorization, Problem, ProblemError};
 
 /// R(u, p) = u³ − εu − p: two folds close together, at u = ∓√(ε/3), p = ±(2ε/3)√(ε/3).
 struct TwoFolds {

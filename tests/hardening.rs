@@ -122,13 +122,13 @@ fn post_processing_refuses_non_finite_states() {
     let out = dir.join("run");
     assert!(exe().args(["run", "--quiet", "--out"]).arg(&out).arg(&study).status().unwrap().success());
     // Overwrite the first unknown of the last state record with NaN and fix its checksum.
-    let (file, _) = stimshell::states::StateFile::open(&out.join("states.bin")).unwrap();
+    let (file, _) = stimshell::results::states::StateFile::open(&out.join("states.bin")).unwrap();
     let last = file.len() - 1;
     let mut state = file.read(last).unwrap();
     state.u[0] = f64::NAN;
     let bytes = std::fs::read(out.join("states.bin")).unwrap();
     std::fs::write(out.join("states.bin"), &bytes[..file.end_of(last - 1) as usize]).unwrap();
-    stimshell::states::StateWriter::append(&out.join("states.bin")).unwrap().push(&state).unwrap();
+    stimshell::results::states::StateWriter::append(&out.join("states.bin")).unwrap().push(&state).unwrap();
     for cmd in [vec!["shape", "--steps", "last"], vec!["vtk"]] {
         let o = exe().arg(cmd[0]).arg(&out).args(&cmd[1..]).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{cmd:?}");

@@ -3,9 +3,9 @@
 
 use nalgebra::{Rotation3, Vector3};
 use stimshell::model::ShellModel;
-use stimshell::runner;
 use stimshell::shell::Order;
 use stimshell::study;
+use stimshell::study::runner;
 
 fn build(geometry: &str, extra: &str, elements: [usize; 2]) -> ShellModel {
     let text = format!(

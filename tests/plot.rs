@@ -4,7 +4,7 @@
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use stimshell::plot::{self, chart::Frame, Format, Kind, Request};
+use stimshell::results::plot::{self, chart::Frame, Format, Kind, Request};
 
 /// Branch colours as the figures draw them (Okabe–Ito blue and vermillion) and the reference grey.
 const BLUE: [u8; 3] = [0, 114, 178];
@@ -544,7 +544,7 @@ fn cantilever_run_matches_its_exact_elastica_on_the_figure() {
     let loaded =
         stimshell::study::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/cantilever_moment.json")).unwrap();
     let dir = tmp("cantilever");
-    stimshell::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
     let out = render(&dir, &diagram_of("w_tip", Format::Png));
     let (img, f) = (Image::open(&out[0].path), &out[0].frame);
     // The grey reference is drawn on top of the computed curve: grey pixels at the exact

@@ -5,7 +5,7 @@
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
-use stimshell::{runner, study};
+use stimshell::study::{self, runner};
 
 fn load_json(name: &str) -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);

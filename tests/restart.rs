@@ -154,7 +154,7 @@ fn a_torn_last_line_and_record_are_ignored_and_the_restart_recomputes_them() {
     let lines: Vec<&str> = steps.split_inclusive('\n').collect();
     let head: String = lines[..20].concat();
     std::fs::write(dir.join("steps.jsonl"), format!("{head}{}", &lines[20][..lines[20].len() / 2])).unwrap();
-    let (states, _) = stimshell::states::StateFile::open(&dir.join("states.bin")).unwrap();
+    let (states, _) = stimshell::results::states::StateFile::open(&dir.join("states.bin")).unwrap();
     let cut = (states.end_of(19) + states.end_of(20)) / 2;
     std::fs::OpenOptions::new().write(true).open(dir.join("states.bin")).unwrap().set_len(cut).unwrap();
     std::fs::remove_file(dir.join("result.json")).unwrap();

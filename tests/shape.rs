@@ -9,8 +9,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
-use stimshell::shell_problem::ShellProblem;
-use stimshell::states::StateFile;
+use stimshell::model::problem::ShellProblem;
+use stimshell::results::states::StateFile;
 use stimshell::study::LoadedStudy;
 
 fn exe() -> Command {
@@ -37,7 +37,7 @@ fn prepared(name: &'static str, cell: &'static OnceLock<PathBuf>) -> &'static Pa
     cell.get_or_init(|| {
         let dir = tmp(name);
         let loaded = stimshell::study::load(&study_path(name)).unwrap();
-        let s = stimshell::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+        let s = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
         assert_eq!(s.status, "completed");
         let out = exe().arg("vtk").arg(&dir).output().unwrap();
         assert!(out.status.success(), "{}", stderr(&out));
@@ -155,7 +155,7 @@ fn every_step_file_reads_back_and_equals_the_model() {
     assert!(tail.is_none(), "{tail:?}");
     let states: Vec<_> = (0..file.len()).map(|i| file.read(i).unwrap()).collect();
     let mut pr = ShellProblem::new(&loaded("cantilever_moment")).unwrap();
-    let grid = stimshell::vtk::grid(&pr.model, 4);
+    let grid = stimshell::results::vtk::grid(&pr.model, 4);
     assert_eq!(states.len(), steps(dir).len());
     let mut worst: f64 = 0.0;
     for (i, st) in states.iter().enumerate() {
@@ -290,7 +290,7 @@ fn branch_series_lists_every_step_with_increasing_times_and_the_modes() {
 /// A non-monotone parameter (here: a fake series turning back) falls back to step indices.
 #[test]
 fn time_axis_falls_back_to_steps_when_the_parameter_turns() {
-    use stimshell::series::{time_axis, TimeAxis};
+    use stimshell::results::series::{time_axis, TimeAxis};
     assert_eq!(time_axis(&[0.0, 0.1, 0.3]), TimeAxis::Parameter);
     assert_eq!(time_axis(&[0.0, 0.3, 0.2]), TimeAxis::Step);
     assert_eq!(time_axis(&[1.0, 0.5]), TimeAxis::Step);
@@ -408,13 +408,13 @@ fn principal_values_do_not_depend_on_the_parameterization() {
     // Covariant components x_αβ = a_α·E·a_β of the Cartesian strain E.
     let e = |p: V3, q: V3| 0.03 * p[0] * q[0] - 0.01 * p[1] * q[1];
     let x = Voigt::new(e(a1, a1), e(a2, a2), 2.0 * e(a1, a2));
-    let [p1, p2] = stimshell::surface_fields::principal_values(&reference, x);
+    let [p1, p2] = stimshell::results::surface_fields::principal_values(&reference, x);
     assert!((p1 - 0.03).abs() < 1e-15 && (p2 + 0.01).abs() < 1e-15, "{p1} {p2}");
 }
 
 #[test]
 fn named_views_are_right_handed_and_as_documented() {
-    use stimshell::render::View;
+    use stimshell::results::render::View;
     use stimshell::shell::V3;
     for (name, right, up) in [
         ("top", [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
@@ -431,7 +431,7 @@ fn named_views_are_right_handed_and_as_documented() {
 /// A unit square seen from +z fills exactly its projection, in the +a₃ (front) colour.
 #[test]
 fn a_square_seen_from_the_top_fills_its_projection() {
-    use stimshell::render::{draw, grid_triangles, Canvas, Colours, Projection, View};
+    use stimshell::results::render::{draw, grid_triangles, Canvas, Colours, Projection, View};
     use stimshell::shell::V3;
     let pts = [V3::new(0.0, 0.0, 0.0), V3::new(1.0, 0.0, 0.0), V3::new(0.0, 1.0, 0.0), V3::new(1.0, 1.0, 0.0)];
     let proj = Projection::fit(&View::named("top").unwrap(), &[&pts], [40, 40], 10.0);
@@ -455,7 +455,7 @@ fn a_square_seen_from_the_top_fills_its_projection() {
 
 #[test]
 fn step_lists_parse() {
-    use stimshell::shape::{parse_steps, StepChoice};
+    use stimshell::results::shape::{parse_steps, StepChoice};
     assert_eq!(parse_steps("0, 10,last"), Ok(vec![StepChoice::Index(0), StepChoice::Index(10), StepChoice::Last]));
     assert!(parse_steps("first").is_err());
 }

@@ -2,7 +2,7 @@
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use stimshell::spline::{BsplineBasis, SplineError};
+use stimshell::geometry::spline::{BsplineBasis, SplineError};
 
 /// N_{i,p}(u) by the Cox–de Boor recursion, half-open intervals, 0/0 := 0.
 fn cox(i: usize, p: usize, u: f64, t: &[f64]) -> f64 {

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use stimshell::geometry;
-use stimshell::spline::{NurbsSurface, SplineError};
+use stimshell::geometry::spline::{NurbsSurface, SplineError};
 
 fn random_knots(rng: &mut StdRng, p: usize, a: f64, b: f64, n_int: usize) -> Vec<f64> {
     let mut interior: Vec<f64> = (0..n_int).map(|_| rng.random_range(a + 0.05..b - 0.05)).collect();

@@ -2,8 +2,8 @@
 //! classification, against classical buckling loads (THEORY §5, §6).
 
 use serde_json::json;
-use stimshell::runner::{self, RunSummary};
 use stimshell::study;
+use stimshell::study::runner::{self, RunSummary};
 
 fn run(doc: &serde_json::Value, tag: &str) -> RunSummary {
     let loaded = study::parse(&doc.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
@@ -95,7 +95,7 @@ fn plate_under_isotropic_natural_curvature_breaks_symmetry_at_a_bifurcation() {
 #[test]
 fn recorded_lowest_eigenvalues_match_a_dense_generalized_eigensolver() {
     use nalgebra::{DMatrix, SymmetricEigen};
-    use stimshell::problem::Problem;
+    use stimshell::path::problem::Problem;
     let d = json!({
         "name": "eig", "geometry": {"type": "cylindrical_panel", "radius": 2.0, "length": 2.0, "angle_deg": 60.0},
         "discretization": {"degree": 2, "elements": [3, 3]},
@@ -107,10 +107,10 @@ fn recorded_lowest_eigenvalues_match_a_dense_generalized_eigensolver() {
         "outputs": []
     });
     let loaded = study::parse(&d.to_string(), "eig").unwrap();
-    let mut pr = stimshell::shell_problem::ShellProblem::new(&loaded).unwrap();
+    let mut pr = stimshell::model::problem::ShellProblem::new(&loaded).unwrap();
     let n = pr.dim();
     let u: Vec<f64> = (0..n).map(|i| 1e-3 * ((i * 37 % 11) as f64 / 11.0 - 0.5)).collect();
-    let spec = stimshell::stability::lowest_eigenvalues(&mut pr, &u, 0.7, 4, None).unwrap();
+    let spec = stimshell::path::stability::lowest_eigenvalues(&mut pr, &u, 0.7, 4, None).unwrap();
     pr.set_parameter(0.7).unwrap();
     let a = pr.model.assemble(&u, stimshell::shell::Order::Tangent).unwrap();
     let k = pr.model.pattern.to_dense(a.tangent.as_ref().unwrap());
@@ -158,7 +158,7 @@ fn linear_buckling_estimate_of_the_simply_supported_plate() {
 fn assert_location_accurate(
     s: &RunSummary,
     e: &stimshell::results::EventRecord,
-    method: Option<stimshell::continuation::Location>,
+    method: Option<stimshell::path::continuation::Location>,
     rel: f64,
 ) {
     if let Some(m) = method {
@@ -201,7 +201,7 @@ fn clamped_circular_plate_under_radial_compression() {
     println!("clamped disc: k = {k:.5} (14.682), multiplicity {:?}", bif[0].multiplicity);
     assert!((k - 14.682).abs() < 0.01 * 14.682, "k = {k}");
     assert_eq!(bif[0].multiplicity, Some(1));
-    assert_location_accurate(&s, bif[0], Some(stimshell::continuation::Location::TestFunction), 1e-8);
+    assert_location_accurate(&s, bif[0], Some(stimshell::path::continuation::Location::TestFunction), 1e-8);
     // The linear buckling estimate agrees: the flat prestressed state is the prebuckling state.
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
@@ -305,8 +305,11 @@ fn snap_bracelet_stability_limit_approaches_the_inextensible_value_as_it_thins()
     d["parameter"]["end"] = 0.8.into();
     d["critical_curve"] = json!({"path": "/material/thickness", "values": [0.04, 0.02, 0.01]});
     let loaded = study::parse(&d.to_string(), "bracelet-trend").unwrap();
-    let curve =
-        stimshell::critical_curve::critical_curve(&loaded, loaded.study.critical_curve.as_ref().unwrap(), &mut |_| {});
+    let curve = stimshell::path::critical_curve::critical_curve(
+        &loaded,
+        loaded.study.critical_curve.as_ref().unwrap(),
+        &mut |_| {},
+    );
     let k: Vec<f64> = curve["points"]
         .as_array()
         .unwrap()

@@ -2,7 +2,7 @@
 //! unconverged; the path still reaches the end and matches the exact solution.
 
 use std::path::Path;
-use stimshell::{runner, study};
+use stimshell::study::{self, runner};
 
 #[path = "common/converged.rs"]
 mod converged;
@@ -33,8 +33,8 @@ fn failed_increments_are_halved_and_every_accepted_state_is_converged() {
 #[test]
 fn a_step_that_cannot_advance_the_parameter_is_a_failure() {
     use stimshell::linalg::Inertia;
-    use stimshell::problem::{Factorization, Problem, ProblemError};
-    use stimshell::solver::{step_parameter, NewtonSettings, Resume, SteppingSettings};
+    use stimshell::path::problem::{Factorization, Problem, ProblemError};
+    use stimshell::path::solver::{step_parameter, NewtonSettings, Resume, SteppingSettings};
     struct Pole;
     impl Problem for Pole {
         fn dim(&self) -> usize {
@@ -66,7 +66,7 @@ fn a_step_that_cannot_advance_the_parameter_is_a_failure() {
         linear: false,
     };
     let mut accepted = Vec::new();
-    let mut on_step = |s: &stimshell::solver::Step, _: &mut Pole| {
+    let mut on_step = |s: &stimshell::path::solver::Step, _: &mut Pole| {
         accepted.push(s.p);
         Ok(())
     };

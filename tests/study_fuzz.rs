@@ -74,8 +74,8 @@ fn check(doc: &Value) -> Result<(), TestCaseError> {
     let text = doc.to_string();
     match study::parse(&text, "fuzz") {
         Ok(l) => {
-            if stimshell::admission::memory_estimate(&l.study).bytes < 20_000_000 {
-                if let Err(e) = stimshell::admission::admit(&l) {
+            if stimshell::study::admission::memory_estimate(&l.study).bytes < 20_000_000 {
+                if let Err(e) = stimshell::study::admission::admit(&l) {
                     check_paths(doc, &e)?;
                 }
             }

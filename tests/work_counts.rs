@@ -2,10 +2,10 @@
 //! one solve; a path's events are located within the budget of factorizations; the
 //! eigenvalues from the factorization the path reuses equal those of a fresh one.
 
-use stimshell::problem::Problem;
-use stimshell::runner::{self, RunSummary};
-use stimshell::shell_problem::ShellProblem;
-use stimshell::{stability, study};
+use stimshell::model::problem::ShellProblem;
+use stimshell::path::problem::Problem;
+use stimshell::study::runner::{self, RunSummary};
+use stimshell::{path::stability, study};
 
 fn run(name: &str) -> RunSummary {
     let loaded = study::load(std::path::Path::new(&format!("studies/{name}.json"))).unwrap();
@@ -97,8 +97,8 @@ fn reused_factorization_gives_the_eigenvalues_of_a_fresh_one() {
     let mut pr = ShellProblem::new(&loaded).unwrap();
     // A loaded state: a few Newton steps at load factor 1.
     let zero = vec![0.0; pr.dim()];
-    let ns = stimshell::solver::NewtonSettings { tolerance: 1e-10, max_iterations: 25 };
-    let u = stimshell::solver::newton(&mut pr, &zero, 1.0, ns, false).unwrap().u;
+    let ns = stimshell::path::solver::NewtonSettings { tolerance: 1e-10, max_iterations: 25 };
+    let u = stimshell::path::solver::newton(&mut pr, &zero, 1.0, ns, false).unwrap().u;
     pr.factorize(&u, 1.0).unwrap();
     let before = pr.factorizations();
     let reused = stability::lowest_eigenvalues(&mut pr, &u, 1.0, 4, None).unwrap();

@@ -1,9 +1,9 @@
 //! The benchmark cases: reference studies at a degree and a mesh, run whole through
-//! [`crate::runner::run`], and what each is compared with.
+//! [`crate::study::runner::run`], and what each is compared with.
 
 use super::measure;
-use crate::runner::{self, RunSummary};
 use crate::study;
+use crate::study::runner::{self, RunSummary};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -261,7 +261,7 @@ pub fn study_at(problem: &Problem, p: usize, elements: [usize; 2]) -> Result<stu
 /// Runs `problem` at degree `p` on `elements` in `dir` (emptied first).
 pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &Path) -> Result<Row, String> {
     let loaded = study_at(problem, p, elements)?;
-    let estimate = crate::admission::memory_estimate(&loaded.study);
+    let estimate = crate::study::admission::memory_estimate(&loaded.study);
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }

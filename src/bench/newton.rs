@@ -5,9 +5,9 @@
 //! change the solution's bits.
 
 use super::measure::{self, timed};
-use crate::dofs::{self, EquationOrder};
 use crate::linalg::{FillOrdering, LdltOptions, LdltSolver, Parallelism, AUTO_THREADS};
 use crate::model::ShellModel;
+use crate::shell::dofs::{self, EquationOrder};
 use crate::shell::Order;
 use crate::study;
 use serde::{Deserialize, Serialize};

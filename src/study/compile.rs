@@ -3,12 +3,12 @@
 //! this is where a spec becomes their data.
 
 use super::{DensitySpec, DirectionSpec, FieldError, FieldSpec, MaterialSpec, StimulusSpec, Study, SupportSpec};
-use crate::dofs::{DofMap, Place, Support};
-use crate::expr::{Field, PointVars};
-use crate::material::SectionModel;
-use crate::mesh::{Edge, Mesh};
+use crate::geometry::mesh::{Edge, Mesh};
+use crate::shell::dofs::{DofMap, Place, Support};
+use crate::shell::material::SectionModel;
+use crate::shell::stimulus::{dielectric_stretch, equivalent_monolayer, Density, Direction, Stimulus};
 use crate::shell::V3;
-use crate::stimulus::{dielectric_stretch, equivalent_monolayer, Density, Direction, Stimulus};
+use crate::study::expr::{Field, PointVars};
 
 /// The study's supports for the DOF map, in study order (springs and free edges as
 /// [`Support::None`], so that indices stay the study's).

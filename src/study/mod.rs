@@ -3,10 +3,13 @@
 
 #[macro_use]
 mod tagged;
+pub mod admission;
 mod binding;
 pub mod compile;
+pub mod expr;
 pub mod json;
 mod messages;
+pub mod runner;
 mod schema;
 mod validate;
 

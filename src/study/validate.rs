@@ -112,14 +112,14 @@ fn integer(path: &str, v: usize, e: &mut Errors) -> bool {
 /// Constant names: identifiers that shadow nothing in expressions.
 fn check_constants(s: &Study, e: &mut Errors) {
     for name in s.constants.keys() {
-        let reserved =
-            crate::expr::BUILTIN_CONSTANTS.contains(&name.as_str()) || crate::expr::POINT_VARS.contains(&name.as_str());
+        let reserved = crate::study::expr::BUILTIN_CONSTANTS.contains(&name.as_str())
+            || crate::study::expr::POINT_VARS.contains(&name.as_str());
         let ident = name.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_')
             && name.chars().all(|c| c.is_alphanumeric() || c == '_');
         if reserved || !ident {
             e.push(FieldError::new(child("/constants", name), format!(
                 "`{name}` cannot name a constant: it must be an identifier (a letter or `_`, then letters, digits, `_`) other than the built-in constants ({}) and the position variables ({})",
-                crate::expr::BUILTIN_CONSTANTS.join(", "), crate::expr::POINT_VARS.join(", "))));
+                crate::study::expr::BUILTIN_CONSTANTS.join(", "), crate::study::expr::POINT_VARS.join(", "))));
         }
     }
 }
@@ -163,7 +163,7 @@ fn check_plot(s: &Study, plot: &PlotSpec, e: &mut Errors) {
                 format!("`{}` is not an output of the study (outputs: {})", r.y, names.join(", ")),
             ));
         }
-        if let Err(msg) = crate::expr::ParameterExpr::compile(&r.expression, alias, &s.constants) {
+        if let Err(msg) = crate::study::expr::ParameterExpr::compile(&r.expression, alias, &s.constants) {
             e.push(FieldError::new(format!("{base}/expression"), msg));
         }
         if let Some([a, b]) = r.range {
@@ -296,7 +296,7 @@ fn check_control_net(
         if !integer(&format!("/geometry/degree/{d}"), degree[d], e) {
             return;
         }
-        if let Err(err) = crate::spline::BsplineBasis::open(degree[d], knots[d].clone()) {
+        if let Err(err) = crate::geometry::spline::BsplineBasis::open(degree[d], knots[d].clone()) {
             e.push(FieldError::new(format!("/geometry/knots/{d}"), format!(
                 "{err}; a knot vector of degree p must be non-decreasing with its first and last knots repeated exactly p + 1 times and interior knots at most p times")));
             return;
@@ -395,8 +395,8 @@ fn check_material(m: &MaterialSpec, e: &mut Errors) {
 
 /// A scalar field compiles; one that does not depend on position must evaluate to a finite
 /// number (`1/0`, `sqrt(-1)` in constants only).
-fn check_field(f: &FieldSpec, s: &Study, path: &str, e: &mut Errors) -> Option<crate::expr::Field> {
-    match crate::expr::Field::compile(f, &s.constants) {
+fn check_field(f: &FieldSpec, s: &Study, path: &str, e: &mut Errors) -> Option<crate::study::expr::Field> {
+    match crate::study::expr::Field::compile(f, &s.constants) {
         Err(msg) => {
             e.push(FieldError::new(path, msg));
             None
@@ -412,15 +412,15 @@ fn check_field(f: &FieldSpec, s: &Study, path: &str, e: &mut Errors) -> Option<c
 }
 
 /// The value of a position-independent field, or why it has none.
-fn constant_value(field: &crate::expr::Field) -> Result<Option<f64>, String> {
+fn constant_value(field: &crate::study::expr::Field) -> Result<Option<f64>, String> {
     if !field.is_constant() {
         return Ok(None);
     }
     let text = match field {
-        crate::expr::Field::Constant(_) => None,
-        crate::expr::Field::Expr { text, .. } => Some(text.as_str()),
+        crate::study::expr::Field::Constant(_) => None,
+        crate::study::expr::Field::Expr { text, .. } => Some(text.as_str()),
     };
-    match field.eval(&crate::expr::PointVars::new([0.0; 3], [0.0; 2])) {
+    match field.eval(&crate::study::expr::PointVars::new([0.0; 3], [0.0; 2])) {
         Ok(v) => Ok(Some(v)),
         Err(_) => Err(match text {
             Some(t) => format!("expression \"{t}\" is not a finite number with the study's constants: it must evaluate to a finite number"),

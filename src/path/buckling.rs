@@ -1,0 +1,83 @@
+//! Linear buckling estimate about the start state: `(K₀ + λ K_G) φ = 0`.
+
+use crate::model::problem::ShellProblem;
+use crate::path::problem::Problem;
+use crate::shell::Order;
+
+/// Linear buckling estimate about the start state (the equilibrium u₀ at the parameter's start,
+/// solved here from u = 0): `(K₀ + λ K_G) φ = 0` with K₀ the tangent at u₀, and K_G = dK_T/dp
+/// along the linear prebuckling path `u = u₀ + λ z`, `K₀ z = −∂R/∂p` (central difference of two
+/// tangent assemblies). Returns the smallest positive λ values (parameter increments from the
+/// start) and the critical parameter values.
+pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json::Value, String> {
+    let p0 = pr.study.parameter.start;
+    let n = pr.dim();
+    let ns = crate::path::solver::NewtonSettings {
+        tolerance: pr.study.solver.tolerance,
+        max_iterations: pr.study.solver.max_iterations,
+    };
+    let start =
+        crate::path::solver::newton(pr, &vec![0.0; n], p0, ns, false).map_err(|e| format!("the start state: {e}"))?;
+    let zero = start.u;
+    let k_of = |pr: &mut ShellProblem, u: &[f64], p: f64| -> Result<crate::linalg::SymmetricMatrix, String> {
+        pr.set_parameter(p).map_err(|e| e.to_string())?;
+        Ok(pr.model.assemble(u, Order::Tangent).map_err(|e| e.to_string())?.tangent.expect("tangent"))
+    };
+    // Linear prebuckling direction z = −K₀⁻¹ R_p.
+    let f = pr.factorize(&zero, p0).map_err(|e| e.to_string())?;
+    let mut z = pr.parameter_derivative(&zero, p0).map_err(|e| e.to_string())?;
+    pr.solve(&f, &mut z);
+    z.iter_mut().for_each(|x| *x = -*x);
+    let h = 1e-4 * pr.step_scale;
+    let up: Vec<f64> = zero.iter().zip(&z).map(|(u, x)| u + h * x).collect();
+    let um: Vec<f64> = zero.iter().zip(&z).map(|(u, x)| u - h * x).collect();
+    let k0 = k_of(pr, &zero, p0)?;
+    let mut kg = k_of(pr, &up, p0 + h)?;
+    let km = k_of(pr, &um, p0 - h)?;
+    kg.scale(0.5 / h);
+    let mut kmh = km;
+    kmh.scale(-0.5 / h);
+    kg.add_assign(&kmh);
+    // (−K_G) φ = μ K₀ φ with K₀ positive definite (a stable start), λ = 1/μ: the smallest
+    // positive multipliers are the largest algebraic μ, which ARPACK's regular-inverse mode
+    // finds directly (no shift to guess; the most negative μ, a buckling under the reversed
+    // load, may dominate in magnitude without hiding them).
+    let mut neg_kg = kg;
+    neg_kg.scale(-1.0);
+    let pattern = &pr.model.pattern;
+    let mut solver = pr.model.tangent_solver().map_err(|e| e.to_string())?;
+    solver.set_pivot_tolerance(f64::EPSILON);
+    let inertia = solver.factorize(pattern, &k0).map_err(|e| format!("K₀ at the start: {e}"))?;
+    if inertia.negative > 0 {
+        return Err(format!(
+            "K₀ at the start has {} negative eigenvalues: the start is unstable, so the linear estimate does not apply",
+            inertia.negative
+        ));
+    }
+    let mut opts = stimshell_arpack::Options::new(count.min(n - 2).max(1));
+    opts.ncv = Some((4 * opts.nev + 1).max(20).min(n));
+    let pairs = stimshell_arpack::eigs_regular_inverse(
+        n,
+        stimshell_arpack::Which::LargestAlgebraic,
+        &opts,
+        &mut |v, w| pattern.mul_vec(&neg_kg, v, w),
+        &mut |v| solver.solve_in_place(v),
+        &mut |v, w| pattern.mul_vec(&k0, v, w),
+    )
+    .map_err(|e| e.to_string())?;
+    pr.set_parameter(p0).map_err(|e| e.to_string())?;
+    let largest = pairs.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut lambdas: Vec<f64> = pairs.values.iter().filter(|m| **m > 0.0).map(|m| 1.0 / m).collect();
+    lambdas.sort_by(f64::total_cmp);
+    if lambdas.is_empty() {
+        return Err(format!(
+            "no buckling for this load direction: the largest eigenvalue of (−K_G, K₀) is μ = {largest:e} ≤ 0 (K_G does not soften K₀ along any mode)"
+        ));
+    }
+    Ok(serde_json::json!({
+        "about_parameter": p0,
+        "multipliers": lambdas,
+        "critical_parameters": lambdas.iter().map(|l| p0 + l).collect::<Vec<_>>(),
+        "method": "(K0 + lambda KG) phi = 0 with KG = dK/dp along the linear prebuckling path (central difference); the largest eigenvalues mu = 1/lambda of (-KG, K0) by ARPACK's regular-inverse mode",
+    }))
+}

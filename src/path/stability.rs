@@ -1,0 +1,110 @@
+//! Stability of an equilibrium (THEORY §5): the lowest eigenvalues of the second variation,
+//! `K_T φ = ω M φ` with M the L² Gram matrix of the displacement basis, by ARPACK in
+//! shift-invert mode around σ = 0 reusing the tangent's own factorization. The count of
+//! negative eigenvalues comes from the LDLᵀ inertia (Sylvester) and needs no eigen-solve.
+
+use crate::path::problem::{Factorization, Problem, ProblemError};
+use stimshell_arpack::{eigs_shift_invert_which, Eigenpairs, Options, Which};
+
+/// The lowest eigenvalues (nearest zero) of the tangent at a state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spectrum {
+    /// Eigenvalues ω nearest 0, ascending (N/m³ for displacements with M in m²).
+    pub values: Vec<f64>,
+    /// The eigenvector of the first value (a warm start for the next step).
+    pub first_vector: Vec<f64>,
+    /// Operator applications ARPACK needed (one triangular solve pair each).
+    pub solves: usize,
+}
+
+/// The `k` eigenvalues of `K(u, p) φ = ω M φ` that tell the stability of a state: its m negative
+/// eigenvalues (m from the LDLᵀ inertia; the min(m, k) nearest zero) and then the smallest
+/// positive ones, ascending — so the count of negative values recorded is min(m, k) and agrees
+/// with the inertia. (The k eigenvalues nearest zero alone can miss a negative one farther from
+/// zero than k positive ones.) Factorizes K at (u, p) itself (the caller's factorization
+/// afterwards is of this state, shifted where K is singular). Where K is singular to machine
+/// precision (a located critical point) the shift-invert is about σ = −10³ε·(spectral scale)
+/// instead of 0: above the round-off of the zero eigenvalue, far below the others. `warm` is a
+/// start vector.
+pub fn lowest_eigenvalues<P: Problem>(
+    pr: &mut P,
+    u: &[f64],
+    p: f64,
+    k: usize,
+    warm: Option<&[f64]>,
+) -> Result<Spectrum, String> {
+    let n = pr.dim();
+    if k == 0 || n < k + 2 {
+        return Err(format!("{k} eigenvalues need at least {} unknowns, the model has {n}", k + 2));
+    }
+    if let Some(bad) = u.iter().find(|x| !x.is_finite()) {
+        return Err(format!("the state is not finite ({bad})"));
+    }
+    let (sigma, f) = match pr.factorize(u, p) {
+        Ok(f) => (0.0, f),
+        Err(ProblemError::Recoverable(why)) => {
+            let sigma = -1e3 * f64::EPSILON * pr.spectral_scale();
+            let f = pr.factorize_shifted(u, p, sigma).map_err(|e| format!("K singular ({why}) and K − σM too: {e}"))?;
+            (sigma, f)
+        }
+        Err(e) => return Err(e.to_string()),
+    };
+    let warm = warm.filter(|w| w.len() == n && w.iter().any(|x| *x != 0.0));
+    let below = f.inertia.negative;
+    let negative = below.min(k);
+    let mut values = Vec::with_capacity(k);
+    let mut vectors = Vec::with_capacity(k);
+    let mut solves = 0;
+    let parts = [(Which::SmallestAlgebraic, negative), (Which::LargestAlgebraic, k - negative)];
+    for (which, count) in parts.into_iter().filter(|(_, c)| *c > 0) {
+        // Without negative eigenvalues the k just above σ are the k nearest it: one solve.
+        let which = if below == 0 { Which::LargestMagnitude } else { which };
+        let pairs = shifted_pairs(pr, &f, sigma, which, count, warm)?;
+        solves += pairs.op_applications;
+        values.extend(pairs.values);
+        vectors.extend(pairs.vectors);
+    }
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    let nearest = order.iter().copied().min_by(|&a, &b| values[a].abs().total_cmp(&values[b].abs()));
+    let first_vector = nearest.map(|i| vectors[i].clone()).unwrap_or_default();
+    Ok(Spectrum { values: order.iter().map(|&i| values[i]).collect(), first_vector, solves })
+}
+
+/// `count` eigenpairs at the `which` end of θ = 1/(ω − σ) by ARPACK's shift-invert with the
+/// factorization `f` of K − σM. ARPACK sees K/s with s the spectral scale, so that
+/// its Lanczos values are O(1) whatever the units (a modulus of 1e-200 Pa would otherwise drive
+/// LAPACK's scaling out of range): (K − σM)⁻¹ = (K/s − (σ/s)M)⁻¹ / s, and the eigenvalues come
+/// back times s.
+fn shifted_pairs<P: Problem>(
+    pr: &P,
+    f: &Factorization,
+    sigma: f64,
+    which: Which,
+    count: usize,
+    warm: Option<&[f64]>,
+) -> Result<Eigenpairs, String> {
+    let n = pr.dim();
+    let mut opts = Options::new(count);
+    // Shells have clustered spectra: 3–4 × nev Lanczos vectors converge in a few restarts.
+    opts.ncv = Some((4 * count + 1).max(20).min(n));
+    opts.tol = 1e-10;
+    opts.start = warm.map(|w| w.to_vec());
+    let s = pr.spectral_scale();
+    let mut pairs =
+        eigs_shift_invert_which(n, sigma / s, which, &opts, &mut |x| scaled_solve(pr, f, s, x), &mut |x, y| {
+            pr.apply_mass(x, y)
+        })
+        .map_err(|e| e.to_string())?;
+    pairs.values.iter_mut().for_each(|v| *v *= s);
+    if let Some(bad) = pairs.values.iter().find(|v| !v.is_finite()) {
+        return Err(format!("the eigen-solve returned a non-finite eigenvalue ({bad})"));
+    }
+    Ok(pairs)
+}
+
+/// x ← s·(K − σM)⁻¹x with the factorization `f` of K − σM.
+fn scaled_solve<P: Problem>(pr: &P, f: &Factorization, s: f64, x: &mut [f64]) {
+    pr.solve(f, x);
+    x.iter_mut().for_each(|v| *v *= s);
+}

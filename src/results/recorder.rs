@@ -1,0 +1,438 @@
+//! The recorder of a run: steps, events and branches collected and streamed to the run
+//! directory as they are found, with the outputs, spectra and modes of every recorded state.
+
+use crate::model::problem::ShellProblem;
+use crate::path::continuation::{self, Critical, Point, State};
+use crate::path::hermite;
+use crate::path::problem::Problem;
+use crate::path::stability;
+use crate::results::output;
+use crate::results::states::{Driver, StateRecord};
+use crate::results::{BranchRecord, EventRecord, ResultWriter, StepRecord};
+use crate::shell::Order;
+use crate::study::runner::Progress;
+use std::collections::BTreeMap;
+use std::time::Instant;
+/// Collects the records of a run and streams them to its directory as they are found.
+pub(crate) struct Recorder<'a> {
+    pub(crate) writer: ResultWriter,
+    pub(crate) steps: Vec<StepRecord>,
+    pub(crate) events: Vec<EventRecord>,
+    /// Every branch line written (a plan, then its end).
+    pub(crate) branches: Vec<BranchRecord>,
+    pub(crate) warnings: Vec<String>,
+    pub(crate) log: &'a mut dyn FnMut(&Progress),
+    pub(crate) pname: String,
+    /// Branch being recorded and its depth.
+    pub(crate) branch: usize,
+    pub(crate) depth: usize,
+    /// Start vector of the next eigen-solve.
+    pub(crate) warm: Option<Vec<f64>>,
+    /// Continuous edge rotations at the last recorded state of the path being followed (rad).
+    pub(crate) history: Vec<f64>,
+    /// The previous step of the branch being recorded (for turning points of outputs).
+    pub(crate) previous: Option<usize>,
+    /// Branches planned at bifurcations and not yet followed: id → start state.
+    pub(crate) plans: BTreeMap<usize, State>,
+}
+
+/// Driver state of a continuation point as a state record (step and branch set on recording).
+pub(crate) fn continuation_record(pt: &Point) -> StateRecord {
+    let s = &pt.state;
+    StateRecord {
+        driver: Driver::Continuation,
+        resumable: matches!(pt.kind, continuation::Kind::Start | continuation::Kind::Regular),
+        p: s.p,
+        u: s.u.clone(),
+        tu: s.tu.clone(),
+        tp: s.tp,
+        ds: s.ds,
+        s: s.s,
+        w: s.w,
+        steps: s.steps,
+        ..Default::default()
+    }
+}
+
+/// The continuation state of a record.
+pub(crate) fn continuation_state(r: &StateRecord) -> State {
+    State { u: r.u.clone(), p: r.p, tu: r.tu.clone(), tp: r.tp, ds: r.ds, s: r.s, w: r.w, steps: r.steps }
+}
+
+pub(crate) fn kind_name(k: continuation::Kind) -> String {
+    serde_json::to_value(k).expect("kinds serialize").as_str().expect("a string").to_string()
+}
+
+impl Recorder<'_> {
+    pub(crate) fn io<T>(&self, r: std::io::Result<T>) -> Result<T, String> {
+        r.map_err(|e| format!("writing results to {}: {e}", self.writer.dir().display()))
+    }
+
+    /// Writes a branch line and keeps it.
+    pub(crate) fn branch_line(&mut self, b: BranchRecord) -> Result<(), String> {
+        let r = self.writer.branch(&b);
+        self.io(r)?;
+        self.branches.push(b);
+        Ok(())
+    }
+
+    /// The last line of branch `id`.
+    pub(crate) fn branch_of(&self, id: usize) -> Option<&BranchRecord> {
+        self.branches.iter().rev().find(|b| b.id == id)
+    }
+
+    /// Starts recording branch `id` (its plan, or the main path).
+    pub(crate) fn open_branch(&mut self, id: usize) {
+        self.branch = id;
+        self.depth = self.branch_of(id).map_or(0, |b| b.depth);
+        self.previous = None;
+        let parent = self.branch_of(id).and_then(|b| b.parent_event);
+        (self.log)(&Progress {
+            name: self.pname.clone(),
+            parameter: f64::NAN,
+            step: self.steps.len(),
+            ds: 0.0,
+            iterations: 0,
+            kind: format!("branch {id} from event {}", parent.map_or(-1, |p| p as i64)),
+        });
+    }
+
+    pub(crate) fn close_branch(&mut self, id: usize, status: &Result<Option<String>, String>) -> Result<(), String> {
+        let mut line = self.branch_of(id).cloned().unwrap_or_else(|| main_branch(0));
+        line.status = match status {
+            Ok(None) => "completed".to_string(),
+            Ok(Some(end)) => format!("completed ({end})"),
+            Err(e) => format!("stopped: {e}"),
+        };
+        line.record = self.steps.len();
+        self.branch_line(line)
+    }
+
+    /// Plans the two branches of a simple bifurcation (event `event`, recorded as step `step`).
+    pub(crate) fn plan_branches(&mut self, pt: &Point, event: usize, step: usize, ds: f64) -> Result<(), String> {
+        let Some(c) = pt.critical.as_ref().filter(|c| c.multiplicity == 1) else { return Ok(()) };
+        for sign in [1.0, -1.0] {
+            let Some(state) = continuation::branch_start(&pt.state, &c.mode, sign, ds) else { continue };
+            let id = self.branches.iter().map(|b| b.id).max().unwrap_or(0) + 1;
+            self.branch_line(BranchRecord {
+                id,
+                parent_event: Some(event),
+                direction: sign,
+                depth: self.depth + 1,
+                start_step: Some(step),
+                status: "planned".into(),
+                record: step,
+            })?;
+            self.plans.insert(id, state);
+        }
+        Ok(())
+    }
+
+    /// Lowest eigenvalues (and the inertia, where the driver did not record it) at the state.
+    pub(crate) fn spectrum(&mut self, pr: &mut ShellProblem, state: &StateRecord, rec: &mut StepRecord) {
+        if rec.negative_eigenvalues.is_none() {
+            match pr.factorize(&state.u, state.p).map(|f| f.inertia) {
+                Ok(i) => {
+                    rec.negative_eigenvalues = Some(i.negative);
+                    rec.stable = Some(i.negative == 0 && i.zero == 0);
+                }
+                Err(e) => rec.eigen_error = Some(format!("inertia: {e}")),
+            }
+        }
+        let k = pr.study.stability.eigenvalues;
+        if k == 0 {
+            return;
+        }
+        let t = Instant::now();
+        let spectrum = stability::lowest_eigenvalues(pr, &state.u, state.p, k, self.warm.as_deref());
+        pr.timing.eigen_s += t.elapsed().as_secs_f64();
+        pr.timing.eigen_solves += 1;
+        match spectrum {
+            Ok(s) => {
+                pr.timing.eigen_operator_applications += s.solves;
+                rec.lowest_eigenvalues = Some(s.values);
+                self.warm = Some(s.first_vector);
+            }
+            Err(e) => rec.eigen_error = Some(e),
+        }
+    }
+
+    /// Writes a critical mode as control-point displacements (JSON) and as a VTK grid.
+    pub(crate) fn write_mode(
+        &self,
+        pr: &ShellProblem,
+        name: &str,
+        c: &Critical,
+        rec: &StepRecord,
+        u: &[f64],
+    ) -> Result<(), String> {
+        let full = pr.model.config.dofs.expand(&c.mode, 0.0);
+        let [nu, nv] = pr.model.mesh.shape();
+        let doc = serde_json::json!({
+            "kind": rec.kind, "parameter": rec.parameter, "eigenvalue": c.eigenvalue, "alignment": c.alignment,
+            "multiplicity": c.multiplicity, "control_net": [nu, nv],
+            "note": "displacement of each field control point (index i + n_u j), M-normalized mode",
+            "displacements": full.chunks(3).collect::<Vec<_>>(),
+        });
+        let path = self.writer.dir().join(name);
+        std::fs::create_dir_all(path.parent().expect("modes dir")).map_err(|e| e.to_string())?;
+        std::fs::write(&path, doc.to_string()).map_err(|e| format!("writing {}: {e}", path.display()))?;
+        let state = pr.model.full(u);
+        let grid = crate::results::vtk::grid(&pr.model, 4);
+        let vts = path.with_extension("vts");
+        crate::results::vtk::write_vts(&vts, &pr.model, &grid, &state, &[("mode", &full)])
+            .map_err(|e| format!("writing {}: {e}", vts.display()))
+    }
+
+    /// Energies and outputs at a state; the edge rotations are unwrapped from the path's last
+    /// recorded state, so the energy of an edge moment is continuous through any number of turns.
+    pub(crate) fn evaluate(
+        &mut self,
+        pr: &mut ShellProblem,
+        state: &mut StateRecord,
+        rec: &mut StepRecord,
+    ) -> Result<(), String> {
+        pr.set_parameter(state.p).map_err(|e| e.to_string())?;
+        let mut energy = pr.model.assemble(&state.u, Order::Energy).map_err(|e| e.to_string())?.energy;
+        let (rotations, extra_work) = pr.model.unwrapped_edge_rotations(&state.u, &self.history);
+        energy.work += extra_work;
+        rec.values = output::evaluate(&pr.study, &pr.model, &state.u, &energy)?;
+        rec.energy = Some(energy.total());
+        rec.stretching_energy = Some(energy.strain.stretching);
+        rec.bending_energy = Some(energy.strain.bending);
+        state.history = rotations.clone();
+        self.history = rotations;
+        Ok(())
+    }
+
+    /// d(output)/ds along the unit path tangent by a central difference along it, or — at the
+    /// edge of the parameter's valid range — the one-sided three-point formula (both O(h²)).
+    pub(crate) fn rates(&self, pr: &mut ShellProblem, state: &StateRecord) -> Result<BTreeMap<String, f64>, String> {
+        let h = 1e-4 * state.ds.max(f64::MIN_POSITIVE);
+        let energies = pr.study.outputs.iter().any(|o| needs_energy(&o.kind));
+        let mut at = |t: f64| -> Result<BTreeMap<String, f64>, String> {
+            let u: Vec<f64> = state.u.iter().zip(&state.tu).map(|(x, d)| x + t * d).collect();
+            pr.set_parameter(state.p + t * state.tp).map_err(|e| e.to_string())?;
+            let mut energy = crate::model::EnergyParts::default();
+            if energies {
+                energy = pr.model.assemble(&u, Order::Energy).map_err(|e| e.to_string())?.energy;
+                energy.work += pr.model.unwrapped_edge_rotations(&u, &state.history).1;
+            }
+            output::evaluate(&pr.study, &pr.model, &u, &energy)
+        };
+        let combine = |terms: &[(f64, &BTreeMap<String, f64>)]| -> BTreeMap<String, f64> {
+            terms[0].1.keys().map(|k| (k.clone(), terms.iter().map(|(c, v)| c * v[k]).sum::<f64>() / h)).collect()
+        };
+        match (at(h), at(-h)) {
+            (Ok(plus), Ok(minus)) => Ok(combine(&[(0.5, &plus), (-0.5, &minus)])),
+            (Err(_), Ok(minus)) => {
+                let (zero, minus2) = (at(0.0)?, at(-2.0 * h)?);
+                Ok(combine(&[(1.5, &zero), (-2.0, &minus), (0.5, &minus2)]))
+            }
+            (Ok(plus), Err(_)) => {
+                let (zero, plus2) = (at(0.0)?, at(2.0 * h)?);
+                Ok(combine(&[(-1.5, &zero), (2.0, &plus), (-0.5, &plus2)]))
+            }
+            (Err(e), Err(_)) => Err(e),
+        }
+    }
+
+    /// Turning points of outputs between the previous step of the branch and `rec` (a sign
+    /// change of d(value)/ds), located by cubic Hermite interpolation in the path length.
+    pub(crate) fn turning_points(
+        &mut self,
+        rec: &StepRecord,
+        resolution: &BTreeMap<String, f64>,
+    ) -> Result<(), String> {
+        let Some(a) = self.previous.map(|i| self.steps[i].clone()) else { return Ok(()) };
+        let (Some(sa), Some(sb), Some(pa), Some(pb)) = (a.arclength, rec.arclength, a.dp_ds, rec.dp_ds) else {
+            return Ok(());
+        };
+        let h = sb - sa;
+        for (name, &ra) in &a.rates {
+            let Some(&rb) = rec.rates.get(name) else { continue };
+            let (va, vb) = (a.values[name], rec.values[name]);
+            // A rate at the noise level of its difference quotient has no sign (an energy at the
+            // unloaded start, whose slope vanishes there), nor has one whose change over the step
+            // is below the output's resolution (an output zero by symmetry, in round-off).
+            let floor = resolution.get(name).copied().unwrap_or(0.0).max(1e-9 * va.abs().max(vb.abs()));
+            let noise = (1e-9 * ((vb - va).abs() / h + ra.abs() + rb.abs())).max(floor / h.max(f64::MIN_POSITIVE));
+            if !(ra * rb < 0.0 && ra.abs() > noise && rb.abs() > noise && h > 0.0) {
+                continue;
+            }
+            let Some(t) = hermite_stationary(va, vb, ra * h, rb * h) else { continue };
+            let t_linear = ra / (ra - rb);
+            let p_at = |t: f64| hermite::value(a.parameter, rec.parameter, pa * h, pb * h, t);
+            let values = a
+                .values
+                .iter()
+                .filter_map(|(k, &x)| {
+                    let (y, dx, dy) = (*rec.values.get(k)?, a.rates.get(k)? * h, rec.rates.get(k)? * h);
+                    Some((k.clone(), hermite::value(x, y, dx, dy, t)))
+                })
+                .collect();
+            let ev = EventRecord {
+                kind: "turning_point".into(),
+                parameter: p_at(t),
+                values,
+                step: a.step,
+                branch: rec.branch,
+                record: self.steps.len(),
+                output: Some(name.clone()),
+                parameter_error: Some((p_at(t) - p_at(t_linear)).abs()),
+                notes: vec![format!(
+                    "d({name})/ds changes sign between steps {} and {}: located by cubic Hermite interpolation in the path length (error estimate: the change from linear interpolation of the rate)",
+                    a.step, rec.step
+                )],
+                ..Default::default()
+            };
+            let r = self.writer.event(&ev);
+            self.io(r)?;
+            self.events.push(ev);
+        }
+        Ok(())
+    }
+
+    /// Evaluates, streams and keeps a state: outputs, energies, stability, rates and turning
+    /// points (continuation), and for a critical point its mode and event. Returns the index of
+    /// the event it recorded, if any.
+    pub(crate) fn record(
+        &mut self,
+        pr: &mut ShellProblem,
+        mut state: StateRecord,
+        mut rec: StepRecord,
+        critical: Option<&Critical>,
+    ) -> Result<Option<usize>, String> {
+        let index = self.steps.len();
+        (rec.step, rec.branch, state.step, state.branch) = (index, self.branch, index, self.branch);
+        self.evaluate(pr, &mut state, &mut rec)?;
+        if !state.tu.is_empty() {
+            rec.rates = self.rates(pr, &state)?;
+        }
+        self.spectrum(pr, &state, &mut rec);
+        state.eigen_start = self.warm.clone().unwrap_or_default();
+        self.turning_points(&rec, &output_resolution(pr))?;
+        let mut event = None;
+        if let Some(c) = critical {
+            let mode = format!("modes/step{index:05}_{}.json", rec.kind);
+            let t = Instant::now();
+            self.write_mode(pr, &mode, c, &rec, &state.u)?;
+            pr.timing.output_s += t.elapsed().as_secs_f64();
+            state.mode = c.mode.clone();
+            let ev = EventRecord {
+                kind: rec.kind.clone(),
+                parameter: rec.parameter,
+                values: rec.values.clone(),
+                step: index,
+                branch: self.branch,
+                record: index,
+                multiplicity: Some(c.multiplicity),
+                eigenvalue: Some(c.eigenvalue),
+                alignment: Some(c.alignment),
+                negative_eigenvalues: Some([c.negative.0, c.negative.1]),
+                located_by: Some(c.located_by),
+                parameter_error: Some(c.parameter_error),
+                factorizations: Some(c.factorizations),
+                residual_evaluations: Some(c.residuals),
+                mode: Some(mode),
+                notes: c.notes.clone(),
+                ..Default::default()
+            };
+            let r = self.writer.event(&ev);
+            self.io(r)?;
+            event = Some(self.events.len());
+            self.events.push(ev);
+        }
+        (self.log)(&Progress {
+            name: self.pname.clone(),
+            parameter: rec.parameter,
+            step: index,
+            ds: state.ds,
+            iterations: rec.newton_iterations,
+            kind: rec.kind.clone(),
+        });
+        let t = Instant::now();
+        let r = self.writer.step(&rec, &state);
+        pr.timing.output_s += t.elapsed().as_secs_f64();
+        self.io(r)?;
+        self.steps.push(rec);
+        self.previous = Some(index);
+        Ok(event)
+    }
+}
+
+/// The absolute resolution of each output: 1e-9 of the model size for lengths (m), of 1/size
+/// for mean curvature, 1/size² for Gaussian curvature; energies are resolved relative to their
+/// own value.
+pub(crate) fn output_resolution(pr: &ShellProblem) -> BTreeMap<String, f64> {
+    use crate::study::OutputKind::*;
+    let size = pr.length_scale();
+    let res = |k: &crate::study::OutputKind| match k {
+        Displacement { .. } | Position { .. } | Distance { .. } => 1e-9 * size,
+        MeanCurvature {} => 1e-9 / size,
+        GaussianCurvature {} => 1e-9 / (size * size),
+        _ => 0.0,
+    };
+    pr.study.outputs.iter().map(|o| (o.name.clone(), res(&o.kind))).collect()
+}
+
+/// Outputs computed from the energies (the others need only the displacements).
+pub(crate) fn needs_energy(k: &crate::study::OutputKind) -> bool {
+    use crate::study::OutputKind::*;
+    matches!(k, StretchingEnergy {} | BendingEnergy {} | StrainEnergy {} | ExternalPotential {} | TotalEnergy {})
+}
+
+/// The t ∈ (0, 1) where the Hermite interpolant is stationary, when its derivative (a quadratic)
+/// changes sign once there.
+pub(crate) fn hermite_stationary(a: f64, b: f64, da: f64, db: f64) -> Option<f64> {
+    let (alpha, beta, gamma) = hermite::slope_coefficients(a, b, da, db);
+    let roots: Vec<f64> = if alpha.abs() <= 1e-14 * (beta.abs() + gamma.abs()) {
+        vec![-gamma / beta]
+    } else {
+        let disc = beta * beta - 4.0 * alpha * gamma;
+        if disc < 0.0 {
+            return None;
+        }
+        hermite::quadratic_roots(alpha, beta, gamma, disc).to_vec()
+    };
+    roots.into_iter().filter(|t| *t > 0.0 && *t < 1.0).min_by(f64::total_cmp)
+}
+
+/// The line of the main path when it starts.
+pub(crate) fn main_branch(record: usize) -> BranchRecord {
+    BranchRecord {
+        id: 0,
+        parent_event: None,
+        direction: 1.0,
+        depth: 0,
+        start_step: None,
+        status: "running".into(),
+        record,
+    }
+}
+
+/// The solver's data of an accepted point: iterations, the residual against its scale and limit,
+/// halvings, round-off acceptance and the last update.
+pub(crate) struct Solve {
+    pub(crate) iterations: usize,
+    pub(crate) residual: [f64; 3],
+    pub(crate) cuts: usize,
+    pub(crate) round_off: bool,
+    pub(crate) update: f64,
+}
+
+/// A step record with the solver's data of a point.
+pub(crate) fn blank(kind: &str, p: f64, s: Solve) -> StepRecord {
+    StepRecord {
+        parameter: p,
+        newton_iterations: s.iterations,
+        residual_norm: s.residual[0],
+        residual_scale: s.residual[1],
+        residual_limit: s.residual[2],
+        step_cuts: s.cuts,
+        round_off: s.round_off,
+        newton_update: s.update.is_finite().then_some(s.update),
+        kind: kind.into(),
+        ..Default::default()
+    }
+}

@@ -1,0 +1,381 @@
+//! Degrees of freedom: the Cartesian displacement components of the field functions, with
+//! supports eliminated (fixed, or tied to another DOF) and numbered into equations.
+//!
+//! Edge supports act on control-point rows: row 0 carries the edge's displacement (the open
+//! basis interpolates there) and rows 0–1 its slope across the edge, so fixing row 1 too holds
+//! the rotation (clamped) and tying row 1 to row 0 gives zero slope (symmetry). A clamped edge
+//! whose reference normal is a Cartesian axis all along it holds only that component of row 1
+//! (rotation held, in-plane stretch free); on other edges all of row 1 is held, which also
+//! holds the in-plane stretch across the edge within the first element.
+
+use crate::geometry::mesh::{Edge, Mesh};
+
+/// Where a support acts: an edge, or a corner point (parameters, validated to be a corner).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Place {
+    /// A patch edge.
+    Edge(Edge),
+    /// A corner of the patch at parameters (u, v), each 0 or 1.
+    Corner([f64; 2]),
+}
+
+/// A support as the DOF map sees it (the study's supports become these in
+/// `study::compile::supports`). Components are Cartesian indices 0, 1, 2 (x, y, z).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Support {
+    /// Displacement and rotation held.
+    Clamped(Place),
+    /// Displacement held, rotation free.
+    Pinned(Place),
+    /// The given displacement components held.
+    Fixed(Place, Vec<usize>),
+    /// Symmetry plane with Cartesian normal `normal`: that component held, the others of the
+    /// first two rows tied.
+    Symmetry(Place, usize),
+    /// Component `component` prescribed to `value`, m (scaled by the load factor).
+    Displacement {
+        /// Where.
+        at: Place,
+        /// Cartesian component.
+        component: usize,
+        /// Value at load factor 1, m.
+        value: f64,
+    },
+    /// Nothing for the DOF map (a spring or an explicitly free edge).
+    None,
+}
+
+/// Support `index` prescribes a DOF that an earlier support already holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SupportConflict {
+    /// Index of the support in the list given to [`DofMap::new`].
+    pub index: usize,
+}
+
+/// Map from DOFs (3 per field function, `3 I + i`) to equations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DofMap {
+    /// Equation of each DOF, `None` when prescribed.
+    pub equation: Vec<Option<usize>>,
+    /// Number of equations (unknowns).
+    pub n_equations: usize,
+    /// Prescribed value of each DOF at load factor 1 (m); 0 for free DOFs.
+    pub prescribed: Vec<f64>,
+    /// Whether a prescribed value is scaled by the load factor (false when the support's value is the stepped parameter).
+    pub scale_prescribed: bool,
+}
+
+/// Union–find over DOFs with "fixed" roots.
+struct Ties {
+    parent: Vec<usize>,
+    fixed: Vec<bool>,
+}
+
+impl Ties {
+    fn root(&mut self, mut a: usize) -> usize {
+        while self.parent[a] != a {
+            self.parent[a] = self.parent[self.parent[a]];
+            a = self.parent[a];
+        }
+        a
+    }
+
+    fn tie(&mut self, a: usize, b: usize) {
+        let (ra, rb) = (self.root(a), self.root(b));
+        if ra != rb {
+            self.parent[rb] = ra;
+            self.fixed[ra] |= self.fixed[rb];
+        }
+    }
+
+    fn fix(&mut self, a: usize) {
+        let r = self.root(a);
+        self.fixed[r] = true;
+    }
+}
+
+/// Functions of control-point row `row` (0 = on the edge) of an edge.
+pub fn edge_row(mesh: &Mesh, edge: Edge, row: usize) -> Vec<usize> {
+    let [nu, nv] = mesh.shape();
+    match edge {
+        Edge::U0 => (0..nv).map(|j| mesh.function(row, j)).collect(),
+        Edge::U1 => (0..nv).map(|j| mesh.function(nu - 1 - row, j)).collect(),
+        Edge::V0 => (0..nu).map(|i| mesh.function(i, row)).collect(),
+        Edge::V1 => (0..nu).map(|i| mesh.function(i, nv - 1 - row)).collect(),
+    }
+}
+
+/// The function that interpolates a corner point `uv` (validated to be a corner).
+fn corner_function(mesh: &Mesh, uv: [f64; 2]) -> usize {
+    let [nu, nv] = mesh.shape();
+    let i = if uv[0] == 0.0 { 0 } else { nu - 1 };
+    let j = if uv[1] == 0.0 { 0 } else { nv - 1 };
+    mesh.function(i, j)
+}
+
+impl DofMap {
+    /// Builds the map from the supports (of a validated study). `stepped_support` is the
+    /// index of a support whose `value` is the stepped parameter (its value is then not scaled
+    /// by the load factor).
+    pub fn new(mesh: &Mesh, supports: &[Support], stepped_support: Option<usize>) -> Result<Self, SupportConflict> {
+        let n = 3 * mesh.n_functions();
+        let mut ties = Ties { parent: (0..n).collect(), fixed: vec![false; n] };
+        let mut prescribed = vec![0.0; n];
+        const ALL: [usize; 3] = [0, 1, 2];
+        for (k, s) in supports.iter().enumerate() {
+            let rows = |at: &Place, row| targets(mesh, at, row);
+            match s {
+                Support::Clamped(at) => {
+                    fix(&mut ties, &rows(at, 0), &ALL);
+                    // Holding the normal displacement of row 1 holds the rotation and leaves
+                    // the in-plane stretch free; that needs a Cartesian normal along the edge.
+                    let normal = match at {
+                        Place::Edge(e) => cartesian_normal(mesh, *e),
+                        Place::Corner(_) => None,
+                    };
+                    fix(&mut ties, &rows(at, 1), normal.as_ref().map_or(&ALL[..], std::slice::from_ref));
+                }
+                Support::Pinned(at) => fix(&mut ties, &rows(at, 0), &ALL),
+                Support::Fixed(at, components) => fix(&mut ties, &rows(at, 0), components),
+                Support::Symmetry(at, normal) => {
+                    fix(&mut ties, &rows(at, 0), &[*normal]);
+                    let (r0, r1) = (rows(at, 0), rows(at, 1));
+                    for c in ALL.iter().filter(|c| *c != normal) {
+                        for (a, b) in r0.iter().zip(&r1) {
+                            ties.tie(3 * a + c, 3 * b + c);
+                        }
+                    }
+                }
+                Support::Displacement { at, component, value } => {
+                    for f in rows(at, 0) {
+                        let d = 3 * f + component;
+                        let r = ties.root(d);
+                        if ties.fixed[r] && prescribed[d] != *value {
+                            return Err(SupportConflict { index: k });
+                        }
+                        ties.fix(d);
+                        prescribed[d] = *value;
+                    }
+                }
+                Support::None => {}
+            }
+        }
+        tie_poles(mesh, &mut ties);
+        Ok(number(ties, prescribed, stepped_support.is_none()))
+    }
+
+    /// Numbers the equations anew: the equation `order[k]` becomes equation k (ties and
+    /// prescribed DOFs unchanged). `order` must be a permutation of the equations.
+    ///
+    /// # Panics
+    /// If `order` is not a permutation of `0..n_equations`.
+    pub fn renumber(&mut self, order: &[usize]) {
+        assert_eq!(order.len(), self.n_equations, "renumber: one position per equation");
+        let mut new_of_old = vec![usize::MAX; self.n_equations];
+        for (k, &e) in order.iter().enumerate() {
+            assert!(new_of_old[e] == usize::MAX, "renumber: equation {e} appears twice");
+            new_of_old[e] = k;
+        }
+        self.equation.iter_mut().flatten().for_each(|e| *e = new_of_old[*e]);
+    }
+
+    /// True when some DOF is prescribed to a non-zero value.
+    pub fn prescribes_nonzero(&self) -> bool {
+        self.prescribed.iter().any(|v| *v != 0.0)
+    }
+
+    /// Full DOF vector (length 3·functions) from the equation unknowns `q` and the load factor.
+    pub fn expand(&self, q: &[f64], load_factor: f64) -> Vec<f64> {
+        let scale = if self.scale_prescribed { load_factor } else { 1.0 };
+        self.equation
+            .iter()
+            .zip(&self.prescribed)
+            .map(|(e, p)| match e {
+                Some(k) => q[*k],
+                None => scale * p,
+            })
+            .collect()
+    }
+
+    /// Equation numbers of a list of functions' DOFs (local order `3 a + i`).
+    pub fn equations_of(&self, functions: &[usize]) -> Vec<Option<usize>> {
+        functions.iter().flat_map(|f| (0..3).map(move |i| self.equation[3 * f + i])).collect()
+    }
+}
+
+/// A degenerate edge (the centre of a disc, the pole of a cap) is a single point: its whole
+/// control-point row must move as one, so each displacement component of the row is tied.
+fn tie_poles(mesh: &Mesh, ties: &mut Ties) {
+    for edge in [Edge::U0, Edge::U1, Edge::V0, Edge::V1] {
+        let (across, fixed) = edge.across();
+        if mesh.patch.closed[across] {
+            continue;
+        }
+        let along = 1 - across;
+        let length: f64 = (0..=8)
+            .map(|k| {
+                let mut uv = [0.0; 2];
+                uv[across] = fixed;
+                uv[along] = k as f64 / 8.0;
+                mesh.reference_frame(uv).a[along].norm()
+            })
+            .sum();
+        let size = mesh.reference_frame([0.5, 0.5]).a[across].norm();
+        if length <= 1e-12 * size {
+            let row = edge_row(mesh, edge, 0);
+            for c in 0..3 {
+                for f in &row[1..] {
+                    ties.tie(3 * row[0] + c, 3 * f + c);
+                }
+            }
+        }
+    }
+}
+
+/// The Cartesian axis the reference normal follows all along an edge, if any (flat plates,
+/// generators of a cylinder aligned with an axis...).
+pub fn cartesian_normal(mesh: &Mesh, edge: Edge) -> Option<usize> {
+    let (across, fixed) = edge.across();
+    let mut axis = None;
+    for k in 0..=16 {
+        let mut uv = [0.0; 2];
+        uv[across] = fixed;
+        uv[1 - across] = k as f64 / 16.0;
+        let n = crate::shell::Forms::new(mesh.reference_frame(uv)).ok()?.normal;
+        let c = (0..3).find(|&c| (n[c].abs() - 1.0).abs() < 1e-12)?;
+        if axis.is_some_and(|a| a != c) {
+            return None;
+        }
+        axis = Some(c);
+    }
+    axis
+}
+
+/// Functions of row `row` of an edge, or the function of a corner point.
+fn targets(mesh: &Mesh, at: &Place, row: usize) -> Vec<usize> {
+    match at {
+        Place::Edge(edge) => edge_row(mesh, *edge, row),
+        Place::Corner(uv) => vec![corner_function(mesh, *uv)],
+    }
+}
+
+fn fix(ties: &mut Ties, functions: &[usize], components: &[usize]) {
+    for f in functions {
+        for c in components {
+            ties.fix(3 * f + c);
+        }
+    }
+}
+
+/// Equation numbers in DOF order for the free roots; tied DOFs share their root's equation.
+fn number(mut ties: Ties, prescribed: Vec<f64>, scale_prescribed: bool) -> DofMap {
+    let n = ties.parent.len();
+    let mut root_eq = vec![None; n];
+    let mut next = 0;
+    let mut equation = vec![None; n];
+    for d in 0..n {
+        let r = ties.root(d);
+        if ties.fixed[r] {
+            continue;
+        }
+        let e = *root_eq[r].get_or_insert_with(|| {
+            next += 1;
+            next - 1
+        });
+        equation[d] = Some(e);
+    }
+    DofMap { equation, n_equations: next, prescribed, scale_prescribed }
+}
+
+/// How a model numbers its equations. The factorization eliminates them in this order when
+/// it is a fill-reducing one, and then needs neither its own ordering nor a permuted copy of
+/// the tangent (Scordelis–Lo 128², p = 3: 59 MB).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EquationOrder {
+    /// [`EquationOrder::NestedDissection`] from [`NESTED_DISSECTION_MIN`] equations on,
+    /// [`EquationOrder::Natural`] below (where AMD's fill is as low or lower).
+    #[default]
+    Auto,
+    /// Function by function along the control net, u fastest (the DOF map's own numbering);
+    /// the factorization orders them by AMD.
+    Natural,
+    /// Function by function in [`nested_dissection`]'s order, on an open patch (natural on a
+    /// closed one).
+    NestedDissection,
+}
+
+/// Equations from which [`EquationOrder::Auto`] numbers them by nested dissection. Measured
+/// against AMD (docs/benchmarks.md, "LDLᵀ options"): numeric factorization 0.87–0.96× at
+/// 1.3·10⁴ unknowns, 0.74–0.92× at 5·10⁴, 0.86–0.91× at 2·10⁵; mixed (0.83–1.08×) at 10³.
+pub const NESTED_DISSECTION_MIN: usize = 10_000;
+
+impl EquationOrder {
+    /// The elimination order (`order[k]` = the equation of `dofs` eliminated k-th) this choice
+    /// gives on `mesh`, or `None` to keep the DOF map's numbering.
+    pub fn order(self, mesh: &Mesh, dofs: &DofMap) -> Option<Vec<usize>> {
+        match self {
+            EquationOrder::Natural => None,
+            EquationOrder::Auto if dofs.n_equations < NESTED_DISSECTION_MIN => None,
+            EquationOrder::Auto | EquationOrder::NestedDissection => nested_dissection(mesh, dofs),
+        }
+    }
+}
+
+/// Boxes of the control net with at most this many functions are ordered as they are.
+const DISSECTION_LEAF: usize = 64;
+
+/// Nested-dissection elimination order (`order[k]` = equation eliminated k-th) of the
+/// equations of an open patch on its tensor-product control net, function by function (the
+/// three DOFs of a function stay together); `None` on a closed (periodic) direction, where
+/// one cut does not separate the net.
+///
+/// Two functions of degree p couple when their indices differ by at most p in both directions,
+/// so p consecutive columns (or rows) of control points separate the net: the box is cut along
+/// its longer side, both halves are ordered first (recursively) and the separator last.
+pub fn nested_dissection(mesh: &Mesh, dofs: &DofMap) -> Option<Vec<usize>> {
+    let b = &mesh.bases;
+    if b[0].is_periodic() || b[1].is_periodic() {
+        return None;
+    }
+    let p = b[0].degree().max(b[1].degree());
+    let [nu, nv] = mesh.shape();
+    let mut functions = Vec::with_capacity(nu * nv);
+    dissect(p, [0, nu], [0, nv], &mut |i, j| functions.push(mesh.function(i, j)));
+    let mut seen = vec![false; dofs.n_equations];
+    let mut order = Vec::with_capacity(dofs.n_equations);
+    for f in functions {
+        for q in dofs.equation[3 * f..3 * f + 3].iter().flatten() {
+            if !std::mem::replace(&mut seen[*q], true) {
+                order.push(*q);
+            }
+        }
+    }
+    (order.len() == dofs.n_equations).then_some(order)
+}
+
+/// Visits the functions of the box `[i0, i1) × [j0, j1)` in nested-dissection order.
+fn dissect(p: usize, i: [usize; 2], j: [usize; 2], visit: &mut dyn FnMut(usize, usize)) {
+    let (wi, wj) = (i[1] - i[0], j[1] - j[0]);
+    // A cut needs at least one function on each side of its p separator columns.
+    let can_cut = |w: usize| w >= p + 2;
+    let rows = |i: [usize; 2], j: [usize; 2], visit: &mut dyn FnMut(usize, usize)| {
+        for jj in j[0]..j[1] {
+            for ii in i[0]..i[1] {
+                visit(ii, jj);
+            }
+        }
+    };
+    if wi * wj <= DISSECTION_LEAF || !(can_cut(wi) || can_cut(wj)) {
+        rows(i, j, visit);
+    } else if (wi >= wj && can_cut(wi)) || !can_cut(wj) {
+        let m = i[0] + (wi - p) / 2;
+        dissect(p, [i[0], m], j, visit);
+        dissect(p, [m + p, i[1]], j, visit);
+        rows([m, m + p], j, visit);
+    } else {
+        let m = j[0] + (wj - p) / 2;
+        dissect(p, i, [j[0], m], visit);
+        dissect(p, i, [m + p, j[1]], visit);
+        rows(i, [m, m + p], visit);
+    }
+}

@@ -1,0 +1,154 @@
+//! Mechanical loads: point forces, dead surface loads, follower pressure, edge forces and edge
+//! moments. Each adds to the element's energy, residual and tangent (sign: R = internal − external).
+
+use crate::geometry::mesh::{EdgePoint, LocalBasis};
+use crate::shell::{SurfaceFrame, V3};
+use nalgebra::Matrix3;
+
+/// A load acting at an edge Gauss point.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EdgeLoad {
+    /// Dead force per reference length, N/m.
+    Force(V3),
+}
+
+/// A moment on a whole edge about a fixed unit axis: `moment` per reference length (N·m/m) times
+/// the edge's reference length, conjugate to the rotation about the axis of the edge's *mean*
+/// transverse tangent ā = (1/L) ∫ a_across ds (an end that turns as a whole, free to twist and
+/// warp). Measuring instead the rotation of every edge fibre makes the work depend on the twist
+/// rate across the edge to second order — a boundary term in the highest derivatives whose
+/// energy gain does not shrink with the elements beside the edge, so that a twisting boundary
+/// layer becomes a spurious instability at a load that falls as the mesh is refined (measured
+/// on the cantilever rolled into a circle: 0.938, 0.934, 0.926 of the full-circle moment on 32,
+/// 64, 128 elements, a mode of lateral deflection and twist).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EdgeMoment {
+    /// Field functions whose across-edge derivative is nonzero on the edge.
+    pub functions: Vec<usize>,
+    /// ∂ā/∂x_f for each of them: Σ over the edge's Gauss points of (ds/L) N_f,across.
+    pub weights: Vec<f64>,
+    /// ā of the reference surface.
+    pub mean: V3,
+    /// Unit axis.
+    pub axis: V3,
+    /// Unit direction ⊥ axis the rotation is measured from (ā's reference projection).
+    pub reference: V3,
+    /// Moment per reference length, N·m/m.
+    pub moment: f64,
+    /// Reference length of the edge, m.
+    pub length: f64,
+}
+
+impl EdgeMoment {
+    /// The mean transverse tangent at local displacements `ul` (of `functions`, `3 a + i`).
+    pub fn mean_tangent(&self, ul: &[f64]) -> V3 {
+        self.mean + displacement(&self.weights, ul)
+    }
+
+    /// Adds the moment's residual and (when given) load stiffness at load factor `scale` to the
+    /// local arrays of `functions`; returns its work c·θ (J) with θ ∈ (−π, π], and θ.
+    pub fn add(&self, ul: &[f64], scale: f64, residual: &mut [f64], tangent: Option<&mut [f64]>) -> (f64, f64) {
+        let c = scale * self.moment * self.length;
+        let (theta, g, h) = rotation_about(&self.mean_tangent(ul), &self.axis, &self.reference);
+        let w = &self.weights;
+        for (k, wk) in w.iter().enumerate() {
+            for i in 0..3 {
+                residual[3 * k + i] -= c * wk * g[i];
+            }
+        }
+        if let Some(t) = tangent {
+            let n3 = 3 * w.len();
+            for (k, wk) in w.iter().enumerate() {
+                for (l, wl) in w.iter().enumerate() {
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            t[(3 * k + i) * n3 + 3 * l + j] -= c * wk * wl * h[(i, j)];
+                        }
+                    }
+                }
+            }
+        }
+        (c * theta, theta)
+    }
+}
+
+/// Local displacement `u(θ) = Σ N_I u_I`.
+pub fn displacement(n: &[f64], u: &[f64]) -> V3 {
+    let mut w = V3::zeros();
+    for (k, nk) in n.iter().enumerate() {
+        w += *nk * V3::new(u[3 * k], u[3 * k + 1], u[3 * k + 2]);
+    }
+    w
+}
+
+/// Dead force `f` (N) weighted by `n` at local functions: returns the work `f·u` and adds
+/// `−scale·N_I f_i` to the residual.
+pub fn add_dead(n: &[f64], f: &V3, u: &[f64], scale: f64, residual: &mut [f64]) -> f64 {
+    for (k, nk) in n.iter().enumerate() {
+        for i in 0..3 {
+            residual[3 * k + i] -= scale * nk * f[i];
+        }
+    }
+    scale * f.dot(&displacement(n, u))
+}
+
+/// Follower pressure `p` (Pa) along +a₃ at a point of parameter weight `w`: adds the residual
+/// `−p N_I ã₃,i w` and the (non-symmetric) load stiffness `−p w N_I ∂ã₃,i/∂u_s` to `tangent`
+/// when given. Returns the volume-type potential term `p w ⅓ x·ã₃` (exact work only on closed surfaces).
+pub fn add_pressure(
+    cur: &SurfaceFrame,
+    x: &V3,
+    b: &LocalBasis,
+    p: f64,
+    w: f64,
+    residual: &mut [f64],
+    tangent: Option<&mut [f64]>,
+) -> f64 {
+    let [a1, a2] = cur.a;
+    let nt = a1.cross(&a2);
+    let nloc = b.n.len();
+    for k in 0..nloc {
+        for i in 0..3 {
+            residual[3 * k + i] -= p * w * b.n[k] * nt[i];
+        }
+    }
+    if let Some(t) = tangent {
+        let nd = 3 * nloc;
+        for s in 0..nd {
+            let (js, j) = (s / 3, s % 3);
+            let e = unit(j);
+            let dnt = b.d[0][js] * e.cross(&a2) + b.d[1][js] * a1.cross(&e);
+            for k in 0..nloc {
+                for i in 0..3 {
+                    t[(3 * k + i) * nd + s] -= p * w * b.n[k] * dnt[i];
+                }
+            }
+        }
+    }
+    p * w * x.dot(&nt) / 3.0
+}
+
+fn unit(i: usize) -> V3 {
+    let mut e = V3::zeros();
+    e[i] = 1.0;
+    e
+}
+
+/// Rotation angle (rad) of `a` about unit `axis` from unit `reference` (both ⟂ axis), its gradient
+/// `∂θ/∂a = d×p/|p|²` and Hessian `[d]×/|p|² − 2 (d×p) pᵀ/|p|⁴` with `p` the part of `a` ⟂ axis.
+pub fn rotation_about(a: &V3, axis: &V3, reference: &V3) -> (f64, V3, Matrix3<f64>) {
+    let p = a - axis * axis.dot(a);
+    let p2 = p.norm_squared();
+    let g = axis.cross(&p) / p2;
+    let theta = axis.dot(&reference.cross(&p)).atan2(reference.dot(&p));
+    let h = axis.cross_matrix() / p2 - 2.0 * (axis.cross(&p)) * p.transpose() / (p2 * p2);
+    (theta, g, h)
+}
+
+/// Adds an edge load at an edge point; `scale` is the load factor. Returns the work done (J),
+/// the negative of the load potential.
+pub fn add_edge(pt: &EdgePoint, load: &EdgeLoad, u: &[f64], scale: f64, residual: &mut [f64]) -> f64 {
+    match load {
+        EdgeLoad::Force(f) => add_dead(&pt.basis.n, f, u, scale * pt.length, residual),
+    }
+}
