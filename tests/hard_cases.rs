@@ -111,7 +111,7 @@ fn axially_compressed_cylinder_with_clustered_buckling_modes() {
     assert_eq!(s.status, "completed");
     assert_converged_by_residual(&s, 1e-9);
     // Linear buckling about the unloaded state of the same mesh (about the study's own start,
-    // 0.985 e_c, src/buckling.rs assembles K₀ at u = 0 instead of at the start's equilibrium
+    // 0.985 e_c, src/path/buckling.rs assembles K₀ at u = 0 instead of at the start's equilibrium
     // and reports 0.98773: see the report).
     let mut unloaded = d.clone();
     unloaded["parameter"]["start"] = 0.0.into();

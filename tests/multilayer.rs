@@ -5,8 +5,8 @@ use rand::{rngs::StdRng, Rng, SeedableRng};
 use std::path::Path;
 use stimshell::shell::material::SectionModel;
 use stimshell::shell::stimulus::{dielectric_stretch, equivalent_monolayer};
-use stimshell::study::{LayerSpec, MaterialSpec};
 use stimshell::study::{self, runner};
+use stimshell::study::{LayerSpec, MaterialSpec};
 
 fn bilayer(t1: f64, t2: f64, e1: f64, e2: f64, x1: f64, x2: f64) -> SectionModel {
     let layer = |thickness, young, x| LayerSpec { thickness, young, expansion: [x, 0.0] };

@@ -13,7 +13,7 @@
 //!    (`/stimulus/curvature: not finite at (u, v) = ...`);
 //! 5. conflicting supports (`/supports/K`);
 //! 6. the model itself, `ShellModel::new(&study, load_factor, stepped_support)` as
-//!    `shell_problem::ShellProblem::new` builds it;
+//!    `model::problem::ShellProblem::new` builds it;
 //! 7. rigid-body motions left free by the supports ([`rigid_body_modes`]): any is an error
 //!    naming them;
 //! 8. a finite residual at u = 0.
@@ -92,7 +92,7 @@ pub fn admit_with(loaded: &LoadedStudy, opts: AdmitOptions) -> Result<Admission,
 }
 
 /// [`admit_with`], also returning the model it built and checked: the model
-/// `shell_problem::ShellProblem::new` would build, for `runner::run_admitted` (a large model is then
+/// `model::problem::ShellProblem::new` would build, for `study::runner::run_admitted` (a large model is then
 /// built once, not twice).
 pub fn admit_model(loaded: &LoadedStudy, opts: AdmitOptions) -> Result<(Admission, ShellModel), StudyError> {
     let fail = |errors: Vec<FieldError>| StudyError { source: format!("`{}`", loaded.study.name), errors };
@@ -136,7 +136,7 @@ fn too_large(m: &MemoryEstimate, available: u64) -> FieldError {
     )
 }
 
-/// The study at the parameter's start, bound as `shell_problem::ShellProblem::new` binds it.
+/// The study at the parameter's start, bound as `model::problem::ShellProblem::new` binds it.
 struct Start {
     study: Study,
     load_factor: f64,
