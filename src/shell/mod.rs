@@ -540,7 +540,7 @@ fn add_frame_residual(grad: &[f64; NY], basis: &BasisDerivs, residual: &mut [f64
 
 /// Weighted Hessian `H` (15×15, row-major, exactly symmetric) of the energy density with respect
 /// to the frame components `y = (a₁, a₂, x,11, x,22, x,12)` (index `3a + i`, as in
-/// [`frame_gradient`]), J per unit of the components' squares: the kernel's second derivative at a
+/// `frame_gradient`), J per unit of the components' squares: the kernel's second derivative at a
 /// point, which a model contracts with the derivatives of its own unknowns.
 pub struct FrameHessian {
     hess: [f64; NY * NY],

@@ -263,7 +263,7 @@ tagged_enum! {
             #[serde(default = "density_one")]
             density_ratio: DensitySpec,
         },
-        /// Layer expansions (material.layers[*].expansion) times `amount`, turned into an
+        /// Layer expansions (`material.layers[*].expansion`) times `amount`, turned into an
         /// equivalent monolayer (THEORY §3).
         Layers {
             direction: DirectionSpec,

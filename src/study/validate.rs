@@ -8,7 +8,7 @@ type Errors = Vec<FieldError>;
 
 /// All semantic problems of a study (empty when it is valid). `json` is the document it came
 /// from (needed to check the parameter's JSON pointer). Includes the checks of the values the
-/// parameter and the critical curve put at their paths ([`super::binding::check_values`]).
+/// parameter and the critical curve put at their paths (`binding::check_values`).
 pub fn validate(s: &Study, json: &serde_json::Value) -> Vec<FieldError> {
     let mut e = validate_fields(s, json);
     super::binding::check_values(s, json, &mut e);
