@@ -26,6 +26,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod fields;
 pub mod problem;
 
 use crate::geometry::mesh::{gather, Edge, EdgePoint, LocalBasis, Mesh, MeshError};
@@ -783,35 +784,6 @@ impl ShellModel {
             }
         }
         nf
-    }
-
-    /// Current position and frame at parameters `uv` for full DOFs `u`.
-    pub fn current_at(&self, uv: [f64; 2], u: &[f64]) -> (V3, V3) {
-        let mut w = Vec::with_capacity(1);
-        let x0 = self.fields_at(uv, &[u], &mut w);
-        (x0 + w[0], w[0])
-    }
-
-    /// Reference position (m) at parameters `uv`, with the displacement (m) there of each of the
-    /// full-DOF `fields` appended to `out`: one basis evaluation for all of them (a picture of a
-    /// state and its mode samples three fields at every grid point).
-    pub fn fields_at(&self, uv: [f64; 2], fields: &[&[f64]], out: &mut Vec<V3>) -> V3 {
-        let cell = self.mesh.cell_of(uv);
-        let (f, b) = self.mesh.basis_in(cell, uv);
-        out.extend(fields.iter().map(|u| loads::displacement(&b.n, &gather(&f, u))));
-        self.mesh.patch.surface.eval(uv[0], uv[1])
-    }
-
-    /// Reference and current fundamental forms at parameters `uv` for full DOFs `u`: the
-    /// kernel's kinematics ([`shell::current_frame`], [`Forms::new`]) at any point, e.g. for
-    /// post-processing (a point on an element boundary uses the upper element, like
-    /// [`ShellModel::current_at`]).
-    pub fn forms_at(&self, uv: [f64; 2], u: &[f64]) -> Result<(Forms, Forms), shell::ShellError> {
-        let cell = self.mesh.cell_of(uv);
-        let (f, b) = self.mesh.basis_in(cell, uv);
-        let reference = self.mesh.reference_frame(uv);
-        let current = shell::current_frame(&reference, &b.derivs(), &gather(&f, u));
-        Ok((Forms::new(reference)?, Forms::new(current)?))
     }
 }
 

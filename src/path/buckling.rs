@@ -44,10 +44,9 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
     // load, may dominate in magnitude without hiding them).
     let mut neg_kg = kg;
     neg_kg.scale(-1.0);
-    let pattern = &pr.model.pattern;
     let mut solver = pr.model.tangent_solver().map_err(|e| e.to_string())?;
     solver.set_pivot_tolerance(f64::EPSILON);
-    let inertia = solver.factorize(pattern, &k0).map_err(|e| format!("K₀ at the start: {e}"))?;
+    let inertia = pr.model.factorize(&mut solver, &k0).map_err(|e| format!("K₀ at the start: {e}"))?;
     if inertia.negative > 0 {
         return Err(format!(
             "K₀ at the start has {} negative eigenvalues: the start is unstable, so the linear estimate does not apply",
@@ -60,9 +59,9 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
         n,
         stimshell_arpack::Which::LargestAlgebraic,
         &opts,
-        &mut |v, w| pattern.mul_vec(&neg_kg, v, w),
+        &mut |v, w| pr.model.apply(&neg_kg, v, w),
         &mut |v| solver.solve_in_place(v),
-        &mut |v, w| pattern.mul_vec(&k0, v, w),
+        &mut |v, w| pr.model.apply(&k0, v, w),
     )
     .map_err(|e| e.to_string())?;
     pr.set_parameter(p0).map_err(|e| e.to_string())?;

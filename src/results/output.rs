@@ -1,27 +1,16 @@
 //! Named scalar outputs of a state (study `outputs`).
 
 use crate::model::{EnergyParts, ShellModel};
-use crate::shell::{self, Forms, V3};
+use crate::shell::V3;
 use crate::study::{OutputKind, Study};
 use std::collections::BTreeMap;
 
 /// Area-averaged (reference area) mean and Gaussian curvature of the current surface.
 pub fn average_curvatures(model: &ShellModel, u: &[f64]) -> Result<(f64, f64), String> {
-    let (mut h, mut k, mut area) = (0.0, 0.0, 0.0);
-    let mut basis = crate::geometry::mesh::LocalBasis::default();
-    for (e, el) in model.mesh.elements.iter().enumerate() {
-        let ul = crate::geometry::mesh::gather(&el.functions, u);
-        for qi in el.points.clone() {
-            let qp = &model.mesh.points[qi];
-            model.mesh.point_basis_into(e, qi, &mut basis);
-            let frame = shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul);
-            let cur = Forms::new(frame).map_err(|e| e.to_string())?;
-            h += cur.mean_curvature() * qp.area;
-            k += cur.gaussian_curvature() * qp.area;
-            area += qp.area;
-        }
-    }
-    Ok((h / area, k / area))
+    let [h, k] = model
+        .area_average(u, |current| [current.mean_curvature(), current.gaussian_curvature()])
+        .map_err(|e| e.to_string())?;
+    Ok((h, k))
 }
 
 /// Values of all outputs at unknowns `q` with energies `energy`.

@@ -166,8 +166,8 @@ impl Recorder<'_> {
         rec: &StepRecord,
         u: &[f64],
     ) -> Result<(), String> {
-        let full = pr.model.config.dofs.expand(&c.mode, 0.0);
-        let [nu, nv] = pr.model.mesh.shape();
+        let full = pr.model.direction_field(&c.mode);
+        let [nu, nv] = pr.model.control_net();
         let doc = serde_json::json!({
             "kind": rec.kind, "parameter": rec.parameter, "eigenvalue": c.eigenvalue, "alignment": c.alignment,
             "multiplicity": c.multiplicity, "control_net": [nu, nv],

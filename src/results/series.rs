@@ -84,7 +84,7 @@ impl Sampler {
 
     /// Full DOFs of a mode file (checked against the model's control net).
     pub fn mode_dofs(&self, m: &crate::results::rundir::ModeFile) -> Result<Vec<f64>, PostError> {
-        let n = 3 * self.problem.model.mesh.n_functions();
+        let n = self.problem.model.full_len();
         if m.displacements.len() != n {
             return Err(PostError::Input(format!(
                 "{}: {} displacement values, the model has {n}",

@@ -97,7 +97,7 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
             Picture::Step(i) => step_shape(run, &mut sampler, *i)?,
             Picture::Mode(m) => mode_shape(run, &mut sampler, m)?,
         };
-        let reference = sampler.positions(&vec![0.0; 3 * sampler.problem.model.mesh.n_functions()]);
+        let reference = sampler.positions(&vec![0.0; sampler.problem.model.full_len()]);
         let mut lines = caption;
         lines.push(view_line(run, &opts.view));
         let label = if matches!(pic, Picture::Mode(_)) { "mode" } else { "deformed" };

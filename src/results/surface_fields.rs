@@ -55,7 +55,7 @@ impl<'a> FieldEvaluator<'a> {
                 self.model.forms_at(nudged, u).map_err(|e| format!("at (u, v) = {uv:?}: {e}"))?
             }
         };
-        let x = self.model.mesh.patch.surface.eval(uv[0], uv[1]);
+        let x = self.model.reference_position(uv);
         let natural = self.stimulus.natural(&reference, &PointVars::new([x[0], x[1], x[2]], uv))?;
         let (eps, kap) = shell::strains(&reference, &current);
         let principal = |s: Voigt| principal_values(&reference, s);

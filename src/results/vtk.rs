@@ -17,16 +17,7 @@ pub struct Grid {
 
 /// A grid with `per_element` intervals in every element (element boundaries are grid lines).
 pub fn grid(model: &ShellModel, per_element: usize) -> Grid {
-    let lines = |d: usize| -> Vec<f64> {
-        let b = model.mesh.bases[d].breakpoints();
-        let mut v: Vec<f64> = b
-            .windows(2)
-            .flat_map(|w| (0..per_element).map(move |k| w[0] + (w[1] - w[0]) * k as f64 / per_element as f64))
-            .collect();
-        v.push(*b.last().expect("breakpoints"));
-        v
-    };
-    let (lu, lv) = (lines(0), lines(1));
+    let [lu, lv] = model.parameter_lines(per_element);
     let uv = lv.iter().flat_map(|v| lu.iter().map(move |u| [*u, *v])).collect();
     Grid { size: [lu.len(), lv.len()], uv }
 }
