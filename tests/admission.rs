@@ -8,7 +8,6 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::Instant;
-use stimshell::linalg::LdltSolver;
 use stimshell::model::ShellModel;
 use stimshell::shell::Order;
 use stimshell::study::admission::{self, AdmitOptions};
@@ -306,19 +305,23 @@ fn a_study_too_large_for_memory_is_refused_quickly() {
 
 #[test]
 fn factor_estimate_is_calibrated() {
-    // A mid-size model (degree 3, 64 × 64 elements, 13199 unknowns): the estimated factor size
-    // against the measured one (measured: 5.70e6 against 5.62e6 estimated, ratio 1.01).
-    let mut doc = plate(json!([{"type": "clamped", "at": "u0"}]), [64, 64]);
-    doc["discretization"]["degree"] = json!(3);
-    let l = load(&doc);
-    let m = model(&l);
-    let measured = LdltSolver::new(&m.pattern).unwrap().factor_nnz() as f64;
-    let est = admission::memory_estimate(&l.study);
-    let ratio = measured / est.factor_nnz as f64;
-    println!("factor_nnz measured {measured:.3e}, estimated {:.3e}, ratio {ratio:.3}", est.factor_nnz as f64);
-    assert!((1.0 / 3.0..3.0).contains(&ratio), "ratio {ratio}");
-    let tangent = m.pattern.nnz() as f64 / est.tangent_nnz as f64;
-    assert!((0.5..1.5).contains(&tangent), "tangent ratio {tangent}");
+    // Degree 3, clamped plates: 32 × 32 elements (3 570 unknowns, AMD) and 64 × 64 (13 199,
+    // numbered by nested dissection): the estimated factor against the one the run factorizes
+    // (measured ratios 0.955 and 1.010); the estimate claims a factor 2.2 at most over the
+    // calibrated meshes.
+    for n in [32, 64] {
+        let mut doc = plate(json!([{"type": "clamped", "at": "u0"}]), [n, n]);
+        doc["discretization"]["degree"] = json!(3);
+        let l = load(&doc);
+        let m = model(&l);
+        let measured = m.tangent_solver().unwrap().factor_nnz() as f64;
+        let est = admission::memory_estimate(&l.study);
+        let ratio = measured / est.factor_nnz as f64;
+        println!("{n}²: factor_nnz measured {measured:.3e}, estimated {:.3e}, ratio {ratio:.3}", est.factor_nnz as f64);
+        assert!((1.0 / 2.2..2.2).contains(&ratio), "ratio {ratio}");
+        let tangent = m.pattern.nnz() as f64 / est.tangent_nnz as f64;
+        assert!((0.5..1.5).contains(&tangent), "tangent ratio {tangent}");
+    }
 }
 
 // ---- mutations of the shipped studies ----------------------------------------------------

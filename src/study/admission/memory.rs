@@ -13,15 +13,19 @@
 //! - per factor entry: 8 bytes of L (plus faer's workspace, counted as [`FACTOR_OVERHEAD`]).
 //!
 //! The factor size is estimated from the node count N (control points) and the stencil width
-//! 2p + 1 of a degree-p field: nnz(L) ≈ C_L (2p + 1)² N^{4/3} ([`FACTOR_C`], measured). Under
-//! faer's AMD ordering on these 2-D meshes the fill grows like N^{4/3}, between nested
-//! dissection's N log N and a band's N^{3/2}.
+//! 2p + 1 of a degree-p field: nnz(L) ≈ C_L (2p + 1)² N^{4/3} ([`FACTOR_C`], measured) under
+//! faer's AMD ordering (the fill of these 2-D meshes grows like N^{4/3} there, between nested
+//! dissection's and a band's N^{3/2}), and ≈ C_D (2p + 1)² N^{5/4} ([`FACTOR_C_DISSECTION`])
+//! where the model numbers its equations by nested dissection (from 10⁴ unknowns on open
+//! patches).
 //!
-//! The whole estimate against a run: Scordelis–Lo at 96×96 elements (29006 unknowns, linear,
-//! 3 eigenvalues per step) peaked at 0.419 GB resident (`/usr/bin/time -v stimshell run`),
-//! estimated 0.492 GB; at 128×128 without eigenvalues 0.722 GB, estimated 0.927 GB.
+//! The whole estimate against a run (`/usr/bin/time -v stimshell run`, 3 eigenvalues per
+//! step, the equations numbered by nested dissection): Scordelis–Lo at 96×96 elements (29006
+//! unknowns, linear) peaked at 0.346 GB resident, estimated 0.359 GB; at 128×128 0.610 GB,
+//! estimated 0.670 GB.
 
 use crate::geometry::mesh::QuadPoint;
+use crate::shell::dofs::NESTED_DISSECTION_MIN;
 use crate::shell::{Natural, Section};
 use crate::study::{closed_directions, Study};
 
@@ -29,8 +33,9 @@ use crate::study::{closed_directions, Study};
 /// the kept last tangent and two assembly buffers.
 const MATRIX_COPIES: u64 = 5;
 
-/// Configurations (sections and natural strains per Gauss point) alive at once: the model's
-/// and the runner's cache of three.
+/// Configurations (sections and natural strains per Gauss point) alive at once when the
+/// parameter is a study field: the model's and the problem's cache of three (a load factor
+/// keeps the model's alone).
 const CONFIGURATIONS: u64 = 4;
 
 /// Factor storage over its values (faer's numeric workspace, pivoting arrays).
@@ -46,6 +51,14 @@ const FACTOR_OVERHEAD: f64 = 1.3;
 /// degree 4, 24×24 (784) 6.97e5 (0.77); degree 5, 20×20 (625) 6.01e5 (0.60). Every one is
 /// within a factor 2.2, and `tests/admission.rs` checks the 64×64 one.
 const FACTOR_C: f64 = 1.55;
+
+/// C_D of nnz(L) ≈ C_D (2p + 1)² N^{5/4} when the equations are numbered by nested dissection
+/// (from [`NESTED_DISSECTION_MIN`] unknowns on open patches), calibrated against the factor of
+/// the dissection (docs/benchmarks.md, "LDLᵀ options", ND nnz): degree 3, 64² elements (N =
+/// 4489) 5.45e6 (C 3.02), 128² (17161) 2.91e7 (3.02), 256² (67081) 1.50e8 (2.84); degree 2,
+/// 128² (16900) 1.58e7 (3.27), 256² (66564) 7.90e7 (2.96). The dissection's fill grows like
+/// N^{1.21–1.25} over these sizes, slower than AMD's N^{4/3}.
+const FACTOR_C_DISSECTION: f64 = 3.0;
 
 /// The estimated memory of a run of a study, and the sizes it comes from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,10 +111,16 @@ pub fn memory_estimate(study: &Study) -> MemoryEstimate {
     // 3×3 blocks, half of them in the lower triangle.
     let tangent_nnz = functions.saturating_mul(9 * (2 * p + 1) * (2 * p + 1) / 2 + 3);
     let width = (2 * p + 1) as f64;
-    let factor_nnz = (FACTOR_C * width * width * (functions as f64).powf(4.0 / 3.0)).min(u64::MAX as f64) as u64;
+    // Nested dissection numbers the equations from NESTED_DISSECTION_MIN on, on open patches.
+    let dissected = 3 * functions >= NESTED_DISSECTION_MIN as u64 && !closed.iter().any(|c| *c);
+    let (c, exponent) = if dissected { (FACTOR_C_DISSECTION, 1.25) } else { (FACTOR_C, 4.0 / 3.0) };
+    let factor_nnz = (c * width * width * (functions as f64).powf(exponent)).min(u64::MAX as f64) as u64;
+    let configurations = if study.parameter.path == "load_factor" { 1 } else { CONFIGURATIONS };
     let per_point = std::mem::size_of::<QuadPoint>() as u64
-        + CONFIGURATIONS * (std::mem::size_of::<Section>() + std::mem::size_of::<Natural>()) as u64;
-    let per_element = 120 + (p + 1) * (p + 1) * 8 + local * (local + 1) / 2 * 4 + local * 16;
+        + configurations * (std::mem::size_of::<Section>() + std::mem::size_of::<Natural>()) as u64;
+    // The scatter map holds three u32 positions per pair of local functions (3×3 blocks).
+    let nf = (p + 1) * (p + 1);
+    let per_element = 120 + nf * 8 + nf * (nf + 1) / 2 * 12 + local * 16;
     let bytes = [
         gauss_points.saturating_mul(per_point),
         elements.saturating_mul(per_element),
