@@ -528,12 +528,16 @@ fn frame_gradient(dd: &[DofDeriv; NY], n: &Voigt, m: &Voigt, w: f64) -> [f64; NY
     std::array::from_fn(|r| w * (n.dot(&dd[r].eps) + m.dot(&dd[r].kap)))
 }
 
-/// `R_(I,i) += Σ_a N_I,a g_(a,i)`.
+/// `R_(I,i) += Σ_a N_I,a g_(a,i)`, the sum over a in order (a = 0 … 4) for every (I, i),
+/// walking the five derivative arrays together without index checks.
 fn add_frame_residual(grad: &[f64; NY], basis: &BasisDerivs, residual: &mut [f64]) {
-    for (k, r) in residual.chunks_exact_mut(3).take(basis.len()).enumerate() {
-        let y = frame_coeffs(basis, k);
-        for (i, ri) in r.iter_mut().enumerate() {
-            *ri += (0..5).map(|a| y[a] * grad[3 * a + i]).sum::<f64>();
+    let n = basis.len();
+    let g: [[f64; 5]; 3] = std::array::from_fn(|i| std::array::from_fn(|a| grad[3 * a + i]));
+    let y = [basis.d[0], basis.d[1], basis.dd[0], basis.dd[1], basis.dd[2]];
+    let functions = y[0].iter().zip(y[1]).zip(y[2]).zip(y[3]).zip(y[4]).take(n);
+    for (r, ((((y0, y1), y2), y3), y4)) in residual.chunks_exact_mut(3).zip(functions) {
+        for (ri, g) in r.iter_mut().zip(&g) {
+            *ri += y0 * g[0] + y1 * g[1] + y2 * g[2] + y3 * g[3] + y4 * g[4];
         }
     }
 }
@@ -818,15 +822,18 @@ fn frame_coeffs(basis: &BasisDerivs, k: usize) -> [f64; 5] {
 /// Current surface derivatives `a = A + Σ_I N_I,· u_I` from the local displacements `u`
 /// (length 3n, `u[3I+i]`).
 pub fn current_frame(reference: &SurfaceFrame, basis: &BasisDerivs, u: &[f64]) -> SurfaceFrame {
+    assert!(u.len() >= 3 * basis.len(), "current_frame: 3 displacements per local function");
     let mut f = *reference;
-    for k in 0..basis.len() {
-        let uk = V3::new(u[3 * k], u[3 * k + 1], u[3 * k + 2]);
-        for a in 0..2 {
-            f.a[a] += basis.d[a][k] * uk;
-        }
-        for c in 0..3 {
-            f.da[c] += basis.dd[c][k] * uk;
-        }
+    // The five derivative arrays walked together, without index checks.
+    let y = [basis.d[0], basis.d[1], basis.dd[0], basis.dd[1], basis.dd[2]];
+    let functions = y[0].iter().zip(y[1]).zip(y[2]).zip(y[3]).zip(y[4]);
+    for (uk, ((((y0, y1), y2), y3), y4)) in u.chunks_exact(3).zip(functions) {
+        let uk = V3::new(uk[0], uk[1], uk[2]);
+        f.a[0] += *y0 * uk;
+        f.a[1] += *y1 * uk;
+        f.da[0] += *y2 * uk;
+        f.da[1] += *y3 * uk;
+        f.da[2] += *y4 * uk;
     }
     f
 }
