@@ -515,6 +515,9 @@ fn point_energy(
 /// Number of frame components `y = (a₁, a₂, x,11, x,22, x,12)` × 3 Cartesian components.
 const NY: usize = 15;
 
+/// The first pseudo-DOF without membrane strain: the frame components x,αβ (index 6 on).
+const MEMBRANE_FREE: usize = 6;
+
 /// Frame DOFs `(a, i)` with `a` a first derivative (`a₁`, `a₂`) come first.
 const NA: usize = 6;
 
@@ -553,12 +556,16 @@ pub struct FrameHessian {
 impl FrameHessian {
     fn new(cur: &Forms, section: &Section, p: &PointStress, dd: &[DofDeriv; NY]) -> Self {
         let mut hess = [0.0; NY * NY];
+        // The pseudo-DOFs from MEMBRANE_FREE on (x,αβ) have no membrane strain (see
+        // `frame_dof_derivs`): their membrane products are exact zeros and are skipped.
+        debug_assert!(dd[MEMBRANE_FREE..].iter().all(|d| d.eps == Voigt::zeros()));
         // Indexing instead of `map` avoids copying the (large) derivative array.
-        let cm: [Voigt; NY] = std::array::from_fn(|r| section.membrane * dd[r].eps);
+        let cm: [Voigt; MEMBRANE_FREE] = std::array::from_fn(|r| section.membrane * dd[r].eps);
         let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
         for r in 0..NY {
             for s in r..NY {
-                hess[r * NY + s] = dd[r].eps.dot(&cm[s]) + dd[r].kap.dot(&cb[s]);
+                let bending = dd[r].kap.dot(&cb[s]);
+                hess[r * NY + s] = if s < MEMBRANE_FREE { dd[r].eps.dot(&cm[s]) + bending } else { bending };
             }
         }
         add_frame_stress(cur, dd, p, &mut hess);
