@@ -401,10 +401,8 @@ impl ShellModel {
         order: EquationOrder,
     ) -> Result<Self, ModelError> {
         let mut config = configure(&mesh, study, load_factor, stepped_support)?;
-        if let Some(order) = order.order(&mesh, &config.dofs) {
-            config.dofs.renumber(&order);
-            config.order = Some(std::sync::Arc::new(order));
-        }
+        config.order = order.order(&mesh, &config.dofs).map(std::sync::Arc::new);
+        config.number_equations();
         let mut element_dofs: Vec<Vec<Option<usize>>> =
             mesh.elements.iter().map(|e| config.dofs.equations_of(&e.functions)).collect();
         element_dofs.extend(config.moments.iter().map(|m| config.dofs.equations_of(&m.functions)));

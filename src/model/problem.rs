@@ -119,12 +119,8 @@ impl ShellProblem {
         let p = &loaded.study.parameter;
         let binding = binding_of(loaded);
         let t = Instant::now();
-        let solver = model.tangent_solver();
+        let mut solver = model.tangent_solver()?;
         let symbolic_s = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent);
-        let assembly_s = t.elapsed().as_secs_f64();
-        let mut solver = solver?;
         // Report a singular tangent only when a pivot is at round-off of a single operation:
         // the path solvers work right next to singular points (folds), where the bordered
         // block elimination stays accurate with a tiny but non-zero pivot.
@@ -141,8 +137,9 @@ impl ShellProblem {
         // The reference tangent sets the eigenvalue scale and is kept as the first tangent
         // asked for there (a linear analysis's, a path's start from u = 0). A failure here is
         // the study's own reference state failing: an error, not a default.
-        let reference = reference?;
-        timing.assembly_s += assembly_s;
+        let t = Instant::now();
+        let reference = model.assemble(&vec![0.0; model.n_equations()], Order::Tangent)?;
+        timing.assembly_s += t.elapsed().as_secs_f64();
         timing.tangent_assemblies += 1;
         let spectral = spectral_scale(&model, &reference)?;
         Ok(ShellProblem {
