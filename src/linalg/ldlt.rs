@@ -176,7 +176,7 @@ impl LdltSolver {
                 // faer 0.24 reads an unpermuted structure as the upper triangle whatever the
                 // side (it converts only permuted ones), so it gets the upper one here; the
                 // numeric factorizations take the lower triangle as it is.
-                let upper = upper_structure(lower);
+                let upper = lower.transpose().to_col_major()?;
                 factorize_symbolic_cholesky(upper.as_ref(), Side::Upper, SymmetricOrdering::Identity, params)?
             }
             FillOrdering::Custom(fwd) => {
@@ -426,31 +426,6 @@ fn max_abs_entry(pattern: &SymmetricPattern, m: &SymmetricMatrix) -> Result<f64,
         Some((row, col, value)) => Err(LinalgError::NonFinite { row, col, value }),
         None => Ok(max),
     }
-}
-
-/// The upper triangle's structure (column-compressed, sorted) of the symmetric matrix whose
-/// lower triangle has the structure `lower`.
-fn upper_structure(
-    lower: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
-) -> faer::sparse::SymbolicSparseColMat<usize> {
-    let n = lower.ncols();
-    let mut col_ptr = vec![0usize; n + 1];
-    for j in 0..n {
-        lower.row_idx_of_col_raw(j).iter().for_each(|&i| col_ptr[i + 1] += 1);
-    }
-    for i in 0..n {
-        col_ptr[i + 1] += col_ptr[i];
-    }
-    let mut next = col_ptr[..n].to_vec();
-    let mut row_idx = vec![0usize; col_ptr[n]];
-    // Columns j in increasing order: each upper column i receives its rows sorted.
-    for j in 0..n {
-        for &i in lower.row_idx_of_col_raw(j) {
-            row_idx[next[i]] = j;
-            next[i] += 1;
-        }
-    }
-    faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
 }
 
 /// Inverse of a custom ordering, validating that it is a permutation of 0..n.
