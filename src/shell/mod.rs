@@ -246,7 +246,7 @@ pub struct BasisDerivs<'a> {
     pub dd: [&'a [f64]; 3],
 }
 
-impl BasisDerivs<'_> {
+impl<'a> BasisDerivs<'a> {
     /// Number of local functions.
     pub fn len(&self) -> usize {
         self.d[0].len()
@@ -255,6 +255,20 @@ impl BasisDerivs<'_> {
     /// True when there are no local functions.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// The five derivative arrays in the order of the frame components `y = (a₁, a₂, x,11,
+    /// x,22, x,12)`: `[N,1, N,2, N,11, N,22, N,12]`.
+    pub fn columns(&self) -> [&'a [f64]; 5] {
+        [self.d[0], self.d[1], self.dd[0], self.dd[1], self.dd[2]]
+    }
+
+    /// Each local function's five derivatives in the order of [`BasisDerivs::columns`], the
+    /// arrays walked together without index checks (an index per value was 9 % of a roof
+    /// run's work in the frame residual).
+    fn per_function(&self) -> impl Iterator<Item = [f64; 5]> + 'a {
+        let [y0, y1, y2, y3, y4] = self.columns();
+        y0.iter().zip(y1).zip(y2).zip(y3).zip(y4).map(|((((a, b), c), d), e)| [*a, *b, *c, *d, *e])
     }
 }
 
@@ -531,16 +545,13 @@ fn frame_gradient(dd: &[DofDeriv; NY], n: &Voigt, m: &Voigt, w: f64) -> [f64; NY
     std::array::from_fn(|r| w * (n.dot(&dd[r].eps) + m.dot(&dd[r].kap)))
 }
 
-/// `R_(I,i) += Σ_a N_I,a g_(a,i)`, the sum over a in order (a = 0 … 4) for every (I, i),
-/// walking the five derivative arrays together without index checks.
+/// `R_(I,i) += Σ_a N_I,a g_(a,i)`, the sum over a in order (a = 0 … 4) for every (I, i).
 fn add_frame_residual(grad: &[f64; NY], basis: &BasisDerivs, residual: &mut [f64]) {
-    let n = basis.len();
+    assert!(residual.len() >= 3 * basis.len(), "add_frame_residual: 3 residuals per local function");
     let g: [[f64; 5]; 3] = std::array::from_fn(|i| std::array::from_fn(|a| grad[3 * a + i]));
-    let y = [basis.d[0], basis.d[1], basis.dd[0], basis.dd[1], basis.dd[2]];
-    let functions = y[0].iter().zip(y[1]).zip(y[2]).zip(y[3]).zip(y[4]).take(n);
-    for (r, ((((y0, y1), y2), y3), y4)) in residual.chunks_exact_mut(3).zip(functions) {
+    for (r, y) in residual.chunks_exact_mut(3).zip(basis.per_function()) {
         for (ri, g) in r.iter_mut().zip(&g) {
-            *ri += y0 * g[0] + y1 * g[1] + y2 * g[2] + y3 * g[3] + y4 * g[4];
+            *ri += y[0] * g[0] + y[1] * g[1] + y[2] * g[2] + y[3] * g[3] + y[4] * g[4];
         }
     }
 }
@@ -731,8 +742,8 @@ impl TangentBatch {
         let n = self.n;
         assert_eq!(basis.len(), n, "TangentBatch::push: {n} functions expected");
         let y0 = self.y.len();
-        for a in 0..5 {
-            self.y.extend_from_slice(if a < 2 { basis.d[a] } else { basis.dd[a - 2] });
+        for c in basis.columns() {
+            self.y.extend_from_slice(c);
         }
         let y = &self.y[y0..];
         // Rows are assigned, not accumulated: z keeps its length between elements (no zeroing).
@@ -823,7 +834,7 @@ fn frame_dof_derivs(cur: &Forms, dd: &mut [DofDeriv; NY]) {
 
 /// The derivatives `(N,1, N,2, N,11, N,22, N,12)` of local function k.
 fn frame_coeffs(basis: &BasisDerivs, k: usize) -> [f64; 5] {
-    [basis.d[0][k], basis.d[1][k], basis.dd[0][k], basis.dd[1][k], basis.dd[2][k]]
+    basis.columns().map(|c| c[k])
 }
 
 /// Current surface derivatives `a = A + Σ_I N_I,· u_I` from the local displacements `u`
@@ -831,16 +842,13 @@ fn frame_coeffs(basis: &BasisDerivs, k: usize) -> [f64; 5] {
 pub fn current_frame(reference: &SurfaceFrame, basis: &BasisDerivs, u: &[f64]) -> SurfaceFrame {
     assert!(u.len() >= 3 * basis.len(), "current_frame: 3 displacements per local function");
     let mut f = *reference;
-    // The five derivative arrays walked together, without index checks.
-    let y = [basis.d[0], basis.d[1], basis.dd[0], basis.dd[1], basis.dd[2]];
-    let functions = y[0].iter().zip(y[1]).zip(y[2]).zip(y[3]).zip(y[4]);
-    for (uk, ((((y0, y1), y2), y3), y4)) in u.chunks_exact(3).zip(functions) {
+    for (uk, y) in u.chunks_exact(3).zip(basis.per_function()) {
         let uk = V3::new(uk[0], uk[1], uk[2]);
-        f.a[0] += *y0 * uk;
-        f.a[1] += *y1 * uk;
-        f.da[0] += *y2 * uk;
-        f.da[1] += *y3 * uk;
-        f.da[2] += *y4 * uk;
+        f.a[0] += y[0] * uk;
+        f.a[1] += y[1] * uk;
+        f.da[0] += y[2] * uk;
+        f.da[1] += y[3] * uk;
+        f.da[2] += y[4] * uk;
     }
     f
 }
