@@ -7,14 +7,14 @@ use stimshell::linalg::{FillOrdering, LdltOptions, LdltSolver};
 use stimshell::model::{Parts, ShellModel};
 use stimshell::shell::dofs::{self, EquationOrder, NESTED_DISSECTION_MIN};
 use stimshell::shell::Order;
-use stimshell::study::{self, Study};
+use stimshell::study::Study;
+
+#[path = "common/shipped.rs"]
+mod shipped;
 
 /// The Scordelis–Lo roof with `n × n` cubic elements (1 206 equations at 16²).
 fn scordelis(n: usize) -> Study {
-    let text = std::fs::read_to_string("studies/scordelis_lo.json").expect("study");
-    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
-    v["discretization"]["elements"] = serde_json::json!([n, n]);
-    study::parse(&v.to_string(), "scordelis_lo.json").unwrap_or_else(|e| panic!("{e}")).study
+    shipped::shipped_on("scordelis_lo.json", [n, n])
 }
 
 /// The full displacement vector of the linear solution K u = f, and the factor's non-zeros.
@@ -61,8 +61,7 @@ fn auto_numbers_by_dissection_from_the_threshold_on_open_patches() {
     let large = ShellModel::new(&scordelis(64), 1.0, None).unwrap();
     assert!(large.n_equations() >= NESTED_DISSECTION_MIN && large.equations_in_elimination_order());
     // A closed direction has no dissection by one cut: the DOF map's numbering stays.
-    let text = std::fs::read_to_string("studies/cylinder_axial_compression.json").expect("study");
-    let closed = study::parse(&text, "cylinder_axial_compression.json").unwrap().study;
+    let closed = shipped::shipped_on("cylinder_axial_compression.json", [8, 32]);
     let m = ShellModel::with_order(&closed, 1.0, None, EquationOrder::NestedDissection).unwrap();
     assert!(m.mesh.bases.iter().any(|b| b.is_periodic()), "the study's cylinder is closed");
     assert!(!m.equations_in_elimination_order());

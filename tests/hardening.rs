@@ -1,7 +1,10 @@
 //! Hardening against careless use: thread counts, runaway stepping, parameters leaving their
 //! range, absurd moduli, non-finite states, and edge moments through several turns.
 
+#[path = "common/shipped.rs"]
+mod shipped;
 use serde_json::Value;
+use shipped::shipped;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -14,11 +17,6 @@ fn tmp(tag: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn shipped(name: &str) -> Value {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 fn write(dir: &Path, doc: &Value) -> PathBuf {

@@ -2,14 +2,12 @@
 //! area average of the curvatures of an exact cylinder, and the picture grid's parameter lines.
 
 use stimshell::model::ShellModel;
-use stimshell::study;
+
+#[path = "common/shipped.rs"]
+mod shipped;
 
 fn scordelis(n: usize) -> ShellModel {
-    let text = std::fs::read_to_string("studies/scordelis_lo.json").expect("study");
-    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
-    v["discretization"]["elements"] = serde_json::json!([n, n]);
-    let s = study::parse(&v.to_string(), "scordelis_lo.json").unwrap_or_else(|e| panic!("{e}")).study;
-    ShellModel::new(&s, 1.0, None).unwrap()
+    ShellModel::new(&shipped::shipped_on("scordelis_lo.json", [n, n]), 1.0, None).unwrap()
 }
 
 #[test]

@@ -4,7 +4,10 @@
 //! line or record is tolerated, a directory of another study or mesh is refused, and a
 //! directory is used by one run at a time.
 
+#[path = "common/shipped.rs"]
+mod shipped;
 use serde_json::Value;
+use shipped::shipped;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -18,11 +21,6 @@ fn tmp(tag: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn shipped(name: &str) -> Value {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 /// The snap-through roof on a coarse mesh with branch switching: two folds, two bifurcations,

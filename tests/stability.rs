@@ -1,7 +1,10 @@
 //! Stability along the path: inertia tracking, bifurcation detection, location and
 //! classification, against classical buckling loads (THEORY §5, §6).
 
+#[path = "common/shipped.rs"]
+mod shipped;
 use serde_json::json;
+use shipped::shipped;
 use stimshell::study;
 use stimshell::study::runner::{self, RunSummary};
 
@@ -178,11 +181,6 @@ fn assert_location_accurate(
         e.parameter
     );
     assert!(distance.abs() <= tol, "ω = {} at the event: {distance:e} from the critical point", omega(e.step));
-}
-
-fn shipped(name: &str) -> serde_json::Value {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies").join(name);
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]
