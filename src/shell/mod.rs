@@ -680,23 +680,28 @@ fn hessian_rows_avx2(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) 
 #[inline(always)]
 fn hessian_rows_any(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) {
     // Four columns at a time, summed over b in registers (a row-at-a-time axpy reloads and
-    // stores z for every b: twice the memory traffic).
+    // stores z for every b: twice the memory traffic). The five rows of y are split once and
+    // walked in chunks, so the inner loop has no index arithmetic or bounds checks (they were
+    // half of this function's instructions).
     const W: usize = 4;
     let full = n - n % W;
+    let rows: [&[f64]; 5] = std::array::from_fn(|b| &y[b * n..(b + 1) * n]);
     for (a, row) in z.chunks_exact_mut(6 * n).enumerate() {
         for (zp, &(i, j)) in row.chunks_exact_mut(n).zip(&PAIRS) {
             let h_row = &hess[(3 * a + i) * NY..(3 * a + i + 1) * NY];
             let hb: [f64; 5] = std::array::from_fn(|b| h_row[3 * b + j]);
-            for c in (0..full).step_by(W) {
+            let (head, tail) = zp.split_at_mut(full);
+            let chunks = rows.map(|r| r[..full].chunks_exact(W));
+            let [c0, c1, c2, c3, c4] = chunks;
+            for (zc, ((((y0, y1), y2), y3), y4)) in head.chunks_exact_mut(W).zip(c0.zip(c1).zip(c2).zip(c3).zip(c4)) {
                 let mut acc = [0.0; W];
-                for (b, h) in hb.iter().enumerate() {
-                    let yb = &y[b * n + c..b * n + c + W];
+                for (h, yb) in hb.iter().zip([y0, y1, y2, y3, y4]) {
                     (0..W).for_each(|l| acc[l] += h * yb[l]);
                 }
-                zp[c..c + W].copy_from_slice(&acc);
+                zc.copy_from_slice(&acc);
             }
-            for (c, zc) in zp.iter_mut().enumerate().skip(full) {
-                *zc = hb.iter().enumerate().fold(0.0, |acc, (b, h)| acc + h * y[b * n + c]);
+            for (k, zc) in tail.iter_mut().enumerate() {
+                *zc = hb.iter().zip(&rows).fold(0.0, |acc, (h, r)| acc + h * r[full + k]);
             }
         }
     }
