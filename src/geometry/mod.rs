@@ -6,12 +6,14 @@
 //! C^{p-1} basis whose element boundaries contain these breakpoints ([`Patch::breakpoints`]).
 //! Lengths are in the caller's unit, angles in radians.
 
+pub mod curve;
 pub mod mesh;
 pub mod quadrature;
 pub mod spline;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
+use crate::geometry::curve::PlaneCurve;
 use crate::geometry::spline::{NurbsSurface, SplineError};
 
 /// A reference surface patch: exact NURBS geometry on \[0,1\]^2 plus which directions are closed (seam at 0 == 1).
@@ -83,56 +85,9 @@ fn positive(name: &'static str, value: f64) -> Result<(), GeometryError> {
     check(name, value, "finite and > 0", value > 0.0)
 }
 
-/// A planar rational curve on \[0,1\] (helper for tensor products).
-struct Curve2 {
-    degree: usize,
-    knots: Vec<f64>,
-    pts: Vec<[f64; 2]>,
-    weights: Vec<f64>,
-}
-
-impl Curve2 {
-    /// Straight segment from a to b, degree 1.
-    fn line(a: [f64; 2], b: [f64; 2]) -> Self {
-        Self { degree: 1, knots: vec![0.0, 0.0, 1.0, 1.0], pts: vec![a, b], weights: vec![1.0, 1.0] }
-    }
-
-    /// Arc of the unit circle, points (cos t, sin t), t from t0 to t1 > t0, as rational
-    /// quadratic spans of equal angle <= 90° (weights cos(Δ/2) on the middle points). A full
-    /// turn gets its last point set equal to the first so the seam closes exactly.
-    fn unit_arc(t0: f64, t1: f64) -> Self {
-        let span = t1 - t0;
-        let nseg = ((span / FRAC_PI_2) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
-        let d = span / nseg as f64;
-        let wm = (0.5 * d).cos();
-        let (mut pts, mut weights) = (Vec::new(), Vec::new());
-        let mut knots = vec![0.0; 3];
-        for k in 0..nseg {
-            let ta = t0 + d * k as f64;
-            let tm = ta + 0.5 * d;
-            pts.push([ta.cos(), ta.sin()]);
-            pts.push([tm.cos() / wm, tm.sin() / wm]);
-            weights.extend([1.0, wm]);
-            if k > 0 {
-                knots.extend([k as f64 / nseg as f64; 2]);
-            }
-        }
-        pts.push(if span == TAU { pts[0] } else { [t1.cos(), t1.sin()] });
-        weights.push(1.0);
-        knots.extend([1.0; 3]);
-        Self { degree: 2, knots, pts, weights }
-    }
-
-    /// Apply an affine map to the control points (rational curves are affinely invariant).
-    fn affine(mut self, f: impl Fn([f64; 2]) -> [f64; 2]) -> Self {
-        self.pts.iter_mut().for_each(|p| *p = f(*p));
-        self
-    }
-}
-
 /// Tensor product, u along `a`, v along `b`: P_ij = f(a_i, b_j), w_ij = w_i w_j. Exact for maps
 /// of the form used here (one factor scaling the other: surfaces of revolution, products).
-fn tensor(a: &Curve2, b: &Curve2, f: impl Fn([f64; 2], [f64; 2]) -> [f64; 3]) -> NurbsSurface {
+fn tensor(a: &PlaneCurve, b: &PlaneCurve, f: impl Fn([f64; 2], [f64; 2]) -> [f64; 3]) -> NurbsSurface {
     let mut points = Vec::with_capacity(a.pts.len() * b.pts.len());
     let mut weights = Vec::with_capacity(points.capacity());
     for (pb, wb) in b.pts.iter().zip(&b.weights) {
@@ -149,8 +104,9 @@ fn tensor(a: &Curve2, b: &Curve2, f: impl Fn([f64; 2], [f64; 2]) -> [f64; 3]) ->
 pub fn rectangle(lx: f64, ly: f64) -> Result<Patch, GeometryError> {
     positive("lx", lx)?;
     positive("ly", ly)?;
-    let s =
-        tensor(&Curve2::line([0.0, 0.0], [lx, 0.0]), &Curve2::line([0.0, 0.0], [ly, 0.0]), |a, b| [a[0], b[0], 0.0]);
+    let s = tensor(&PlaneCurve::line([0.0, 0.0], [lx, 0.0]), &PlaneCurve::line([0.0, 0.0], [ly, 0.0]), |a, b| {
+        [a[0], b[0], 0.0]
+    });
     Ok(Patch { surface: s, closed: [false, false] })
 }
 
@@ -167,8 +123,8 @@ pub fn cylindrical_panel(radius: f64, length: f64, angle: f64) -> Result<Patch, 
 
 /// Straight generator at radius r revolved about x from θ0 to θ1, (y, z) = (r sin θ, r cos θ).
 fn revolve_line_x(r: f64, length: f64, t0: f64, t1: f64) -> NurbsSurface {
-    let gen = Curve2::line([0.0, r], [length, r]);
-    tensor(&gen, &Curve2::unit_arc(t0, t1), |m, c| [m[0], m[1] * c[1], m[1] * c[0]])
+    let gen = PlaneCurve::line([0.0, r], [length, r]);
+    tensor(&gen, &PlaneCurve::unit_arc(t0, t1), |m, c| [m[0], m[1] * c[1], m[1] * c[0]])
 }
 
 /// Closed circular cylinder about the x axis: u → x ∈ [0, length], v → θ ∈ [−π, π] (closed
@@ -188,8 +144,8 @@ pub fn annulus(inner: f64, outer: f64, angle: f64) -> Result<Patch, GeometryErro
     check("inner", inner, "finite and >= 0", inner >= 0.0)?;
     check("outer", outer, "finite and > inner", outer > inner)?;
     check("angle", angle, "in (0, 2π]", angle > 0.0 && angle <= TAU)?;
-    let radial = Curve2::line([inner, 0.0], [outer, 0.0]);
-    let s = tensor(&radial, &Curve2::unit_arc(0.0, angle), |m, c| [m[0] * c[0], m[0] * c[1], 0.0]);
+    let radial = PlaneCurve::line([inner, 0.0], [outer, 0.0]);
+    let s = tensor(&radial, &PlaneCurve::unit_arc(0.0, angle), |m, c| [m[0] * c[0], m[0] * c[1], 0.0]);
     Ok(Patch { surface: s, closed: [false, angle == TAU] })
 }
 
@@ -197,8 +153,8 @@ pub fn annulus(inner: f64, outer: f64, angle: f64) -> Result<Patch, GeometryErro
 /// u → φ ∈ [φ0, φ1], v → azimuth λ ∈ [0, 2π] (closed, seam in the half plane y = 0, x > 0),
 /// point R (sin φ cos λ, sin φ sin λ, cos φ).
 fn sphere_band(radius: f64, p0: f64, p1: f64) -> NurbsSurface {
-    let meridian = Curve2::unit_arc(p0, p1).affine(|q| [radius * q[1], radius * q[0]]);
-    tensor(&meridian, &Curve2::unit_arc(0.0, TAU), |m, c| [m[0] * c[0], m[0] * c[1], m[1]])
+    let meridian = PlaneCurve::unit_arc(p0, p1).affine(|q| [radius * q[1], radius * q[0]]);
+    tensor(&meridian, &PlaneCurve::unit_arc(0.0, TAU), |m, c| [m[0] * c[0], m[0] * c[1], m[1]])
 }
 
 /// Spherical cap about +z: u → polar angle φ ∈ [0, polar_angle] from the pole (degenerate pole
@@ -247,14 +203,14 @@ pub fn barrel_lobe(radius: f64, length: f64, bulge: f64, angle: f64) -> Result<P
     let closed = angle == TAU;
     let (t0, t1) = if closed { (-PI, PI) } else { (-0.5 * angle, 0.5 * angle) };
     let meridian = barrel_meridian(radius, length, bulge);
-    let s = tensor(&meridian, &Curve2::unit_arc(t0, t1), |m, c| [m[0], m[1] * c[1], m[1] * c[0]]);
+    let s = tensor(&meridian, &PlaneCurve::unit_arc(t0, t1), |m, c| [m[0], m[1] * c[1], m[1] * c[0]]);
     Ok(Patch { surface: s, closed: [false, closed] })
 }
 
 /// Meridian (x, ρ) of [`barrel_lobe`]: the arc c + r_m (sin ψ, ±cos ψ), ψ ∈ [−α, α].
-fn barrel_meridian(radius: f64, length: f64, bulge: f64) -> Curve2 {
+fn barrel_meridian(radius: f64, length: f64, bulge: f64) -> PlaneCurve {
     if bulge == 0.0 {
-        return Curve2::line([0.0, radius], [length, radius]);
+        return PlaneCurve::line([0.0, radius], [length, radius]);
     }
     let half = 0.5 * length;
     let rm = (half * half + bulge * bulge) / (2.0 * bulge.abs());
@@ -262,7 +218,7 @@ fn barrel_meridian(radius: f64, length: f64, bulge: f64) -> Curve2 {
     let (cx, cr) = (half, radius + bulge - sg * rm);
     // Half opening angle: sin α = half / r_m, cos α = (r_m − |bulge|) / r_m (α > 90° if |bulge| > half).
     let alpha = half.atan2(rm - bulge.abs());
-    Curve2::unit_arc(-alpha, alpha).affine(|q| [cx + rm * q[1], cr + sg * rm * q[0]])
+    PlaneCurve::unit_arc(-alpha, alpha).affine(|q| [cx + rm * q[1], cr + sg * rm * q[0]])
 }
 
 /// Patch from a user control net (weights default to 1); the domain is normalized to \[0,1\]^2.

@@ -26,6 +26,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod axisymmetric;
 pub mod fields;
 pub mod problem;
 

@@ -128,6 +128,32 @@ pub fn add_pressure(
     p * w * x.dot(&nt) / 3.0
 }
 
+/// [`add_pressure`] as a function of the position and base vectors `z = (x, a₁, a₂)` (index
+/// `3b + i`), for a model that contracts it with its own unknowns: the residual's gradient
+/// `−p w ã₃` on x, and the symmetric part of the load stiffness `−p w δx·(δa₁×a₂ + a₁×δa₂)`
+/// (exact where the pressure has a potential: closed surfaces and edges that do not move,
+/// where the antisymmetric part integrates to zero). Returns the gradient, the 9×9 Hessian and
+/// the volume-type work `p w ⅓ x·ã₃` (J).
+pub fn pressure_terms(cur: &SurfaceFrame, x: &V3, p: f64, w: f64) -> ([f64; 9], [[f64; 9]; 9], f64) {
+    let [a1, a2] = cur.a;
+    let nt = a1.cross(&a2);
+    let mut g = [0.0; 9];
+    (0..3).for_each(|i| g[i] = -p * w * nt[i]);
+    let mut h = [[0.0; 9]; 9];
+    for j in 0..3 {
+        let e = unit(j);
+        let (d1, d2) = (e.cross(&a2), a1.cross(&e));
+        for i in 0..3 {
+            // Half of the bilinear form on each side: the contraction sums both orders.
+            h[i][3 + j] = -0.5 * p * w * d1[i];
+            h[3 + j][i] = h[i][3 + j];
+            h[i][6 + j] = -0.5 * p * w * d2[i];
+            h[6 + j][i] = h[i][6 + j];
+        }
+    }
+    (g, h, p * w * x.dot(&nt) / 3.0)
+}
+
 fn unit(i: usize) -> V3 {
     let mut e = V3::zeros();
     e[i] = 1.0;

@@ -453,6 +453,42 @@ pub fn add_point_terms(
     (order == Order::Tangent).then(|| FrameHessian::new(current, section, &point, &dd))
 }
 
+/// The kernel at one point as a function of the frame components alone, for a model whose
+/// unknowns do not enter the frame as scalar functions times Cartesian unit vectors (a shell
+/// of revolution, whose a₂ = r e_θ moves with the radial displacement): the energy is added to
+/// `energy`, and the result holds the gradient `g_(a,i)` (J per unit of the component, index
+/// `3a + i` for `y = (a₁, a₂, x,11, x,22, x,12)`) and, for `Order::Tangent`, the Hessian. A
+/// model contracts them with the derivatives of its frame with respect to its unknowns.
+/// `weight` is the point's reference area (m²), as in [`add_point`]. None for `Order::Energy`.
+pub fn frame_terms(
+    reference: &Forms,
+    current: &Forms,
+    section: &Section,
+    natural: &Natural,
+    weight: f64,
+    order: Order,
+    energy: &mut Energy,
+) -> Option<FrameTerms> {
+    let point = point_energy(reference, current, section, natural, weight, energy, order)?;
+    let mut dd = [DofDeriv::default(); NY];
+    frame_dof_derivs(current, &mut dd);
+    let gradient = frame_gradient(&dd, &point.n_res, &point.m_res, point.w);
+    let hessian = (order == Order::Tangent).then(|| FrameHessian::new(current, section, &point, &dd));
+    Some(FrameTerms { gradient, hessian })
+}
+
+/// Number of frame components: `y = (a₁, a₂, x,11, x,22, x,12)`, three Cartesian components each.
+pub const FRAME_COMPONENTS: usize = NY;
+
+/// The kernel's first and second derivatives at a point with respect to the frame components
+/// ([`frame_terms`]).
+pub struct FrameTerms {
+    /// `∂W/∂y_(a,i)`, index `3a + i`, J per unit of the component.
+    pub gradient: [f64; NY],
+    /// `∂²W/∂y∂y` for `Order::Tangent`.
+    pub hessian: Option<FrameHessian>,
+}
+
 /// The point's parameter derivative `∂R_r/∂p` (length 3n, accumulated into `rate`) alone, for
 /// the rates `section_rate`, `natural_rate` of its data; see [`add_point_with_rate`], which
 /// computes it together with the residual and tangent.
@@ -587,6 +623,12 @@ impl FrameHessian {
             }
         }
         FrameHessian { hess }
+    }
+
+    /// The entry `H_rs` (index `3a + i` as in [`frame_terms`]), J per unit of the components'
+    /// product.
+    pub fn get(&self, r: usize, s: usize) -> f64 {
+        self.hess[r * NY + s]
     }
 
     /// `K_(I,i)(J,j) += Σ_a N_I,a G_J[a]_ij` with `G_J[a] = Σ_b N_J,b H_ab` (3×3 blocks). Each

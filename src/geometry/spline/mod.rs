@@ -10,6 +10,7 @@ mod refine;
 mod surface;
 
 pub use basis::{BasisValues, BsplineBasis};
+pub use refine::refine_curve;
 pub use surface::{NurbsSurface, SurfaceDerivs};
 
 /// Errors of the spline constructors and refinement operations.

@@ -201,6 +201,27 @@ fn from_curve(s: &NurbsSurface, dir: usize, c: FlatCurve) -> NurbsSurface {
     out
 }
 
+/// A curve's homogeneous control points `(w x, w y, w)` (flat, `dim` per point) with its degree
+/// raised by `elevate` and then each of `inserts` (strictly inside the domain, increasing)
+/// inserted once: the same curve in a finer space. Returns the new degree, knots and points.
+pub fn refine_curve(
+    degree: usize,
+    knots: Vec<f64>,
+    dim: usize,
+    pts: Vec<f64>,
+    elevate: usize,
+    inserts: &[f64],
+) -> Result<(usize, Vec<f64>, Vec<f64>), SplineError> {
+    let mut c = FlatCurve { degree, knots, dim, pts };
+    if elevate > 0 {
+        c = c.elevate(elevate)?;
+    }
+    for &u in inserts {
+        c.insert_once(u);
+    }
+    Ok((c.degree, c.knots, c.pts))
+}
+
 impl NurbsSurface {
     /// h-refinement: insert knot u `times` times in direction dir; the surface is unchanged.
     /// Errors if dir > 1, u is not strictly inside the domain, or the multiplicity would exceed

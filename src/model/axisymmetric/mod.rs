@@ -1,0 +1,415 @@
+//! The axisymmetric shell of revolution: a meridian `(r(s), z(s))` revolved about the z axis,
+//! the nonlinear axisymmetric state in the radial and axial displacements, and the second
+//! variation about that state for each circumferential wave number, all from the one shell
+//! kernel ([`crate::shell::frame_terms`]) contracted with the frame table of [`fourier`].
+//!
+//! The displacements use the meridian's own rational basis after refinement (isogeometric),
+//! so the geometry and the rigid motions are represented exactly: a body no end holds has
+//! exactly zero-energy rigid modes, which [`ends::remove_rigid`] takes out of each family.
+//! Lengths in m, forces in N, pressure in Pa along +a₃ (a₃ = a₁×a₂/|a₁×a₂|, a₁ along the
+//! meridian, a₂ = r e_θ).
+
+pub mod ends;
+pub mod fourier;
+
+use std::f64::consts::PI;
+
+use nalgebra::DMatrix;
+
+use crate::geometry::curve::{PlaneCurve, RationalValues};
+use crate::geometry::quadrature::gauss_legendre;
+use crate::geometry::spline::{BsplineBasis, SplineError};
+use crate::linalg::{LinalgError, SymmetricMatrix, SymmetricPattern};
+use crate::shell::{self, loads, Energy, Forms, Natural, Order, Section, ShellError, SurfaceFrame, V3};
+use ends::{End, Substitutions};
+use fourier::{Family, COMPONENTS};
+
+/// Why a model of revolution cannot be built or evaluated.
+#[derive(Debug, thiserror::Error)]
+pub enum RevolutionError {
+    /// The meridian or its refinement is invalid.
+    #[error("meridian: {0}")]
+    Spline(#[from] SplineError),
+    /// An argument is out of range (the message names it and the accepted range).
+    #[error("{0}")]
+    Invalid(String),
+    /// A degenerate surface point in the current state.
+    #[error("meridian point s = {s}: {err}")]
+    Degenerate { s: f64, err: ShellError },
+    /// The tangent's pattern.
+    #[error("{0}")]
+    Linalg(#[from] LinalgError),
+}
+
+/// A homogeneous isotropic section.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Young's modulus, Pa.
+    pub young: f64,
+    /// Poisson's ratio.
+    pub poisson: f64,
+    /// Thickness, m.
+    pub thickness: f64,
+}
+
+/// A quadrature point of the meridian.
+#[derive(Clone, Debug)]
+struct Point {
+    element: usize,
+    s: f64,
+    basis: RationalValues,
+    reference: Forms,
+    /// Quadrature weight × |A₁×A₂| (reference area per radian of θ), m².
+    area: f64,
+    /// Quadrature weight in s alone (the pressure's ã₃ carries the area).
+    weight: f64,
+}
+
+/// One family's unknowns: the coefficient substitutions of its end conditions, each element's
+/// equations and the map from them to the element's coefficients, and the tangent's pattern.
+#[derive(Debug)]
+pub struct Discrete {
+    /// The family.
+    pub family: Family,
+    /// Number of equations (free coefficients).
+    pub n_equations: usize,
+    /// Each coefficient's expansion in the equations.
+    expansion: Vec<Vec<(usize, f64)>>,
+    /// Per element: its equations, and T (element coefficients × those equations, row-major).
+    elements: Vec<(Vec<usize>, Vec<f64>)>,
+    /// The operator's pattern.
+    pub pattern: SymmetricPattern,
+}
+
+impl Discrete {
+    /// The coefficients (per function `nf` fields) of the unknowns `q`.
+    pub fn expand(&self, q: &[f64]) -> Vec<f64> {
+        self.expansion.iter().map(|e| e.iter().map(|&(k, f)| f * q[k]).sum()).collect()
+    }
+}
+
+/// Energy, residual and tangent of the axisymmetric state, or a family's operator.
+#[derive(Debug)]
+pub struct Assembled {
+    /// Strain energy, J.
+    pub strain: Energy,
+    /// Work of the pressure (volume type, exact on closed surfaces), J.
+    pub work: f64,
+    /// Residual in the equations of [`Family::Axisymmetric`] (empty for other families), N.
+    pub residual: Vec<f64>,
+    /// Per equation the sum of the magnitudes of its contributions, N.
+    pub magnitude: Vec<f64>,
+    /// The operator (for `Order::Tangent`).
+    pub operator: Option<SymmetricMatrix>,
+}
+
+/// A shell of revolution about the z axis.
+#[derive(Debug)]
+pub struct RevolutionModel {
+    /// The meridian in the refined space of the displacements.
+    pub curve: PlaneCurve,
+    basis: BsplineBasis,
+    points: Vec<Point>,
+    sections: Vec<Section>,
+    naturals: Vec<Natural>,
+    /// Conditions at s = 0 and s = 1.
+    pub ends: [End; 2],
+    /// Pressure at load factor 1, Pa along +a₃.
+    pub pressure: f64,
+    /// Load factor.
+    pub load_factor: f64,
+}
+
+impl RevolutionModel {
+    /// The meridian `curve` (points (r, z), r ≥ 0) refined to `degree` (≥ 2, for the C¹ fields
+    /// of a Kirchhoff–Love shell) with `per_span` elements in each of its spans, the material,
+    /// and the end conditions. An end at r = 0 must be a [`End::Pole`] and only there.
+    pub fn new(
+        curve: &PlaneCurve,
+        degree: usize,
+        per_span: usize,
+        material: Material,
+        ends: [End; 2],
+    ) -> Result<Self, RevolutionError> {
+        if degree < 2 {
+            return Err(RevolutionError::Invalid(format!("degree must be >= 2 (C¹ fields), got {degree}")));
+        }
+        let curve = curve.refined(degree, per_span)?;
+        let basis = curve.basis()?;
+        let size = curve.pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()));
+        for (k, (end, p)) in ends.iter().zip([curve.pts[0], curve.pts[curve.pts.len() - 1]]).enumerate() {
+            let on_axis = p[0].abs() <= 1e-12 * size;
+            if on_axis != (*end == End::Pole) {
+                return Err(RevolutionError::Invalid(format!(
+                    "ends/{k}: {end:?} at r = {} (a pole is exactly the end on the axis, r = 0)",
+                    p[0]
+                )));
+            }
+        }
+        let points = meridian_points(&curve, &basis)?;
+        let sections = points
+            .iter()
+            .map(|p| Section::isotropic(&p.reference, material.young, material.poisson, material.thickness))
+            .collect();
+        let naturals = vec![Natural::none(); points.len()];
+        Ok(RevolutionModel { curve, basis, points, sections, naturals, ends, pressure: 0.0, load_factor: 1.0 })
+    }
+
+    /// Number of meridian functions (control points).
+    pub fn n_functions(&self) -> usize {
+        self.curve.pts.len()
+    }
+
+    /// Number of meridian elements.
+    pub fn n_elements(&self) -> usize {
+        self.basis.n_elements()
+    }
+
+    /// The unknowns of `family`: end conditions, rigid motions removed when no end holds the
+    /// body, the pattern of its operator.
+    pub fn discrete(&self, family: Family) -> Result<Discrete, RevolutionError> {
+        let nf = family.fields().len();
+        let m = self.n_functions();
+        let mut subs = Substitutions::new(nf * m);
+        for (k, end) in self.ends.iter().enumerate() {
+            let (i0, i1) = if k == 0 { (0, 1) } else { (m - 1, m - 2) };
+            ends::apply(&mut subs, family, *end, (i0, i1), self.end_normal(k));
+        }
+        if !self.ends.iter().any(End::holds) {
+            ends::remove_rigid(&mut subs, &ends::rigid_motions(family, &self.curve.pts));
+        }
+        self.join_smoothly(&mut subs, nf);
+        let (n_equations, expansion) = subs.equations();
+        let p = self.basis.degree();
+        let mut elements = Vec::with_capacity(self.n_elements());
+        for e in 0..self.n_elements() {
+            let first = self.basis.eval_in_element(e, self.basis.breakpoints()[e], 0).indices[0];
+            let coefs: Vec<usize> = (first * nf..(first + p + 1) * nf).collect();
+            let mut eqs: Vec<usize> = coefs.iter().flat_map(|&c| expansion[c].iter().map(|t| t.0)).collect();
+            eqs.sort_unstable();
+            eqs.dedup();
+            let mut t = vec![0.0; coefs.len() * eqs.len()];
+            for (a, &c) in coefs.iter().enumerate() {
+                for &(k, f) in &expansion[c] {
+                    let j = eqs.binary_search(&k).expect("listed above");
+                    t[a * eqs.len() + j] += f;
+                }
+            }
+            elements.push((eqs, t));
+        }
+        let dofs: Vec<Vec<Option<usize>>> =
+            elements.iter().map(|(e, _)| e.iter().map(|&k| Some(k)).collect()).collect();
+        let pattern = SymmetricPattern::new(n_equations, &dofs)?;
+        Ok(Discrete { family, n_equations, expansion, elements, pattern })
+    }
+
+    /// The refined meridian's (non-rational) B-spline basis: with [`PlaneCurve::rational`] on
+    /// [`RevolutionModel::curve`] it gives the displacement functions.
+    pub fn basis(&self) -> &BsplineBasis {
+        &self.basis
+    }
+
+    /// The quadrature points `(element, s, weight in s)`.
+    pub fn quadrature(&self) -> Vec<(usize, f64, f64)> {
+        self.points.iter().map(|p| (p.element, p.s, p.weight)).collect()
+    }
+
+    /// C¹ across the meridian's own breakpoints where its refined basis is only C⁰ (the
+    /// rational quadratic arcs' joints: the curve is C¹ there, its homogeneous form is not, so
+    /// the knot cannot be removed): each field's slope from the left equals that from the right.
+    /// The geometry and the rigid motions satisfy it, so they stay in the space.
+    fn join_smoothly(&self, subs: &mut Substitutions, nf: usize) {
+        let p = self.basis.degree();
+        let mut values = RationalValues::default();
+        for s in self.curve.breakpoints().into_iter().filter(|&s| s > 0.0 && s < 1.0) {
+            if self.curve.knots.iter().filter(|&&k| k == s).count() < p {
+                continue;
+            }
+            let right = self.basis.element_of(s);
+            let mut slope: Vec<(usize, f64)> = Vec::new();
+            for (element, sign) in [(right - 1, 1.0), (right, -1.0)] {
+                self.curve.rational(&self.basis, element, s, &mut values);
+                slope.extend(values.ders[1].iter().enumerate().map(|(a, d)| (values.first + a, sign * d)));
+            }
+            for f in 0..nf {
+                let terms: Vec<(usize, f64)> = slope.iter().map(|&(i, d)| (ends::coefficient(nf, i, f), d)).collect();
+                subs.constrain(&terms);
+            }
+        }
+    }
+
+    /// The reference meridian normal (r, z components of A₃) at end k (0: s = 0, 1: s = 1).
+    fn end_normal(&self, k: usize) -> [f64; 2] {
+        let d = if k == 0 {
+            sub(self.curve.pts[1], self.curve.pts[0])
+        } else {
+            sub(self.curve.pts[self.n_functions() - 1], self.curve.pts[self.n_functions() - 2])
+        };
+        // A₃ ∝ A₁ × A₂ = r (−z' e_r + r' e_z).
+        let len = d[0].hypot(d[1]);
+        [-d[1] / len, d[0] / len]
+    }
+
+    /// Energy, residual (for `Family::Axisymmetric`) and, for `Order::Tangent`, the operator of
+    /// `d`'s family at the axisymmetric state with coefficients `state` (r, z per function).
+    pub fn assemble(&self, d: &Discrete, state: &[f64], order: Order) -> Result<Assembled, RevolutionError> {
+        let nf = d.family.fields().len();
+        let entries: Vec<Vec<(usize, usize, f64)>> =
+            d.family.fields().iter().map(|f| fourier::entries(*f, d.family.wave_number())).collect();
+        let (wc, ws) = d.family.theta_weights();
+        let axisymmetric = d.family == Family::Axisymmetric;
+        let mut out = Assembled {
+            strain: Energy::default(),
+            work: 0.0,
+            residual: vec![0.0; if axisymmetric { d.n_equations } else { 0 }],
+            magnitude: vec![0.0; if axisymmetric { d.n_equations } else { 0 }],
+            operator: (order == Order::Tangent).then(|| d.pattern.zeros()),
+        };
+        let p = self.basis.degree();
+        let ncl = nf * (p + 1);
+        for (e, (eqs, t)) in d.elements.iter().enumerate() {
+            let mut k_local = vec![0.0; ncl * ncl];
+            let mut r_local = vec![0.0; ncl];
+            for (qi, pt) in self.points.iter().enumerate().filter(|(_, pt)| pt.element == e) {
+                let (frame, x) = self.current_frame(pt, state);
+                let cur = Forms::new(frame).map_err(|err| RevolutionError::Degenerate { s: pt.s, err })?;
+                let mut energy = Energy::default();
+                let terms = shell::frame_terms(
+                    &pt.reference,
+                    &cur,
+                    &self.sections[qi],
+                    &self.naturals[qi],
+                    pt.area,
+                    order,
+                    &mut energy,
+                );
+                out.strain.stretching += 2.0 * PI * energy.stretching;
+                out.strain.bending += 2.0 * PI * energy.bending;
+                let pressure = self.load_factor * self.pressure;
+                let (pg, ph, work) = loads::pressure_terms(&frame, &x, pressure, pt.weight);
+                out.work += 2.0 * PI * work;
+                let Some(terms) = terms else { continue };
+                let mut g = [0.0; COMPONENTS];
+                g[..9].copy_from_slice(&pg);
+                g[3..].iter_mut().zip(&terms.gradient).for_each(|(a, b)| *a += b);
+                let b = frame_map(&entries, &pt.basis, nf);
+                if axisymmetric {
+                    for (c, rl) in r_local.iter_mut().enumerate() {
+                        *rl += 2.0 * PI * (0..COMPONENTS).map(|k| b[k * ncl + c] * g[k]).sum::<f64>();
+                    }
+                }
+                if let Some(h) = &terms.hessian {
+                    let hz = |k: usize, l: usize| {
+                        let kernel = if k >= 3 && l >= 3 { h.get(k - 3, l - 3) } else { 0.0 };
+                        kernel + if k < 9 && l < 9 { ph[k][l] } else { 0.0 }
+                    };
+                    add_operator(&b, ncl, &hz, (wc, ws), &mut k_local);
+                }
+            }
+            let ne = eqs.len();
+            if axisymmetric {
+                for (j, &eq) in eqs.iter().enumerate() {
+                    let v: f64 = (0..ncl).map(|a| t[a * ne + j] * r_local[a]).sum();
+                    out.residual[eq] += v;
+                    out.magnitude[eq] += v.abs();
+                }
+            }
+            if let Some(op) = out.operator.as_mut() {
+                // Tᵀ K T on the element's equations.
+                let tm = DMatrix::from_row_slice(ncl, ne, t);
+                let km = DMatrix::from_row_slice(ncl, ncl, &k_local);
+                let local = tm.transpose() * km * &tm;
+                let row_major: Vec<f64> =
+                    (0..ne).flat_map(|i| (0..ne).map(move |j| (i, j))).map(|(i, j)| local[(i, j)]).collect();
+                d.pattern.add_element(op, e, &row_major);
+            }
+        }
+        Ok(out)
+    }
+
+    /// The current frame at θ = 0 (Cartesian = rotating basis) and position of a point.
+    fn current_frame(&self, pt: &Point, state: &[f64]) -> (SurfaceFrame, V3) {
+        let [n0, n1, n2] = &pt.basis.ders;
+        let mut f = [[0.0; 2]; 3];
+        for (a, i) in (pt.basis.first..pt.basis.first + n0.len()).enumerate() {
+            let c = [self.curve.pts[i][0] + state[2 * i], self.curve.pts[i][1] + state[2 * i + 1]];
+            for (k, n) in [n0[a], n1[a], n2[a]].iter().enumerate() {
+                f[k][0] += n * c[0];
+                f[k][1] += n * c[1];
+            }
+        }
+        (revolution_frame(f), V3::new(f[0][0], 0.0, f[0][1]))
+    }
+}
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+/// The frame at θ = 0 of the surface of revolution of `(r, z)`, `(r', z')`, `(r'', z'')`.
+fn revolution_frame(f: [[f64; 2]; 3]) -> SurfaceFrame {
+    let [[r, _], [r1, z1], [r2, z2]] = f;
+    SurfaceFrame {
+        a: [V3::new(r1, 0.0, z1), V3::new(0.0, r, 0.0)],
+        da: [V3::new(r2, 0.0, z2), V3::new(-r, 0.0, 0.0), V3::new(0.0, r1, 0.0)],
+    }
+}
+
+/// The quadrature points (p + 1 Gauss points per element) with their reference forms.
+fn meridian_points(curve: &PlaneCurve, basis: &BsplineBasis) -> Result<Vec<Point>, RevolutionError> {
+    let bps = basis.breakpoints();
+    let mut points = Vec::new();
+    for e in 0..basis.n_elements() {
+        for (s, w) in gauss_legendre(basis.degree() + 1, bps[e], bps[e + 1]) {
+            let mut values = RationalValues::default();
+            curve.rational(basis, e, s, &mut values);
+            let c = curve.point(&values);
+            let frame = revolution_frame([[c.x[0], c.x[1]], [c.d1[0], c.d1[1]], [c.d2[0], c.d2[1]]]);
+            let reference = Forms::new(frame).map_err(|err| RevolutionError::Degenerate { s, err })?;
+            points.push(Point { element: e, s, basis: values, area: w * reference.jacobian, weight: w, reference });
+        }
+    }
+    Ok(points)
+}
+
+/// The map B (18 × ncl, row-major) from an element's coefficients (function a, field f at
+/// column `nf a + f`) to the extended frame at a point.
+fn frame_map(entries: &[Vec<(usize, usize, f64)>], basis: &RationalValues, nf: usize) -> Vec<f64> {
+    let nfun = basis.ders[0].len();
+    let ncl = nf * nfun;
+    let mut b = vec![0.0; COMPONENTS * ncl];
+    for (f, list) in entries.iter().enumerate() {
+        for &(k, order, factor) in list {
+            for a in 0..nfun {
+                b[k * ncl + nf * a + f] += factor * basis.ders[order][a];
+            }
+        }
+    }
+    b
+}
+
+/// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
+/// sine components apart (their cross products integrate to zero).
+fn add_operator(b: &[f64], ncl: usize, h: &dyn Fn(usize, usize) -> f64, (wc, ws): (f64, f64), k: &mut [f64]) {
+    let mut hb = vec![0.0; COMPONENTS * ncl];
+    for kk in 0..COMPONENTS {
+        for l in 0..COMPONENTS {
+            if fourier::is_cosine(kk) != fourier::is_cosine(l) {
+                continue;
+            }
+            let w = if fourier::is_cosine(kk) { wc } else { ws };
+            let hv = w * h(kk, l);
+            if hv == 0.0 {
+                continue;
+            }
+            for c in 0..ncl {
+                hb[kk * ncl + c] += hv * b[l * ncl + c];
+            }
+        }
+    }
+    for c in 0..ncl {
+        for d in 0..ncl {
+            k[c * ncl + d] += (0..COMPONENTS).map(|kk| b[kk * ncl + c] * hb[kk * ncl + d]).sum::<f64>();
+        }
+    }
+}

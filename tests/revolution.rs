@@ -1,0 +1,364 @@
+//! The shell of revolution (`model::axisymmetric`) against independent references: finite
+//! differences of its energy and residual, the second variation of the full 3-D surface by
+//! explicit θ quadrature of the kernel (Cartesian derivatives, not the Fourier table), the
+//! closed-form expansion of a pressurized sphere, and the classical buckling pressure of a
+//! complete sphere.
+
+use std::f64::consts::PI;
+
+use rand::{rngs::StdRng, Rng, SeedableRng};
+use stimshell::geometry::curve::{PlaneCurve, RationalValues};
+use stimshell::linalg::LdltSolver;
+use stimshell::model::axisymmetric::ends::End;
+use stimshell::model::axisymmetric::fourier::Family;
+use stimshell::model::axisymmetric::{Discrete, Material, RevolutionModel};
+use stimshell::shell::{self, Energy, Forms, Natural, Order, Section, SurfaceFrame, V3};
+
+const STEEL: Material = Material { young: 1.0, poisson: 0.3, thickness: 0.05 };
+
+/// Meridian of a sphere of radius r from polar angle 0 (the pole on +z) to `polar`, points
+/// (r sin φ, r cos φ): the outward normal.
+fn sphere_meridian(radius: f64, polar: f64) -> PlaneCurve {
+    PlaneCurve::unit_arc(0.0, polar).affine(|q| [radius * q[1], radius * q[0]])
+}
+
+fn clamped_cap(per_span: usize) -> RevolutionModel {
+    RevolutionModel::new(&sphere_meridian(1.0, PI / 3.0), 3, per_span, STEEL, [End::Pole, End::Clamped]).unwrap()
+}
+
+fn closed_sphere(radius: f64, per_span: usize, material: Material) -> RevolutionModel {
+    RevolutionModel::new(&sphere_meridian(radius, PI), 3, per_span, material, [End::Pole, End::Pole]).unwrap()
+}
+
+fn potential(m: &RevolutionModel, d: &Discrete, q: &[f64]) -> f64 {
+    let a = m.assemble(d, &d.expand(q), Order::Energy).unwrap();
+    a.strain.total() - a.work
+}
+
+fn random(n: usize, seed: u64, amplitude: f64) -> Vec<f64> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..n).map(|_| rng.random_range(-amplitude..amplitude)).collect()
+}
+
+/// Largest |a − b| over max |b|.
+fn relative(a: &[f64], b: &[f64]) -> f64 {
+    let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+}
+
+/// Energy → residual → tangent by central differences at random states, on a clamped cap and
+/// on a closed sphere (poles at both ends). Step h = 1e-6 on states of size 0.02: truncation
+/// and round-off both near 1e-10 relative (measured 1.6e-10 and 4.8e-11 for the residual).
+#[test]
+fn residual_and_tangent_are_the_derivatives_of_the_energy() {
+    for (name, m) in [("cap", clamped_cap(3)), ("sphere", closed_sphere(1.0, 3, STEEL))] {
+        let d = m.discrete(Family::Axisymmetric).unwrap();
+        let q = random(d.n_equations, 7, 0.02);
+        let (err_r, err_k) = derivative_errors(&m, &d, &q);
+        eprintln!("{name}: residual {err_r:.2e}, tangent {err_k:.2e} (relative to the largest entry)");
+        assert!(err_r < 1e-9 && err_k < 1e-9, "{name}: residual {err_r:e}, tangent {err_k:e}");
+    }
+}
+
+/// The follower pressure's residual is the gradient of −p V and its symmetric load stiffness
+/// the Jacobian only after exact integration (the difference is a divergence): on a closed
+/// sphere under pressure both mismatches are quadrature errors, which fall at least like h⁵
+/// (measured rates 5.4 and 5.6 for the residual from 2 to 4 to 8 elements per 90° span).
+#[test]
+fn pressure_terms_agree_with_the_potential_to_quadrature_order() {
+    let mut errors = Vec::new();
+    for per in [2, 4, 8] {
+        let mut m = closed_sphere(1.0, per, STEEL);
+        m.pressure = -0.02;
+        let d = m.discrete(Family::Axisymmetric).unwrap();
+        let q = smooth_state(&m, &d);
+        let e = derivative_errors(&m, &d, &q);
+        eprintln!("{per} elements per span: residual {:.2e}, tangent {:.2e}", e.0, e.1);
+        errors.push(e);
+    }
+    for w in errors.windows(2) {
+        let rates = ((w[0].0 / w[1].0).log2(), (w[0].1 / w[1].1).log2());
+        eprintln!("rates: residual {:.2}, tangent {:.2}", rates.0, rates.1);
+        assert!(rates.0 > 5.0 && rates.1 > 2.5, "rates {rates:?}");
+    }
+}
+
+/// The same smooth field at every refinement: each free coefficient from the field at its
+/// control point (the end conditions fix the others).
+fn smooth_state(m: &RevolutionModel, d: &Discrete) -> Vec<f64> {
+    let field: Vec<f64> = m.curve.pts.iter().flat_map(|p| [0.02 * p[0] * p[1], 0.01 * (3.0 * p[1]).sin()]).collect();
+    (0..d.n_equations)
+        .map(|k| {
+            let mut e = vec![0.0; d.n_equations];
+            e[k] = 1.0;
+            let own = d.expand(&e).iter().position(|x| *x == 1.0).expect("a free coefficient");
+            field[own]
+        })
+        .collect()
+}
+
+/// Relative errors of the residual against central differences of the potential and of the
+/// tangent against central differences of the residual.
+fn derivative_errors(m: &RevolutionModel, d: &Discrete, q: &[f64]) -> (f64, f64) {
+    let a = m.assemble(d, &d.expand(q), Order::Tangent).unwrap();
+    let h = 1e-6;
+    let shifted = |k: usize, s: f64| {
+        let mut x = q.to_vec();
+        x[k] += s;
+        x
+    };
+    let fd: Vec<f64> = (0..d.n_equations)
+        .map(|k| (potential(m, d, &shifted(k, h)) - potential(m, d, &shifted(k, -h))) / (2.0 * h))
+        .collect();
+    let err_r = relative(&a.residual, &fd);
+    let k = a.operator.unwrap();
+    let mut err_k = 0.0f64;
+    for j in 0..d.n_equations {
+        let (rp, rm) = (
+            m.assemble(d, &d.expand(&shifted(j, h)), Order::Residual).unwrap().residual,
+            m.assemble(d, &d.expand(&shifted(j, -h)), Order::Residual).unwrap().residual,
+        );
+        let col: Vec<f64> = rp.iter().zip(&rm).map(|(p, m)| (p - m) / (2.0 * h)).collect();
+        let mut e = vec![0.0; d.n_equations];
+        e[j] = 1.0;
+        let mut kj = vec![0.0; d.n_equations];
+        d.pattern.mul_vec(&k, &e, &mut kj);
+        err_k = err_k.max(relative(&kj, &col));
+    }
+    (err_r, err_k)
+}
+
+/// A term `amplitude(s) × trig(m θ)` of a Cartesian component of the 3-D perturbation.
+struct Term {
+    component: usize,
+    amplitude: [f64; 3],
+    m: f64,
+    cosine: bool,
+}
+
+impl Term {
+    /// d^a/ds^a d^b/dθ^b at θ.
+    fn at(&self, a: usize, b: usize, theta: f64) -> f64 {
+        let (c, s) = ((self.m * theta).cos(), (self.m * theta).sin());
+        let trig = match (self.cosine, b) {
+            (true, 0) => c,
+            (true, 1) => -self.m * s,
+            (true, _) => -self.m * self.m * c,
+            (false, 0) => s,
+            (false, 1) => self.m * c,
+            (false, _) => -self.m * self.m * s,
+        };
+        self.amplitude[a] * trig
+    }
+}
+
+/// The perturbation of `family` with meridian amplitudes `v = [v_r, v_θ, v_z]` (each value and
+/// two s-derivatives) in Cartesian components: products of cos/sin nθ with cos/sin θ written as
+/// waves of (n ± 1)θ.
+fn cartesian_terms(family: Family, v: [[f64; 3]; 3]) -> Vec<Term> {
+    let comb = |a: f64, b: f64| -> [f64; 3] { std::array::from_fn(|k| a * v[0][k] + b * v[1][k]) };
+    match family {
+        Family::Twist => vec![
+            Term { component: 0, amplitude: v[1].map(|x| -x), m: 1.0, cosine: false },
+            Term { component: 1, amplitude: v[1], m: 1.0, cosine: true },
+        ],
+        _ => {
+            let n = family.wave_number() as f64;
+            let (minus, plus) = (comb(0.5, -0.5), comb(0.5, 0.5));
+            vec![
+                Term { component: 0, amplitude: minus, m: n - 1.0, cosine: true },
+                Term { component: 0, amplitude: plus, m: n + 1.0, cosine: true },
+                Term { component: 1, amplitude: plus, m: n + 1.0, cosine: false },
+                Term { component: 1, amplitude: minus.map(|x| -x), m: n - 1.0, cosine: false },
+                Term { component: 2, amplitude: v[2], m: n, cosine: true },
+            ]
+        }
+    }
+}
+
+/// Strain energy of the 3-D surface `X(s, θ) + ε δx(s, θ)` by the trapezoidal rule in θ
+/// (exact for the second variation's trigonometric polynomial) and the model's own Gauss
+/// points in s, from the kernel's energy alone.
+fn energy_3d(m: &RevolutionModel, state: &[f64], family: Family, mode: &[f64], eps: f64) -> f64 {
+    let nf = family.fields().len();
+    let n_theta = 4 * family.wave_number() + 16;
+    let mut total = 0.0;
+    let mut values = RationalValues::default();
+    for (e, s, w) in m.quadrature() {
+        m.curve.rational(m.basis(), e, s, &mut values);
+        let sum = |f: &dyn Fn(usize) -> f64, k: usize| -> f64 {
+            values.ders[k].iter().enumerate().map(|(a, n)| n * f(values.first + a)).sum()
+        };
+        let rz: [[f64; 3]; 2] = std::array::from_fn(|c| std::array::from_fn(|k| sum(&|i| m.curve.pts[i][c], k)));
+        let uz: [[f64; 3]; 2] = std::array::from_fn(|c| std::array::from_fn(|k| sum(&|i| state[2 * i + c], k)));
+        let field = |f: usize| -> [f64; 3] {
+            match family.fields().iter().position(|x| *x as usize == f) {
+                Some(j) => std::array::from_fn(|k| sum(&|i| mode[nf * i + j], k)),
+                None => [0.0; 3],
+            }
+        };
+        let v = [field(0), field(1), field(2)];
+        let terms = cartesian_terms(family, v);
+        for j in 0..n_theta {
+            let th = 2.0 * PI * j as f64 / n_theta as f64;
+            let surface = |r: [f64; 3], z: [f64; 3]| {
+                let (c, s) = (th.cos(), th.sin());
+                SurfaceFrame {
+                    a: [V3::new(r[1] * c, r[1] * s, z[1]), V3::new(-r[0] * s, r[0] * c, 0.0)],
+                    da: [
+                        V3::new(r[2] * c, r[2] * s, z[2]),
+                        V3::new(-r[0] * c, -r[0] * s, 0.0),
+                        V3::new(-r[1] * s, r[1] * c, 0.0),
+                    ],
+                }
+            };
+            let reference = Forms::new(surface(rz[0], rz[1])).unwrap();
+            let cur_rz: [[f64; 3]; 2] = std::array::from_fn(|c| std::array::from_fn(|k| rz[c][k] + uz[c][k]));
+            let mut frame = surface(cur_rz[0], cur_rz[1]);
+            for t in &terms {
+                let c = t.component;
+                frame.a[0][c] += eps * t.at(1, 0, th);
+                frame.a[1][c] += eps * t.at(0, 1, th);
+                frame.da[0][c] += eps * t.at(2, 0, th);
+                frame.da[1][c] += eps * t.at(0, 2, th);
+                frame.da[2][c] += eps * t.at(1, 1, th);
+            }
+            let current = Forms::new(frame).unwrap();
+            let section = Section::isotropic(&reference, STEEL.young, STEEL.poisson, STEEL.thickness);
+            let mut energy = Energy::default();
+            let weight = w * reference.jacobian * 2.0 * PI / n_theta as f64;
+            shell::frame_terms(&reference, &current, &section, &Natural::none(), weight, Order::Energy, &mut energy);
+            total += energy.total();
+        }
+    }
+    total
+}
+
+/// vᵀK_n v of every family against the second difference of the 3-D energy along the mode, at
+/// a random axisymmetric state of a clamped cap: the Fourier reduction is exact, so they agree
+/// to the extrapolated second difference's error (ε = 1e-2 and 2e-2 on modes of size 1e-2:
+/// measured 3e-12 to 3e-11; at ε = 1e-3 round-off already gives 1e-9).
+#[test]
+fn wave_operators_are_the_second_variation_of_the_full_surface() {
+    let m = clamped_cap(4);
+    let axi = m.discrete(Family::Axisymmetric).unwrap();
+    let state = axi.expand(&random(axi.n_equations, 3, 0.02));
+    for family in [Family::Axisymmetric, Family::Twist, Family::Wave(1), Family::Wave(2), Family::Wave(5)] {
+        let d = m.discrete(family).unwrap();
+        let v = random(d.n_equations, 11 + family.wave_number() as u64, 0.01);
+        let k = m.assemble(&d, &state, Order::Tangent).unwrap().operator.unwrap();
+        let mut kv = vec![0.0; d.n_equations];
+        d.pattern.mul_vec(&k, &v, &mut kv);
+        let quadratic: f64 = v.iter().zip(&kv).map(|(a, b)| a * b).sum();
+        let mode = d.expand(&v);
+        // Second differences at ε and 2ε, extrapolated (Richardson) to remove the ε² term.
+        let e = |s: f64| energy_3d(&m, &state, family, &mode, s);
+        let (e0, eps) = (e(0.0), 1e-2);
+        let diff = |h: f64| (e(h) - 2.0 * e0 + e(-h)) / (h * h);
+        let second = (4.0 * diff(eps) - diff(2.0 * eps)) / 3.0;
+        let err = (quadratic - second).abs() / second.abs();
+        eprintln!("{}: vᵀKv = {quadratic:.9e}, 3-D second difference {second:.9e}, relative {err:.1e}", family.label());
+        assert!(err < 3e-10, "{}: {quadratic:e} vs {second:e}", family.label());
+    }
+}
+
+/// Newton on the axisymmetric family from `q` at the model's load; returns the solution.
+fn solve(m: &RevolutionModel, d: &Discrete, mut q: Vec<f64>) -> Vec<f64> {
+    let mut solver = LdltSolver::new(&d.pattern).unwrap();
+    for _ in 0..30 {
+        let a = m.assemble(d, &d.expand(&q), Order::Tangent).unwrap();
+        let rn = a.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let scale = a.magnitude.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if rn <= 1e-9 * scale {
+            return q;
+        }
+        solver.factorize(&d.pattern, a.operator.as_ref().unwrap()).unwrap();
+        let mut dx = a.residual;
+        solver.solve_in_place(&mut dx);
+        q.iter_mut().zip(&dx).for_each(|(x, d)| *x -= d);
+    }
+    panic!("Newton did not converge");
+}
+
+/// Internal pressure p on a closed sphere expands it uniformly by w = pR²(1−ν)/(2Et) ×
+/// 1/(1 + t²/(12R²)) (membrane and the Koiter bending measure κ = w/R², linear; w/R = 1e-6
+/// here, so the nonlinearity is 1e-6 relative). The scaled sphere is in the space; what remains
+/// is the quadrature of the rational integrands: relative error at the equator 1.4e-4, 2.3e-6,
+/// below 1e-6 for 2, 4, 8 elements per span — asserted to 3e-5 at 4.
+#[test]
+fn pressurized_sphere_expands_by_the_closed_form() {
+    let (r, t) = (1.0, 0.01);
+    let material = Material { young: 1.0, poisson: 0.3, thickness: t };
+    let mut m = closed_sphere(r, 4, material);
+    let w_exact = 1e-6 * r;
+    m.pressure = w_exact * 2.0 * t / (r * r * (1.0 - 0.3)) * (1.0 + t * t / (12.0 * r * r));
+    let d = m.discrete(Family::Axisymmetric).unwrap();
+    let q = solve(&m, &d, vec![0.0; d.n_equations]);
+    let c = d.expand(&q);
+    // The equator: the middle control point of the two 90° spans is there.
+    let mid = m.n_functions() / 2;
+    let mut values = RationalValues::default();
+    let e = m.basis().element_of(0.5);
+    m.curve.rational(m.basis(), e, 0.5, &mut values);
+    let w: f64 = values.ders[0].iter().enumerate().map(|(a, n)| n * c[2 * (values.first + a)]).sum();
+    let err = w / w_exact - 1.0;
+    eprintln!("sphere: w = {w:.9e} at the equator, closed form {w_exact:.9e}, relative {err:.1e} (mid function {mid})");
+    assert!(err.abs() < 3e-5, "w = {w:e}, expected {w_exact:e}");
+}
+
+/// The complete sphere under external pressure buckles at p_c = 2E t²/(R²√(3(1−ν²))) (Zoelly)
+/// within 1 % at R/t = 100 (the criterion): the first pressure at which any family
+/// n = 0..=24 has a negative pivot, by bisection to 1e-6 with the axisymmetric state solved at
+/// each value. Converged: 1.204123e-4, 1.204093e-4, 1.204093e-4 at 12, 24, 48 elements per
+/// 90° span, 0.526 % under the classical value (prebuckling contraction, integer harmonic
+/// degree, terms of order t/R); the critical n is 16–18 (degenerate on a sphere), not asserted.
+#[test]
+fn complete_sphere_buckles_at_the_classical_pressure() {
+    let per_span = 24;
+    let (r, t, nu) = (1.0, 0.01, 0.3);
+    let material = Material { young: 1.0, poisson: nu, thickness: t };
+    let mut m = closed_sphere(r, per_span, material);
+    let classical = 2.0 * t * t / (r * r * (3.0 * (1.0 - nu * nu)).sqrt());
+    let d0 = m.discrete(Family::Axisymmetric).unwrap();
+    let families: Vec<Family> =
+        [Family::Axisymmetric, Family::Twist].into_iter().chain((1..=24).map(Family::Wave)).collect();
+    let discrete: Vec<Discrete> = families.iter().map(|f| m.discrete(*f).unwrap()).collect();
+    let mut q = vec![0.0; d0.n_equations];
+    let unstable = |m: &mut RevolutionModel, p: f64, q: &mut Vec<f64>| -> Option<Family> {
+        m.pressure = -p;
+        *q = solve(m, &d0, q.clone());
+        let state = d0.expand(q);
+        discrete.iter().find_map(|d| {
+            let k = m.assemble(d, &state, Order::Tangent).unwrap().operator.unwrap();
+            let mut solver = LdltSolver::new(&d.pattern).unwrap();
+            let inertia = solver.factorize(&d.pattern, &k).unwrap();
+            (inertia.negative > 0).then_some(d.family)
+        })
+    };
+    let (mut lo, mut hi) = (0.9 * classical, 1.1 * classical);
+    assert!(unstable(&mut m, lo, &mut q).is_none(), "unstable below 0.9 p_c");
+    let first = unstable(&mut m, hi, &mut q).expect("stable at 1.1 p_c");
+    let mut q_lo = vec![0.0; d0.n_equations];
+    unstable(&mut m, lo, &mut q_lo);
+    let mut critical = first;
+    while hi - lo > 1e-6 * classical {
+        let mid = 0.5 * (lo + hi);
+        let mut trial = q_lo.clone();
+        match unstable(&mut m, mid, &mut trial) {
+            Some(f) => {
+                hi = mid;
+                critical = f;
+            }
+            None => {
+                lo = mid;
+                q_lo = trial;
+            }
+        }
+    }
+    let err = lo / classical - 1.0;
+    eprintln!(
+        "sphere R/t = 100: p_c = {lo:.6e} ({}), classical {classical:.6e}, relative {err:+.2e}",
+        critical.label()
+    );
+    assert!(err.abs() < 0.01, "p_c {lo:e} vs {classical:e}");
+}
