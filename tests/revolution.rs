@@ -4,6 +4,10 @@
 //! closed-form expansion of a pressurized sphere, and the classical buckling pressure of a
 //! complete sphere.
 
+#[path = "common/annulus_reference.rs"]
+mod annulus_reference;
+
+use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
 use rand::{rngs::StdRng, Rng, SeedableRng};
@@ -11,10 +15,21 @@ use stimshell::geometry::curve::{PlaneCurve, RationalValues};
 use stimshell::linalg::LdltSolver;
 use stimshell::model::axisymmetric::ends::End;
 use stimshell::model::axisymmetric::fourier::Family;
-use stimshell::model::axisymmetric::{Discrete, Material, RevolutionModel};
+use stimshell::model::axisymmetric::{Discrete, RevolutionModel};
+use stimshell::shell::material::SectionModel;
+use stimshell::shell::stimulus::{Density, Direction, Stimulus};
 use stimshell::shell::{self, Energy, Forms, Natural, Order, Section, SurfaceFrame, V3};
+use stimshell::study::expr::Field;
+use stimshell::study::FieldSpec;
 
-const STEEL: Material = Material { young: 1.0, poisson: 0.3, thickness: 0.05 };
+/// A homogeneous section (E = 1 Pa).
+fn section(poisson: f64, thickness: f64) -> SectionModel {
+    SectionModel::stacked(poisson, &[(thickness, 1.0, [0.0; 2])])
+}
+
+fn steel() -> SectionModel {
+    section(0.3, 0.05)
+}
 
 /// Meridian of a sphere of radius r from polar angle 0 (the pole on +z) to `polar`, points
 /// (r sin φ, r cos φ): the outward normal.
@@ -23,10 +38,10 @@ fn sphere_meridian(radius: f64, polar: f64) -> PlaneCurve {
 }
 
 fn clamped_cap(per_span: usize) -> RevolutionModel {
-    RevolutionModel::new(&sphere_meridian(1.0, PI / 3.0), 3, per_span, STEEL, [End::Pole, End::Clamped]).unwrap()
+    RevolutionModel::new(&sphere_meridian(1.0, PI / 3.0), 3, per_span, &steel(), [End::Pole, End::Clamped]).unwrap()
 }
 
-fn closed_sphere(radius: f64, per_span: usize, material: Material) -> RevolutionModel {
+fn closed_sphere(radius: f64, per_span: usize, material: &SectionModel) -> RevolutionModel {
     RevolutionModel::new(&sphere_meridian(radius, PI), 3, per_span, material, [End::Pole, End::Pole]).unwrap()
 }
 
@@ -51,7 +66,7 @@ fn relative(a: &[f64], b: &[f64]) -> f64 {
 /// and round-off both near 1e-10 relative (measured 1.6e-10 and 4.8e-11 for the residual).
 #[test]
 fn residual_and_tangent_are_the_derivatives_of_the_energy() {
-    for (name, m) in [("cap", clamped_cap(3)), ("sphere", closed_sphere(1.0, 3, STEEL))] {
+    for (name, m) in [("cap", clamped_cap(3)), ("sphere", closed_sphere(1.0, 3, &steel()))] {
         let d = m.discrete(Family::Axisymmetric).unwrap();
         let q = random(d.n_equations, 7, 0.02);
         let (err_r, err_k) = derivative_errors(&m, &d, &q);
@@ -68,7 +83,7 @@ fn residual_and_tangent_are_the_derivatives_of_the_energy() {
 fn pressure_terms_agree_with_the_potential_to_quadrature_order() {
     let mut errors = Vec::new();
     for per in [2, 4, 8] {
-        let mut m = closed_sphere(1.0, per, STEEL);
+        let mut m = closed_sphere(1.0, per, &steel());
         m.pressure = -0.02;
         let d = m.discrete(Family::Axisymmetric).unwrap();
         let q = smooth_state(&m, &d);
@@ -224,7 +239,7 @@ fn energy_3d(m: &RevolutionModel, state: &[f64], family: Family, mode: &[f64], e
                 frame.da[2][c] += eps * t.at(1, 1, th);
             }
             let current = Forms::new(frame).unwrap();
-            let section = Section::isotropic(&reference, STEEL.young, STEEL.poisson, STEEL.thickness);
+            let section = Section::isotropic(&reference, 1.0, 0.3, 0.05);
             let mut energy = Energy::default();
             let weight = w * reference.jacobian * 2.0 * PI / n_theta as f64;
             shell::frame_terms(&reference, &current, &section, &Natural::none(), weight, Order::Energy, &mut energy);
@@ -262,6 +277,14 @@ fn wave_operators_are_the_second_variation_of_the_full_surface() {
     }
 }
 
+/// Negative pivots of a family's operator (pivots at round-off of one operation count as
+/// zero, as in the path's factorizations; an exactly singular operator counts as unstable).
+fn negative_pivots(d: &Discrete, k: &stimshell::linalg::SymmetricMatrix) -> usize {
+    let mut solver = LdltSolver::new(&d.pattern).unwrap();
+    solver.set_pivot_tolerance(f64::EPSILON);
+    solver.factorize(&d.pattern, k).map_or(1, |i| i.negative)
+}
+
 /// Newton on the axisymmetric family from `q` at the model's load; returns the solution.
 fn solve(m: &RevolutionModel, d: &Discrete, mut q: Vec<f64>) -> Vec<f64> {
     let mut solver = LdltSolver::new(&d.pattern).unwrap();
@@ -288,8 +311,7 @@ fn solve(m: &RevolutionModel, d: &Discrete, mut q: Vec<f64>) -> Vec<f64> {
 #[test]
 fn pressurized_sphere_expands_by_the_closed_form() {
     let (r, t) = (1.0, 0.01);
-    let material = Material { young: 1.0, poisson: 0.3, thickness: t };
-    let mut m = closed_sphere(r, 4, material);
+    let mut m = closed_sphere(r, 4, &section(0.3, t));
     let w_exact = 1e-6 * r;
     m.pressure = w_exact * 2.0 * t / (r * r * (1.0 - 0.3)) * (1.0 + t * t / (12.0 * r * r));
     let d = m.discrete(Family::Axisymmetric).unwrap();
@@ -316,8 +338,7 @@ fn pressurized_sphere_expands_by_the_closed_form() {
 fn complete_sphere_buckles_at_the_classical_pressure() {
     let per_span = 24;
     let (r, t, nu) = (1.0, 0.01, 0.3);
-    let material = Material { young: 1.0, poisson: nu, thickness: t };
-    let mut m = closed_sphere(r, per_span, material);
+    let mut m = closed_sphere(r, per_span, &section(nu, t));
     let classical = 2.0 * t * t / (r * r * (3.0 * (1.0 - nu * nu)).sqrt());
     let d0 = m.discrete(Family::Axisymmetric).unwrap();
     let families: Vec<Family> =
@@ -330,9 +351,7 @@ fn complete_sphere_buckles_at_the_classical_pressure() {
         let state = d0.expand(q);
         discrete.iter().find_map(|d| {
             let k = m.assemble(d, &state, Order::Tangent).unwrap().operator.unwrap();
-            let mut solver = LdltSolver::new(&d.pattern).unwrap();
-            let inertia = solver.factorize(&d.pattern, &k).unwrap();
-            (inertia.negative > 0).then_some(d.family)
+            (negative_pivots(d, &k) > 0).then_some(d.family)
         })
     };
     let (mut lo, mut hi) = (0.9 * classical, 1.1 * classical);
@@ -361,4 +380,125 @@ fn complete_sphere_buckles_at_the_classical_pressure() {
         critical.label()
     );
     assert!(err.abs() < 0.01, "p_c {lo:e} vs {classical:e}");
+}
+
+/// The spherical natural metric of Gaussian curvature K on a flat meridian (THEORY §6): radial
+/// natural stretch 1, hoop stretch sin(√K r)/(√K r), no natural curvature.
+fn spherical_metric(k_gauss: f64) -> Stimulus {
+    let constants = BTreeMap::from([("K".to_string(), k_gauss)]);
+    let hoop = Field::compile(&FieldSpec::Expr("sin(sqrt(K)*r)/(sqrt(K)*r)".into()), &constants).unwrap();
+    Stimulus::Principal {
+        direction: Some(Direction::Parameter(0)),
+        stretch: [Field::Constant(1.0), hoop],
+        curvature: [Field::Constant(0.0), Field::Constant(0.0)],
+        density: Density::One,
+    }
+}
+
+/// The smallest thickness in (lo, hi) at which every family of `families` is stable, by
+/// bisection to `tol` relative (stable at hi, unstable at lo), with the flat state solved at
+/// each thickness; and the family that is unstable just below it.
+fn critical_thickness(
+    m: &mut RevolutionModel,
+    poisson: f64,
+    families: &[Family],
+    (mut lo, mut hi): (f64, f64),
+    tol: f64,
+) -> (f64, Family) {
+    let d0 = m.discrete(Family::Axisymmetric).unwrap();
+    let discrete: Vec<Discrete> = families.iter().map(|f| m.discrete(*f).unwrap()).collect();
+    let mut q = vec![0.0; d0.n_equations];
+    let mut unstable = |m: &mut RevolutionModel, t: f64| -> Option<Family> {
+        m.set_section(&section(poisson, t));
+        q = solve(m, &d0, q.clone());
+        let state = d0.expand(&q);
+        discrete.iter().find_map(|d| {
+            let k = m.assemble(d, &state, Order::Tangent).unwrap().operator.unwrap();
+            (negative_pivots(d, &k) > 0).then_some(d.family)
+        })
+    };
+    assert!(unstable(m, hi).is_none(), "unstable at t = {hi}");
+    let mut critical = unstable(m, lo).expect("stable at the lower bound");
+    while hi - lo > tol * hi {
+        let mid = 0.5 * (lo + hi);
+        match unstable(m, mid) {
+            Some(f) => (lo, critical) = (mid, f),
+            None => hi = mid,
+        }
+    }
+    (hi, critical)
+}
+
+fn disc(per_span: usize, poisson: f64, k_gauss: f64) -> RevolutionModel {
+    let meridian = PlaneCurve::line([0.0, 0.0], [1.0, 0.0]);
+    let mut m = RevolutionModel::new(&meridian, 3, per_span, &section(poisson, 0.01), [End::Pole, End::Free]).unwrap();
+    m.set_stimulus(&spherical_metric(k_gauss)).unwrap();
+    m
+}
+
+fn families(n_max: usize) -> Vec<Family> {
+    [Family::Axisymmetric, Family::Twist].into_iter().chain((1..=n_max).map(Family::Wave)).collect()
+}
+
+/// The free disc with a spherical natural metric (THEORY §6, a/b → 0) buckles below
+/// t_c = c √K b² with c = 0.2295 for ν = ½ (n = 0, the issue's value, computed independently
+/// by shooting). K b² = 1e-4 keeps the nonlinear prestress within 1e-4 of the linear one.
+/// Measured c: 0.229508, 0.229535, 0.229537, 0.229537 on 4, 8, 16, 32 cubic elements, n = 0;
+/// asserted on 16 to 2e-4 (the reference's last digit, 5e-5 absolute, relative 2.2e-4).
+#[test]
+fn disc_critical_thickness_constant() {
+    let k = 1e-4;
+    let mut m = disc(16, 0.5, k);
+    let (t, family) = critical_thickness(&mut m, 0.5, &families(6), (0.1 * k.sqrt(), 0.5 * k.sqrt()), 1e-7);
+    let c = t / k.sqrt();
+    eprintln!("disc: c = {c:.6} ({})", family.label());
+    assert_eq!(family, Family::Axisymmetric);
+    assert!((c / 0.2295 - 1.0).abs() < 2.2e-4, "c = {c}");
+}
+
+/// The free annulus a/b = 0.3, ν = 0.3, K b² = 0.01 of the shipped study: critical thickness
+/// and wave number against the independent axisymmetric-plate Ritz eigen-solution
+/// (tests/common/annulus_reference.rs, linear prestress of THEORY §6, so it differs from the
+/// nonlinear shell by O(K b²)). Measured t_c = 0.0286284, 0.0286289, 0.0286290 on 8, 16, 32
+/// elements against 0.0286359 (n = 0): −2.4e-4, asserted to 2.5e-3.
+#[test]
+fn annulus_critical_thickness_against_the_plate_solution() {
+    let (a, b, k, nu) = (0.3, 1.0, 0.01, 0.3);
+    let (n_ref, t_ref) = annulus_reference::governing_mode(a, b, k, 1.0, nu, 8);
+    let meridian = PlaneCurve::line([a, 0.0], [b, 0.0]);
+    let per = 16;
+    let mut m = RevolutionModel::new(&meridian, 3, per, &section(nu, 0.01), [End::Free, End::Free]).unwrap();
+    m.set_stimulus(&spherical_metric(k)).unwrap();
+    let (t, family) = critical_thickness(&mut m, nu, &families(8), (0.2 * t_ref, 2.0 * t_ref), 1e-7);
+    let err = t / t_ref - 1.0;
+    eprintln!(
+        "annulus {per}: t_c = {t:.7} ({}), plate Ritz {t_ref:.7} (n = {n_ref}), relative {err:+.2e}",
+        family.label()
+    );
+    assert_eq!(family.wave_number(), n_ref);
+    assert!(err.abs() < 2.5e-3, "t_c {t} vs {t_ref}");
+}
+
+/// The same annulus in the 2-D patch model (the shipped study, 8×16 cubic, thickness stepped
+/// down and the bifurcation located) and in the model of revolution: the two models of one
+/// kernel agree on t_c (the issue asks 0.5 %): measured 0.02862798 against 0.02862893, −3.3e-5,
+/// asserted to 3.5e-4 (the patch model's mesh error at 8×16 is most of the difference).
+#[test]
+fn annulus_critical_thickness_agrees_with_the_patch_model() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/annulus_critical_thickness.json");
+    let loaded = stimshell::study::load(&path).unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-revolution-annulus-{}", std::process::id()));
+    let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let bif: Vec<_> = run.events.iter().filter(|e| e.kind == "bifurcation").collect();
+    assert_eq!(bif.len(), 1, "{:?}", run.events);
+    let t_patch = bif[0].parameter;
+    let (a, b, k, nu) = (0.3, 1.0, 0.01, 0.3);
+    let meridian = PlaneCurve::line([a, 0.0], [b, 0.0]);
+    let mut m = RevolutionModel::new(&meridian, 3, 16, &section(nu, 0.01), [End::Free, End::Free]).unwrap();
+    m.set_stimulus(&spherical_metric(k)).unwrap();
+    let (t, family) = critical_thickness(&mut m, nu, &families(8), (0.5 * t_patch, 2.0 * t_patch), 1e-8);
+    let diff = t_patch / t - 1.0;
+    eprintln!("annulus: patch model t_c = {t_patch:.8}, revolution {t:.8} ({}), relative {diff:+.2e}", family.label());
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(diff.abs() < 3.5e-4, "patch {t_patch} vs revolution {t}");
 }

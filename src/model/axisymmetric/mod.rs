@@ -20,7 +20,10 @@ use crate::geometry::curve::{PlaneCurve, RationalValues};
 use crate::geometry::quadrature::gauss_legendre;
 use crate::geometry::spline::{BsplineBasis, SplineError};
 use crate::linalg::{LinalgError, SymmetricMatrix, SymmetricPattern};
+use crate::shell::material::SectionModel;
+use crate::shell::stimulus::Stimulus;
 use crate::shell::{self, loads, Energy, Forms, Natural, Order, Section, ShellError, SurfaceFrame, V3};
+use crate::study::expr::PointVars;
 use ends::{End, Substitutions};
 use fourier::{Family, COMPONENTS};
 
@@ -39,17 +42,6 @@ pub enum RevolutionError {
     /// The tangent's pattern.
     #[error("{0}")]
     Linalg(#[from] LinalgError),
-}
-
-/// A homogeneous isotropic section.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Material {
-    /// Young's modulus, Pa.
-    pub young: f64,
-    /// Poisson's ratio.
-    pub poisson: f64,
-    /// Thickness, m.
-    pub thickness: f64,
 }
 
 /// A quadrature point of the meridian.
@@ -128,7 +120,7 @@ impl RevolutionModel {
         curve: &PlaneCurve,
         degree: usize,
         per_span: usize,
-        material: Material,
+        section: &SectionModel,
         ends: [End; 2],
     ) -> Result<Self, RevolutionError> {
         if degree < 2 {
@@ -147,12 +139,39 @@ impl RevolutionModel {
             }
         }
         let points = meridian_points(&curve, &basis)?;
-        let sections = points
-            .iter()
-            .map(|p| Section::isotropic(&p.reference, material.young, material.poisson, material.thickness))
-            .collect();
         let naturals = vec![Natural::none(); points.len()];
-        Ok(RevolutionModel { curve, basis, points, sections, naturals, ends, pressure: 0.0, load_factor: 1.0 })
+        let mut model = RevolutionModel {
+            curve,
+            basis,
+            points,
+            sections: Vec::new(),
+            naturals,
+            ends,
+            pressure: 0.0,
+            load_factor: 1.0,
+        };
+        model.set_section(section);
+        Ok(model)
+    }
+
+    /// The section at every point from `section` (its thickness, layers and Poisson's ratio).
+    pub fn set_section(&mut self, section: &SectionModel) {
+        self.sections = self.points.iter().map(|p| section.section(&p.reference)).collect();
+    }
+
+    /// The natural forms at every point from `stimulus`, evaluated at θ = 0: position
+    /// `(r, 0, z)`, parameters `(s, 0)`. The caller makes sure the stimulus is axisymmetric.
+    pub fn set_stimulus(&mut self, stimulus: &Stimulus) -> Result<(), String> {
+        self.naturals = self
+            .points
+            .iter()
+            .map(|p| {
+                let x = p.reference.frame.a[1][1];
+                let z = self.curve.point(&p.basis).x[1];
+                stimulus.natural(&p.reference, &PointVars::new([x, 0.0, z], [p.s, 0.0]))
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(())
     }
 
     /// Number of meridian functions (control points).
