@@ -6,6 +6,8 @@
 
 #[path = "common/annulus_reference.rs"]
 mod annulus_reference;
+#[path = "common/shipped.rs"]
+mod shipped;
 
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -15,7 +17,10 @@ use stimshell::geometry::curve::{PlaneCurve, RationalValues};
 use stimshell::linalg::LdltSolver;
 use stimshell::model::axisymmetric::ends::End;
 use stimshell::model::axisymmetric::fourier::Family;
+use stimshell::model::axisymmetric::problem::{Binding, RevolutionProblem};
 use stimshell::model::axisymmetric::{Discrete, RevolutionModel};
+use stimshell::path::continuation::{self, Kind, Point, Settings, Start};
+use stimshell::path::problem::Problem;
 use stimshell::shell::material::SectionModel;
 use stimshell::shell::stimulus::{Density, Direction, Stimulus};
 use stimshell::shell::{self, Energy, Forms, Natural, Order, Section, SurfaceFrame, V3};
@@ -479,26 +484,125 @@ fn annulus_critical_thickness_against_the_plate_solution() {
     assert!(err.abs() < 2.5e-3, "t_c {t} vs {t_ref}");
 }
 
-/// The same annulus in the 2-D patch model (the shipped study, 8×16 cubic, thickness stepped
-/// down and the bifurcation located) and in the model of revolution: the two models of one
-/// kernel agree on t_c (the issue asks 0.5 %): measured 0.02862798 against 0.02862893, −3.3e-5,
-/// asserted to 3.5e-4 (the patch model's mesh error at 8×16 is most of the difference).
+/// The same annulus in the 2-D patch model (the shipped study, thickness stepped down and the
+/// bifurcation located) and in the model of revolution, with the spherical metric (n = 0, on
+/// the shipped 8×16 cubic mesh) and the hyperbolic one (n = 2, a mode the tangent of the model
+/// of revolution does not contain, on 16×32): the two models of one kernel agree on t_c and n
+/// (the issue asks 0.5 %). The patch model converges to the other: n = 2 at 0.02830383,
+/// 0.02835854, 0.02836144 on 8×16, 16×32, 16×64 against 0.02836288 (differences −2.1e-3,
+/// −1.5e-4, −5.1e-5); n = 0 at 0.02862798 on 8×16 against 0.02862893 (−3.3e-5). Asserted to
+/// ten times the measured difference on the mesh used.
 #[test]
 fn annulus_critical_thickness_agrees_with_the_patch_model() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/annulus_critical_thickness.json");
-    let loaded = stimshell::study::load(&path).unwrap();
-    let dir = std::env::temp_dir().join(format!("stimshell-revolution-annulus-{}", std::process::id()));
-    let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
-    let bif: Vec<_> = run.events.iter().filter(|e| e.kind == "bifurcation").collect();
-    assert_eq!(bif.len(), 1, "{:?}", run.events);
-    let t_patch = bif[0].parameter;
-    let (a, b, k, nu) = (0.3, 1.0, 0.01, 0.3);
-    let meridian = PlaneCurve::line([a, 0.0], [b, 0.0]);
-    let mut m = RevolutionModel::new(&meridian, 3, 16, &section(nu, 0.01), [End::Free, End::Free]).unwrap();
-    m.set_stimulus(&spherical_metric(k)).unwrap();
-    let (t, family) = critical_thickness(&mut m, nu, &families(8), (0.5 * t_patch, 2.0 * t_patch), 1e-8);
-    let diff = t_patch / t - 1.0;
-    eprintln!("annulus: patch model t_c = {t_patch:.8}, revolution {t:.8} ({}), relative {diff:+.2e}", family.label());
-    let _ = std::fs::remove_dir_all(&dir);
-    assert!(diff.abs() < 3.5e-4, "patch {t_patch} vs revolution {t}");
+    for (k, n, mesh, tolerance) in [(0.01, 0, [8, 16], 3.5e-4), (-0.01, 2, [16, 32], 1.5e-3)] {
+        let mut json = shipped::shipped("annulus_critical_thickness.json");
+        json["discretization"]["elements"] = serde_json::json!(mesh);
+        json["constants"]["K"] = serde_json::json!(k);
+        if k < 0.0 {
+            json["stimulus"]["stretch"][1] = serde_json::json!("sinh(sqrt(-K)*r)/(sqrt(-K)*r)");
+        }
+        let loaded = stimshell::study::parse(&json.to_string(), "annulus").unwrap();
+        let dir = std::env::temp_dir().join(format!("stimshell-revolution-annulus-{}-{n}", std::process::id()));
+        let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let bif: Vec<_> = run.events.iter().filter(|e| e.kind == "bifurcation").collect();
+        assert!(!bif.is_empty(), "{:?}", run.events);
+        let t_patch = bif[0].parameter;
+        let mut m = annulus_problem(k).model;
+        let (t, family) = critical_thickness(&mut m, 0.3, &families(8), (0.5 * t_patch, 2.0 * t_patch), 1e-9);
+        let diff = t_patch / t - 1.0;
+        eprintln!(
+            "K = {k}: patch model t_c = {t_patch:.8}, revolution {t:.8} ({}), relative {diff:+.2e}",
+            family.label()
+        );
+        assert_eq!(family.wave_number(), n);
+        assert!(diff.abs() < tolerance, "patch {t_patch} vs revolution {t}");
+    }
+}
+
+/// The spherical (K > 0) or hyperbolic (K < 0) natural metric of Gaussian curvature K.
+fn natural_metric(k_gauss: f64) -> Stimulus {
+    if k_gauss > 0.0 {
+        return spherical_metric(k_gauss);
+    }
+    let constants = BTreeMap::from([("K".to_string(), k_gauss)]);
+    let hoop = Field::compile(&FieldSpec::Expr("sinh(sqrt(-K)*r)/(sqrt(-K)*r)".into()), &constants).unwrap();
+    Stimulus::Principal {
+        direction: Some(Direction::Parameter(0)),
+        stretch: [Field::Constant(1.0), hoop],
+        curvature: [Field::Constant(0.0), Field::Constant(0.0)],
+        density: Density::One,
+    }
+}
+
+/// The annulus a/b = 0.3, ν = 0.3 with a natural metric of curvature K as a path problem in
+/// the thickness (twist and n = 1..=8 as side classes).
+fn annulus_problem(k_gauss: f64) -> RevolutionProblem {
+    let meridian = PlaneCurve::line([0.3, 0.0], [1.0, 0.0]);
+    let mut m = RevolutionModel::new(&meridian, 3, 16, &section(0.3, 0.05), [End::Free, End::Free]).unwrap();
+    m.set_stimulus(&natural_metric(k_gauss)).unwrap();
+    let bind: Binding = Box::new(|m: &mut RevolutionModel, t: f64| {
+        if !(t > 0.0) {
+            return Err(format!("thickness must be > 0, got {t}"));
+        }
+        m.set_section(&section(0.3, t));
+        Ok(())
+    });
+    RevolutionProblem::new(m, bind, 8, 0.03).unwrap()
+}
+
+fn thickness_path(pr: &mut RevolutionProblem) -> Vec<Point> {
+    let set = Settings {
+        ds: 0.004,
+        ds_min: 1e-9,
+        ds_max: 0.004,
+        max_steps: 200,
+        max_arclength: f64::INFINITY,
+        bounds: (0.02, 0.05),
+        targets: vec![],
+        tolerance: 1e-9,
+        max_iterations: 25,
+        target_iterations: 4,
+        scale: None,
+        direction: -1.0,
+        fold_tolerance: 1e-9,
+        stop_at_event: false,
+    };
+    let mut points = Vec::new();
+    let u0 = vec![0.0; pr.dim()];
+    continuation::follow(pr, Start::Fresh { u0, p0: 0.05 }, &set, &mut |pt, _| {
+        points.push(pt.clone());
+        Ok(())
+    })
+    .unwrap();
+    points
+}
+
+/// The path drivers on the model of revolution, thickness decreasing: with the hyperbolic
+/// metric the flat annulus loses stability to the saddle family n = 2, a side class, which the
+/// drivers locate on the path and report with its class; with the spherical metric to n = 0,
+/// the path's own tangent, located by the drivers' bifurcation machinery. Both against the
+/// bisection of the family counts to 1e-10 (0.0283629 and 0.0286289, n = 2 and 0): they agree
+/// to the location tolerance (fold tolerance 1e-9; measured below).
+#[test]
+fn path_drivers_locate_axisymmetric_and_side_class_bifurcations() {
+    for (k, n) in [(-0.01, 2), (0.01, 0)] {
+        let mut pr = annulus_problem(k);
+        let mut bisected = annulus_problem(k).model;
+        let t_bisect = critical_thickness(&mut bisected, 0.3, &families(8), (0.02, 0.05), 1e-10).0;
+        let points = thickness_path(&mut pr);
+        let events: Vec<&Point> = points.iter().filter(|p| p.kind == Kind::Bifurcation).collect();
+        for e in &events {
+            let c = e.critical.as_ref().unwrap();
+            let class = c.class.map_or("n=0 (path)".to_string(), |j| pr.side_classes()[j].clone());
+            eprintln!("K = {k}: bifurcation at t = {:.8} in {class}, counts {:?}", e.state.p, c.negative);
+        }
+        let first = events.first().expect("a bifurcation");
+        let class = first.critical.as_ref().unwrap().class;
+        let family = class.map_or(Family::Axisymmetric, |j| pr.side_families()[j]);
+        assert_eq!(family.wave_number(), n, "K = {k}");
+        let err = first.state.p / t_bisect - 1.0;
+        eprintln!("K = {k}: first at {:.8}, bisection {t_bisect}, relative {err:+.1e}", first.state.p);
+        assert!(err.abs() < 1e-8, "K = {k}: {} vs {t_bisect}", first.state.p);
+    }
 }

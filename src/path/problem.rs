@@ -108,6 +108,29 @@ pub trait Problem {
     fn apply_mass(&self, x: &[f64], y: &mut [f64]) {
         y.copy_from_slice(x);
     }
+    /// Stability classes besides the tangent's own, by label: operators of the second variation
+    /// that the path's tangent does not contain (the circumferential wave numbers of a shell of
+    /// revolution; the antisymmetric classes of a symmetry-reduced patch). The drivers count
+    /// them at every accepted point and locate where a count changes. None by default.
+    fn side_classes(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// The unstable count (negative eigenvalues) of side class `class` at (u, p).
+    fn side_count(&mut self, _u: &[f64], _p: f64, _class: usize) -> Result<usize, ProblemError> {
+        Err(ProblemError::Fatal("this problem has no side classes".into()))
+    }
+    /// The eigenvalue of index `index` (ascending from 0) of side class `class` at (u, p), in
+    /// the class operator's units, with its unit eigenvector in the class's unknowns: a test
+    /// function through zero where that eigenvalue crosses.
+    fn side_eigen(
+        &mut self,
+        _u: &[f64],
+        _p: f64,
+        _class: usize,
+        _index: usize,
+    ) -> Result<(f64, Vec<f64>), ProblemError> {
+        Err(ProblemError::Fatal("this problem has no side classes".into()))
+    }
     /// Total potential energy Π(u, p), J (for records; conservative parts only).
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError>;
 }

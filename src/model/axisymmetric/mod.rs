@@ -11,6 +11,7 @@
 
 pub mod ends;
 pub mod fourier;
+pub mod problem;
 
 use std::f64::consts::PI;
 

@@ -14,6 +14,8 @@ use crate::path::problem::{dot, norm, Convergence, Factorization, Problem, Probl
 use crate::path::solver::{self, newton, NewtonError, NewtonSettings};
 use serde::{Deserialize, Serialize};
 
+mod side;
+
 /// Driver settings.
 #[derive(Clone, Debug)]
 pub struct Settings {
@@ -112,6 +114,9 @@ pub struct Point {
     pub inertia: Option<Inertia>,
     /// For folds and bifurcations: the critical mode and its classification.
     pub critical: Option<Critical>,
+    /// Unstable counts of the problem's side classes at the point ([`Problem::side_classes`];
+    /// empty when it has none or they were not counted here).
+    pub side: Vec<usize>,
 }
 
 /// The critical mode at a located fold or bifurcation.
@@ -138,6 +143,10 @@ pub struct Critical {
     pub factorizations: usize,
     /// Residual evaluations (R alone) spent on it.
     pub residuals: usize,
+    /// The side class whose operator is singular here ([`Problem::side_classes`]); None for the
+    /// tangent itself. A side-class point is located and reported, not followed: its mode lives
+    /// in that class's unknowns.
+    pub class: Option<usize>,
 }
 
 /// The method that located a critical point.
@@ -489,6 +498,8 @@ pub fn follow_with<P: Problem>(
         Start::Branch(s) => (s, None),
         Start::Fresh { u0, p0 } => start_point(pr, u0, p0, set, range, emit)?,
     };
+    let classes = pr.side_classes().len();
+    let mut side_counts = side::counts(pr, &state.u, state.p, classes)?;
     loop {
         if state.steps >= set.max_steps {
             return Ok(Stop::MaxSteps);
@@ -496,7 +507,19 @@ pub fn follow_with<P: Problem>(
         if state.s >= set.max_arclength {
             return Ok(Stop::MaxArclength);
         }
-        let (next, point, inside, stop) = checked_step(pr, &state, negative, set, range)?;
+        let (next, mut point, mut inside, stop) = checked_step(pr, &state, negative, set, range)?;
+        if classes > 0 {
+            let after = side::counts(pr, &next.u, next.p, classes)?;
+            let mut found = side::events(pr, (&state, &next), (&side_counts, &after), set, range)?;
+            // Not past a point where the path stops (a bound or an event inside the step).
+            if let Some(end) = stop.as_ref().and(inside.last()) {
+                found.retain(|pt| pt.state.s <= end.state.s);
+            }
+            inside.extend(found);
+            inside.sort_by(|x, y| x.state.s.total_cmp(&y.state.s));
+            point.side.clone_from(&after);
+            side_counts = after;
+        }
         let count = point.inertia.map(|i| i.negative);
         if let Some(why) = visited.revisits(&state, &next, count) {
             return Ok(Stop::Revisited(why));
@@ -644,6 +667,7 @@ fn start_point<P: Problem>(
         update: sol.update,
         inertia: Some(t.inertia),
         critical: None,
+        side: Vec::new(),
     };
     emit(&point, pr).map_err(ContinuationError::Fatal)?;
     Ok((state, Some(t.inertia.negative)))
@@ -701,6 +725,7 @@ fn step<P: Problem>(pr: &mut P, state: &State, set: &Settings) -> Result<(State,
                     update: c.update,
                     inertia: Some(t.inertia),
                     critical: None,
+                    side: Vec::new(),
                 };
                 return Ok((next, point));
             }
@@ -762,6 +787,7 @@ fn reach_bound<P: Problem>(
         update: sol.update,
         inertia: Some(t.inertia),
         critical: None,
+        side: Vec::new(),
     })
 }
 
@@ -1015,7 +1041,9 @@ fn fold_by_augmented<P: Problem>(
             notes,
             factorizations: 0,
             residuals: 0,
+            class: None,
         }),
+        side: Vec::new(),
     }))
 }
 
@@ -1406,6 +1434,7 @@ fn segment_point(
         update: c.update,
         inertia,
         critical: None,
+        side: Vec::new(),
     }
 }
 
@@ -1446,6 +1475,7 @@ fn hermite_hit<P: Problem>(
         update: f64::NAN,
         inertia: None,
         critical: None,
+        side: Vec::new(),
     };
     match hit_exactly(pr, point, value, set) {
         Ok(pt) => Ok(Some(pt)),
@@ -1698,6 +1728,7 @@ fn classify<P: Problem>(
         notes,
         factorizations: 0,
         residuals: 0,
+        class: None,
     });
     Ok(pt)
 }

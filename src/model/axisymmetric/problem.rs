@@ -1,0 +1,223 @@
+//! A shell of revolution as a [`Problem`] of the path drivers: the axisymmetric state in one
+//! parameter, with every circumferential family (twist, n = 1..=N) as a side stability class,
+//! so that continuation, fold and bifurcation location work on it unchanged and report the
+//! non-axisymmetric critical points with their n.
+
+use nalgebra::DMatrix;
+
+use super::fourier::Family;
+use super::{Discrete, RevolutionError, RevolutionModel};
+use crate::linalg::{LdltSolver, SymmetricMatrix};
+use crate::path::problem::{norm, Factorization, Problem, ProblemError};
+use crate::shell::Order;
+
+/// How the parameter enters the model (thickness, stimulus amount, load factor, …).
+pub type Binding = Box<dyn FnMut(&mut RevolutionModel, f64) -> Result<(), String>>;
+
+/// The factorization held for the solves.
+struct Held {
+    u: Vec<f64>,
+    p: f64,
+    outcome: Result<Factorization, String>,
+    tangent: SymmetricMatrix,
+}
+
+/// A [`RevolutionModel`] with a bound parameter, as a path problem.
+pub struct RevolutionProblem {
+    /// The model (its parameter-dependent data are set by the binding).
+    pub model: RevolutionModel,
+    axisymmetric: Discrete,
+    sides: Vec<Discrete>,
+    bind: Binding,
+    bound: Option<f64>,
+    solver: LdltSolver,
+    side_solvers: Vec<LdltSolver>,
+    held: Option<Held>,
+    internal: f64,
+    /// Typical parameter step (the range of the study), for the residual scale at zero load.
+    step_scale: f64,
+    factorizations: usize,
+    residuals: usize,
+}
+
+fn recoverable(e: impl std::fmt::Display) -> ProblemError {
+    ProblemError::Recoverable(e.to_string())
+}
+
+impl RevolutionProblem {
+    /// The problem of `model` with the parameter bound by `bind`, the side classes twist and
+    /// n = 1..=`waves`, and the parameter range's size `step_scale`.
+    pub fn new(model: RevolutionModel, bind: Binding, waves: usize, step_scale: f64) -> Result<Self, RevolutionError> {
+        let axisymmetric = model.discrete(Family::Axisymmetric)?;
+        let sides: Vec<Discrete> = std::iter::once(Family::Twist)
+            .chain((1..=waves).map(Family::Wave))
+            .map(|f| model.discrete(f))
+            .collect::<Result<_, _>>()?;
+        let solver_for = |d: &Discrete| -> Result<LdltSolver, RevolutionError> {
+            let mut s = LdltSolver::new(&d.pattern)?;
+            // As the patch model: only pivots at round-off of one operation are singular.
+            s.set_pivot_tolerance(f64::EPSILON);
+            Ok(s)
+        };
+        let solver = solver_for(&axisymmetric)?;
+        let side_solvers = sides.iter().map(solver_for).collect::<Result<_, _>>()?;
+        Ok(RevolutionProblem {
+            model,
+            axisymmetric,
+            sides,
+            bind,
+            bound: None,
+            solver,
+            side_solvers,
+            held: None,
+            internal: 0.0,
+            step_scale: step_scale.abs().max(f64::MIN_POSITIVE),
+            factorizations: 0,
+            residuals: 0,
+        })
+    }
+
+    /// The unknowns of the axisymmetric state (r, z per meridian function) of the path's `u`.
+    pub fn coefficients(&self, u: &[f64]) -> Vec<f64> {
+        self.axisymmetric.expand(u)
+    }
+
+    /// The side classes' families, in the order of [`Problem::side_classes`].
+    pub fn side_families(&self) -> Vec<Family> {
+        self.sides.iter().map(|d| d.family).collect()
+    }
+
+    fn set(&mut self, p: f64) -> Result<(), ProblemError> {
+        if self.bound != Some(p) {
+            (self.bind)(&mut self.model, p).map_err(|m| ProblemError::Recoverable(format!("at p = {p}: {m}")))?;
+            self.bound = Some(p);
+        }
+        Ok(())
+    }
+
+    fn side_operator(&mut self, u: &[f64], p: f64, class: usize) -> Result<SymmetricMatrix, ProblemError> {
+        self.set(p)?;
+        let state = self.axisymmetric.expand(u);
+        let a = self.model.assemble(&self.sides[class], &state, Order::Tangent).map_err(recoverable)?;
+        Ok(a.operator.expect("tangent order"))
+    }
+}
+
+impl Problem for RevolutionProblem {
+    fn dim(&self) -> usize {
+        self.axisymmetric.n_equations
+    }
+
+    fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
+        self.set(p)?;
+        let a = self
+            .model
+            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Residual)
+            .map_err(recoverable)?;
+        self.residuals += 1;
+        self.internal = norm(&a.magnitude);
+        Ok(a.residual)
+    }
+
+    fn factorize(&mut self, u: &[f64], p: f64) -> Result<Factorization, ProblemError> {
+        if let Some(h) = self.held.as_ref().filter(|h| h.p == p && h.u == u) {
+            return h.outcome.clone().map_err(ProblemError::Recoverable);
+        }
+        self.set(p)?;
+        let a = self
+            .model
+            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Tangent)
+            .map_err(recoverable)?;
+        self.internal = norm(&a.magnitude);
+        let tangent = a.operator.expect("tangent order");
+        self.factorizations += 1;
+        let outcome = self
+            .solver
+            .factorize(&self.axisymmetric.pattern, &tangent)
+            .map(|i| Factorization::new(i, self.factorizations as u64))
+            .map_err(|e| e.to_string());
+        self.held = Some(Held { u: u.to_vec(), p, outcome: outcome.clone(), tangent });
+        outcome.map_err(ProblemError::Recoverable)
+    }
+
+    fn solve(&self, f: &Factorization, b: &mut [f64]) {
+        let held = self.held.as_ref().and_then(|h| h.outcome.as_ref().ok());
+        assert!(held == Some(f), "solve with factorization {} while the problem holds {held:?}", f.serial());
+        self.solver.solve_in_place(b);
+    }
+
+    fn factorization_at(&self, u: &[f64], p: f64) -> Option<Factorization> {
+        self.held.as_ref().filter(|h| h.p == p && h.u == u).and_then(|h| h.outcome.clone().ok())
+    }
+
+    fn factorizations(&self) -> usize {
+        self.factorizations
+    }
+
+    fn residual_evaluations(&self) -> usize {
+        self.residuals
+    }
+
+    fn apply_tangent(&self, x: &[f64], y: &mut [f64]) -> bool {
+        let Some(h) = &self.held else { return false };
+        self.axisymmetric.pattern.mul_vec(&h.tangent, x, y);
+        true
+    }
+
+    /// ‖R(0, p)‖, or where it vanishes the rate a thousandth of the parameter range away.
+    fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError> {
+        let zero = vec![0.0; self.dim()];
+        let load = norm(&self.residual(&zero, p)?);
+        let rate = norm(&self.parameter_derivative(&zero, p)?);
+        Ok(load.max(1e-3 * self.step_scale * rate))
+    }
+
+    /// A central difference of residuals (error O(h²), h = 1e-6 of the parameter's scale).
+    fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
+        let h = 1e-6 * p.abs().max(self.step_scale);
+        let (rp, rm) = (self.residual(u, p + h)?, self.residual(u, p - h)?);
+        self.set(p)?;
+        Ok(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect())
+    }
+
+    fn length_scale(&self) -> f64 {
+        self.model.curve.pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()))
+    }
+
+    fn internal_force_norm(&self) -> f64 {
+        self.internal
+    }
+
+    fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
+        self.set(p)?;
+        let a = self
+            .model
+            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Energy)
+            .map_err(recoverable)?;
+        Ok(a.strain.total() - a.work)
+    }
+
+    fn side_classes(&self) -> Vec<String> {
+        self.sides.iter().map(|d| d.family.label()).collect()
+    }
+
+    fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
+        let k = self.side_operator(u, p, class)?;
+        let inertia = self.side_solvers[class].factorize(&self.sides[class].pattern, &k).map_err(recoverable)?;
+        Ok(inertia.negative)
+    }
+
+    /// From the dense symmetric eigen-decomposition of the class operator (a meridian's few
+    /// hundred unknowns; the identity as Gram matrix, which moves the eigenvalues but not where
+    /// they cross zero).
+    fn side_eigen(&mut self, u: &[f64], p: f64, class: usize, index: usize) -> Result<(f64, Vec<f64>), ProblemError> {
+        let k = self.side_operator(u, p, class)?;
+        let dense = self.sides[class].pattern.to_dense(&k);
+        let n = dense.len();
+        let eig = DMatrix::from_fn(n, n, |i, j| dense[i][j]).symmetric_eigen();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let j = *order.get(index).ok_or_else(|| recoverable(format!("class {class} has {n} eigenvalues")))?;
+        Ok((eig.eigenvalues[j], eig.eigenvectors.column(j).iter().copied().collect()))
+    }
+}
