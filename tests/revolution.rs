@@ -297,7 +297,9 @@ fn solve(m: &RevolutionModel, d: &Discrete, mut q: Vec<f64>) -> Vec<f64> {
         let a = m.assemble(d, &d.expand(&q), Order::Tangent).unwrap();
         let rn = a.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
         let scale = a.magnitude.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if rn <= 1e-9 * scale {
+        // Relative to the internal forces; 1e-8 clears the round-off floor of a thin shell's
+        // membrane terms (1.5e-9 measured on the capsule).
+        if rn <= 1e-8 * scale {
             return q;
         }
         solver.factorize(&d.pattern, a.operator.as_ref().unwrap()).unwrap();
@@ -605,4 +607,40 @@ fn path_drivers_locate_axisymmetric_and_side_class_bifurcations() {
         eprintln!("K = {k}: first at {:.8}, bisection {t_bisect}, relative {err:+.1e}", first.state.p);
         assert!(err.abs() < 1e-8, "K = {k}: {} vs {t_bisect}", first.state.p);
     }
+}
+
+/// A closed capsule (two hemispherical caps of radius R on a cylinder of length L), its
+/// meridian joined from three curves, from the north pole down (outward normal).
+fn capsule(radius: f64, length: f64, per_span: usize, thickness: f64) -> RevolutionModel {
+    let h = 0.5 * length;
+    let top = PlaneCurve::unit_arc(0.0, 0.5 * PI).affine(|q| [radius * q[1], h + radius * q[0]]);
+    let side = PlaneCurve::line([radius, h], [radius, -h]);
+    let bottom = PlaneCurve::unit_arc(0.5 * PI, PI).affine(|q| [radius * q[1], -h + radius * q[0]]);
+    let meridian = PlaneCurve::join(&[top, side, bottom]).unwrap();
+    RevolutionModel::new(&meridian, 3, per_span, &section(0.3, thickness), [End::Pole, End::Pole]).unwrap()
+}
+
+/// A closed capsule under internal pressure p: far from the caps the cylinder carries the
+/// membrane resultants N_θ = pR, N_x = pR/2, so its radial displacement is
+/// w = pR²(1 − ν/2)/(Et) (the caps' bending layer decays within a few √(Rt) = 0.1 R; the
+/// middle is 20 of them away). Measured relative error +4.8e-3, −6.2e-5, −9.69e-6, −9.69e-6 on
+/// 8, 16, 32, 64 elements per span: converged to the Koiter bending term of the hoop expansion,
+/// t²/(12(1−ν²)R²) ≈ 9e-6 (as for the sphere); asserted on 32 to 1e-4. The joints join an arc
+/// and a line of different parametric speeds: the slope is continuous per unit length there.
+#[test]
+fn pressurized_capsule_cylinder_takes_the_membrane_solution() {
+    let (r, t, nu) = (1.0, 0.01, 0.3);
+    let w_exact = 1e-6;
+    let mut m = capsule(r, 4.0, 32, t);
+    m.pressure = w_exact * t / (r * r * (1.0 - 0.5 * nu));
+    let d = m.discrete(Family::Axisymmetric).unwrap();
+    let q = solve(&m, &d, vec![0.0; d.n_equations]);
+    let c = d.expand(&q);
+    // The middle of the cylinder, s = 1/2 of the joined meridian.
+    let mut values = RationalValues::default();
+    m.curve.rational(m.basis(), m.basis().element_of(0.5), 0.5, &mut values);
+    let w: f64 = values.ders[0].iter().enumerate().map(|(a, n)| n * c[2 * (values.first + a)]).sum();
+    let err = w / w_exact - 1.0;
+    eprintln!("capsule: w = {w:.9e}, membrane {w_exact:.9e}, relative {err:+.2e}");
+    assert!(err.abs() < 1e-4, "relative error {err:e}");
 }

@@ -80,6 +80,56 @@ impl PlaneCurve {
         self
     }
 
+    /// The curves end to end as one, on \[0,1\] with equal parameter intervals: each raised to
+    /// the highest degree, its weights scaled so that they agree at the joints (a rational
+    /// curve is unchanged by a common factor), joined by knots of full multiplicity (the basis
+    /// is C⁰ there). Consecutive curves must meet (to 1e-10 of their size) with the same
+    /// tangent direction (to 1e-9): a model on the curve then imposes the slope continuity.
+    pub fn join(parts: &[PlaneCurve]) -> Result<Self, SplineError> {
+        let q = parts.iter().map(|c| c.degree).max().ok_or_else(|| SplineError::Degree("no curve to join".into()))?;
+        let parts: Vec<PlaneCurve> = parts.iter().map(|c| c.refined(q, 1)).collect::<Result<_, _>>()?;
+        let size = parts.iter().flat_map(|c| &c.pts).fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()));
+        let n = parts.len() as f64;
+        let (mut pts, mut weights, mut knots) = (Vec::new(), Vec::new(), vec![0.0; q + 1]);
+        for (k, c) in parts.iter().enumerate() {
+            let scale = match weights.last() {
+                None => 1.0,
+                Some(w) => {
+                    let (end, start): ([f64; 2], [f64; 2]) = (*pts.last().expect("with a weight"), c.pts[0]);
+                    let gap = (end[0] - start[0]).hypot(end[1] - start[1]);
+                    if gap > 1e-10 * size {
+                        return Err(SplineError::Knots(format!(
+                            "curve {k} starts {gap:e} away from the end of curve {}",
+                            k - 1
+                        )));
+                    }
+                    let prev = &parts[k - 1];
+                    let m = prev.pts.len();
+                    let (t0, t1) = (sub(prev.pts[m - 1], prev.pts[m - 2]), sub(c.pts[1], c.pts[0]));
+                    let cross = (t0[0] * t1[1] - t0[1] * t1[0]) / (t0[0].hypot(t0[1]) * t1[0].hypot(t1[1]));
+                    if cross.abs() > 1e-9 || t0[0] * t1[0] + t0[1] * t1[1] <= 0.0 {
+                        return Err(SplineError::Knots(format!(
+                            "curves {} and {k} meet at an angle (sin = {cross:e})",
+                            k - 1
+                        )));
+                    }
+                    w / c.weights[0]
+                }
+            };
+            let skip = usize::from(k > 0);
+            pts.extend(c.pts.iter().skip(skip));
+            weights.extend(c.weights.iter().skip(skip).map(|w| w * scale));
+            let (a, span) = (k as f64 / n, 1.0 / n);
+            let inner = c.knots.iter().filter(|&&t| t > 0.0 && t < 1.0).map(|t| a + span * t);
+            knots.extend(inner);
+            if k + 1 < parts.len() {
+                knots.extend(std::iter::repeat_n(a + span, q));
+            }
+        }
+        knots.extend(std::iter::repeat_n(1.0, q + 1));
+        Ok(PlaneCurve { degree: q, knots, pts, weights })
+    }
+
     /// Distinct knot values, 0..=1.
     pub fn breakpoints(&self) -> Vec<f64> {
         let mut b = self.knots.clone();
@@ -140,4 +190,8 @@ impl PlaneCurve {
         };
         CurvePoint { x: sum(0), d1: sum(1), d2: sum(2) }
     }
+}
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
 }

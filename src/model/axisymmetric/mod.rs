@@ -234,10 +234,11 @@ impl RevolutionModel {
         self.points.iter().map(|p| (p.element, p.s, p.weight)).collect()
     }
 
-    /// C¹ across the meridian's own breakpoints where its refined basis is only C⁰ (the
-    /// rational quadratic arcs' joints: the curve is C¹ there, its homogeneous form is not, so
-    /// the knot cannot be removed): each field's slope from the left equals that from the right.
-    /// The geometry and the rigid motions satisfy it, so they stay in the space.
+    /// C¹ in arc length across the meridian's own breakpoints where its refined basis is only
+    /// C⁰ (the rational quadratic arcs' joints, where the curve is C¹ but its homogeneous form
+    /// is not, and the joints of [`PlaneCurve::join`]): each field's slope per unit length from
+    /// the left equals that from the right. The geometry and the rigid motions satisfy it, so
+    /// they stay in the space.
     fn join_smoothly(&self, subs: &mut Substitutions, nf: usize) {
         let p = self.basis.degree();
         let mut values = RationalValues::default();
@@ -249,7 +250,8 @@ impl RevolutionModel {
             let mut slope: Vec<(usize, f64)> = Vec::new();
             for (element, sign) in [(right - 1, 1.0), (right, -1.0)] {
                 self.curve.rational(&self.basis, element, s, &mut values);
-                slope.extend(values.ders[1].iter().enumerate().map(|(a, d)| (values.first + a, sign * d)));
+                let speed = self.curve.point(&values).d1.norm();
+                slope.extend(values.ders[1].iter().enumerate().map(|(a, d)| (values.first + a, sign * d / speed)));
             }
             for f in 0..nf {
                 let terms: Vec<(usize, f64)> = slope.iter().map(|&(i, d)| (ends::coefficient(nf, i, f), d)).collect();
