@@ -13,6 +13,10 @@
 //!   points, the two limit loads;
 //! - `clamped_disc`: the first bifurcation of the compressed clamped disc, N_c R²/D = j₁,₁²;
 //! - `dielectric_film`: the critical voltage of the clamped dielectric film (THEORY §6);
+//! - `annulus`: the critical thickness of the free annulus with a spherical natural metric;
+//! - `*_revolution`: the same study on the model of revolution (`model::axisymmetric`), its
+//!   meridian with the study's `elements[0]` and side classes n ≤ `elements[1]`/2: the two
+//!   models of one kernel side by side at equal error;
 //! - `newton`: one Newton iteration of the Scordelis–Lo roof phase by phase, with the
 //!   factorization's options (ordering, threads).
 
@@ -56,6 +60,8 @@ pub fn plan(plan: Plan) -> Vec<String> {
             add("panel_snap_through", 3, &square(&[8]));
             add("clamped_disc", 3, &[[4, 8], [8, 16]]);
             add("dielectric_film", 3, &[[4, 8]]);
+            add("dielectric_film_revolution", 3, &[[4, 8]]);
+            add("annulus_revolution", 3, &[[8, 16]]);
             add("newton", 2, &square(&[16, 32]));
             add("newton", 3, &square(&[16, 32]));
         }
@@ -69,7 +75,10 @@ pub fn plan(plan: Plan) -> Vec<String> {
                 add("panel_snap_through", p, &square(&[4, 8, 16]));
             }
             add("clamped_disc", 3, &[[4, 8], [8, 16], [12, 24], [16, 32]]);
-            add("dielectric_film", 3, &[[4, 8], [8, 16], [12, 24]]);
+            add("dielectric_film", 3, &[[4, 8], [8, 16], [12, 24], [16, 32]]);
+            add("dielectric_film_revolution", 3, &[[4, 8], [8, 16], [12, 24], [16, 32]]);
+            add("annulus", 3, &[[8, 16], [16, 32]]);
+            add("annulus_revolution", 3, &[[8, 16], [16, 32], [32, 32], [64, 32]]);
             let sizes: &[usize] = if plan == Plan::Large { &[16, 32, 64, 128, 256] } else { &[16, 32, 64, 128] };
             for p in [2, 3] {
                 add("newton", p, &square(sizes));

@@ -644,3 +644,71 @@ fn pressurized_capsule_cylinder_takes_the_membrane_solution() {
     eprintln!("capsule: w = {w:.9e}, membrane {w_exact:.9e}, relative {err:+.2e}");
     assert!(err.abs() < 1e-4, "relative error {err:e}");
 }
+
+/// A study run on the model of revolution (`model::axisymmetric::study`): the shipped
+/// dielectric film (clamped disc, voltage stepped by continuation) buckles at the closed form
+/// V_c = (t²/R)√(j₁,₁² E/(9ε)) (THEORY §6) — measured +1.04e-6 on 16 cubic elements, asserted
+/// to 1e-5 — in the axisymmetric family (the clamped disc's first mode is axisymmetric).
+#[test]
+fn a_study_runs_on_the_model_of_revolution() {
+    let mut json = shipped::shipped("dielectric_film.json");
+    json["discretization"]["elements"] = serde_json::json!([16, 32]);
+    let loaded = stimshell::study::parse(&json.to_string(), "film").unwrap();
+    let (mut pr, warnings) = stimshell::model::axisymmetric::study::problem(&loaded, 16).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let set = stimshell::study::runner::continuation_settings(&loaded.study);
+    let mut first = None;
+    let u0 = vec![0.0; pr.dim()];
+    continuation::follow(&mut pr, Start::Fresh { u0, p0: 0.0 }, &set, &mut |pt, _| {
+        if pt.kind == Kind::Bifurcation && first.is_none() {
+            first = Some((pt.state.p, pt.critical.as_ref().unwrap().class));
+        }
+        Ok(())
+    })
+    .unwrap();
+    let (v, class) = first.expect("a bifurcation");
+    let (t, r, e, eps): (f64, f64, f64, f64) = (0.01, 1.0, 1.0e6, 3.5416e-11);
+    let j11 = 14.681_970_642_123_892;
+    let exact = t * t / r * (j11 * e / (9.0 * eps)).sqrt();
+    let err = v / exact - 1.0;
+    eprintln!("film: V_c = {v:.6} (class {class:?}), closed form {exact:.6}, relative {err:+.2e}");
+    assert_eq!(class, None);
+    assert!(err.abs() < 1e-5, "V_c {v} vs {exact}");
+}
+
+/// What the model of revolution cannot express is refused with the field and the reason.
+#[test]
+fn non_axisymmetric_studies_are_refused_with_the_field() {
+    let cases: [(&str, fn(&mut serde_json::Value), &str); 4] = [
+        ("dielectric_film.json", |j| j["geometry"]["angle_deg"] = serde_json::json!(180.0), "/geometry"),
+        (
+            "dielectric_film.json",
+            |j| j["loads"] = serde_json::json!([{"type": "point_force", "at": "c", "force": [0.0, 0.0, 1.0]}]),
+            "/loads/0",
+        ),
+        (
+            "annulus_critical_thickness.json",
+            |j| j["stimulus"]["direction"] = serde_json::json!([1.0, 0.0, 0.0]),
+            "/stimulus/direction",
+        ),
+        (
+            "dielectric_film.json",
+            |j| j["supports"] = serde_json::json!([{"type": "fixed", "at": "u1", "components": ["z"]}]),
+            "/supports/0",
+        ),
+    ];
+    for (name, edit, field) in cases {
+        let mut json = shipped::shipped(name);
+        edit(&mut json);
+        if json["loads"].is_array() && json.pointer("/points/c").is_none() && json["loads"][0]["at"] == "c" {
+            json["points"] = serde_json::json!({"c": {"uv": [0.5, 0.0]}});
+        }
+        let loaded = match stimshell::study::parse(&json.to_string(), name) {
+            Ok(l) => l,
+            Err(e) => panic!("{field}: the edited study should be valid for the patch model: {e}"),
+        };
+        let err = stimshell::model::axisymmetric::study::problem(&loaded, 4).err().expect("refused");
+        eprintln!("{field}: {err}");
+        assert!(err.starts_with(field), "{err}");
+    }
+}

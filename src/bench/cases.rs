@@ -2,6 +2,8 @@
 //! [`crate::study::runner::run`], and what each is compared with.
 
 use super::measure;
+use crate::path::continuation::{self, Kind, Point, Start};
+use crate::path::problem::Problem as _;
 use crate::study;
 use crate::study::runner::{self, RunSummary};
 use serde::{Deserialize, Serialize};
@@ -135,6 +137,9 @@ pub struct Row {
 /// What a problem reads from its run, with the rate theory expects at degree p.
 type Read = fn(&RunSummary) -> Vec<f64>;
 
+/// What a problem on the model of revolution reads from its path's points.
+type PathRead = fn(&[Point]) -> Vec<f64>;
+
 /// A compared quantity: name, reference (None: none), the rate theory expects at degree p.
 pub type Compared = (&'static str, Option<f64>, fn(usize) -> f64);
 
@@ -150,6 +155,9 @@ pub struct Problem {
     pub quantities: Vec<Compared>,
     /// Values of the quantities from a run.
     pub read: Read,
+    /// Run on the model of revolution instead of the patch (`model::axisymmetric::study`): its
+    /// path followed by continuation, and the quantities read from its points.
+    pub revolution: Option<PathRead>,
 }
 
 /// Rate of a point displacement: the L² rate of a fourth-order problem with C^{p−1} degree-p
@@ -194,7 +202,7 @@ fn disc(s: &RunSummary) -> Vec<f64> {
     vec![0.01 * first_bifurcation(s) / 0.7 / d]
 }
 
-fn dielectric(s: &RunSummary) -> Vec<f64> {
+fn bifurcation_parameter(s: &RunSummary) -> Vec<f64> {
     vec![first_bifurcation(s)]
 }
 
@@ -220,6 +228,7 @@ pub fn problems() -> Vec<Problem> {
             stability: Some(r#"{"eigenvalues": 0}"#),
             quantities: vec![("w_mid_free_edge", Some(0.3006), point_rate), ("strain_energy", None, energy_rate)],
             read: scordelis,
+            revolution: None,
         },
         Problem {
             name: "panel_snap_through",
@@ -230,6 +239,7 @@ pub fn problems() -> Vec<Problem> {
                 ("P_min", Some(SNAP_REFERENCE[1]), point_load_rate),
             ],
             read: snap,
+            revolution: None,
         },
         Problem {
             name: "clamped_disc",
@@ -237,15 +247,51 @@ pub fn problems() -> Vec<Problem> {
             stability: Some(r#"{"eigenvalues": 0}"#),
             quantities: vec![("k_c", Some(CLAMPED_K), energy_rate)],
             read: disc,
+            revolution: None,
         },
         Problem {
             name: "dielectric_film",
             study: include_str!("../../studies/dielectric_film.json"),
             stability: Some(r#"{"eigenvalues": 0}"#),
             quantities: vec![("V_c", Some(dielectric_reference()), energy_rate)],
-            read: dielectric,
+            read: bifurcation_parameter,
+            revolution: None,
+        },
+        Problem {
+            name: "dielectric_film_revolution",
+            study: include_str!("../../studies/dielectric_film.json"),
+            stability: None,
+            quantities: vec![("V_c", Some(dielectric_reference()), energy_rate)],
+            read: bifurcation_parameter,
+            revolution: Some(first_path_bifurcation),
+        },
+        Problem {
+            name: "annulus",
+            study: include_str!("../../studies/annulus_critical_thickness.json"),
+            stability: None,
+            quantities: vec![("t_c", Some(ANNULUS_REFERENCE), energy_rate)],
+            read: bifurcation_parameter,
+            revolution: None,
+        },
+        Problem {
+            name: "annulus_revolution",
+            study: include_str!("../../studies/annulus_critical_thickness.json"),
+            stability: None,
+            quantities: vec![("t_c", Some(ANNULUS_REFERENCE), energy_rate)],
+            read: bifurcation_parameter,
+            revolution: Some(first_path_bifurcation),
         },
     ]
+}
+
+/// Critical thickness of `studies/annulus_critical_thickness.json`: the model of revolution's
+/// on 64 cubic elements (`stimshell bench --cases annulus_revolution/p3/64x32`), which differs
+/// from 32 elements by 8e-8 relative; the patch model converges to it (tests/revolution.rs).
+pub const ANNULUS_REFERENCE: f64 = 0.028_628_969_8;
+
+/// The parameter at the first located bifurcation of the path, of any class.
+fn first_path_bifurcation(points: &[Point]) -> Vec<f64> {
+    vec![points.iter().find(|p| p.kind == Kind::Bifurcation).map_or(f64::NAN, |p| p.state.p)]
 }
 
 /// The study of `problem` at degree `p` on `elements`.
@@ -261,6 +307,9 @@ pub fn study_at(problem: &Problem, p: usize, elements: [usize; 2]) -> Result<stu
 /// Runs `problem` at degree `p` on `elements` in `dir` (emptied first).
 pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &Path) -> Result<Row, String> {
     let loaded = study_at(problem, p, elements)?;
+    if let Some(read) = problem.revolution {
+        return run_revolution(case, problem, read, &loaded);
+    }
     let estimate = crate::study::admission::memory_estimate(&loaded.study);
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -327,5 +376,70 @@ pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &
         reference: quantities.first().and_then(|q| q.reference).unwrap_or(f64::NAN),
         relative_error,
         quantities,
+    })
+}
+
+/// [`run`] on the model of revolution: the study's meridian, the side classes n = 1 to half the
+/// study's circumferential elements (what its patch mesh resolves), the path by continuation
+/// with the study's settings. Only the whole run is timed (its phases are not split).
+fn run_revolution(case: &str, problem: &Problem, read: PathRead, loaded: &study::LoadedStudy) -> Result<Row, String> {
+    let s = &loaded.study;
+    let waves = (s.discretization.elements[1] / 2).max(4);
+    let (out, wall_s, cpu_s) = measure::timed(|| -> Result<_, String> {
+        let (mut pr, _warnings) = crate::model::axisymmetric::study::problem(loaded, waves)?;
+        let set = runner::continuation_settings(s);
+        let mut points = Vec::new();
+        let u0 = vec![0.0; pr.dim()];
+        continuation::follow(&mut pr, Start::Fresh { u0, p0: s.parameter.start }, &set, &mut |pt, _| {
+            points.push(pt.clone());
+            Ok(())
+        })
+        .map_err(|e| format!("{case}: {e}"))?;
+        Ok((points, pr.dim(), pr.factorizations(), pr.residual_evaluations()))
+    });
+    let (points, equations, factorizations, residuals) = out?;
+    let quantities: Vec<Quantity> = problem
+        .quantities
+        .iter()
+        .zip(read(&points))
+        .map(|(&(name, reference, rate), value)| {
+            let relative_error = reference.map(|r| (value - r) / r).filter(|e| e.is_finite());
+            Quantity { name: name.into(), value, reference, relative_error, theory_rate: rate(s.discretization.degree) }
+        })
+        .collect();
+    let iterations: usize = points.iter().map(|p| p.iterations).sum();
+    let nan = f64::NAN;
+    Ok(Row {
+        problem: problem.name.into(),
+        case: case.into(),
+        degree: s.discretization.degree,
+        elements: s.discretization.elements,
+        equations,
+        wall_s,
+        cpu_s,
+        assembly_s: nan,
+        symbolic_s: nan,
+        factorization_s: nan,
+        solve_s: nan,
+        eigen_s: nan,
+        output_s: nan,
+        other_s: nan,
+        newton_iterations: iterations,
+        factorizations,
+        residual_evaluations: residuals,
+        steps: points.len(),
+        factorizations_per_iteration: nan,
+        path_factorizations_per_iteration: nan,
+        residuals_per_iteration: nan,
+        path_residuals_per_iteration: nan,
+        cpu_ms_per_iteration: if iterations > 0 { 1e3 * cpu_s / iterations as f64 } else { nan },
+        peak_mb: measure::peak_rss_mb().unwrap_or(nan),
+        estimate_mb: nan,
+        status: "completed".into(),
+        value: quantities.first().map_or(nan, |q| q.value),
+        reference: quantities.first().and_then(|q| q.reference).unwrap_or(nan),
+        relative_error: quantities.iter().filter_map(|q| q.relative_error).max_by(|a, b| a.abs().total_cmp(&b.abs())),
+        quantities,
+        ..Default::default()
     })
 }

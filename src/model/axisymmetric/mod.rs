@@ -12,6 +12,7 @@
 pub mod ends;
 pub mod fourier;
 pub mod problem;
+pub mod study;
 
 use std::f64::consts::PI;
 
