@@ -676,10 +676,13 @@ fn a_study_runs_on_the_model_of_revolution() {
     assert!(err.abs() < 1e-5, "V_c {v} vs {exact}");
 }
 
+/// A shipped study, an edit, and the field the refusal must name.
+type Refused = (&'static str, fn(&mut serde_json::Value), &'static str);
+
 /// What the model of revolution cannot express is refused with the field and the reason.
 #[test]
 fn non_axisymmetric_studies_are_refused_with_the_field() {
-    let cases: [(&str, fn(&mut serde_json::Value), &str); 4] = [
+    let cases: [Refused; 4] = [
         ("dielectric_film.json", |j| j["geometry"]["angle_deg"] = serde_json::json!(180.0), "/geometry"),
         (
             "dielectric_film.json",
