@@ -158,6 +158,9 @@ fn main() -> ExitCode {
     match Cli::parse().command {
         Command::Check { study, allow_large_memory } => {
             let opts = stimshell::study::admission::AdmitOptions { allow_large: allow_large_memory };
+            if let Some(code) = check_revolution(&study) {
+                return code;
+            }
             match stimshell::study::load(&study)
                 .and_then(|l| stimshell::study::admission::admit_with(&l, opts).map(|a| (l, a)))
             {
@@ -350,13 +353,51 @@ fn bench(out: &Path, quick: bool, large: bool, cases: Vec<String>) -> ExitCode {
     }
 }
 
+/// `check` of a study on the model of revolution (`/model` axisymmetric, or auto where it
+/// applies): its translation, or the field that prevents it. None for a patch study.
+fn check_revolution(study: &Path) -> Option<ExitCode> {
+    let loaded = stimshell::study::load(study).ok()?;
+    if !stimshell::study::runner::revolution::applies(&loaded) {
+        return None;
+    }
+    Some(match stimshell::study::runner::revolution::translate(&loaded) {
+        Ok((pr, warnings)) => {
+            println!(
+                "{}: valid study `{}` on the model of revolution\n{} unknowns, {} meridian elements, families n=0, {}",
+                study.display(),
+                loaded.study.name,
+                stimshell::path::problem::Problem::dim(&pr),
+                pr.model.n_elements(),
+                stimshell::path::problem::Problem::side_classes(&pr).join(", ")
+            );
+            warnings.iter().for_each(|w| println!("warning: {w}"));
+            ExitCode::SUCCESS
+        }
+        Err(why) => {
+            eprintln!("invalid study {}:\n  {why}", study.display());
+            ExitCode::from(2)
+        }
+    })
+}
+
 fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, Option<usize>)>, large: bool) -> ExitCode {
     // Everything `check` rejects is rejected here too, before any work.
     let opts = stimshell::study::admission::AdmitOptions { allow_large: large };
-    let admitted = stimshell::study::load(study)
-        .and_then(|l| stimshell::study::admission::admit_model(&l, opts).map(|a| (l, a.1)));
-    let (loaded, model) = match admitted {
+    let loaded = match stimshell::study::load(study) {
         Ok(l) => l,
+        Err(mut e) => {
+            e.source = study.display().to_string();
+            eprint!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    // The model of revolution is admitted by its translation (inside the runner), not by the
+    // patch model's checks.
+    let revolution = stimshell::study::runner::revolution::applies(&loaded);
+    let admitted =
+        if revolution { Ok(None) } else { stimshell::study::admission::admit_model(&loaded, opts).map(|a| Some(a.1)) };
+    let model = match admitted {
+        Ok(m) => m,
         Err(mut e) => {
             e.source = study.display().to_string();
             eprint!("{e}");
@@ -386,7 +427,10 @@ fn run(study: &Path, out: &Path, quiet: bool, restart: Option<(PathBuf, Option<u
         }
     };
     let opts = RunOptions { restart };
-    let result = stimshell::study::runner::run_admitted(&loaded, model, out, &mut log, &opts);
+    let result = match model {
+        Some(model) => stimshell::study::runner::run_admitted(&loaded, model, out, &mut log, &opts),
+        None => stimshell::study::runner::run_with(&loaded, out, &mut log, &opts),
+    };
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

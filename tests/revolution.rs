@@ -715,3 +715,45 @@ fn non_axisymmetric_studies_are_refused_with_the_field() {
         assert!(err.starts_with(field), "{err}");
     }
 }
+
+/// `/model` in a study: `axisymmetric` runs the model of revolution through the runner (result
+/// files, events with their family, the choice in result.json), `auto` takes it where the study
+/// allows and says why it did not elsewhere, and an `axisymmetric` study that is not is refused
+/// as input (exit code 2) with the field, before any work.
+#[test]
+fn the_study_chooses_the_model() {
+    let run = |json: &serde_json::Value, tag: &str| {
+        let loaded = stimshell::study::parse(&json.to_string(), tag).unwrap();
+        let dir = std::env::temp_dir().join(format!("stimshell-model-{tag}-{}", std::process::id()));
+        let out = stimshell::study::runner::run_with(&loaded, &dir, &mut |_| {}, &Default::default());
+        let result = out.as_ref().ok().map(|_| {
+            serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(dir.join("result.json")).unwrap())
+                .unwrap()
+        });
+        let _ = std::fs::remove_dir_all(&dir);
+        (out, result)
+    };
+    let mut film = shipped::shipped("dielectric_film.json");
+    film["discretization"]["elements"] = serde_json::json!([16, 32]);
+    film["model"] = serde_json::json!("axisymmetric");
+    let (summary, result) = run(&film, "film");
+    let (summary, result) = (summary.unwrap(), result.unwrap());
+    assert_eq!(result["model"]["choice"], "axisymmetric");
+    let v = summary.events.iter().find(|e| e.kind == "bifurcation").unwrap().parameter;
+    // The same value as the library-level run of this study above (+1.04e-6 from the closed form).
+    assert!((v / 21462.048228 - 1.0).abs() < 1e-5, "V_c = {v}");
+
+    let mut panel = shipped::shipped("panel_snap_through.json");
+    panel["model"] = serde_json::json!("auto");
+    panel["continuation"]["max_steps"] = serde_json::json!(3);
+    let (_, result) = run(&panel, "panel");
+    let result = result.unwrap();
+    assert_eq!(result["model"]["choice"], "patch");
+    assert!(result["model"]["reason"].as_str().unwrap().contains("/geometry"), "{}", result["model"]);
+
+    panel["model"] = serde_json::json!("axisymmetric");
+    let (refused, _) = run(&panel, "panel-refused");
+    let err = refused.err().expect("refused");
+    assert_eq!(err.exit_code(), 2);
+    assert!(err.to_string().starts_with("/geometry"), "{err}");
+}

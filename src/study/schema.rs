@@ -21,6 +21,11 @@ pub struct Study {
     pub description: String,
     /// Reference surface.
     pub geometry: GeometrySpec,
+    /// Which model discretizes it: `patch` (default), `axisymmetric` (the shell of revolution,
+    /// for axisymmetric geometry, supports, loads and stimulus), or `auto` (the axisymmetric one
+    /// where the study allows it, else the patch; the choice and its reason go to result.json).
+    #[serde(default)]
+    pub model: ModelChoice,
     /// Field degree and elements.
     pub discretization: DiscretizationSpec,
     /// Material and thickness (or layers).
@@ -59,6 +64,19 @@ pub struct Study {
     /// Figures (`stimshell plot`): analytic reference curves drawn with the results.
     #[serde(default)]
     pub plot: Option<PlotSpec>,
+}
+
+/// The model of a study (`/model`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelChoice {
+    /// The 2-D tensor-product patch.
+    #[default]
+    Patch,
+    /// The shell of revolution with its circumferential families (`model::axisymmetric`).
+    Axisymmetric,
+    /// The axisymmetric model where the study allows it, else the patch.
+    Auto,
 }
 
 /// What `stimshell plot` adds to the computed curves.

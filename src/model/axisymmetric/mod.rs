@@ -350,6 +350,35 @@ impl RevolutionModel {
         Ok(out)
     }
 
+    /// Area averages (over the reference area) of the mean and Gaussian curvature of the
+    /// current surface of the axisymmetric state `state`, 1/m and 1/m².
+    pub fn average_curvatures(&self, state: &[f64]) -> Result<(f64, f64), RevolutionError> {
+        let (mut area, mut h, mut k) = (0.0, 0.0, 0.0);
+        for pt in &self.points {
+            let cur = Forms::new(self.current_frame(pt, state).0)
+                .map_err(|err| RevolutionError::Degenerate { s: pt.s, err })?;
+            area += pt.area;
+            h += pt.area * cur.mean_curvature();
+            k += pt.area * cur.gaussian_curvature();
+        }
+        Ok((h / area, k / area))
+    }
+
+    /// Reference position and displacement (Cartesian, m) of the point at meridian parameter s
+    /// and azimuth θ (rad) in the axisymmetric state `state`.
+    pub fn point_at(&self, state: &[f64], s: f64, theta: f64) -> (V3, V3) {
+        let mut values = RationalValues::default();
+        self.curve.rational(&self.basis, self.basis.element_of(s), s, &mut values);
+        let x = self.curve.point(&values).x;
+        let (mut ur, mut uz) = (0.0, 0.0);
+        for (a, n) in values.ders[0].iter().enumerate() {
+            ur += n * state[2 * (values.first + a)];
+            uz += n * state[2 * (values.first + a) + 1];
+        }
+        let (c, sn) = (theta.cos(), theta.sin());
+        (V3::new(x[0] * c, x[0] * sn, x[1]), V3::new(ur * c, ur * sn, uz))
+    }
+
     /// The current frame at θ = 0 (Cartesian = rotating basis) and position of a point.
     fn current_frame(&self, pt: &Point, state: &[f64]) -> (SurfaceFrame, V3) {
         let [n0, n1, n2] = &pt.basis.ders;

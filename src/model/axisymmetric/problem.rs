@@ -82,6 +82,16 @@ impl RevolutionProblem {
         self.axisymmetric.expand(u)
     }
 
+    /// Stretching and bending energy and the pressure's work at (u, p), J.
+    pub fn energy_parts(&mut self, u: &[f64], p: f64) -> Result<(f64, f64, f64), String> {
+        self.set(p).map_err(|e| e.to_string())?;
+        let a = self
+            .model
+            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Energy)
+            .map_err(|e| e.to_string())?;
+        Ok((a.strain.stretching, a.strain.bending, a.work))
+    }
+
     /// The side classes' families, in the order of [`Problem::side_classes`].
     pub fn side_families(&self) -> Vec<Family> {
         self.sides.iter().map(|d| d.family).collect()

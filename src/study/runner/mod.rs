@@ -17,6 +17,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+pub mod revolution;
+
 /// Summary of a finished run.
 #[derive(Clone, Debug)]
 pub struct RunSummary {
@@ -95,8 +97,33 @@ pub fn run_with(
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     let t0 = Instant::now();
+    let mut notes = Vec::new();
+    match loaded.study.model {
+        crate::study::ModelChoice::Patch => {}
+        crate::study::ModelChoice::Axisymmetric => {
+            let (problem, warnings) = revolution::translate(loaded).map_err(RunError::Input)?;
+            refuse_restart(opts)?;
+            return revolution::run(loaded, problem, warnings, t0, out, log);
+        }
+        crate::study::ModelChoice::Auto => match revolution::translate(loaded) {
+            Ok((problem, mut warnings)) if opts.restart.is_none() => {
+                warnings.push("/model: auto chose the model of revolution (geometry, supports, loads, stimulus and outputs are axisymmetric)".into());
+                return revolution::run(loaded, problem, warnings, t0, out, log);
+            }
+            Ok(_) => notes.push("/model: auto chose the patch model (a restart continues a patch run)".to_string()),
+            Err(why) => notes.push(format!("/model: auto chose the patch model: {why}")),
+        },
+    }
     let problem = ShellProblem::new(loaded).map_err(|e| RunError::Input(e.to_string()))?;
-    run_problem(loaded, problem, t0, out, log, opts)
+    run_problem(loaded, problem, t0, out, log, opts, notes)
+}
+
+/// A run of the model of revolution cannot restart yet.
+fn refuse_restart(opts: &RunOptions) -> Result<(), RunError> {
+    match opts.restart {
+        Some(_) => Err(RunError::Input("--restart: runs of the model of revolution do not restart yet".into())),
+        None => Ok(()),
+    }
 }
 
 /// [`run_with`] on the model admission built and checked (`crate::study::admission::admit_model`).
@@ -109,9 +136,14 @@ pub fn run_admitted(
 ) -> Result<RunSummary, RunError> {
     let t0 = Instant::now();
     let problem = ShellProblem::with_model(loaded, model).map_err(|e| RunError::Input(e.to_string()))?;
-    run_problem(loaded, problem, t0, out, log, opts)
+    let notes = match (loaded.study.model, revolution::translate(loaded)) {
+        (crate::study::ModelChoice::Auto, Err(why)) => vec![format!("/model: auto chose the patch model: {why}")],
+        _ => Vec::new(),
+    };
+    run_problem(loaded, problem, t0, out, log, opts, notes)
 }
 
+/// `notes`: what the run says before it starts (the model choice of `/model: auto`).
 fn run_problem(
     loaded: &LoadedStudy,
     mut problem: ShellProblem,
@@ -119,12 +151,13 @@ fn run_problem(
     out: &Path,
     log: &mut dyn FnMut(&Progress),
     opts: &RunOptions,
+    notes: Vec<String>,
 ) -> Result<RunSummary, RunError> {
     let s = &loaded.study;
     let _lock = DirLock::acquire(out).map_err(RunError::Input)?;
     let hash = rundir::study_hash(s);
     let header = StateHeader { format: 2, equations: problem.dim(), study_hash: hash.clone() };
-    let mut warnings = Vec::new();
+    let mut warnings = notes;
     let (writer, prefix) = match &opts.restart {
         None => {
             warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
@@ -168,6 +201,10 @@ fn run_problem(
         plans: BTreeMap::new(),
     };
     let mut extra = BTreeMap::new();
+    if s.model != crate::study::ModelChoice::Patch {
+        let reason = rec.warnings.iter().find(|w| w.starts_with("/model")).cloned();
+        extra.insert("model".to_string(), serde_json::json!({"choice": "patch", "reason": reason}));
+    }
     if s.stability.linear_buckling > 0 {
         let b = crate::path::buckling::linear_buckling(&mut problem, s.stability.linear_buckling);
         extra.insert("linear_buckling".to_string(), b.unwrap_or_else(|e| serde_json::json!({"error": e})));
