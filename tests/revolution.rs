@@ -753,7 +753,43 @@ fn the_study_chooses_the_model() {
 
     panel["model"] = serde_json::json!("axisymmetric");
     let (refused, _) = run(&panel, "panel-refused");
-    let err = refused.err().expect("refused");
+    let err = refused.expect_err("refused");
     assert_eq!(err.exit_code(), 2);
     assert!(err.to_string().starts_with("/geometry"), "{err}");
+}
+
+/// Branch switching on the model of revolution: past the annulus's n = 0 bifurcation both
+/// domes are followed to the end of the thickness range, mirror images (mean curvature ±, the
+/// same bending energy) and stable while the flat path is not — and they agree with the patch
+/// model's domes from the shipped 8×16 study at t = 0.02: measured mean curvature 0.0307448
+/// against 0.0307427 (6.8e-5), bending energy 5.62138e-9 against 5.62049e-9 (1.6e-4); asserted
+/// to ten times that.
+#[test]
+fn axisymmetric_runs_follow_both_domes_as_the_patch_model_does() {
+    let ends = |json: &serde_json::Value, tag: &str| -> Vec<(f64, f64, usize)> {
+        let loaded = stimshell::study::parse(&json.to_string(), tag).unwrap();
+        let dir = std::env::temp_dir().join(format!("stimshell-domes-{tag}-{}", std::process::id()));
+        let run = stimshell::study::runner::run_with(&loaded, &dir, &mut |_| {}, &Default::default()).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        (0..3)
+            .map(|b| {
+                let last = run.steps.iter().filter(|s| s.branch == b).last().expect("a branch");
+                assert_eq!(last.parameter, 0.02, "branch {b} ends at the bound");
+                (last.values["mean_curvature"], last.values["bending_energy"], last.negative_eigenvalues.unwrap())
+            })
+            .collect()
+    };
+    let mut json = shipped::shipped("annulus_critical_thickness.json");
+    json["continuation"] = serde_json::json!({"branch_depth": 1});
+    let patch = ends(&json, "patch");
+    json["model"] = serde_json::json!("axisymmetric");
+    json["discretization"]["elements"] = serde_json::json!([16, 16]);
+    let revolution = ends(&json, "revolution");
+    eprintln!("patch {patch:?}\nrevolution {revolution:?}");
+    assert!(revolution[0].2 > 0 && revolution[1].2 == 0 && revolution[2].2 == 0, "{revolution:?}");
+    assert!((revolution[1].0 + revolution[2].0).abs() < 1e-12 && revolution[1].1 == revolution[2].1);
+    let dome = |r: &[(f64, f64, usize)]| (r[1].0.abs(), r[1].1);
+    let ((h_rev, e_rev), (h_patch, e_patch)) = (dome(&revolution), dome(&patch));
+    assert!((h_patch / h_rev - 1.0).abs() < 7e-4, "H {h_patch} vs {h_rev}");
+    assert!((e_patch / e_rev - 1.0).abs() < 1.6e-3, "bending energy {e_patch} vs {e_rev}");
 }

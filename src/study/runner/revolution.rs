@@ -137,33 +137,31 @@ fn event_record(pt: &Point, step: usize, values: results::Values, classes: &[Fam
     })
 }
 
-/// Runs `loaded` on the model of revolution `problem` into `out` (see [`run_with`]).
-pub fn run(
-    loaded: &LoadedStudy,
-    mut problem: RevolutionProblem,
-    mut warnings: Vec<String>,
-    t0: Instant,
-    out: &Path,
-    log: &mut dyn FnMut(&Progress),
-) -> Result<RunSummary, RunError> {
-    let s = &loaded.study;
-    let _lock = DirLock::acquire(out).map_err(RunError::Input)?;
-    let header = StateHeader { format: 2, equations: problem.dim(), study_hash: rundir::study_hash(s) };
-    warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
-    rundir::write_run_json(out, loaded, problem.dim()).map_err(RunError::Failed)?;
-    let mut writer = ResultWriter::create(out, &header).map_err(|e| RunError::Failed(e.to_string()))?;
-    let classes = problem.side_families();
-    let (mut steps, mut events): (Vec<StepRecord>, Vec<EventRecord>) = (Vec::new(), Vec::new());
-    let set = continuation_settings(s);
-    let u0 = vec![0.0; problem.dim()];
-    let io = |e: std::io::Error| format!("writing results to {}: {e}", out.display());
-    let result = continuation::follow(&mut problem, Start::Fresh { u0, p0: s.parameter.start }, &set, &mut |pt, pr| {
+/// The records of a run of the model of revolution as they are written.
+struct Records<'a> {
+    writer: ResultWriter,
+    steps: Vec<StepRecord>,
+    events: Vec<EventRecord>,
+    branches: Vec<BranchRecord>,
+    classes: Vec<Family>,
+    /// Axisymmetric bifurcations of the main path with their event index, for branch starts.
+    located: Vec<(Point, usize)>,
+    log: &'a mut dyn FnMut(&Progress),
+}
+
+impl Records<'_> {
+    fn io(&self, e: std::io::Error) -> String {
+        format!("writing results to {}: {e}", self.writer.dir().display())
+    }
+
+    /// Writes the point as a step of `branch` (and as an event if it is one).
+    fn emit(&mut self, pt: &Point, pr: &mut RevolutionProblem, s: &Study, branch: usize) -> Result<(), String> {
         let values = outputs(pr, s, &pt.state.u, pt.state.p)?;
-        let step = steps.len();
-        let rec = step_record(pt, step, values.clone());
+        let step = self.steps.len();
+        let rec = StepRecord { branch, ..step_record(pt, step, values.clone()) };
         let state = StateRecord {
             step,
-            branch: 0,
+            branch,
             driver: Driver::Continuation,
             resumable: matches!(pt.kind, Kind::Start | Kind::Regular),
             p: pt.state.p,
@@ -177,8 +175,8 @@ pub fn run(
             mode: pt.critical.as_ref().filter(|c| c.class.is_none()).map_or(Vec::new(), |c| c.mode.clone()),
             ..Default::default()
         };
-        writer.step(&rec, &state).map_err(io)?;
-        log(&Progress {
+        self.writer.step(&rec, &state).map_err(|e| self.io(e))?;
+        (self.log)(&Progress {
             name: s.parameter.name.clone(),
             parameter: pt.state.p,
             step,
@@ -186,26 +184,104 @@ pub fn run(
             iterations: pt.iterations,
             kind: rec.kind.clone(),
         });
-        if let Some(ev) = event_record(pt, step, values, &classes) {
-            writer.event(&ev).map_err(io)?;
-            events.push(ev);
+        if let Some(ev) = event_record(pt, step, values, &self.classes) {
+            let ev = EventRecord { branch, ..ev };
+            self.writer.event(&ev).map_err(|e| self.io(e))?;
+            if branch == 0 && pt.critical.as_ref().is_some_and(|c| c.class.is_none() && c.multiplicity == 1) {
+                self.located.push((pt.clone(), self.events.len()));
+            }
+            self.events.push(ev);
         }
-        steps.push(rec);
+        self.steps.push(rec);
         Ok(())
-    });
-    let status = match &result {
+    }
+
+    fn branch_line(&mut self, b: BranchRecord) -> Result<(), RunError> {
+        self.writer.branch(&b).map_err(|e| RunError::Failed(self.io(e)))?;
+        self.branches.retain(|x| x.id != b.id);
+        self.branches.push(b);
+        Ok(())
+    }
+}
+
+/// Why a path ended, as a branch status.
+fn status_of(result: &Result<Stop, continuation::ContinuationError>) -> String {
+    match result {
         Ok(Stop::Revisited(why)) => format!("completed ({why})"),
         Ok(_) => "completed".to_string(),
         Err(e) => format!("stopped: {e}"),
+    }
+}
+
+/// Runs `loaded` on the model of revolution `problem` into `out` (see [`run_with`]): the main
+/// path, then (with `/continuation/branch_depth` ≥ 1) both directions of every simple
+/// axisymmetric bifurcation on it; deeper branches are not followed yet.
+pub fn run(
+    loaded: &LoadedStudy,
+    mut problem: RevolutionProblem,
+    mut warnings: Vec<String>,
+    t0: Instant,
+    out: &Path,
+    log: &mut dyn FnMut(&Progress),
+) -> Result<RunSummary, RunError> {
+    let s = &loaded.study;
+    let _lock = DirLock::acquire(out).map_err(RunError::Input)?;
+    let header = StateHeader { format: 2, equations: problem.dim(), study_hash: rundir::study_hash(s) };
+    warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
+    rundir::write_run_json(out, loaded, problem.dim()).map_err(RunError::Failed)?;
+    let writer = ResultWriter::create(out, &header).map_err(|e| RunError::Failed(e.to_string()))?;
+    let classes = problem.side_families();
+    let mut rec = Records {
+        writer,
+        steps: Vec::new(),
+        events: Vec::new(),
+        branches: Vec::new(),
+        classes: classes.clone(),
+        located: Vec::new(),
+        log,
     };
+    let set = continuation_settings(s);
+    let mut visited = continuation::Visited::new(problem.dim(), 0);
+    rec.branch_line(main_branch(0))?;
+    let start = Start::Fresh { u0: vec![0.0; problem.dim()], p0: s.parameter.start };
+    let result =
+        continuation::follow_with(&mut problem, start, &set, &mut visited, &mut |pt, pr| rec.emit(pt, pr, s, 0));
+    let status = status_of(&result);
+    rec.branch_line(BranchRecord { status: status.clone(), ..main_branch(0) })?;
+    if s.continuation.branch_depth.unwrap_or(0) >= 1 {
+        for (pt, event) in std::mem::take(&mut rec.located) {
+            let mode = pt.critical.as_ref().expect("located points are critical").mode.clone();
+            for sign in [1.0, -1.0] {
+                let Some(state) = continuation::branch_start(&pt.state, &mode, sign, set.ds) else { continue };
+                let id = rec.branches.iter().map(|b| b.id).max().unwrap_or(0) + 1;
+                let step = rec.steps.len();
+                let line = BranchRecord {
+                    id,
+                    parent_event: Some(event),
+                    direction: sign,
+                    depth: 1,
+                    start_step: Some(step),
+                    status: "running".into(),
+                    record: step,
+                };
+                rec.branch_line(line.clone())?;
+                visited.set_branch(id);
+                let r =
+                    continuation::follow_with(&mut problem, Start::Branch(state), &set, &mut visited, &mut |pt, pr| {
+                        rec.emit(pt, pr, s, id)
+                    });
+                rec.branch_line(BranchRecord { status: status_of(&r), ..line })?;
+            }
+        }
+    }
+    let Records { mut writer, mut steps, mut events, branches, .. } = rec;
+    let io = |e: std::io::Error| RunError::Failed(format!("writing results to {}: {e}", out.display()));
     for mut ev in crate::path::maxwell::maxwell_points(&steps) {
         ev.record = steps.len();
-        writer.event(&ev).map_err(|e| RunError::Failed(io(e)))?;
+        writer.event(&ev).map_err(io)?;
         events.push(ev);
     }
-    let mut branch = main_branch(0);
-    branch.status = status.clone();
-    writer.branch(&branch).map_err(|e| RunError::Failed(io(e)))?;
+    steps.sort_by_key(|r| r.step);
     warnings.extend(round_off_warning(&steps, s.solver.tolerance));
     let timing = Timing {
         total_s: t0.elapsed().as_secs_f64(),
@@ -224,7 +300,8 @@ pub fn run(
             "families": std::iter::once(Family::Axisymmetric).chain(classes.iter().copied()).map(|f| f.label()).collect::<Vec<_>>(),
         }),
     );
-    let branches = vec![branch];
+    let mut branches = branches;
+    branches.sort_by_key(|b| b.id);
     let summary = Summary {
         status: &status,
         steps: &steps,
