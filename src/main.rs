@@ -515,6 +515,21 @@ mod shapes {
         }
     }
 
+    /// The pictures and step VTK read a patch model's states: a run of the model of revolution
+    /// is refused with where its modes are.
+    fn patch_run(dir: &Path) -> Result<(), PostError> {
+        let result: Option<serde_json::Value> =
+            std::fs::read_to_string(dir.join("result.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+        match result.as_ref().and_then(|r| r.pointer("/model/choice")).and_then(|c| c.as_str()) {
+            Some("axisymmetric") => Err(PostError::Input(format!(
+                "{} is a run of the model of revolution: its events' modes are the 3-D surfaces {}/modes/event_K.vts; step pictures and VTK series are not yet available for it",
+                dir.display(),
+                dir.display()
+            ))),
+            _ => Ok(()),
+        }
+    }
+
     fn finish(r: Result<(), PostError>) -> ExitCode {
         match r {
             Ok(()) => ExitCode::SUCCESS,
@@ -527,6 +542,7 @@ mod shapes {
 
     pub fn vtk(dir: &Path, per_element: usize, study: Option<&Path>) -> ExitCode {
         finish((|| {
+            patch_run(dir)?;
             sampling_fits(dir, study, per_element, stimshell::study::admission::VTK_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
             let s = stimshell::results::series::write_series(&run, per_element)?;
@@ -545,6 +561,7 @@ mod shapes {
                 _ => View::named(a.view.as_deref().unwrap_or("iso"))
                     .ok_or_else(|| PostError::Input("unknown --view".into()))?,
             };
+            patch_run(dir)?;
             let steps = a.steps.as_deref().map(shape::parse_steps).transpose().map_err(PostError::Input)?;
             sampling_fits(dir, study, a.per_element, stimshell::study::admission::SHAPE_BYTES_PER_POINT)?;
             let run = open(dir, study)?;

@@ -773,7 +773,7 @@ fn axisymmetric_runs_follow_both_domes_as_the_patch_model_does() {
         let _ = std::fs::remove_dir_all(&dir);
         (0..3)
             .map(|b| {
-                let last = run.steps.iter().filter(|s| s.branch == b).last().expect("a branch");
+                let last = run.steps.iter().rev().find(|s| s.branch == b).expect("a branch");
                 assert_eq!(last.parameter, 0.02, "branch {b} ends at the bound");
                 (last.values["mean_curvature"], last.values["bending_energy"], last.negative_eigenvalues.unwrap())
             })
@@ -792,4 +792,59 @@ fn axisymmetric_runs_follow_both_domes_as_the_patch_model_does() {
     let ((h_rev, e_rev), (h_patch, e_patch)) = (dome(&revolution), dome(&patch));
     assert!((h_patch / h_rev - 1.0).abs() < 7e-4, "H {h_patch} vs {h_rev}");
     assert!((e_patch / e_rev - 1.0).abs() < 1.6e-3, "bending energy {e_patch} vs {e_rev}");
+}
+
+/// The rows of the VTK point-data array `name` of `text` (a file of `results::vtk::write_grid`).
+fn vtk_array(text: &str, name: &str) -> Vec<Vec<f64>> {
+    let start = text.find(&format!("Name=\"{name}\"")).expect("the array");
+    let body = &text[start..];
+    let (open, close) = (body.find('>').unwrap() + 1, body.find("</DataArray>").unwrap());
+    body[open..close]
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
+/// A run on the model of revolution writes every event's mode as the full 3-D surface: for the
+/// hyperbolic annulus's saddle (family n = 2) the normal displacement of the mode changes sign
+/// 2n = 4 times around the outer edge, and the surface's points are the revolved annulus.
+#[test]
+fn side_class_modes_are_written_as_the_full_surface() {
+    let mut json = shipped::shipped("annulus_critical_thickness.json");
+    json["model"] = serde_json::json!("axisymmetric");
+    json["constants"]["K"] = serde_json::json!(-0.01);
+    json["stimulus"]["stretch"][1] = serde_json::json!("sinh(sqrt(-K)*r)/(sqrt(-K)*r)");
+    json["discretization"]["elements"] = serde_json::json!([16, 16]);
+    let loaded = stimshell::study::parse(&json.to_string(), "saddle").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-saddle-{}", std::process::id()));
+    let run = stimshell::study::runner::run_with(&loaded, &dir, &mut |_| {}, &Default::default()).unwrap();
+    let event = run.events.iter().find(|e| e.kind == "bifurcation").unwrap();
+    assert_eq!((event.family.as_deref(), event.wave_number), (Some("n=2"), Some(2)));
+    let text = std::fs::read_to_string(dir.join(event.mode.as_ref().unwrap())).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let extent: Vec<usize> = text
+        .split("WholeExtent=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .split(' ')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let (nx, ny) = (extent[1] + 1, extent[3] + 1);
+    let (mode, points) = (vtk_array(&text, "mode"), vtk_array(&text, "Points"));
+    // The outer edge, around the axis (the last point repeats the first).
+    let edge: Vec<usize> = (0..ny - 1).map(|j| j * nx + nx - 1).collect();
+    let w: Vec<f64> = edge.iter().map(|&i| mode[i][2]).collect();
+    let changes = (0..w.len()).filter(|&k| w[k] * w[(k + 1) % w.len()] < 0.0).count();
+    let radius: Vec<f64> = edge.iter().map(|&i| points[i][0].hypot(points[i][1])).collect();
+    let spread = radius.iter().fold(0.0f64, |m, r| m.max((r - radius[0]).abs()));
+    eprintln!(
+        "saddle: {changes} sign changes of the mode's w around the edge, edge radius {:.9} ± {spread:.1e}",
+        radius[0]
+    );
+    assert_eq!(changes, 4);
+    assert!((radius[0] - 1.0).abs() < 1e-3 && spread < 1e-12, "{radius:?}");
 }

@@ -158,6 +158,13 @@ pub struct EventRecord {
     /// Mode file, relative to the output directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mode: Option<String>,
+    /// The stability family of a model of revolution the critical mode belongs to (`n=0`,
+    /// `twist`, `n=3`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<String>,
+    /// Its circumferential wave number n.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wave_number: Option<usize>,
     /// What limited the location or classification (e.g. a tangent singular to machine
     /// precision at the point).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

@@ -97,6 +97,19 @@ pub struct Assembled {
     pub operator: Option<SymmetricMatrix>,
 }
 
+/// A sampled 3-D surface of a shell of revolution ([`RevolutionModel::surface`]).
+#[derive(Clone, Debug)]
+pub struct Surface {
+    /// Points along the meridian and around the axis.
+    pub size: [usize; 2],
+    /// Current positions, m (meridian fastest).
+    pub points: Vec<V3>,
+    /// Displacement of the axisymmetric state, m.
+    pub displacement: Vec<V3>,
+    /// The mode's 3-D field (empty without a mode), per unit of its coefficients.
+    pub mode: Vec<V3>,
+}
+
 /// A shell of revolution about the z axis.
 #[derive(Debug)]
 pub struct RevolutionModel {
@@ -377,6 +390,65 @@ impl RevolutionModel {
         }
         let (c, sn) = (theta.cos(), theta.sin());
         (V3::new(x[0] * c, x[0] * sn, x[1]), V3::new(ur * c, ur * sn, uz))
+    }
+
+    /// The full 3-D surface of the axisymmetric state `state` for pictures and VTK: a grid of
+    /// `per_element` intervals per meridian element by `n_theta` intervals around the axis
+    /// (meridian fastest), its points (reference + displacement, m), the displacement, and —
+    /// given a family's coefficients (`nf` fields per function) — the 3-D field of that family's
+    /// mode `v_r cos nθ e_r + v_θ sin nθ e_θ + v_z cos nθ e_z` (the twist: `v_θ e_θ`).
+    pub fn surface(
+        &self,
+        state: &[f64],
+        mode: Option<(Family, &[f64])>,
+        per_element: usize,
+        n_theta: usize,
+    ) -> Surface {
+        let bps = self.basis.breakpoints();
+        let s_values: Vec<f64> = bps
+            .windows(2)
+            .enumerate()
+            .flat_map(|(e, w)| {
+                let first = usize::from(e > 0);
+                (first..=per_element).map(move |k| w[0] + (w[1] - w[0]) * k as f64 / per_element as f64)
+            })
+            .collect();
+        let mut values = RationalValues::default();
+        let (mut points, mut displacement, mut field) = (Vec::new(), Vec::new(), Vec::new());
+        for j in 0..=n_theta {
+            let theta = 2.0 * PI * j as f64 / n_theta as f64;
+            let (c, sn) = (theta.cos(), theta.sin());
+            let (er, et, ez) = (V3::new(c, sn, 0.0), V3::new(-sn, c, 0.0), V3::new(0.0, 0.0, 1.0));
+            for &s in &s_values {
+                self.curve.rational(&self.basis, self.basis.element_of(s), s, &mut values);
+                let x = self.curve.point(&values).x;
+                let combine = |coef: &[f64], nf: usize, f: usize| -> f64 {
+                    values.ders[0].iter().enumerate().map(|(a, n)| n * coef[nf * (values.first + a) + f]).sum()
+                };
+                let u = er * combine(state, 2, 0) + ez * combine(state, 2, 1);
+                points.push(er * x[0] + ez * x[1] + u);
+                displacement.push(u);
+                if let Some((family, coef)) = mode {
+                    let fields = family.fields();
+                    let nf = fields.len();
+                    let amp = |field: fourier::Field| {
+                        fields.iter().position(|f| *f == field).map_or(0.0, |f| combine(coef, nf, f))
+                    };
+                    let n = family.wave_number() as f64;
+                    let (cn, sn_) = ((n * theta).cos(), (n * theta).sin());
+                    let v = match family {
+                        Family::Twist => et * amp(fourier::Field::Circumferential),
+                        _ => {
+                            er * (amp(fourier::Field::Radial) * cn)
+                                + et * (amp(fourier::Field::Circumferential) * sn_)
+                                + ez * (amp(fourier::Field::Axial) * cn)
+                        }
+                    };
+                    field.push(v);
+                }
+            }
+        }
+        Surface { size: [s_values.len(), n_theta + 1], points, displacement, mode: field }
     }
 
     /// The current frame at θ = 0 (Cartesian = rotating basis) and position of a point.

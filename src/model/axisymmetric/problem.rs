@@ -92,6 +92,12 @@ impl RevolutionProblem {
         Ok((a.strain.stretching, a.strain.bending, a.work))
     }
 
+    /// The coefficients (per function the family's fields) of a mode of side class `class`
+    /// given in its unknowns (as [`Problem::side_eigen`] returns it).
+    pub fn side_coefficients(&self, class: usize, mode: &[f64]) -> Vec<f64> {
+        self.sides[class].expand(mode)
+    }
+
     /// The side classes' families, in the order of [`Problem::side_classes`].
     pub fn side_families(&self) -> Vec<Family> {
         self.sides.iter().map(|d| d.family).collect()

@@ -1,7 +1,8 @@
 //! Running a study on the model of revolution (`/model`: `axisymmetric`, or `auto` where the
 //! study allows it): the main path by continuation, every accepted point and located event
 //! streamed, the side classes' crossings recorded with their wave number, Maxwell points and
-//! `result.json` at the end. Not yet: branches, restarts, mode files, pictures and VTK.
+//! `result.json` at the end, every located event's mode as the full 3-D surface in VTK
+//! (`modes/event_K.vts`). Not yet: branches of branches, restarts, pictures.
 
 use super::*;
 use crate::model::axisymmetric::fourier::Family;
@@ -185,7 +186,18 @@ impl Records<'_> {
             kind: rec.kind.clone(),
         });
         if let Some(ev) = event_record(pt, step, values, &self.classes) {
-            let ev = EventRecord { branch, ..ev };
+            let mut ev = EventRecord { branch, ..ev };
+            if let Some(c) = pt.critical.as_ref() {
+                let family = c.class.map_or(Family::Axisymmetric, |k| self.classes[k]);
+                let coefficients = match c.class {
+                    None => pr.coefficients(&c.mode),
+                    Some(k) => pr.side_coefficients(k, &c.mode),
+                };
+                let name = format!("modes/event_{}.vts", self.events.len());
+                write_mode(self.writer.dir(), &name, pr, &pt.state.u, (family, &coefficients), pt.state.p)
+                    .map_err(|e| self.io(e))?;
+                (ev.mode, ev.family, ev.wave_number) = (Some(name), Some(family.label()), Some(family.wave_number()));
+            }
             self.writer.event(&ev).map_err(|e| self.io(e))?;
             if branch == 0 && pt.critical.as_ref().is_some_and(|c| c.class.is_none() && c.multiplicity == 1) {
                 self.located.push((pt.clone(), self.events.len()));
@@ -202,6 +214,36 @@ impl Records<'_> {
         self.branches.push(b);
         Ok(())
     }
+}
+
+/// The 3-D surface of the state `u` with the critical mode of `family` (coefficients, scaled
+/// to a largest displacement of 1) as `dir/name`, a VTK structured grid: the full revolved
+/// surface, whatever the family, so that a non-axisymmetric mode is seen with its n waves.
+fn write_mode(
+    dir: &Path,
+    name: &str,
+    pr: &RevolutionProblem,
+    u: &[f64],
+    (family, coefficients): (Family, &[f64]),
+    p: f64,
+) -> std::io::Result<()> {
+    let n_theta = (16 * family.wave_number()).max(64);
+    let surface = pr.model.surface(&pr.coefficients(u), Some((family, coefficients)), 4, n_theta);
+    let largest = surface.mode.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+    let mode: Vec<V3> = surface.mode.iter().map(|v| v / largest.max(f64::MIN_POSITIVE)).collect();
+    std::fs::create_dir_all(dir.join("modes"))?;
+    let arrays = [
+        crate::results::vtk::PointArray::vectors("mode", &mode),
+        crate::results::vtk::PointArray::vectors("displacement", &surface.displacement),
+    ];
+    let n = family.wave_number() as f64;
+    crate::results::vtk::write_grid(
+        &dir.join(name),
+        surface.size,
+        &surface.points,
+        &[("parameter", p), ("wave_number", n)],
+        &arrays,
+    )
 }
 
 /// Why a path ended, as a branch status.
