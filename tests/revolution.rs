@@ -806,9 +806,10 @@ fn vtk_array(text: &str, name: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// A run on the model of revolution writes every event's mode as the full 3-D surface: for the
-/// hyperbolic annulus's saddle (family n = 2) the normal displacement of the mode changes sign
-/// 2n = 4 times around the outer edge, and the surface's points are the revolved annulus.
+/// A run on the model of revolution records each family's count at every step and writes every
+/// event's mode as the full 3-D surface: for the hyperbolic annulus's saddle (family n = 2) the
+/// normal displacement of the mode changes sign 2n = 4 times around the outer edge, and the
+/// surface's points are the revolved annulus.
 #[test]
 fn side_class_modes_are_written_as_the_full_surface() {
     let mut json = shipped::shipped("annulus_critical_thickness.json");
@@ -821,6 +822,13 @@ fn side_class_modes_are_written_as_the_full_surface() {
     let run = stimshell::study::runner::run_with(&loaded, &dir, &mut |_| {}, &Default::default()).unwrap();
     let event = run.events.iter().find(|e| e.kind == "bifurcation").unwrap();
     assert_eq!((event.family.as_deref(), event.wave_number), (Some("n=2"), Some(2)));
+    // The crossing is the cosine and the sine mode of n = 2; at the end of the range n = 3 has
+    // crossed too: each family's own count, and the whole shell's with n ≥ 1 counted twice.
+    assert_eq!(event.multiplicity, Some(2));
+    let last = run.steps.last().unwrap();
+    let families = last.families.as_ref().unwrap();
+    assert_eq!((families["n=0"], families["n=2"], families["n=3"], families["n=4"]), (0, 1, 1, 0));
+    assert_eq!(last.negative_eigenvalues, Some(4));
     let text = std::fs::read_to_string(dir.join(event.mode.as_ref().unwrap())).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     let extent: Vec<usize> = text

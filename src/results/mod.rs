@@ -108,6 +108,11 @@ pub struct StepRecord {
     /// Why the eigenvalues are missing at this step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eigen_error: Option<String>,
+    /// A model of revolution's unstable count per stability family (`n=0`, `twist`, `n=1`, …),
+    /// each in its own operator (a family n ≥ 1 stands for its cosine and sine modes: twice its
+    /// count in `negative_eigenvalues`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub families: Option<BTreeMap<String, usize>>,
 }
 
 /// A detected and located event of the path.

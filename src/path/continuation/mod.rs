@@ -496,7 +496,18 @@ pub fn follow_with<P: Problem>(
         // Leaving a bifurcation point: its own count is ambiguous (K singular there), so the
         // first segment is not searched for a change of the unstable count.
         Start::Branch(s) => (s, None),
-        Start::Fresh { u0, p0 } => start_point(pr, u0, p0, set, range, emit)?,
+        Start::Fresh { u0, p0 } => {
+            // The start point with its side counts, like every later point.
+            let classes = pr.side_classes().len();
+            let mut counted = |pt: &Point, pr: &mut P| -> Result<(), String> {
+                if classes == 0 {
+                    return emit(pt, pr);
+                }
+                let side = side::counts(pr, &pt.state.u, pt.state.p, classes).map_err(|e| e.to_string())?;
+                emit(&Point { side, ..pt.clone() }, pr)
+            };
+            start_point(pr, u0, p0, set, range, &mut counted)?
+        }
     };
     let classes = pr.side_classes().len();
     let mut side_counts = side::counts(pr, &state.u, state.p, classes)?;
@@ -517,6 +528,15 @@ pub fn follow_with<P: Problem>(
             }
             inside.extend(found);
             inside.sort_by(|x, y| x.state.s.total_cmp(&y.state.s));
+            // Each point inside the step has the counts after the crossings before it (a
+            // crossing itself the count past it).
+            let mut counts = side_counts.clone();
+            for pt in inside.iter_mut() {
+                if let Some(c) = pt.critical.as_ref().and_then(|c| c.class) {
+                    counts[c] = if after[c] > counts[c] { counts[c] + 1 } else { counts[c].saturating_sub(1) };
+                }
+                pt.side.clone_from(&counts);
+            }
             point.side.clone_from(&after);
             side_counts = after;
         }

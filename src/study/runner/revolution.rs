@@ -83,9 +83,10 @@ fn outputs(pr: &mut RevolutionProblem, s: &Study, u: &[f64], p: f64) -> Result<r
     Ok(values)
 }
 
-/// The step line of a point, with its stability: the axisymmetric family's count and the side
-/// classes' (stable when all are zero).
-fn step_record(pt: &Point, step: usize, values: results::Values) -> StepRecord {
+/// The step line of a point, with its stability: each family's count, and the count of the
+/// whole shell's second variation, in which a family n ≥ 1 counts twice (its cosine and sine
+/// modes); stable when all are zero.
+fn step_record(pt: &Point, step: usize, values: results::Values, classes: &[Family]) -> StepRecord {
     let solve = Solve {
         iterations: pt.iterations,
         residual: [pt.residual_norm, pt.residual_scale, pt.residual_limit],
@@ -93,10 +94,18 @@ fn step_record(pt: &Point, step: usize, values: results::Values) -> StepRecord {
         round_off: pt.round_off,
         update: pt.update,
     };
-    let negative = pt.inertia.map(|i| i.negative + pt.side.iter().sum::<usize>());
+    let physical = |f: &Family| if f.wave_number() > 0 { 2 } else { 1 };
+    let side: usize = pt.side.iter().zip(classes).map(|(n, f)| n * physical(f)).sum();
+    let negative = pt.inertia.map(|i| i.negative + side);
+    let families = pt.inertia.filter(|_| pt.side.len() == classes.len()).map(|i| {
+        std::iter::once((Family::Axisymmetric.label(), i.negative))
+            .chain(classes.iter().zip(&pt.side).map(|(f, n)| (f.label(), *n)))
+            .collect()
+    });
     StepRecord {
         step,
         values,
+        families,
         arclength: Some(pt.state.s),
         dp_ds: Some(pt.state.tp),
         negative_eigenvalues: negative,
@@ -118,6 +127,8 @@ fn event_record(pt: &Point, step: usize, values: results::Values, classes: &[Fam
             family.wave_number()
         ),
     });
+    // The whole shell's multiplicity: a family n ≥ 1 crossing is its cosine and its sine mode.
+    let multiplicity = c.multiplicity * if family.wave_number() > 0 { 2 } else { 1 };
     Some(EventRecord {
         kind: kind_name(pt.kind),
         parameter: pt.state.p,
@@ -125,7 +136,7 @@ fn event_record(pt: &Point, step: usize, values: results::Values, classes: &[Fam
         step,
         branch: 0,
         record: step,
-        multiplicity: Some(c.multiplicity),
+        multiplicity: Some(multiplicity),
         eigenvalue: Some(c.eigenvalue),
         alignment: c.alignment.is_finite().then_some(c.alignment),
         negative_eigenvalues: Some([c.negative.0, c.negative.1]),
@@ -159,7 +170,7 @@ impl Records<'_> {
     fn emit(&mut self, pt: &Point, pr: &mut RevolutionProblem, s: &Study, branch: usize) -> Result<(), String> {
         let values = outputs(pr, s, &pt.state.u, pt.state.p)?;
         let step = self.steps.len();
-        let rec = StepRecord { branch, ..step_record(pt, step, values.clone()) };
+        let rec = StepRecord { branch, ..step_record(pt, step, values.clone(), &self.classes) };
         let state = StateRecord {
             step,
             branch,
