@@ -856,3 +856,40 @@ fn side_class_modes_are_written_as_the_full_surface() {
     assert_eq!(changes, 4);
     assert!((radius[0] - 1.0).abs() < 1e-3 && spread < 1e-12, "{radius:?}");
 }
+
+/// The shipped axially compressed cylinder (symmetry ends, R/t = 100) on the model of
+/// revolution: its first crossing is the degenerate pair n = 9 (cos and sin 9θ, multiplicity 2),
+/// as the patch model finds; converged in the meridian (0.9899091, 0.9899073, 0.9899072 e_c on
+/// 8, 16, 32 elements). The patch model on the shipped 8×96 mesh crosses at 0.9900618 e_c,
+/// +1.56e-4 (its circumferential error: tests/hard_cases.rs measures 8×64 1.5e-3 above 8×96,
+/// and 8×96 1.2e-4 above 16×128); asserted to ten times that. 0.28 s against 16 s for the
+/// whole shipped path (three crossings) on the two models.
+#[test]
+fn cylinder_buckles_in_the_n_9_pair_as_in_the_patch_model() {
+    let e_c = 0.01 / (3.0f64 * (1.0 - 0.09)).sqrt();
+    let mut json = shipped::shipped("cylinder_axial_compression.json");
+    json["stability"] = serde_json::json!({"eigenvalues": 0});
+    json["continuation"]["max_steps"] = serde_json::json!(12);
+    json["parameter"]["end"] = serde_json::json!(0.9905 * e_c);
+    let first = |json: &serde_json::Value, tag: &str| {
+        let loaded = stimshell::study::parse(&json.to_string(), tag).unwrap();
+        let dir = std::env::temp_dir().join(format!("stimshell-cylinder-{tag}-{}", std::process::id()));
+        let run = stimshell::study::runner::run_with(&loaded, &dir, &mut |_| {}, &Default::default()).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        run.events.into_iter().find(|e| e.kind == "bifurcation").expect("a bifurcation")
+    };
+    let patch = first(&json, "patch");
+    json["model"] = serde_json::json!("axisymmetric");
+    json["discretization"]["elements"] = serde_json::json!([16, 96]);
+    let revolution = first(&json, "revolution");
+    let (p, r) = (patch.parameter / e_c, revolution.parameter / e_c);
+    eprintln!(
+        "cylinder: patch 8x96 {p:.7} e_c (multiplicity {:?}), revolution {r:.7} e_c ({:?})",
+        patch.multiplicity, revolution.family
+    );
+    assert_eq!(
+        (revolution.family.as_deref(), revolution.multiplicity, patch.multiplicity),
+        (Some("n=9"), Some(2), Some(2))
+    );
+    assert!((p / r - 1.0).abs() < 1.5e-3, "patch {p} vs revolution {r}");
+}

@@ -17,13 +17,10 @@ pub enum End {
     Clamped,
     /// A pole (r = 0): only the conditions that make the displacement smooth there.
     Pole,
-}
-
-impl End {
-    /// Whether this end stops rigid motions (an end circle held in place).
-    pub fn holds(&self) -> bool {
-        matches!(self, End::Pinned | End::Clamped)
-    }
+    /// A symmetry plane normal to the axis: axial displacement held, the meridian slope of the
+    /// radial and circumferential displacements zero (the end expands and turns freely about
+    /// the axis, and does not tilt).
+    Symmetry,
 }
 
 /// Coefficient substitutions `c := Σ f·c'` of one family, resolved so that every right side
@@ -93,6 +90,15 @@ impl Substitutions {
         true
     }
 
+    /// Whether the coefficients `z` satisfy every substitution (to 1e-9 of their size).
+    pub fn admits(&self, z: &[f64]) -> bool {
+        let size = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        self.subs.iter().enumerate().all(|(c, s)| match s {
+            None => true,
+            Some(e) => (z[c] - e.iter().map(|&(k, f)| f * z[k]).sum::<f64>()).abs() <= 1e-9 * size,
+        })
+    }
+
     /// Equation numbers of the free coefficients (in coefficient order) and each
     /// coefficient's expansion `[(equation, factor)]`.
     pub fn equations(&self) -> (usize, Vec<Vec<(usize, f64)>>) {
@@ -158,6 +164,14 @@ pub fn apply(subs: &mut Substitutions, family: Family, end: End, ends: (usize, u
             }
         }
         End::Pole => pole(subs, family, &idx, value, next),
+        End::Symmetry => {
+            if let Some(z) = idx(Field::Axial) {
+                subs.set(value(z), &[]);
+            }
+            for f in [Field::Radial, Field::Circumferential].into_iter().filter_map(&idx) {
+                subs.set(next(f), &[(value(f), 1.0)]);
+            }
+        }
     }
 }
 
@@ -203,9 +217,9 @@ fn pole(
     }
 }
 
-/// The rigid motions of a family in its coefficients for a body no end holds, from the
-/// control points `(r_i, z_i)`: the axial translation (n = 0), the rotation about the axis
-/// (twist), a lateral translation and the rotation about a lateral axis (n = 1).
+/// The rigid motions of a family in its coefficients, from the control points `(r_i, z_i)`:
+/// the axial translation (n = 0), the rotation about the axis (twist), a lateral translation
+/// and the rotation about a lateral axis (n = 1).
 pub fn rigid_motions(family: Family, control: &[[f64; 2]]) -> Vec<Vec<f64>> {
     let m = control.len();
     let per = |f: &dyn Fn(usize) -> Vec<f64>| (0..m).flat_map(f).collect::<Vec<f64>>();
@@ -219,12 +233,14 @@ pub fn rigid_motions(family: Family, control: &[[f64; 2]]) -> Vec<Vec<f64>> {
     }
 }
 
-/// Sets one free coefficient per rigid motion to zero, chosen so that the motions are not in
-/// the remaining space: the quadratic form on that space has the inertia of the whole less the
-/// rigid motions' zero eigenvalues (any complement of a null space carries the same form).
+/// Sets one free coefficient per rigid motion the end conditions leave free (those they admit)
+/// to zero, chosen so that the motions are not in the remaining space: the quadratic form on
+/// that space has the inertia of the whole less the rigid motions' zero eigenvalues (any
+/// complement of a null space carries the same form).
 pub fn remove_rigid(subs: &mut Substitutions, motions: &[Vec<f64>]) {
+    let admitted: Vec<&Vec<f64>> = motions.iter().filter(|z| subs.admits(z)).collect();
     let mut chosen: Vec<(usize, Vec<f64>)> = Vec::new();
-    for z in motions {
+    for z in admitted {
         let mut z = z.clone();
         for (c, zc) in &chosen {
             let f = z[*c] / zc[*c];

@@ -177,13 +177,22 @@ impl RevolutionModel {
     /// The natural forms at every point from `stimulus`, evaluated at θ = 0: position
     /// `(r, 0, z)`, parameters `(s, 0)`. The caller makes sure the stimulus is axisymmetric.
     pub fn set_stimulus(&mut self, stimulus: &Stimulus) -> Result<(), String> {
+        self.set_stimulus_at(stimulus, &|s, r, z| PointVars::new([r, 0.0, z], [s, 0.0]))
+    }
+
+    /// [`RevolutionModel::set_stimulus`] with the variables of the expressions at meridian
+    /// parameter s, radius r and height z given by `vars` (a study's own axes and parameters).
+    pub fn set_stimulus_at(
+        &mut self,
+        stimulus: &Stimulus,
+        vars: &dyn Fn(f64, f64, f64) -> PointVars,
+    ) -> Result<(), String> {
         self.naturals = self
             .points
             .iter()
             .map(|p| {
-                let x = p.reference.frame.a[1][1];
-                let z = self.curve.point(&p.basis).x[1];
-                stimulus.natural(&p.reference, &PointVars::new([x, 0.0, z], [p.s, 0.0]))
+                let x = self.curve.point(&p.basis).x;
+                stimulus.natural(&p.reference, &vars(p.s, x[0], x[1]))
             })
             .collect::<Result<_, _>>()?;
         Ok(())
@@ -209,10 +218,8 @@ impl RevolutionModel {
             let (i0, i1) = if k == 0 { (0, 1) } else { (m - 1, m - 2) };
             ends::apply(&mut subs, family, *end, (i0, i1), self.end_normal(k));
         }
-        if !self.ends.iter().any(End::holds) {
-            ends::remove_rigid(&mut subs, &ends::rigid_motions(family, &self.curve.pts));
-        }
         self.join_smoothly(&mut subs, nf);
+        ends::remove_rigid(&mut subs, &ends::rigid_motions(family, &self.curve.pts));
         let (n_equations, expansion) = subs.equations();
         let p = self.basis.degree();
         let mut elements = Vec::with_capacity(self.n_elements());

@@ -10,25 +10,82 @@ use super::problem::{Binding, RevolutionProblem};
 use super::RevolutionModel;
 use crate::geometry::curve::PlaneCurve;
 use crate::shell::stimulus::{Direction, Stimulus};
+use crate::shell::V3;
 use crate::study::compile;
-use crate::study::{GeometrySpec, LoadSpec, LoadedStudy, Study, SupportSpec};
+use crate::study::expr::PointVars;
+use crate::study::{Component, GeometrySpec, LoadSpec, LoadedStudy, Study, SupportSpec};
 
-/// The meridian (r, z) of an axisymmetric geometry, oriented so that A₁ × A₂ is the patch
-/// constructors' normal (annulus +z, caps and zones outward), and its number of spans.
-pub fn meridian(g: &GeometrySpec) -> Result<PlaneCurve, String> {
-    let sphere = |r: f64, p0: f64, p1: f64| PlaneCurve::unit_arc(p0, p1).affine(|q| [r * q[1], r * q[0]]);
-    match *g {
-        GeometrySpec::Annulus { inner, outer, angle_deg: 360.0 } => {
-            Ok(PlaneCurve::line([inner, 0.0], [outer, 0.0]))
+/// How a geometry's patch parameters and axes sit on the shell of revolution: its meridian
+/// (points (r, z), oriented so that A₁ × A₂ is the patch constructors' normal — annulus +z,
+/// caps, zones and cylinders outward), whether it runs against the patch's u (s = 1 − u), the
+/// azimuth of v = 0 (θ = θ₀ + 2π v), and whether the axis is the patch's x (cylinders:
+/// patch (x, y, z) = (z, y, x) of the revolution's frame).
+pub struct Placement {
+    /// The meridian.
+    pub curve: PlaneCurve,
+    /// s = 1 − u.
+    pub reversed: bool,
+    /// θ₀, rad.
+    pub theta0: f64,
+    /// The axis is the patch's x.
+    pub axis_x: bool,
+}
+
+impl Placement {
+    /// The placement of an axisymmetric geometry, or why it is not one.
+    pub fn of(g: &GeometrySpec) -> Result<Self, String> {
+        let sphere = |r: f64, p0: f64, p1: f64| PlaneCurve::unit_arc(p0, p1).affine(|q| [r * q[1], r * q[0]]);
+        let about_z = |curve| Placement { curve, reversed: false, theta0: 0.0, axis_x: false };
+        match *g {
+            GeometrySpec::Annulus { inner, outer, angle_deg: 360.0 } => Ok(about_z(PlaneCurve::line([inner, 0.0], [outer, 0.0]))),
+            GeometrySpec::SphericalCap { radius, polar_angle_deg } => Ok(about_z(sphere(radius, 0.0, polar_angle_deg.to_radians()))),
+            GeometrySpec::Hemisphere { radius } => Ok(about_z(sphere(radius, 0.0, 0.5 * PI))),
+            GeometrySpec::SphericalZone { radius, polar_min_deg, polar_max_deg } => {
+                Ok(about_z(sphere(radius, polar_min_deg.to_radians(), polar_max_deg.to_radians())))
+            }
+            // The patch's x from 0 to L is the axis; the meridian runs from x = L down so that
+            // its normal points away from the axis, as the patch's does.
+            GeometrySpec::Cylinder { radius, length } => Ok(Placement {
+                curve: PlaneCurve::line([radius, length], [radius, 0.0]),
+                reversed: true,
+                theta0: -PI,
+                axis_x: true,
+            }),
+            _ => Err(format!(
+                "/geometry: {g:?} is not a closed surface of revolution (the model of revolution takes an annulus of 360°, a spherical cap, hemisphere or zone, a closed cylinder)"
+            )),
         }
-        GeometrySpec::SphericalCap { radius, polar_angle_deg } => Ok(sphere(radius, 0.0, polar_angle_deg.to_radians())),
-        GeometrySpec::Hemisphere { radius } => Ok(sphere(radius, 0.0, 0.5 * PI)),
-        GeometrySpec::SphericalZone { radius, polar_min_deg, polar_max_deg } => {
-            Ok(sphere(radius, polar_min_deg.to_radians(), polar_max_deg.to_radians()))
+    }
+
+    /// The meridian end (0: s = 0, 1: s = 1) of the patch edge u0 or u1.
+    fn end_of(&self, edge: usize) -> usize {
+        if self.reversed {
+            1 - edge
+        } else {
+            edge
         }
-        _ => Err(format!(
-            "/geometry: {g:?} is not a closed surface of revolution about z (the model of revolution takes an annulus of 360°, a spherical cap, hemisphere or zone)"
-        )),
+    }
+
+    /// Meridian parameter and azimuth of patch parameters (u, v).
+    pub fn at(&self, uv: [f64; 2]) -> (f64, f64) {
+        (if self.reversed { 1.0 - uv[0] } else { uv[0] }, self.theta0 + 2.0 * PI * uv[1])
+    }
+
+    /// A vector of the revolution's frame in the patch's axes.
+    pub fn to_patch(&self, v: V3) -> V3 {
+        if self.axis_x {
+            V3::new(v[2], v[1], v[0])
+        } else {
+            v
+        }
+    }
+
+    /// The expression variables at meridian parameter s, radius r, height z, at the azimuth of
+    /// v = 0: the patch's position and parameters there.
+    fn vars(&self, s: f64, r: f64, z: f64) -> PointVars {
+        let x = self.to_patch(V3::new(r * self.theta0.cos(), r * self.theta0.sin(), z));
+        let u = if self.reversed { 1.0 - s } else { s };
+        PointVars::new([x[0], x[1], x[2]], [u, 0.0])
     }
 }
 
@@ -36,7 +93,8 @@ pub fn meridian(g: &GeometrySpec) -> Result<PlaneCurve, String> {
 /// Springs are allowed only on a shell no edge holds, where they stand for the rigid-motion
 /// holders the model of revolution does not need (it removes rigid motions itself); they are
 /// reported in the warnings.
-fn ends(s: &Study, curve: &PlaneCurve, warnings: &mut Vec<String>) -> Result<[End; 2], String> {
+fn ends(s: &Study, place: &Placement, warnings: &mut Vec<String>) -> Result<[End; 2], String> {
+    let curve = &place.curve;
     let size = curve.pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()));
     let pole = |p: [f64; 2]| p[0].abs() <= 1e-12 * size;
     let mut ends = [curve.pts[0], curve.pts[curve.pts.len() - 1]].map(|p| if pole(p) { End::Pole } else { End::Free });
@@ -44,8 +102,8 @@ fn ends(s: &Study, curve: &PlaneCurve, warnings: &mut Vec<String>) -> Result<[En
     for (k, support) in s.supports.iter().enumerate() {
         let at = |name: &str| -> Result<usize, String> {
             match name {
-                "u0" => Ok(0),
-                "u1" => Ok(1),
+                "u0" => Ok(place.end_of(0)),
+                "u1" => Ok(place.end_of(1)),
                 _ => Err(format!(
                     "/supports/{k}/at: `{name}` is not an end of the meridian (u0 or u1) for the model of revolution"
                 )),
@@ -55,6 +113,8 @@ fn ends(s: &Study, curve: &PlaneCurve, warnings: &mut Vec<String>) -> Result<[En
             SupportSpec::Clamped { at: a } => (at(a)?, End::Clamped),
             SupportSpec::Pinned { at: a } => (at(a)?, End::Pinned),
             SupportSpec::Free { at: a } => (at(a)?, End::Free),
+            // A symmetry plane across the axis (its normal the axis) at an end.
+            SupportSpec::Symmetry { at: a, normal } if *normal == axis(place) => (at(a)?, End::Symmetry),
             SupportSpec::Spring { at: a, .. } => {
                 springs.push(format!("/supports/{k} (spring at {a})"));
                 continue;
@@ -71,7 +131,7 @@ fn ends(s: &Study, curve: &PlaneCurve, warnings: &mut Vec<String>) -> Result<[En
         ends[end] = kind;
     }
     if !springs.is_empty() {
-        if ends.iter().any(End::holds) {
+        if ends.iter().any(|e| matches!(e, End::Pinned | End::Clamped)) {
             return Err(format!("{}: springs on a shell an edge holds are not axisymmetric", springs.join(", ")));
         }
         warnings.push(format!(
@@ -80,6 +140,15 @@ fn ends(s: &Study, curve: &PlaneCurve, warnings: &mut Vec<String>) -> Result<[En
         ));
     }
     Ok(ends)
+}
+
+/// The patch's Cartesian component along the axis of revolution.
+fn axis(place: &Placement) -> Component {
+    if place.axis_x {
+        Component::X
+    } else {
+        Component::Z
+    }
 }
 
 /// The follower pressure of the study's loads at load factor 1, Pa; other loads are refused.
@@ -95,14 +164,14 @@ fn pressure(s: &Study) -> Result<f64, String> {
 }
 
 /// Sets the section, stimulus and pressure of study `s` on `m`.
-fn apply(m: &mut RevolutionModel, s: &Study) -> Result<(), String> {
+fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), String> {
     let section = compile::section_model(&s.material);
     m.set_section(&section);
     let stimulus = compile::stimulus(s, &section)?;
     if let Stimulus::Principal { direction: Some(Direction::Vector(_)), .. } = stimulus {
         return Err("/stimulus/direction: a Cartesian direction is not axisymmetric (use \"u\" or \"v\")".into());
     }
-    m.set_stimulus(&stimulus)?;
+    m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z))?;
     m.pressure = pressure(s)?;
     Ok(())
 }
@@ -112,23 +181,24 @@ fn apply(m: &mut RevolutionModel, s: &Study) -> Result<(), String> {
 /// `elements[0]` over the geometry's spans (at least one).
 pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem, Vec<String>), String> {
     let s = &loaded.study;
-    let curve = meridian(&s.geometry)?;
-    let spans = curve.breakpoints().len() - 1;
+    let place = Placement::of(&s.geometry)?;
+    let spans = place.curve.breakpoints().len() - 1;
     let per_span = (s.discretization.elements[0] / spans).max(1);
     let mut warnings = Vec::new();
-    let ends = ends(s, &curve, &mut warnings)?;
+    let ends = ends(s, &place, &mut warnings)?;
     let section = compile::section_model(&s.material);
-    let mut model =
-        RevolutionModel::new(&curve, s.discretization.degree, per_span, &section, ends).map_err(|e| e.to_string())?;
-    apply(&mut model, s)?;
+    let mut model = RevolutionModel::new(&place.curve, s.discretization.degree, per_span, &section, ends)
+        .map_err(|e| e.to_string())?;
+    apply(&mut model, s, &place)?;
     let (json, path) = (loaded.json.clone(), s.parameter.path.clone());
+    let place_in = Placement::of(&s.geometry)?;
     let bind: Binding = Box::new(move |m: &mut RevolutionModel, value: f64| {
         if path == "load_factor" {
             m.load_factor = value;
             return Ok(());
         }
         let study = crate::study::with_value(&json, &path, value).map_err(|e| format!("{}: {}", e.path, e.message))?;
-        apply(m, &study)
+        apply(m, &study, &place_in)
     });
     let range = (s.parameter.end - s.parameter.start).abs();
     let problem = RevolutionProblem::new(model, bind, waves, range).map_err(|e| e.to_string())?;

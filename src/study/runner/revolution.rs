@@ -7,6 +7,7 @@
 use super::*;
 use crate::model::axisymmetric::fourier::Family;
 use crate::model::axisymmetric::problem::RevolutionProblem;
+use crate::model::axisymmetric::study::Placement;
 use crate::path::continuation::Kind;
 use crate::shell::V3;
 use crate::study::{OutputKind, Study};
@@ -46,9 +47,12 @@ fn outputs(pr: &mut RevolutionProblem, s: &Study, u: &[f64], p: f64) -> Result<r
     let energy = pr.energy_parts(u, p)?;
     let state = pr.coefficients(u);
     let m = &pr.model;
+    let place = Placement::of(&s.geometry)?;
     let at = |name: &str| -> Result<(V3, V3), String> {
         let pt = s.points.get(name).ok_or_else(|| format!("point `{name}` is not defined"))?;
-        Ok(m.point_at(&state, pt.uv[0], 2.0 * std::f64::consts::PI * pt.uv[1]))
+        let (meridian, theta) = place.at(pt.uv);
+        let (x, d) = m.point_at(&state, meridian, theta);
+        Ok((place.to_patch(x), place.to_patch(d)))
     };
     let mut values = results::Values::new();
     let curvatures = m.average_curvatures(&state).map_err(|e| e.to_string())?;
@@ -205,7 +209,8 @@ impl Records<'_> {
                     Some(k) => pr.side_coefficients(k, &c.mode),
                 };
                 let name = format!("modes/event_{}.vts", self.events.len());
-                write_mode(self.writer.dir(), &name, pr, &pt.state.u, (family, &coefficients), pt.state.p)
+                let place = Placement::of(&s.geometry)?;
+                write_mode(self.writer.dir(), &name, &place, pr, &pt.state.u, (family, &coefficients), pt.state.p)
                     .map_err(|e| self.io(e))?;
                 (ev.mode, ev.family, ev.wave_number) = (Some(name), Some(family.label()), Some(family.wave_number()));
             }
@@ -233,6 +238,7 @@ impl Records<'_> {
 fn write_mode(
     dir: &Path,
     name: &str,
+    place: &Placement,
     pr: &RevolutionProblem,
     u: &[f64],
     (family, coefficients): (Family, &[f64]),
@@ -241,17 +247,20 @@ fn write_mode(
     let n_theta = (16 * family.wave_number()).max(64);
     let surface = pr.model.surface(&pr.coefficients(u), Some((family, coefficients)), 4, n_theta);
     let largest = surface.mode.iter().fold(0.0f64, |m, v| m.max(v.norm()));
-    let mode: Vec<V3> = surface.mode.iter().map(|v| v / largest.max(f64::MIN_POSITIVE)).collect();
+    // In the study's own axes (a cylinder's axis is its x).
+    let to = |v: &Vec<V3>| -> Vec<V3> { v.iter().map(|x| place.to_patch(*x)).collect() };
+    let mode: Vec<V3> = to(&surface.mode).iter().map(|v| v / largest.max(f64::MIN_POSITIVE)).collect();
+    let (points, displacement) = (to(&surface.points), to(&surface.displacement));
     std::fs::create_dir_all(dir.join("modes"))?;
     let arrays = [
         crate::results::vtk::PointArray::vectors("mode", &mode),
-        crate::results::vtk::PointArray::vectors("displacement", &surface.displacement),
+        crate::results::vtk::PointArray::vectors("displacement", &displacement),
     ];
     let n = family.wave_number() as f64;
     crate::results::vtk::write_grid(
         &dir.join(name),
         surface.size,
-        &surface.points,
+        &points,
         &[("parameter", p), ("wave_number", n)],
         &arrays,
     )
