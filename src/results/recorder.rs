@@ -421,6 +421,19 @@ pub(crate) struct Solve {
     pub(crate) update: f64,
 }
 
+impl Solve {
+    /// The solver's data of a continuation point.
+    pub(crate) fn of(pt: &Point) -> Solve {
+        Solve {
+            iterations: pt.iterations,
+            residual: [pt.residual_norm, pt.residual_scale, pt.residual_limit],
+            cuts: pt.retries,
+            round_off: pt.round_off,
+            update: pt.update,
+        }
+    }
+}
+
 /// A step record with the solver's data of a point.
 pub(crate) fn blank(kind: &str, p: f64, s: Solve) -> StepRecord {
     StepRecord {

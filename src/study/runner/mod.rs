@@ -516,14 +516,7 @@ fn follow_branch(
     // The branch's last recorded step (a restart continues after it).
     let mut last: Option<(f64, usize)> = rec.steps.last().filter(|r| r.branch == branch).map(|r| (r.parameter, r.step));
     let mut emit = |pt: &Point, pr: &mut ShellProblem| -> Result<(), String> {
-        let solve = Solve {
-            iterations: pt.iterations,
-            residual: [pt.residual_norm, pt.residual_scale, pt.residual_limit],
-            cuts: pt.retries,
-            round_off: pt.round_off,
-            update: pt.update,
-        };
-        let mut r = blank(&kind_name(pt.kind), pt.state.p, solve);
+        let mut r = blank(&kind_name(pt.kind), pt.state.p, Solve::of(pt));
         r.arclength = Some(pt.state.s);
         r.dp_ds = Some(pt.state.tp);
         r.negative_eigenvalues = pt.inertia.map(|i| i.negative);

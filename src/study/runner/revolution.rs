@@ -8,7 +8,6 @@ use super::*;
 use crate::model::axisymmetric::fourier::Family;
 use crate::model::axisymmetric::problem::RevolutionProblem;
 use crate::model::axisymmetric::study::Placement;
-use crate::path::continuation::Kind;
 use crate::shell::V3;
 use crate::study::{OutputKind, Study};
 
@@ -91,13 +90,7 @@ fn outputs(pr: &mut RevolutionProblem, s: &Study, u: &[f64], p: f64) -> Result<r
 /// whole shell's second variation, in which a family n ≥ 1 counts twice (its cosine and sine
 /// modes); stable when all are zero.
 fn step_record(pt: &Point, step: usize, values: results::Values, classes: &[Family]) -> StepRecord {
-    let solve = Solve {
-        iterations: pt.iterations,
-        residual: [pt.residual_norm, pt.residual_scale, pt.residual_limit],
-        cuts: pt.retries,
-        round_off: pt.round_off,
-        update: pt.update,
-    };
+    let solve = Solve::of(pt);
     let physical = |f: &Family| if f.wave_number() > 0 { 2 } else { 1 };
     let side: usize = pt.side.iter().zip(classes).map(|(n, f)| n * physical(f)).sum();
     let negative = pt.inertia.map(|i| i.negative + side);
@@ -178,18 +171,8 @@ impl Records<'_> {
         let state = StateRecord {
             step,
             branch,
-            driver: Driver::Continuation,
-            resumable: matches!(pt.kind, Kind::Start | Kind::Regular),
-            p: pt.state.p,
-            u: pt.state.u.clone(),
-            tu: pt.state.tu.clone(),
-            tp: pt.state.tp,
-            ds: pt.state.ds,
-            s: pt.state.s,
-            w: pt.state.w,
-            steps: pt.state.steps,
             mode: pt.critical.as_ref().filter(|c| c.class.is_none()).map_or(Vec::new(), |c| c.mode.clone()),
-            ..Default::default()
+            ..continuation_record(pt)
         };
         self.writer.step(&rec, &state).map_err(|e| self.io(e))?;
         (self.log)(&Progress {
