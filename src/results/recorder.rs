@@ -422,13 +422,15 @@ pub(crate) struct Solve {
 }
 
 impl Solve {
-    /// The solver's data of a continuation point.
+    /// The solver's data of a continuation point. A point whose recorded residual meets its
+    /// limit is converged by the residual test, whatever an earlier solve of it flagged (a
+    /// located point keeps the flag of the iterate it was refined from).
     pub(crate) fn of(pt: &Point) -> Solve {
         Solve {
             iterations: pt.iterations,
             residual: [pt.residual_norm, pt.residual_scale, pt.residual_limit],
             cuts: pt.retries,
-            round_off: pt.round_off,
+            round_off: pt.round_off && pt.residual_norm > pt.residual_limit,
             update: pt.update,
         }
     }
