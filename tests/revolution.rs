@@ -682,7 +682,12 @@ type Refused = (&'static str, fn(&mut serde_json::Value), &'static str);
 /// What the model of revolution cannot express is refused with the field and the reason.
 #[test]
 fn non_axisymmetric_studies_are_refused_with_the_field() {
-    let cases: [Refused; 4] = [
+    let cases: [Refused; 5] = [
+        (
+            "annulus_critical_thickness.json",
+            |j| j["stimulus"]["stretch"][1] = serde_json::json!("1 + 0.001*cos(2*theta)"),
+            "/stimulus",
+        ),
         ("dielectric_film.json", |j| j["geometry"]["angle_deg"] = serde_json::json!(180.0), "/geometry"),
         (
             "dielectric_film.json",

@@ -187,15 +187,24 @@ impl RevolutionModel {
         stimulus: &Stimulus,
         vars: &dyn Fn(f64, f64, f64) -> PointVars,
     ) -> Result<(), String> {
-        self.naturals = self
-            .points
+        self.naturals = self.naturals_of(stimulus, vars)?;
+        Ok(())
+    }
+
+    /// The natural forms of `stimulus` at every point, with the variables of `vars` (see
+    /// [`RevolutionModel::set_stimulus_at`]), without setting them.
+    pub fn naturals_of(
+        &self,
+        stimulus: &Stimulus,
+        vars: &dyn Fn(f64, f64, f64) -> PointVars,
+    ) -> Result<Vec<Natural>, String> {
+        self.points
             .iter()
             .map(|p| {
                 let x = self.curve.point(&p.basis).x;
                 stimulus.natural(&p.reference, &vars(p.s, x[0], x[1]))
             })
-            .collect::<Result<_, _>>()?;
-        Ok(())
+            .collect()
     }
 
     /// Number of meridian functions (control points).

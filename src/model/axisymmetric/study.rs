@@ -10,7 +10,7 @@ use super::problem::{Binding, RevolutionProblem};
 use super::RevolutionModel;
 use crate::geometry::curve::PlaneCurve;
 use crate::shell::stimulus::{Direction, Stimulus};
-use crate::shell::V3;
+use crate::shell::{Natural, V3};
 use crate::study::compile;
 use crate::study::expr::PointVars;
 use crate::study::{Component, GeometrySpec, LoadSpec, LoadedStudy, Study, SupportSpec};
@@ -80,12 +80,13 @@ impl Placement {
         }
     }
 
-    /// The expression variables at meridian parameter s, radius r, height z, at the azimuth of
-    /// v = 0: the patch's position and parameters there.
-    fn vars(&self, s: f64, r: f64, z: f64) -> PointVars {
-        let x = self.to_patch(V3::new(r * self.theta0.cos(), r * self.theta0.sin(), z));
+    /// The expression variables at meridian parameter s, radius r, height z and patch
+    /// parameter v (azimuth θ₀ + 2π v): the patch's position and parameters there.
+    fn vars(&self, s: f64, r: f64, z: f64, v: f64) -> PointVars {
+        let theta = self.theta0 + 2.0 * PI * v;
+        let x = self.to_patch(V3::new(r * theta.cos(), r * theta.sin(), z));
         let u = if self.reversed { 1.0 - s } else { s };
-        PointVars::new([x[0], x[1], x[2]], [u, 0.0])
+        PointVars::new([x[0], x[1], x[2]], [u, v])
     }
 }
 
@@ -121,7 +122,7 @@ fn ends(s: &Study, place: &Placement, warnings: &mut Vec<String>) -> Result<[End
             }
             other => {
                 return Err(format!(
-                    "/supports/{k}: {other:?} is not available in the model of revolution (its ends take clamped, pinned or free)"
+                    "/supports/{k}: {other:?} is not available in the model of revolution (its ends take clamped, pinned, free, or symmetry across the axis)"
                 ))
             }
         };
@@ -171,7 +172,24 @@ fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), St
     if let Stimulus::Principal { direction: Some(Direction::Vector(_)), .. } = stimulus {
         return Err("/stimulus/direction: a Cartesian direction is not axisymmetric (use \"u\" or \"v\")".into());
     }
-    m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z))?;
+    // Natural forms in the meridian's coordinates are the same at every azimuth for an
+    // axisymmetric stimulus: evaluated at v = 0 and at two other azimuths, they must agree.
+    let naturals = m.naturals_of(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
+    for v in [0.29, 0.61] {
+        let other = m.naturals_of(&stimulus, &|s, r, z| place.vars(s, r, z, v))?;
+        let same = |a: &Natural, b: &Natural| {
+            let scale = 1.0 + a.strain.abs().max() + a.bending.abs().max();
+            (a.strain - b.strain).abs().max() <= 1e-12 * scale
+                && (a.bending - b.bending).abs().max() <= 1e-12 * scale
+                && (a.density_ratio - b.density_ratio).abs() <= 1e-12 * a.density_ratio.abs()
+        };
+        if !naturals.iter().zip(&other).all(|(a, b)| same(a, b)) {
+            return Err(format!(
+                "/stimulus: varies around the axis (its natural forms at v = 0 and v = {v} differ): not axisymmetric"
+            ));
+        }
+    }
+    m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
     m.pressure = pressure(s)?;
     Ok(())
 }
