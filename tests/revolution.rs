@@ -834,6 +834,16 @@ fn side_class_modes_are_written_as_the_full_surface() {
     let families = last.families.as_ref().unwrap();
     assert_eq!((families["n=0"], families["n=2"], families["n=3"], families["n=4"]), (0, 1, 1, 0));
     assert_eq!(last.negative_eigenvalues, Some(4));
+    // Each step's eigenvalue nearest zero per family (inverse iteration with the family's Gram
+    // matrix): n = 2 is the critical family from the start, and its eigenvalue vanishes at the
+    // crossing the drivers located with the dense eigenvalues of the class operator (measured
+    // 3.5e-16 against 1.9e-4 at the start, N/m³; asserted to 1e-9 of it, the location's
+    // tolerance in the parameter).
+    let (start, at) = (&run.steps[0], &run.steps[event.step]);
+    assert_eq!(start.critical_family.as_deref(), Some("n=2"));
+    let omega = |r: &stimshell::results::StepRecord| r.family_eigenvalues.as_ref().unwrap()["n=2"];
+    eprintln!("n = 2: ω = {:.3e} at the start, {:.3e} at the crossing", omega(start), omega(at));
+    assert!(omega(at).abs() < 1e-9 * omega(start), "{} vs {}", omega(at), omega(start));
     let text = std::fs::read_to_string(dir.join(event.mode.as_ref().unwrap())).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     let extent: Vec<usize> = text

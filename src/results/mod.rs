@@ -113,6 +113,13 @@ pub struct StepRecord {
     /// count in `negative_eigenvalues`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub families: Option<BTreeMap<String, usize>>,
+    /// Its eigenvalue nearest zero per family, N/m³ (of K φ = ω M φ with the family's Gram
+    /// matrix ∫ δx·δx dA, so that the families compare).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family_eigenvalues: Option<BTreeMap<String, f64>>,
+    /// The family whose eigenvalue nearest zero is lowest: the critical n of the state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critical_family: Option<String>,
 }
 
 /// A detected and located event of the path.

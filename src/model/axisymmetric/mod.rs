@@ -467,6 +467,32 @@ impl RevolutionModel {
         Surface { size: [s_values.len(), n_theta + 1], points, displacement, mode: field }
     }
 
+    /// The Gram matrix `∫ δx·δx dA` of `d`'s family in its unknowns (m² per unit of the
+    /// unknowns' product): the mass of its eigenvalues, so that they are in N/m³ and compare
+    /// across families (the θ-integrals are the family's, as in its operator).
+    pub fn gram(&self, d: &Discrete) -> SymmetricMatrix {
+        let nf = d.family.fields().len();
+        let entries: Vec<Vec<(usize, usize, f64)>> =
+            d.family.fields().iter().map(|f| fourier::entries(*f, d.family.wave_number())).collect();
+        let ncl = nf * (self.basis.degree() + 1);
+        let mut m = d.pattern.zeros();
+        for (e, (eqs, t)) in d.elements.iter().enumerate() {
+            let mut local = vec![0.0; ncl * ncl];
+            for pt in self.points.iter().filter(|pt| pt.element == e) {
+                let b = frame_map(&entries, &pt.basis, nf);
+                let h = |k: usize, l: usize| if k == l && k < 3 { pt.area } else { 0.0 };
+                add_operator(&b, ncl, &h, d.family.theta_weights(), &mut local);
+            }
+            let ne = eqs.len();
+            let tm = DMatrix::from_row_slice(ncl, ne, t);
+            let reduced = tm.transpose() * DMatrix::from_row_slice(ncl, ncl, &local) * &tm;
+            let row_major: Vec<f64> =
+                (0..ne).flat_map(|i| (0..ne).map(move |j| (i, j))).map(|(i, j)| reduced[(i, j)]).collect();
+            d.pattern.add_element(&mut m, e, &row_major);
+        }
+        m
+    }
+
     /// The current frame at θ = 0 (Cartesian = rotating basis) and position of a point.
     fn current_frame(&self, pt: &Point, state: &[f64]) -> (SurfaceFrame, V3) {
         let [n0, n1, n2] = &pt.basis.ders;

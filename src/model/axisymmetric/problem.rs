@@ -8,7 +8,7 @@ use nalgebra::DMatrix;
 use super::fourier::Family;
 use super::{Discrete, RevolutionError, RevolutionModel};
 use crate::linalg::{LdltSolver, SymmetricMatrix};
-use crate::path::problem::{norm, Factorization, Problem, ProblemError};
+use crate::path::problem::{dot, norm, Factorization, Problem, ProblemError};
 use crate::shell::Order;
 
 /// How the parameter enters the model (thickness, stimulus amount, load factor, …).
@@ -28,6 +28,10 @@ pub struct RevolutionProblem {
     pub model: RevolutionModel,
     axisymmetric: Discrete,
     sides: Vec<Discrete>,
+    /// The side families' Gram matrices (their eigenvalues' mass).
+    grams: Vec<SymmetricMatrix>,
+    /// The eigenvalue nearest zero of each side family at the last count, N/m³.
+    nearest: Vec<f64>,
     bind: Binding,
     bound: Option<f64>,
     solver: LdltSolver,
@@ -61,9 +65,13 @@ impl RevolutionProblem {
         };
         let solver = solver_for(&axisymmetric)?;
         let side_solvers = sides.iter().map(solver_for).collect::<Result<_, _>>()?;
+        let grams = sides.iter().map(|d| model.gram(d)).collect();
+        let nearest = vec![f64::NAN; sides.len()];
         Ok(RevolutionProblem {
             model,
             axisymmetric,
+            grams,
+            nearest,
             sides,
             bind,
             bound: None,
@@ -96,6 +104,40 @@ impl RevolutionProblem {
     /// given in its unknowns (as [`Problem::side_eigen`] returns it).
     pub fn side_coefficients(&self, class: usize, mode: &[f64]) -> Vec<f64> {
         self.sides[class].expand(mode)
+    }
+
+    /// Every family's unstable count and eigenvalue nearest zero (N/m³, with its Gram matrix)
+    /// at (u, p), the axisymmetric family first, then the side classes.
+    pub fn spectrum(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, usize, f64)>, ProblemError> {
+        let mut out = Vec::with_capacity(self.sides.len() + 1);
+        // The axisymmetric family on a solver of its own: the path's factorization stays held.
+        self.set(p)?;
+        let a = self
+            .model
+            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Tangent)
+            .map_err(recoverable)?;
+        let k = a.operator.expect("tangent order");
+        let d = &self.axisymmetric;
+        let mut solver = LdltSolver::new(&d.pattern).map_err(recoverable)?;
+        solver.set_pivot_tolerance(f64::EPSILON);
+        let inertia = solver.factorize(&d.pattern, &k).map_err(recoverable)?;
+        let gram = self.model.gram(d);
+        out.push((Family::Axisymmetric, inertia.negative, nearest_by_inverse_iteration(d, &gram, &solver)));
+        for class in 0..self.sides.len() {
+            let n = self.side_count(u, p, class)?;
+            out.push((self.sides[class].family, n, self.nearest[class]));
+        }
+        Ok(out)
+    }
+
+    /// The eigenvalue nearest zero of every side family at the last count of each (N/m³, of
+    /// K φ = ω M φ with the family's Gram matrix M), in the order of [`Problem::side_classes`].
+    pub fn nearest_eigenvalues(&self) -> &[f64] {
+        &self.nearest
+    }
+
+    fn inverse_iteration(&self, class: usize) -> f64 {
+        nearest_by_inverse_iteration(&self.sides[class], &self.grams[class], &self.side_solvers[class])
     }
 
     /// The side classes' families, in the order of [`Problem::side_classes`].
@@ -217,9 +259,12 @@ impl Problem for RevolutionProblem {
         self.sides.iter().map(|d| d.family.label()).collect()
     }
 
+    /// The count from the family's LDLᵀ, which also gives its eigenvalue nearest zero by six
+    /// steps of inverse iteration with its Gram matrix ([`RevolutionProblem::nearest_eigenvalues`]).
     fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
         let k = self.side_operator(u, p, class)?;
         let inertia = self.side_solvers[class].factorize(&self.sides[class].pattern, &k).map_err(recoverable)?;
+        self.nearest[class] = self.inverse_iteration(class);
         Ok(inertia.negative)
     }
 
@@ -236,4 +281,24 @@ impl Problem for RevolutionProblem {
         let j = *order.get(index).ok_or_else(|| recoverable(format!("class {class} has {n} eigenvalues")))?;
         Ok((eig.eigenvalues[j], eig.eigenvectors.column(j).iter().copied().collect()))
     }
+}
+
+/// ω nearest zero of K φ = ω M φ for a family `d` with Gram matrix `m` and K factorized in
+/// `solver`: six steps of x ← K⁻¹Mx from a start with all components, ω ≈ xᵀMx / xᵀMK⁻¹Mx at
+/// the last (the Rayleigh quotient of the inverse iteration).
+fn nearest_by_inverse_iteration(d: &Discrete, m: &SymmetricMatrix, solver: &LdltSolver) -> f64 {
+    let n = d.n_equations;
+    let mut x: Vec<f64> = (0..n).map(|i| 1.0 + 0.37 * ((i * 7919) % 13) as f64).collect();
+    let (mut mx, mut my) = (vec![0.0; n], vec![0.0; n]);
+    let mut quotient = f64::NAN;
+    for _ in 0..6 {
+        d.pattern.mul_vec(m, &x, &mut mx);
+        let mut y = mx.clone();
+        solver.solve_in_place(&mut y);
+        d.pattern.mul_vec(m, &y, &mut my);
+        quotient = dot(&x, &mx) / dot(&x, &my);
+        let scale = dot(&y, &my).sqrt();
+        x = y.iter().map(|v| v / scale).collect();
+    }
+    quotient
 }

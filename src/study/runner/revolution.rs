@@ -86,28 +86,25 @@ fn outputs(pr: &mut RevolutionProblem, s: &Study, u: &[f64], p: f64) -> Result<r
     Ok(values)
 }
 
-/// The step line of a point, with its stability: each family's count, and the count of the
-/// whole shell's second variation, in which a family n ≥ 1 counts twice (its cosine and sine
-/// modes); stable when all are zero.
-fn step_record(pt: &Point, step: usize, values: results::Values, classes: &[Family]) -> StepRecord {
-    let solve = Solve::of(pt);
+/// The step line of a point with its stability from `spectrum` (every family's count and
+/// eigenvalue nearest zero): the count of the whole shell's second variation, in which a family
+/// n ≥ 1 counts twice (its cosine and sine modes), stable when all are zero, and the family
+/// with the lowest eigenvalue.
+fn step_record(pt: &Point, step: usize, values: results::Values, spectrum: &[(Family, usize, f64)]) -> StepRecord {
     let physical = |f: &Family| if f.wave_number() > 0 { 2 } else { 1 };
-    let side: usize = pt.side.iter().zip(classes).map(|(n, f)| n * physical(f)).sum();
-    let negative = pt.inertia.map(|i| i.negative + side);
-    let families = pt.inertia.filter(|_| pt.side.len() == classes.len()).map(|i| {
-        std::iter::once((Family::Axisymmetric.label(), i.negative))
-            .chain(classes.iter().zip(&pt.side).map(|(f, n)| (f.label(), *n)))
-            .collect()
-    });
+    let negative: usize = spectrum.iter().map(|(f, n, _)| n * physical(f)).sum();
+    let critical = spectrum.iter().filter(|x| x.2.is_finite()).min_by(|a, b| a.2.total_cmp(&b.2)).map(|x| x.0.label());
     StepRecord {
         step,
         values,
-        families,
         arclength: Some(pt.state.s),
         dp_ds: Some(pt.state.tp),
-        negative_eigenvalues: negative,
-        stable: negative.map(|n| n == 0),
-        ..blank(&kind_name(pt.kind), pt.state.p, solve)
+        negative_eigenvalues: Some(negative),
+        stable: Some(negative == 0),
+        families: Some(spectrum.iter().map(|(f, n, _)| (f.label(), *n)).collect()),
+        family_eigenvalues: Some(spectrum.iter().map(|(f, _, w)| (f.label(), *w)).collect()),
+        critical_family: critical,
+        ..blank(&kind_name(pt.kind), pt.state.p, Solve::of(pt))
     }
 }
 
@@ -167,7 +164,8 @@ impl Records<'_> {
     fn emit(&mut self, pt: &Point, pr: &mut RevolutionProblem, s: &Study, branch: usize) -> Result<(), String> {
         let values = outputs(pr, s, &pt.state.u, pt.state.p)?;
         let step = self.steps.len();
-        let rec = StepRecord { branch, ..step_record(pt, step, values.clone(), &self.classes) };
+        let spectrum = pr.spectrum(&pt.state.u, pt.state.p).map_err(|e| e.to_string())?;
+        let rec = StepRecord { branch, ..step_record(pt, step, values.clone(), &spectrum) };
         let state = StateRecord {
             step,
             branch,
