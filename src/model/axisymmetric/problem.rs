@@ -107,8 +107,10 @@ impl RevolutionProblem {
     }
 
     /// Every family's unstable count and eigenvalue nearest zero (N/m³, with its Gram matrix)
-    /// at (u, p), the axisymmetric family first, then the side classes.
-    pub fn spectrum(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, usize, f64)>, ProblemError> {
+    /// at (u, p), the axisymmetric family first, then the side classes. A family whose
+    /// operator is singular to round-off there (the point is its critical point) has no count
+    /// and the eigenvalue 0.
+    pub fn spectrum(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, Option<usize>, f64)>, ProblemError> {
         let mut out = Vec::with_capacity(self.sides.len() + 1);
         // The axisymmetric family on a solver of its own: the path's factorization stays held.
         self.set(p)?;
@@ -120,12 +122,18 @@ impl RevolutionProblem {
         let d = &self.axisymmetric;
         let mut solver = LdltSolver::new(&d.pattern).map_err(recoverable)?;
         solver.set_pivot_tolerance(f64::EPSILON);
-        let inertia = solver.factorize(&d.pattern, &k).map_err(recoverable)?;
-        let gram = self.model.gram(d);
-        out.push((Family::Axisymmetric, inertia.negative, nearest_by_inverse_iteration(d, &gram, &solver)));
+        out.push(match solver.factorize(&d.pattern, &k) {
+            Ok(i) => {
+                (Family::Axisymmetric, Some(i.negative), nearest_by_inverse_iteration(d, &self.model.gram(d), &solver))
+            }
+            Err(_) => (Family::Axisymmetric, None, 0.0),
+        });
         for class in 0..self.sides.len() {
-            let n = self.side_count(u, p, class)?;
-            out.push((self.sides[class].family, n, self.nearest[class]));
+            out.push(match self.side_count(u, p, class) {
+                Ok(n) => (self.sides[class].family, Some(n), self.nearest[class]),
+                Err(ProblemError::Recoverable(_)) => (self.sides[class].family, None, 0.0),
+                Err(e) => return Err(e),
+            });
         }
         Ok(out)
     }

@@ -89,19 +89,25 @@ fn outputs(pr: &mut RevolutionProblem, s: &Study, u: &[f64], p: f64) -> Result<r
 /// The step line of a point with its stability from `spectrum` (every family's count and
 /// eigenvalue nearest zero): the count of the whole shell's second variation, in which a family
 /// n ≥ 1 counts twice (its cosine and sine modes), stable when all are zero, and the family
-/// with the lowest eigenvalue.
-fn step_record(pt: &Point, step: usize, values: results::Values, spectrum: &[(Family, usize, f64)]) -> StepRecord {
+/// with the lowest eigenvalue. Where a family is singular (the point is its critical point)
+/// the whole count is not given, as the patch model does at a singular tangent.
+fn step_record(
+    pt: &Point,
+    step: usize,
+    values: results::Values,
+    spectrum: &[(Family, Option<usize>, f64)],
+) -> StepRecord {
     let physical = |f: &Family| if f.wave_number() > 0 { 2 } else { 1 };
-    let negative: usize = spectrum.iter().map(|(f, n, _)| n * physical(f)).sum();
+    let negative: Option<usize> = spectrum.iter().map(|(f, n, _)| n.map(|n| n * physical(f))).sum();
     let critical = spectrum.iter().filter(|x| x.2.is_finite()).min_by(|a, b| a.2.total_cmp(&b.2)).map(|x| x.0.label());
     StepRecord {
         step,
         values,
         arclength: Some(pt.state.s),
         dp_ds: Some(pt.state.tp),
-        negative_eigenvalues: Some(negative),
-        stable: Some(negative == 0),
-        families: Some(spectrum.iter().map(|(f, n, _)| (f.label(), *n)).collect()),
+        negative_eigenvalues: negative,
+        stable: negative.map(|n| n == 0),
+        families: Some(spectrum.iter().filter_map(|(f, n, _)| n.map(|n| (f.label(), n))).collect()),
         family_eigenvalues: Some(spectrum.iter().map(|(f, _, w)| (f.label(), *w)).collect()),
         critical_family: critical,
         ..blank(&kind_name(pt.kind), pt.state.p, Solve::of(pt))
