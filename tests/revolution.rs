@@ -682,7 +682,12 @@ type Refused = (&'static str, fn(&mut serde_json::Value), &'static str);
 /// What the model of revolution cannot express is refused with the field and the reason.
 #[test]
 fn non_axisymmetric_studies_are_refused_with_the_field() {
-    let cases: [Refused; 5] = [
+    let cases: [Refused; 6] = [
+        (
+            "annulus_critical_thickness.json",
+            |j| j["supports"][0]["stiffness"] = serde_json::json!(1.0),
+            "/supports/0/stiffness",
+        ),
         (
             "annulus_critical_thickness.json",
             |j| j["stimulus"]["stretch"][1] = serde_json::json!("1 + 0.001*cos(2*theta)"),

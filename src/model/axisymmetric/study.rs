@@ -116,7 +116,16 @@ fn ends(s: &Study, place: &Placement, warnings: &mut Vec<String>) -> Result<[End
             SupportSpec::Free { at: a } => (at(a)?, End::Free),
             // A symmetry plane across the axis (its normal the axis) at an end.
             SupportSpec::Symmetry { at: a, normal } if *normal == axis(place) => (at(a)?, End::Symmetry),
-            SupportSpec::Spring { at: a, .. } => {
+            SupportSpec::Spring { at: a, stiffness, .. } => {
+                // Only springs too weak to matter stand for rigid-motion holders: a point spring
+                // is not axisymmetric.
+                let limit = 1e-6 * compile::section_model(&s.material).membrane_modulus();
+                if *stiffness > limit {
+                    return Err(format!(
+                        "/supports/{k}/stiffness: {stiffness} N/m at `{a}` is not axisymmetric; the model of revolution takes only springs that hold rigid motions, at most 1e-6 of the membrane stiffness (E t = {:e} N/m): ≤ {limit:e}",
+                        limit / 1e-6
+                    ));
+                }
                 springs.push(format!("/supports/{k} (spring at {a})"));
                 continue;
             }
