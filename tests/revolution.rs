@@ -882,8 +882,8 @@ fn side_class_modes_are_written_as_the_full_surface() {
 /// as the patch model finds; converged in the meridian (0.9899091, 0.9899073, 0.9899072 e_c on
 /// 8, 16, 32 elements). The patch model on the shipped 8×96 mesh crosses at 0.9900618 e_c,
 /// +1.56e-4 (its circumferential error: tests/hard_cases.rs measures 8×64 1.5e-3 above 8×96,
-/// and 8×96 1.2e-4 above 16×128); asserted to ten times that. 0.28 s against 16 s for the
-/// whole shipped path (three crossings) on the two models.
+/// and 8×96 1.2e-4 above 16×128); asserted to ten times that. About 0.5 s against 16 s for
+/// the whole shipped path (three crossings) on the two models.
 #[test]
 fn cylinder_buckles_in_the_n_9_pair_as_in_the_patch_model() {
     let e_c = 0.01 / (3.0f64 * (1.0 - 0.09)).sqrt();

@@ -140,3 +140,8 @@ pub fn entries(field: Field, n: usize) -> Vec<(usize, usize, f64)> {
     .filter(|e| e.2 != 0.0)
     .collect()
 }
+
+/// The entries of each of `family`'s fields, in the order of [`Family::fields`].
+pub fn table(family: Family) -> Vec<Vec<(usize, usize, f64)>> {
+    family.fields().iter().map(|f| entries(*f, family.wave_number())).collect()
+}

@@ -18,7 +18,7 @@ use std::f64::consts::PI;
 
 use nalgebra::DMatrix;
 
-use crate::geometry::curve::{PlaneCurve, RationalValues};
+use crate::geometry::curve::{sub, PlaneCurve, RationalValues};
 use crate::geometry::quadrature::gauss_legendre;
 use crate::geometry::spline::{BsplineBasis, SplineError};
 use crate::linalg::{LinalgError, SymmetricMatrix, SymmetricPattern};
@@ -79,6 +79,17 @@ impl Discrete {
     /// The coefficients (per function `nf` fields) of the unknowns `q`.
     pub fn expand(&self, q: &[f64]) -> Vec<f64> {
         self.expansion.iter().map(|e| e.iter().map(|&(k, f)| f * q[k]).sum()).collect()
+    }
+
+    /// Adds element `e`'s matrix `local` (row-major, on its coefficients) to `m` on the
+    /// element's equations: `Tᵀ local T`.
+    fn add_element(&self, m: &mut SymmetricMatrix, e: usize, local: &[f64]) {
+        let (eqs, t) = &self.elements[e];
+        let (ne, ncl) = (eqs.len(), t.len() / eqs.len());
+        let tm = DMatrix::from_row_slice(ncl, ne, t);
+        let reduced = &(tm.transpose() * DMatrix::from_row_slice(ncl, ncl, local) * &tm);
+        let row_major: Vec<f64> = (0..ne).flat_map(|i| (0..ne).map(move |j| reduced[(i, j)])).collect();
+        self.pattern.add_element(m, e, &row_major);
     }
 }
 
@@ -232,8 +243,9 @@ impl RevolutionModel {
         let (n_equations, expansion) = subs.equations();
         let p = self.basis.degree();
         let mut elements = Vec::with_capacity(self.n_elements());
-        for e in 0..self.n_elements() {
-            let first = self.basis.eval_in_element(e, self.basis.breakpoints()[e], 0).indices[0];
+        let bps = self.basis.breakpoints();
+        for (e, &start) in bps.iter().take(self.n_elements()).enumerate() {
+            let first = self.basis.eval_in_element(e, start, 0).indices[0];
             let coefs: Vec<usize> = (first * nf..(first + p + 1) * nf).collect();
             let mut eqs: Vec<usize> = coefs.iter().flat_map(|&c| expansion[c].iter().map(|t| t.0)).collect();
             eqs.sort_unstable();
@@ -306,8 +318,7 @@ impl RevolutionModel {
     /// `d`'s family at the axisymmetric state with coefficients `state` (r, z per function).
     pub fn assemble(&self, d: &Discrete, state: &[f64], order: Order) -> Result<Assembled, RevolutionError> {
         let nf = d.family.fields().len();
-        let entries: Vec<Vec<(usize, usize, f64)>> =
-            d.family.fields().iter().map(|f| fourier::entries(*f, d.family.wave_number())).collect();
+        let entries = fourier::table(d.family);
         let (wc, ws) = d.family.theta_weights();
         let axisymmetric = d.family == Family::Axisymmetric;
         let mut out = Assembled {
@@ -367,13 +378,7 @@ impl RevolutionModel {
                 }
             }
             if let Some(op) = out.operator.as_mut() {
-                // Tᵀ K T on the element's equations.
-                let tm = DMatrix::from_row_slice(ncl, ne, t);
-                let km = DMatrix::from_row_slice(ncl, ncl, &k_local);
-                let local = tm.transpose() * km * &tm;
-                let row_major: Vec<f64> =
-                    (0..ne).flat_map(|i| (0..ne).map(move |j| (i, j))).map(|(i, j)| local[(i, j)]).collect();
-                d.pattern.add_element(op, e, &row_major);
+                d.add_element(op, e, &k_local);
             }
         }
         Ok(out)
@@ -472,23 +477,17 @@ impl RevolutionModel {
     /// across families (the θ-integrals are the family's, as in its operator).
     pub fn gram(&self, d: &Discrete) -> SymmetricMatrix {
         let nf = d.family.fields().len();
-        let entries: Vec<Vec<(usize, usize, f64)>> =
-            d.family.fields().iter().map(|f| fourier::entries(*f, d.family.wave_number())).collect();
+        let entries = fourier::table(d.family);
         let ncl = nf * (self.basis.degree() + 1);
         let mut m = d.pattern.zeros();
-        for (e, (eqs, t)) in d.elements.iter().enumerate() {
+        for e in 0..d.elements.len() {
             let mut local = vec![0.0; ncl * ncl];
             for pt in self.points.iter().filter(|pt| pt.element == e) {
                 let b = frame_map(&entries, &pt.basis, nf);
                 let h = |k: usize, l: usize| if k == l && k < 3 { pt.area } else { 0.0 };
                 add_operator(&b, ncl, &h, d.family.theta_weights(), &mut local);
             }
-            let ne = eqs.len();
-            let tm = DMatrix::from_row_slice(ncl, ne, t);
-            let reduced = tm.transpose() * DMatrix::from_row_slice(ncl, ncl, &local) * &tm;
-            let row_major: Vec<f64> =
-                (0..ne).flat_map(|i| (0..ne).map(move |j| (i, j))).map(|(i, j)| reduced[(i, j)]).collect();
-            d.pattern.add_element(&mut m, e, &row_major);
+            d.add_element(&mut m, e, &local);
         }
         m
     }
@@ -506,10 +505,6 @@ impl RevolutionModel {
         }
         (revolution_frame(f), V3::new(f[0][0], 0.0, f[0][1]))
     }
-}
-
-fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
-    [a[0] - b[0], a[1] - b[1]]
 }
 
 /// The frame at θ = 0 of the surface of revolution of `(r, z)`, `(r', z')`, `(r'', z'')`.

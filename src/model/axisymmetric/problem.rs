@@ -30,8 +30,18 @@ pub struct RevolutionProblem {
     sides: Vec<Discrete>,
     /// The side families' Gram matrices (their eigenvalues' mass).
     grams: Vec<SymmetricMatrix>,
-    /// The eigenvalue nearest zero of each side family at the last count, N/m³.
+    /// The axisymmetric family's Gram matrix, and a solver of its own for [`RevolutionProblem::spectrum`]
+    /// (the path's factorization stays held).
+    axisymmetric_gram: SymmetricMatrix,
+    spectrum_solver: LdltSolver,
+    /// The state the side counts were last taken at, and each family's count and eigenvalue
+    /// nearest zero (N/m³) there: the drivers count at every accepted point and the recorder
+    /// asks again for the same point.
+    counted: Option<(Vec<f64>, f64)>,
+    counts: Vec<Option<usize>>,
     nearest: Vec<f64>,
+    /// The residual scale by parameter value (the last 16).
+    scales: Vec<(f64, f64)>,
     bind: Binding,
     bound: Option<f64>,
     solver: LdltSolver,
@@ -66,12 +76,17 @@ impl RevolutionProblem {
         let solver = solver_for(&axisymmetric)?;
         let side_solvers = sides.iter().map(solver_for).collect::<Result<_, _>>()?;
         let grams = sides.iter().map(|d| model.gram(d)).collect();
-        let nearest = vec![f64::NAN; sides.len()];
+        let (axisymmetric_gram, spectrum_solver) = (model.gram(&axisymmetric), solver_for(&axisymmetric)?);
         Ok(RevolutionProblem {
+            grams,
+            axisymmetric_gram,
+            spectrum_solver,
+            counted: None,
+            counts: vec![None; sides.len()],
+            nearest: vec![f64::NAN; sides.len()],
+            scales: Vec::new(),
             model,
             axisymmetric,
-            grams,
-            nearest,
             sides,
             bind,
             bound: None,
@@ -112,20 +127,19 @@ impl RevolutionProblem {
     /// and the eigenvalue 0.
     pub fn spectrum(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, Option<usize>, f64)>, ProblemError> {
         let mut out = Vec::with_capacity(self.sides.len() + 1);
-        // The axisymmetric family on a solver of its own: the path's factorization stays held.
         self.set(p)?;
         let a = self
             .model
             .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Tangent)
             .map_err(recoverable)?;
         let k = a.operator.expect("tangent order");
-        let d = &self.axisymmetric;
-        let mut solver = LdltSolver::new(&d.pattern).map_err(recoverable)?;
-        solver.set_pivot_tolerance(f64::EPSILON);
+        let (d, solver) = (&self.axisymmetric, &mut self.spectrum_solver);
         out.push(match solver.factorize(&d.pattern, &k) {
-            Ok(i) => {
-                (Family::Axisymmetric, Some(i.negative), nearest_by_inverse_iteration(d, &self.model.gram(d), &solver))
-            }
+            Ok(i) => (
+                Family::Axisymmetric,
+                Some(i.negative),
+                nearest_by_inverse_iteration(d, &self.axisymmetric_gram, solver),
+            ),
             Err(_) => (Family::Axisymmetric, None, 0.0),
         });
         for class in 0..self.sides.len() {
@@ -231,11 +245,20 @@ impl Problem for RevolutionProblem {
     }
 
     /// ‖R(0, p)‖, or where it vanishes the rate a thousandth of the parameter range away.
+    /// Computed once per parameter value (three residuals; the last 16 values are kept).
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError> {
+        if let Some((_, scale)) = self.scales.iter().find(|(q, _)| *q == p) {
+            return Ok(*scale);
+        }
         let zero = vec![0.0; self.dim()];
         let load = norm(&self.residual(&zero, p)?);
         let rate = norm(&self.parameter_derivative(&zero, p)?);
-        Ok(load.max(1e-3 * self.step_scale * rate))
+        let scale = load.max(1e-3 * self.step_scale * rate);
+        if self.scales.len() == 16 {
+            self.scales.remove(0);
+        }
+        self.scales.push((p, scale));
+        Ok(scale)
     }
 
     /// A central difference of residuals (error O(h²), h = 1e-6 of the parameter's scale).
@@ -270,9 +293,18 @@ impl Problem for RevolutionProblem {
     /// The count from the family's LDLᵀ, which also gives its eigenvalue nearest zero by six
     /// steps of inverse iteration with its Gram matrix ([`RevolutionProblem::nearest_eigenvalues`]).
     fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
+        if self.counted.as_ref().is_some_and(|(cu, cp)| *cp == p && cu == u) {
+            if let Some(n) = self.counts[class] {
+                return Ok(n);
+            }
+        } else {
+            self.counted = Some((u.to_vec(), p));
+            self.counts.iter_mut().for_each(|c| *c = None);
+        }
         let k = self.side_operator(u, p, class)?;
         let inertia = self.side_solvers[class].factorize(&self.sides[class].pattern, &k).map_err(recoverable)?;
         self.nearest[class] = self.inverse_iteration(class);
+        self.counts[class] = Some(inertia.negative);
         Ok(inertia.negative)
     }
 

@@ -20,6 +20,7 @@ use crate::study::{Component, GeometrySpec, LoadSpec, LoadedStudy, Study, Suppor
 /// caps, zones and cylinders outward), whether it runs against the patch's u (s = 1 − u), the
 /// azimuth of v = 0 (θ = θ₀ + 2π v), and whether the axis is the patch's x (cylinders:
 /// patch (x, y, z) = (z, y, x) of the revolution's frame).
+#[derive(Clone, Debug)]
 pub struct Placement {
     /// The meridian.
     pub curve: PlaneCurve,
@@ -218,7 +219,7 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
         .map_err(|e| e.to_string())?;
     apply(&mut model, s, &place)?;
     let (json, path) = (loaded.json.clone(), s.parameter.path.clone());
-    let place_in = Placement::of(&s.geometry)?;
+    let place_in = place.clone();
     let bind: Binding = Box::new(move |m: &mut RevolutionModel, value: f64| {
         if path == "load_factor" {
             m.load_factor = value;

@@ -42,11 +42,16 @@ pub fn translate(loaded: &LoadedStudy) -> Result<(RevolutionProblem, Vec<String>
 }
 
 /// The values of the study's outputs at the axisymmetric state of `u` at p.
-fn outputs(pr: &mut RevolutionProblem, s: &Study, u: &[f64], p: f64) -> Result<results::Values, String> {
+fn outputs(
+    pr: &mut RevolutionProblem,
+    s: &Study,
+    place: &Placement,
+    u: &[f64],
+    p: f64,
+) -> Result<results::Values, String> {
     let energy = pr.energy_parts(u, p)?;
     let state = pr.coefficients(u);
     let m = &pr.model;
-    let place = Placement::of(&s.geometry)?;
     let at = |name: &str| -> Result<(V3, V3), String> {
         let pt = s.points.get(name).ok_or_else(|| format!("point `{name}` is not defined"))?;
         let (meridian, theta) = place.at(pt.uv);
@@ -54,7 +59,11 @@ fn outputs(pr: &mut RevolutionProblem, s: &Study, u: &[f64], p: f64) -> Result<r
         Ok((place.to_patch(x), place.to_patch(d)))
     };
     let mut values = results::Values::new();
-    let curvatures = m.average_curvatures(&state).map_err(|e| e.to_string())?;
+    // Only where an output asks for them (a pass over every point).
+    let wants =
+        s.outputs.iter().any(|o| matches!(o.kind, OutputKind::MeanCurvature {} | OutputKind::GaussianCurvature {}));
+    let curvatures =
+        if wants { m.average_curvatures(&state).map_err(|e| e.to_string())? } else { (f64::NAN, f64::NAN) };
     for o in &s.outputs {
         let v = match &o.kind {
             OutputKind::StretchingEnergy {} => energy.0,
@@ -156,6 +165,8 @@ struct Records<'a> {
     events: Vec<EventRecord>,
     branches: Vec<BranchRecord>,
     classes: Vec<Family>,
+    /// The study's axes and parameters on the meridian.
+    place: Placement,
     /// Axisymmetric bifurcations of the main path with their event index, for branch starts.
     located: Vec<(Point, usize)>,
     log: &'a mut dyn FnMut(&Progress),
@@ -168,7 +179,7 @@ impl Records<'_> {
 
     /// Writes the point as a step of `branch` (and as an event if it is one).
     fn emit(&mut self, pt: &Point, pr: &mut RevolutionProblem, s: &Study, branch: usize) -> Result<(), String> {
-        let values = outputs(pr, s, &pt.state.u, pt.state.p)?;
+        let values = outputs(pr, s, &self.place, &pt.state.u, pt.state.p)?;
         let step = self.steps.len();
         let spectrum = pr.spectrum(&pt.state.u, pt.state.p).map_err(|e| e.to_string())?;
         let rec = StepRecord { branch, ..step_record(pt, step, values.clone(), &spectrum) };
@@ -196,8 +207,7 @@ impl Records<'_> {
                     Some(k) => pr.side_coefficients(k, &c.mode),
                 };
                 let name = format!("modes/event_{}.vts", self.events.len());
-                let place = Placement::of(&s.geometry)?;
-                write_mode(self.writer.dir(), &name, &place, pr, &pt.state.u, (family, &coefficients), pt.state.p)
+                write_mode(self.writer.dir(), &name, &self.place, pr, &pt.state.u, (family, &coefficients), pt.state.p)
                     .map_err(|e| self.io(e))?;
                 (ev.mode, ev.family, ev.wave_number) = (Some(name), Some(family.label()), Some(family.wave_number()));
             }
@@ -286,6 +296,7 @@ pub fn run(
         events: Vec::new(),
         branches: Vec::new(),
         classes: classes.clone(),
+        place: Placement::of(&s.geometry).map_err(RunError::Input)?,
         located: Vec::new(),
         log,
     };
