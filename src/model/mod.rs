@@ -29,6 +29,7 @@
 pub mod axisymmetric;
 pub mod fields;
 pub mod problem;
+pub mod symmetry;
 
 use crate::geometry::mesh::{gather, Edge, EdgePoint, LocalBasis, Mesh, MeshError};
 use crate::geometry::{self, Patch};
@@ -516,17 +517,35 @@ impl ShellModel {
             magnitude: vec![0.0; neq],
             rate: rates.map(|_| vec![0.0; neq]),
         };
+        let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let Scratch { wave, serial } = &mut *scratch;
+        self.for_each_element(&u, order, rates, wave, |e, l| self.scatter(e, l, &mut total))?;
+        self.add_point_loads(&u, serial, &mut total);
+        self.add_edge_moments(&u, order, serial, &mut total);
+        Ok(total)
+    }
+
+    /// Hands every element's local terms at full DOFs `u` to `add`, in element order. They are
+    /// computed in parallel in waves of [`WAVE`] elements into the buffers `locals` and added by
+    /// one thread, so every sum has the same operands in the same order whatever the number of
+    /// threads. A local tangent carrying a follower pressure's load stiffness is symmetrized.
+    fn for_each_element(
+        &self,
+        u: &[f64],
+        order: Order,
+        rates: Option<&PointRates>,
+        locals: &mut Vec<Local>,
+        mut add: impl FnMut(usize, &Local),
+    ) -> Result<(), ModelError> {
         let n_el = self.mesh.elements.len();
         let symmetrize_local = self.pressure_stiffness(order);
-        let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        let Scratch { wave: locals, serial } = &mut *scratch;
         locals.resize_with(WAVE.min(n_el), Local::default);
         for first in (0..n_el).step_by(WAVE) {
             let wave = &mut locals[..WAVE.min(n_el - first)];
             wave.par_chunks_mut(TASK).enumerate().for_each(|(t, task)| {
                 for (i, l) in task.iter_mut().enumerate() {
                     let e = first + t * TASK + i;
-                    l.status = self.element_into(e, &u, order, rates, l);
+                    l.status = self.element_into(e, u, order, rates, l);
                     if symmetrize_local && l.status.is_ok() {
                         symmetrize(&mut l.k);
                     }
@@ -534,12 +553,27 @@ impl ShellModel {
             });
             for (i, l) in wave.iter_mut().enumerate() {
                 std::mem::replace(&mut l.status, Ok(()))?;
-                self.scatter(first + i, l, &mut total);
+                add(first + i, l);
             }
         }
-        self.add_point_loads(&u, serial, &mut total);
-        self.add_edge_moments(&u, order, serial, &mut total);
-        Ok(total)
+        Ok(())
+    }
+
+    /// The tangent at full DOFs `u` on another DOF map's `pattern` (one built like the model's
+    /// own: the mesh's elements, then its edge-moment pseudo-elements): the operator of a
+    /// stability class of a symmetry-reduced model (`model::symmetry`).
+    pub fn tangent_on(&self, u: &[f64], pattern: &SymmetricPattern) -> Result<SymmetricMatrix, ModelError> {
+        let mut k = pattern.zeros();
+        let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let Scratch { wave, serial } = &mut *scratch;
+        self.for_each_element(u, Order::Tangent, None, wave, |e, l| pattern.add_element(&mut k, e, &l.k))?;
+        let n_el = self.mesh.elements.len();
+        for (i, m) in self.config.moments.iter().enumerate() {
+            if self.edge_moment_terms(m, u, Order::Tangent, serial).1 {
+                pattern.add_element(&mut k, n_el + i, &serial.k);
+            }
+        }
+        Ok(k)
     }
 
     /// True when the element tangents of `order` carry a follower pressure's load stiffness.
@@ -549,22 +583,32 @@ impl ShellModel {
 
     /// The edge moments' residual, load stiffness and work (one pseudo-element each).
     fn add_edge_moments(&self, u: &[f64], order: Order, l: &mut Local, total: &mut Assembled) {
-        let c = &self.config;
         let n_el = self.mesh.elements.len();
-        for (k, m) in c.moments.iter().enumerate() {
-            gather_into(&m.functions, u, &mut l.ul);
-            let nd = l.ul.len();
-            let with_k = order == Order::Tangent && c.load_stiffness;
-            let r = zeroed(&mut l.r, nd);
-            let kl = zeroed(&mut l.k, if with_k { nd * nd } else { 0 });
-            total.energy.work += m.add(&l.ul, c.load_factor, r, with_k.then_some(&mut *kl)).0;
-            add_vector(self.scatter.of(n_el + k), r, &mut total.residual, Some(&mut total.magnitude));
+        for (k, m) in self.config.moments.iter().enumerate() {
+            let (work, with_k) = self.edge_moment_terms(m, u, order, l);
+            total.energy.work += work;
+            add_vector(self.scatter.of(n_el + k), &l.r, &mut total.residual, Some(&mut total.magnitude));
             if let (Some(t), true) = (total.tangent.as_mut(), with_k) {
-                // The rotation's Hessian is not symmetric: the symmetric solver uses ½(K + Kᵀ).
-                symmetrize(kl);
-                self.pattern.add_element(t, n_el + k, kl);
+                self.pattern.add_element(t, n_el + k, &l.k);
             }
         }
+    }
+
+    /// One edge moment's residual and (for `Order::Tangent` with load stiffness, symmetrized)
+    /// tangent into `l.r` and `l.k`; returns its work and whether the tangent was made.
+    fn edge_moment_terms(&self, m: &loads::EdgeMoment, u: &[f64], order: Order, l: &mut Local) -> (f64, bool) {
+        let c = &self.config;
+        gather_into(&m.functions, u, &mut l.ul);
+        let nd = l.ul.len();
+        let with_k = order == Order::Tangent && c.load_stiffness;
+        let r = zeroed(&mut l.r, nd);
+        let kl = zeroed(&mut l.k, if with_k { nd * nd } else { 0 });
+        let work = m.add(&l.ul, c.load_factor, r, with_k.then_some(&mut *kl)).0;
+        if with_k {
+            // The rotation's Hessian is not symmetric: the symmetric solver uses ½(K + Kᵀ).
+            symmetrize(kl);
+        }
+        (work, with_k)
     }
 
     /// Adds element `e`'s contributions to the global arrays.
@@ -729,7 +773,12 @@ impl ShellModel {
     /// The L² Gram ("mass") matrix of the displacement basis on the equations,
     /// `M_(I,i)(J,j) = δ_ij ∫ N_I N_J dA` (reference area, m²), in the tangent's pattern.
     pub fn mass_matrix(&self) -> SymmetricMatrix {
-        let mut m = self.pattern.zeros();
+        self.mass_matrix_on(&self.pattern)
+    }
+
+    /// [`ShellModel::mass_matrix`] on another DOF map's `pattern` (see [`ShellModel::tangent_on`]).
+    pub fn mass_matrix_on(&self, pattern: &SymmetricPattern) -> SymmetricMatrix {
+        let mut m = pattern.zeros();
         let (mut basis, mut scalar, mut local) = (LocalBasis::default(), Vec::new(), Vec::new());
         for e in 0..self.mesh.elements.len() {
             let nf = self.element_mass(e, &mut basis, &mut scalar);
@@ -741,7 +790,7 @@ impl ShellModel {
                 let (a, b) = (ab / nf, ab % nf);
                 (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
             }
-            self.pattern.add_element(&mut m, e, &local);
+            pattern.add_element(&mut m, e, &local);
         }
         m
     }

@@ -68,8 +68,19 @@ pub struct ShellProblem {
     solves: std::cell::Cell<usize>,
     /// Time in solves, s.
     solve_s: std::cell::Cell<f64>,
+    /// The stability classes of a symmetry-reduced model besides its own (`model::symmetry`).
+    classes: Vec<SideClass>,
     /// Accumulated costs.
     pub timing: Timing,
+}
+
+/// A symmetry class with its solver and Gram matrix, and the state its solver holds.
+struct SideClass {
+    class: crate::model::symmetry::SymmetryClass,
+    solver: LdltSolver,
+    mass: std::cell::OnceCell<crate::linalg::SymmetricMatrix>,
+    /// (u, p, σ) of the held factorization and its inertia.
+    factored: Option<(Vec<f64>, f64, f64, Result<Inertia, String>)>,
 }
 
 /// A residual with the state and internal force norm it was assembled at.
@@ -142,6 +153,7 @@ impl ShellProblem {
         timing.assembly_s += t.elapsed().as_secs_f64();
         timing.tangent_assemblies += 1;
         let spectral = spectral_scale(&model, &reference)?;
+        let classes = side_classes(&model, &study)?;
         Ok(ShellProblem {
             model,
             study,
@@ -170,8 +182,55 @@ impl ShellProblem {
             reference: Some((p.start, reference)),
             solves: Default::default(),
             solve_s: Default::default(),
+            classes,
             timing,
         })
+    }
+
+    /// The labels of the model's own stability class and of its side classes (empty without
+    /// symmetry planes), and the rigid motions each side class removed.
+    pub fn stability_classes(&self) -> Option<(String, Vec<(String, usize)>)> {
+        if self.classes.is_empty() {
+            return None;
+        }
+        let own = crate::model::symmetry::own_label(&crate::study::compile::supports(&self.study));
+        Some((own, self.classes.iter().map(|c| (c.class.label.clone(), c.class.rigid_held)).collect()))
+    }
+
+    /// A side class's mode (its unknowns) as full DOFs.
+    pub fn class_direction_field(&self, class: usize, mode: &[f64]) -> Vec<f64> {
+        // The classes prescribe nothing but zeros.
+        self.classes[class].class.dofs.expand(mode, 0.0)
+    }
+
+    /// Side class `c`'s tangent at (u, p) factorized with shift σ (K − σM), unless its solver
+    /// holds that already; its inertia.
+    fn class_factorize(&mut self, u: &[f64], p: f64, c: usize, sigma: f64) -> Result<Inertia, ProblemError> {
+        let held = self.classes[c].factored.as_ref().filter(|f| f.1 == p && f.2 == sigma && f.0 == u);
+        if let Some(f) = held {
+            self.timing.factorizations_reused += 1;
+            return f.3.clone().map_err(ProblemError::Recoverable);
+        }
+        self.set_parameter(p).map_err(at_parameter(p))?;
+        let full = self.model.full(u);
+        let t = Instant::now();
+        let class = &self.classes[c];
+        let mut k = self.model.tangent_on(&full, &class.class.pattern).map_err(fatal)?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.tangent_assemblies += 1;
+        if sigma != 0.0 {
+            let mut shifted = class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern)).clone();
+            shifted.scale(-sigma);
+            shifted.add_assign(&k);
+            k = shifted;
+        }
+        let t = Instant::now();
+        let class = &mut self.classes[c];
+        let outcome = class.solver.factorize(&class.class.pattern, &k).map_err(|e| e.to_string());
+        self.timing.factorization_s += t.elapsed().as_secs_f64();
+        self.timing.factorizations += 1;
+        class.factored = Some((u.to_vec(), p, sigma, outcome.clone()));
+        outcome.map_err(ProblemError::Recoverable)
     }
 
     /// Sets the parameter, rebuilding the parameter-dependent data when it changed.
@@ -573,4 +632,60 @@ impl Problem for ShellProblem {
         self.set_parameter(p).map_err(at_parameter(p))?;
         Ok(self.model.assemble(u, Order::Energy).map_err(fatal)?.energy.total())
     }
+
+    /// The symmetry classes of a symmetry-reduced model besides its own (`model::symmetry`).
+    fn side_classes(&self) -> Vec<String> {
+        self.classes.iter().map(|c| c.class.label.clone()).collect()
+    }
+
+    fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
+        self.class_factorize(u, p, class, 0.0).map(|i| i.negative)
+    }
+
+    /// By shift-invert on the class's own factorization; where the class's tangent is singular
+    /// to machine precision (its critical point) about σ = −10³ε·(spectral scale) instead.
+    fn side_eigen(&mut self, u: &[f64], p: f64, class: usize, index: usize) -> Result<(f64, Vec<f64>), ProblemError> {
+        let (sigma, inertia) = match self.class_factorize(u, p, class, 0.0) {
+            Ok(i) => (0.0, i),
+            Err(ProblemError::Recoverable(_)) => {
+                let sigma = -1e3 * f64::EPSILON * self.spectral;
+                (sigma, self.class_factorize(u, p, class, sigma)?)
+            }
+            Err(e) => return Err(e),
+        };
+        let t = Instant::now();
+        let c = &self.classes[class];
+        let mass = c.mass.get_or_init(|| self.model.mass_matrix_on(&c.class.pattern));
+        let n = c.class.dofs.n_equations;
+        let solves = std::cell::Cell::new(0);
+        let pair = crate::path::stability::eigenpair_of_index(
+            n,
+            (sigma, self.spectral),
+            inertia.negative,
+            index,
+            &mut |x| {
+                c.solver.solve_in_place(x);
+                solves.set(solves.get() + 1);
+            },
+            &mut |x, y| c.class.pattern.mul_vec(mass, x, y),
+        );
+        self.timing.eigen_s += t.elapsed().as_secs_f64();
+        self.timing.eigen_solves += 1;
+        self.timing.eigen_operator_applications += solves.get();
+        pair.map_err(ProblemError::Recoverable)
+    }
+}
+
+/// The side classes of `model` when the study has symmetry planes (none otherwise).
+fn side_classes(model: &ShellModel, study: &Study) -> Result<Vec<SideClass>, ModelError> {
+    let supports = crate::study::compile::supports(study);
+    let free = |dofs: &crate::shell::dofs::DofMap| crate::study::admission::free_motions(model, study, dofs);
+    crate::model::symmetry::side_classes(model, &supports, free)?
+        .into_iter()
+        .map(|class| {
+            let mut solver = LdltSolver::new(&class.pattern)?;
+            solver.set_pivot_tolerance(f64::EPSILON);
+            Ok(SideClass { class, solver, mass: Default::default(), factored: None })
+        })
+        .collect()
 }

@@ -72,10 +72,7 @@ pub fn lowest_eigenvalues<P: Problem>(
 }
 
 /// `count` eigenpairs at the `which` end of θ = 1/(ω − σ) by ARPACK's shift-invert with the
-/// factorization `f` of K − σM. ARPACK sees K/s with s the spectral scale, so that
-/// its Lanczos values are O(1) whatever the units (a modulus of 1e-200 Pa would otherwise drive
-/// LAPACK's scaling out of range): (K − σM)⁻¹ = (K/s − (σ/s)M)⁻¹ / s, and the eigenvalues come
-/// back times s.
+/// factorization `f` of K − σM (see [`shifted_eigenpairs`]).
 fn shifted_pairs<P: Problem>(
     pr: &P,
     f: &Factorization,
@@ -84,27 +81,65 @@ fn shifted_pairs<P: Problem>(
     count: usize,
     warm: Option<&[f64]>,
 ) -> Result<Eigenpairs, String> {
-    let n = pr.dim();
+    let s = pr.spectral_scale();
+    shifted_eigenpairs(pr.dim(), (sigma, s), which, count, warm, &mut |x| pr.solve(f, x), &mut |x, y| {
+        pr.apply_mass(x, y)
+    })
+}
+
+/// `count` eigenpairs of K φ = ω M φ (n unknowns) at the `which` end of θ = 1/(ω − σ) by
+/// ARPACK's shift-invert, with `solve` applying (K − σM)⁻¹ in place and `mass` M. ARPACK sees
+/// K/s with s = `scale` (the spectral scale), so that its Lanczos values are O(1) whatever the
+/// units (a modulus of 1e-200 Pa would otherwise drive LAPACK's scaling out of range):
+/// (K − σM)⁻¹ = (K/s − (σ/s)M)⁻¹ / s, and the eigenvalues come back times s.
+pub fn shifted_eigenpairs(
+    n: usize,
+    (sigma, scale): (f64, f64),
+    which: Which,
+    count: usize,
+    warm: Option<&[f64]>,
+    solve: &mut dyn FnMut(&mut [f64]),
+    mass: &mut dyn FnMut(&[f64], &mut [f64]),
+) -> Result<Eigenpairs, String> {
     let mut opts = Options::new(count);
     // Shells have clustered spectra: 3–4 × nev Lanczos vectors converge in a few restarts.
     opts.ncv = Some((4 * count + 1).max(20).min(n));
     opts.tol = 1e-10;
     opts.start = warm.map(|w| w.to_vec());
-    let s = pr.spectral_scale();
+    let mut scaled = |x: &mut [f64]| {
+        solve(x);
+        x.iter_mut().for_each(|v| *v *= scale);
+    };
     let mut pairs =
-        eigs_shift_invert_which(n, sigma / s, which, &opts, &mut |x| scaled_solve(pr, f, s, x), &mut |x, y| {
-            pr.apply_mass(x, y)
-        })
-        .map_err(|e| e.to_string())?;
-    pairs.values.iter_mut().for_each(|v| *v *= s);
+        eigs_shift_invert_which(n, sigma / scale, which, &opts, &mut scaled, mass).map_err(|e| e.to_string())?;
+    pairs.values.iter_mut().for_each(|v| *v *= scale);
     if let Some(bad) = pairs.values.iter().find(|v| !v.is_finite()) {
         return Err(format!("the eigen-solve returned a non-finite eigenvalue ({bad})"));
     }
     Ok(pairs)
 }
 
-/// x ← s·(K − σM)⁻¹x with the factorization `f` of K − σM.
-fn scaled_solve<P: Problem>(pr: &P, f: &Factorization, s: f64, x: &mut [f64]) {
-    pr.solve(f, x);
-    x.iter_mut().for_each(|v| *v *= s);
+/// The eigenpair of index `index` (ascending from 0) of K φ = ω M φ, given the factorization of
+/// K − σM through `solve` and its count `below` of eigenvalues under σ (its inertia): the
+/// `below − index` nearest under σ, or the `index − below + 1` nearest above, by one
+/// shift-invert solve ([`shifted_eigenpairs`]); the eigenvector is M-normalized.
+pub fn eigenpair_of_index(
+    n: usize,
+    (sigma, scale): (f64, f64),
+    below: usize,
+    index: usize,
+    solve: &mut dyn FnMut(&mut [f64]),
+    mass: &mut dyn FnMut(&[f64], &mut [f64]),
+) -> Result<(f64, Vec<f64>), String> {
+    let (which, count) =
+        if index < below { (Which::SmallestAlgebraic, below - index) } else { (Which::LargestAlgebraic, index - below + 1) };
+    if n < count + 2 {
+        return Err(format!("eigenvalue {index} needs at least {} unknowns, the class has {n}", count + 2));
+    }
+    let pairs = shifted_eigenpairs(n, (sigma, scale), which, count, None, solve, mass)?;
+    // Under σ the wanted one is the farthest below of those found, above σ the farthest above.
+    let pick = |a: &usize, b: &usize| pairs.values[*a].total_cmp(&pairs.values[*b]);
+    let k = if index < below { (0..pairs.values.len()).min_by(pick) } else { (0..pairs.values.len()).max_by(pick) };
+    let k = k.ok_or("the eigen-solve returned no eigenpair")?;
+    Ok((pairs.values[k], pairs.vectors[k].clone()))
 }

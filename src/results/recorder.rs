@@ -34,6 +34,9 @@ pub(crate) struct Recorder<'a> {
     pub(crate) previous: Option<usize>,
     /// Branches planned at bifurcations and not yet followed: id → start state.
     pub(crate) plans: BTreeMap<usize, State>,
+    /// The stability classes of a symmetry-reduced model: its own and its side classes' labels
+    /// (`ShellProblem::stability_classes`); None without symmetry planes.
+    pub(crate) classes: Option<(String, Vec<String>)>,
 }
 
 /// Driver state of a continuation point as a state record (step and branch set on recording).
@@ -157,6 +160,42 @@ impl Recorder<'_> {
         }
     }
 
+    /// The stability class of a critical point of a symmetry-reduced model, and the point's
+    /// notes with what the class means for following it.
+    fn class_of(&self, c: &Critical) -> (Option<String>, Vec<String>) {
+        let mut notes = c.notes.clone();
+        let Some((own, side)) = &self.classes else { return (None, notes) };
+        let label = match c.class {
+            None => own.clone(),
+            Some(k) => {
+                notes.push(format!(
+                    "symmetry class {} (the mode is antisymmetric about a symmetry plane of the model): located on the symmetric path, not followed — a model without that plane follows it",
+                    side[k]
+                ));
+                side[k].clone()
+            }
+        };
+        (Some(label), notes)
+    }
+
+    /// The whole structure's stability at a point of a symmetry-reduced model: the count per
+    /// class (the model's own from its tangent, the side classes' from theirs) and their sum.
+    /// Where the own tangent is singular (a located point of its own) the sum is not given.
+    pub(crate) fn class_counts(&self, pt: &Point, rec: &mut StepRecord) {
+        let Some((own, side)) = &self.classes else { return };
+        if pt.side.len() != side.len() {
+            return;
+        }
+        let mut families: BTreeMap<String, usize> = side.iter().cloned().zip(pt.side.iter().copied()).collect();
+        if let Some(i) = pt.inertia {
+            families.insert(own.clone(), i.negative);
+            let total = i.negative + pt.side.iter().sum::<usize>();
+            rec.negative_eigenvalues = Some(total);
+            rec.stable = Some(total == 0 && i.zero == 0);
+        }
+        rec.families = Some(families);
+    }
+
     /// Writes a critical mode as control-point displacements (JSON) and as a VTK grid.
     pub(crate) fn write_mode(
         &self,
@@ -166,7 +205,10 @@ impl Recorder<'_> {
         rec: &StepRecord,
         u: &[f64],
     ) -> Result<(), String> {
-        let full = pr.model.direction_field(&c.mode);
+        let full = match c.class {
+            None => pr.model.direction_field(&c.mode),
+            Some(k) => pr.class_direction_field(k, &c.mode),
+        };
         let [nu, nv] = pr.model.control_net();
         let doc = serde_json::json!({
             "kind": rec.kind, "parameter": rec.parameter, "eigenvalue": c.eigenvalue, "alignment": c.alignment,
@@ -318,7 +360,11 @@ impl Recorder<'_> {
             let t = Instant::now();
             self.write_mode(pr, &mode, c, &rec, &state.u)?;
             pr.timing.output_s += t.elapsed().as_secs_f64();
-            state.mode = c.mode.clone();
+            // A side class's mode lives in its own unknowns: no branch starts from it.
+            if c.class.is_none() {
+                state.mode = c.mode.clone();
+            }
+            let (family, notes) = self.class_of(c);
             let ev = EventRecord {
                 kind: rec.kind.clone(),
                 parameter: rec.parameter,
@@ -335,7 +381,8 @@ impl Recorder<'_> {
                 factorizations: Some(c.factorizations),
                 residual_evaluations: Some(c.residuals),
                 mode: Some(mode),
-                notes: c.notes.clone(),
+                family,
+                notes,
                 ..Default::default()
             };
             let r = self.writer.event(&ev);

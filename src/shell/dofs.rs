@@ -32,6 +32,11 @@ pub enum Support {
     /// Symmetry plane with Cartesian normal `normal`: that component held, the others of the
     /// first two rows tied.
     Symmetry(Place, usize),
+    /// The antisymmetric class of a symmetry plane with Cartesian normal `normal` (for the
+    /// stability of a symmetry-reduced model, `model::symmetry`): the components in the plane
+    /// held (a mode odd across the plane), that of its normal tied across the first two rows
+    /// (even, zero slope).
+    Antisymmetry(Place, usize),
     /// Component `component` prescribed to `value`, m (scaled by the load factor).
     Displacement {
         /// Where.
@@ -137,12 +142,19 @@ impl DofMap {
                 }
                 Support::Pinned(at) => fix(&mut ties, &rows(at, 0), &ALL),
                 Support::Fixed(at, components) => fix(&mut ties, &rows(at, 0), components),
-                Support::Symmetry(at, normal) => {
-                    fix(&mut ties, &rows(at, 0), &[*normal]);
+                Support::Symmetry(at, normal) | Support::Antisymmetry(at, normal) => {
+                    // A mode even across the plane has zero slope there (rows 0 and 1 tied), an
+                    // odd one vanishes on it (row 0 held): the normal component is odd for the
+                    // symmetric class, the in-plane ones for the antisymmetric class.
+                    let symmetric = matches!(s, Support::Symmetry(..));
                     let (r0, r1) = (rows(at, 0), rows(at, 1));
-                    for c in ALL.iter().filter(|c| *c != normal) {
-                        for (a, b) in r0.iter().zip(&r1) {
-                            ties.tie(3 * a + c, 3 * b + c);
+                    for c in ALL {
+                        if (c == *normal) == symmetric {
+                            fix(&mut ties, &r0, &[c]);
+                        } else {
+                            for (a, b) in r0.iter().zip(&r1) {
+                                ties.tie(3 * a + c, 3 * b + c);
+                            }
                         }
                     }
                 }
@@ -177,6 +189,22 @@ impl DofMap {
             new_of_old[e] = k;
         }
         self.equation.iter_mut().flatten().for_each(|e| *e = new_of_old[*e]);
+    }
+
+    /// Holds the DOFs `dofs` (and every DOF tied to one of them) at zero and numbers the
+    /// remaining equations anew, in their previous order.
+    pub fn hold(&mut self, dofs: &[usize]) {
+        let held: Vec<usize> = dofs.iter().filter_map(|d| self.equation[*d]).collect();
+        let mut new_of_old = vec![None; self.n_equations];
+        let mut next = 0;
+        for (e, slot) in new_of_old.iter_mut().enumerate() {
+            if !held.contains(&e) {
+                *slot = Some(next);
+                next += 1;
+            }
+        }
+        self.equation.iter_mut().for_each(|e| *e = e.and_then(|k| new_of_old[k]));
+        self.n_equations = next;
     }
 
     /// True when some DOF is prescribed to a non-zero value.

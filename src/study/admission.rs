@@ -33,7 +33,7 @@ pub use memory::{
     available_memory, check_sampling, memory_estimate, sampling_estimate, MemoryEstimate, SamplingEstimate,
     FALLBACK_BYTES, SHAPE_BYTES_PER_POINT, VTK_BYTES_PER_POINT,
 };
-pub use rigid::{rigid_body_modes, RigidModes};
+pub use rigid::{free_motions, rigid_body_modes, RigidModes};
 
 use crate::geometry::mesh::Mesh;
 use crate::model::{build_mesh, ModelError, ShellModel};

@@ -32,6 +32,7 @@
 
 use crate::geometry::mesh::Mesh;
 use crate::model::ShellModel;
+use crate::shell::dofs::DofMap;
 use crate::shell::V3;
 use crate::study::{Study, SupportSpec};
 use nalgebra::{Matrix3xX, Matrix6, SymmetricEigen, Vector6};
@@ -54,20 +55,43 @@ pub struct RigidModes {
 /// Counts and names the rigid motions of `model` that its supports (and the study's springs)
 /// do not hold.
 pub fn rigid_body_modes(model: &ShellModel, study: &Study) -> RigidModes {
-    let mesh = &model.mesh;
-    let (net, exact) = match mesh.isoparametric_net() {
+    let (free, frame, exact) = free_combinations(model, study, &model.config.dofs);
+    RigidModes { count: free.len(), free: super::names::describe(&free, frame.centre, frame.size), exact }
+}
+
+/// The rigid motions that the DOF map `dofs` on `model`'s mesh (and the study's springs) leave
+/// free, each as its value at every DOF (`3 I + i`, field function I): a basis of them, of
+/// magnitude ≤ 1 at every DOF. For the stability classes of a symmetry-reduced model, whose
+/// DOF maps hold other components than the model's own (`model::symmetry`).
+pub fn free_motions(model: &ShellModel, study: &Study, dofs: &DofMap) -> Vec<Vec<f64>> {
+    let (free, frame, _) = free_combinations(model, study, dofs);
+    let net = net_of(&model.mesh).0;
+    free.iter()
+        .map(|a| (0..3 * net.len()).map(|d| Vector6::from(frame.row(&net[d / 3], d % 3)).dot(a)).collect())
+        .collect()
+}
+
+/// The control net the motions are written on, and whether it is exact (see the module docs).
+fn net_of(mesh: &Mesh) -> (Vec<V3>, bool) {
+    match mesh.isoparametric_net() {
         Some(n) => (n, true),
         None => (greville_net(mesh), false),
-    };
+    }
+}
+
+/// The free combinations of the six motions under `dofs` and the springs, the frame they are
+/// written in, and whether the net is exact.
+fn free_combinations(model: &ShellModel, study: &Study, dofs: &DofMap) -> (Vec<Vector6<f64>>, Frame, bool) {
+    let (net, exact) = net_of(&model.mesh);
     let frame = Frame::of(&net);
-    let g = gram(model, study, &net, &frame);
+    let g = gram(model, study, dofs, &net, &frame);
     let eig = SymmetricEigen::new(g);
     let max = eig.eigenvalues.iter().fold(0.0_f64, |a, b| a.max(*b));
-    let free: Vec<Vector6<f64>> = (0..6)
+    let free = (0..6)
         .filter(|&i| eig.eigenvalues[i] <= FREE_THRESHOLD * max)
         .map(|i| eig.eigenvectors.column(i).into_owned())
         .collect();
-    RigidModes { count: free.len(), free: super::names::describe(&free, frame.centre, frame.size), exact }
+    (free, frame, exact)
 }
 
 /// Centre and size of a control net: the rotation columns are `ω × (P − c)/ℓ`.
@@ -98,8 +122,7 @@ impl Frame {
 }
 
 /// G = Σ c cᵀ over the constraint rows c.
-fn gram(model: &ShellModel, study: &Study, net: &[V3], frame: &Frame) -> Matrix6<f64> {
-    let dofs = &model.config.dofs;
+fn gram(model: &ShellModel, study: &Study, dofs: &DofMap, net: &[V3], frame: &Frame) -> Matrix6<f64> {
     let value = |d: usize| Vector6::from(frame.row(&net[d / 3], d % 3));
     let mut g = Matrix6::zeros();
     let mut add = |c: Vector6<f64>| g += c * c.transpose();

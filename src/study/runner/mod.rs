@@ -118,6 +118,15 @@ pub fn run_with(
     run_problem(loaded, problem, t0, out, log, opts, notes)
 }
 
+/// What `result.json` says of a symmetry-reduced model's stability classes.
+fn stability_classes_json(own: &str, side: &[(String, usize)]) -> serde_json::Value {
+    serde_json::json!({
+        "own": own,
+        "checked": side.iter().map(|(label, rigid)| serde_json::json!({"class": label, "rigid_motions_removed": rigid})).collect::<Vec<_>>(),
+        "note": "per symmetry plane, modes even (symmetric) or odd (antisymmetric) across it; the model's own tangent holds the all-symmetric class, every other class is checked at every step on the same tangent with its own conditions; negative_eigenvalues and stable are the whole structure's (the sum over the classes, per class in `families`), rigid motions a class admits are removed",
+    })
+}
+
 /// A run of the model of revolution cannot restart yet.
 fn refuse_restart(opts: &RunOptions) -> Result<(), RunError> {
     match opts.restart {
@@ -199,8 +208,12 @@ fn run_problem(
         history: Vec::new(),
         previous: None,
         plans: BTreeMap::new(),
+        classes: problem.stability_classes().map(|(own, side)| (own, side.into_iter().map(|c| c.0).collect())),
     };
     let mut extra = BTreeMap::new();
+    if let Some((own, side)) = problem.stability_classes() {
+        extra.insert("stability_classes".to_string(), stability_classes_json(&own, &side));
+    }
     if s.model != crate::study::ModelChoice::Patch {
         let reason = rec.warnings.iter().find(|w| w.starts_with("/model")).cloned();
         extra.insert("model".to_string(), serde_json::json!({"choice": "patch", "reason": reason}));
@@ -493,7 +506,9 @@ fn rebuild_visited(rec: &Recorder, n: usize) -> Result<continuation::Visited, St
             }
             let state = continuation_state(&record);
             if let Some(a) = &previous {
-                visited.add(a, &state, r.negative_eigenvalues);
+                // The path's own count (a symmetry-reduced model records the whole structure's).
+                let own = rec.classes.as_ref().and_then(|(own, _)| r.families.as_ref()?.get(own).copied());
+                visited.add(a, &state, own.or(r.negative_eigenvalues));
             }
             previous = Some(state);
         }
@@ -521,11 +536,13 @@ fn follow_branch(
         r.dp_ds = Some(pt.state.tp);
         r.negative_eigenvalues = pt.inertia.map(|i| i.negative);
         r.stable = pt.inertia.map(|i| i.negative == 0 && i.zero == 0);
+        rec.class_counts(pt, &mut r);
         let step = rec.steps.len();
         let event = rec.record(pr, continuation_record(pt), r, pt.critical.as_ref())?;
         last = Some((pt.state.p, step));
         if let (Some(ev), continuation::Kind::Bifurcation) = (event, pt.kind) {
-            if rec.depth < max_depth {
+            // A side class's bifurcation breaks a symmetry of the model: not followed in it.
+            if rec.depth < max_depth && pt.critical.as_ref().is_some_and(|c| c.class.is_none()) {
                 rec.plan_branches(pt, ev, step, set.ds)?;
             }
         }
