@@ -121,6 +121,9 @@ enum Command {
         /// Study file, for a run that did not finish (no result.json).
         #[arg(long)]
         study: Option<PathBuf>,
+        /// Mirror a symmetry-reduced model across its symmetry planes (the whole structure).
+        #[arg(long)]
+        mirror: bool,
     },
     /// Draw deformed shapes (and event modes) beside the reference shape as PNG pictures.
     Shape {
@@ -150,6 +153,9 @@ enum Command {
         /// Study file, for a run that did not finish (no result.json).
         #[arg(long)]
         study: Option<PathBuf>,
+        /// Mirror a symmetry-reduced model across its symmetry planes (the whole structure).
+        #[arg(long)]
+        mirror: bool,
     },
     // --- end shapes and VTK ---
 }
@@ -183,10 +189,10 @@ fn main() -> ExitCode {
             None => bench(&out, quick, large, cases),
         },
         // --- shapes and VTK (branch `shape`) ---
-        Command::Vtk { dir, per_element, study } => shapes::vtk(&dir, per_element, study.as_deref()),
-        Command::Shape { dir, steps, events, view, azimuth, elevation, out, per_element, study } => shapes::shape(
+        Command::Vtk { dir, per_element, study, mirror } => shapes::vtk(&dir, per_element, study.as_deref(), mirror),
+        Command::Shape { dir, steps, events, view, azimuth, elevation, out, per_element, study, mirror } => shapes::shape(
             &dir,
-            shapes::ShapeArgs { steps, events, view, azimuth, elevation, out, per_element },
+            shapes::ShapeArgs { steps, events, view, azimuth, elevation, out, per_element, mirror },
             study.as_deref(),
         ),
         // --- end shapes and VTK ---
@@ -482,6 +488,7 @@ mod shapes {
         pub elevation: Option<f64>,
         pub out: Option<PathBuf>,
         pub per_element: usize,
+        pub mirror: bool,
     }
 
     fn open(dir: &Path, study: Option<&Path>) -> Result<RunDir, PostError> {
@@ -540,12 +547,12 @@ mod shapes {
         }
     }
 
-    pub fn vtk(dir: &Path, per_element: usize, study: Option<&Path>) -> ExitCode {
+    pub fn vtk(dir: &Path, per_element: usize, study: Option<&Path>, mirror: bool) -> ExitCode {
         finish((|| {
             patch_run(dir)?;
             sampling_fits(dir, study, per_element, stimshell::study::admission::VTK_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
-            let s = stimshell::results::series::write_series(&run, per_element)?;
+            let s = stimshell::results::series::write_series(&run, per_element, mirror)?;
             println!("{} step files, {} mode files in {}", s.steps, s.modes, s.dir.display());
             for (b, path, axis) in &s.branches {
                 println!("branch {b}: {} (time = {:?})", path.display(), axis);
@@ -565,7 +572,8 @@ mod shapes {
             let steps = a.steps.as_deref().map(shape::parse_steps).transpose().map_err(PostError::Input)?;
             sampling_fits(dir, study, a.per_element, stimshell::study::admission::SHAPE_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
-            let opts = ShapeOptions { steps, events: a.events, view, out: a.out, per_element: a.per_element };
+            let opts =
+                ShapeOptions { steps, events: a.events, view, out: a.out, per_element: a.per_element, mirror: a.mirror };
             for p in shape::render(&run, &opts)? {
                 println!("{}", p.display());
             }

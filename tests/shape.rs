@@ -378,6 +378,37 @@ fn bad_input_exits_with_2_and_says_why() {
     assert!(stderr(&o).contains("`first`"), "{}", stderr(&o));
 }
 
+/// `--mirror` draws the whole structure of a symmetry-reduced model: the half-width cantilever's
+/// reference strip (L = 12, modelled width ½) seen from the top is twice as wide mirrored across
+/// its centre line (the silhouette's length-to-width ratio halves; pixels make it ±1 px of the
+/// width). A model without symmetry planes is refused with exit 2.
+#[test]
+fn mirrored_pictures_show_the_whole_width() {
+    let dir = cantilever();
+    let out = tmp("mirror");
+    for (name, mirror) in [("half.png", false), ("whole.png", true)] {
+        let mut cmd = exe();
+        cmd.arg("shape").arg(dir).args(["--steps", "0", "--view", "top", "--out"]).arg(out.join(name));
+        if mirror {
+            cmd.arg("--mirror");
+        }
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let aspect = |name: &str| {
+        let (_, bb) = silhouette(&image::open(out.join(name)).unwrap().to_rgb8(), false);
+        ((bb[2] - bb[0] + 1) as f64, (bb[3] - bb[1] + 1) as f64)
+    };
+    let ((lh, wh), (lw, ww)) = (aspect("half.png"), aspect("whole.png"));
+    let ratio = (lh / wh) / (lw / ww);
+    println!("top view: half {lh}×{wh} px, mirrored {lw}×{ww} px: aspect ratio {ratio:.3}");
+    let slack = 2.0 * (1.0 / wh + 1.0 / ww);
+    assert!((ratio - 2.0).abs() <= 2.0 * slack, "aspect ratio {ratio} (±{slack})");
+    let o = exe().arg("vtk").arg(roof()).arg("--mirror").output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--mirror") && stderr(&o).contains("no symmetry planes"), "{}", stderr(&o));
+}
+
 /// A run killed mid-write: no result.json, a half-written last state. `vtk` asks for the study
 /// file, then writes every complete step.
 #[test]

@@ -5,7 +5,11 @@
 //! instabilities at the same curvature, and the whole plate's modes must have the parities of
 //! the classes that found them.
 
+use nalgebra::{Matrix3, Vector3};
 use serde_json::{json, Value};
+use stimshell::results::rundir::RunDir;
+use stimshell::results::series::Sampler;
+use stimshell::results::vtk::PointArray;
 use stimshell::study;
 use stimshell::study::runner::{self, RunSummary};
 
@@ -13,6 +17,9 @@ const OWN: &str = "u0 symmetric, v0 symmetric";
 const AS: &str = "u0 antisymmetric, v0 symmetric";
 const SA: &str = "u0 symmetric, v0 antisymmetric";
 const AA: &str = "u0 antisymmetric, v0 antisymmetric";
+/// A curvature on the spherical branch, below the first instability, where both runs record
+/// a state.
+const TARGET: f64 = 0.012;
 
 fn run(doc: &Value, tag: &str) -> (RunSummary, std::path::PathBuf) {
     let loaded = study::parse(&doc.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
@@ -30,7 +37,7 @@ fn plate(geometry: Value, elements: usize, points: Value, supports: Value, end: 
         "constants": {"k": 0.0},
         "stimulus": {"type": "orthotropic", "direction": "u", "curvature": ["k", "k"]},
         "points": points, "supports": supports,
-        "parameter": {"name": "k", "path": "/constants/k", "start": 0.0, "end": end, "steps": 6},
+        "parameter": {"name": "k", "path": "/constants/k", "start": 0.0, "end": end, "steps": 6, "targets": [TARGET]},
         "solver": {"tolerance": 1e-9, "max_iterations": 30},
         "outputs": [{"name": "mean_curvature", "type": "mean_curvature"}],
         "continuation": {"ds": 0.005}
@@ -182,4 +189,94 @@ fn the_quarter_plates_classes_find_the_whole_plates_instabilities() {
         assert!(off < 3e-4, "{family}: parities {px}, {py}");
     }
     assert_eq!(w.steps.last().unwrap().negative_eigenvalues, Some(2));
+    assert_mirrored_like_the_whole_plate(&qdir, &wdir, [located[1].0, found[1].parameter]);
+}
+
+/// The rigid motion (Kabsch) that best maps the points `b` onto `a`, applied to `b`: the whole
+/// plate's springs fix its gauge differently from the quarter's symmetry planes.
+fn aligned(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    let centre = |v: &[Vector3<f64>]| v.iter().sum::<Vector3<f64>>() / v.len() as f64;
+    let (ca, cb) = (centre(a), centre(b));
+    let h: Matrix3<f64> = a.iter().zip(b).map(|(x, y)| (y - cb) * (x - ca).transpose()).sum();
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let d = (vt.transpose() * u.transpose()).determinant().signum();
+    let r = vt.transpose() * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
+    b.iter().map(|y| r * (y - cb) + ca).collect()
+}
+
+fn vectors(a: &PointArray) -> Vec<Vector3<f64>> {
+    a.values.chunks_exact(3).map(|v| Vector3::new(v[0], v[1], v[2])).collect()
+}
+
+/// The step of a run recorded at exactly `p`.
+fn step_at(run: &RunDir, p: f64) -> usize {
+    run.steps.iter().find(|s| s.parameter == p).unwrap_or_else(|| panic!("no step at {p}")).step
+}
+
+/// The quarter's state and its antisymmetric mode mirrored to the whole structure against the
+/// whole plate's, on the same sampling grid (the quarter's 8 elements mirrored are the whole
+/// plate's 16).
+fn assert_mirrored_like_the_whole_plate(qdir: &std::path::Path, wdir: &std::path::Path, k_aa: [f64; 2]) {
+    let (q, w) = (RunDir::open(qdir, None).unwrap(), RunDir::open(wdir, None).unwrap());
+    let (mut qs, mut ws) = (Sampler::mirrored(&q, 2).unwrap(), Sampler::new(&w, 2).unwrap());
+    let uq = qs.full(&q.state(step_at(&q, TARGET)).unwrap()).unwrap();
+    let uw = ws.full(&w.state(step_at(&w, TARGET)).unwrap()).unwrap();
+    let mirrored = qs.whole(&uq, Vec::new(), &[]).0;
+    assert_eq!(mirrored.size, ws.grid.size);
+    let a: Vec<Vector3<f64>> = mirrored.points.iter().map(|x| Vector3::new(x[0], x[1], x[2])).collect();
+    let b: Vec<Vector3<f64>> = ws.positions(&uw).iter().map(|x| Vector3::new(x[0], x[1], x[2])).collect();
+    let b = aligned(&a, &b);
+    let gap = a.iter().zip(&b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+    let sag = a.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max) - a.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
+    println!("mirrored quarter vs whole plate at k = {TARGET}: largest gap {gap:.2e} m, sag {sag:.3e} m");
+    // Measured 1.7e-12 m against a sag of 2.4e-3 m (7e-10 of it).
+    assert!(gap <= 1.5e-11 && sag > 2e-3, "mirrored quarter vs whole plate: {gap:e} m (sag {sag:e} m)");
+
+    // The antisymmetric-antisymmetric mode, mirrored with its parity, is the whole plate's.
+    let mode_of = |run: &RunDir, k: f64| {
+        let modes = run.modes().unwrap();
+        modes.into_iter().find(|m| m.parameter == k).unwrap_or_else(|| panic!("no mode at {k}"))
+    };
+    let (mq, mw) = (mode_of(&q, k_aa[0]), mode_of(&w, k_aa[1]));
+    assert_eq!(mq.antisymmetric_about, ["u0", "v0"]);
+    let uq = qs.full(&q.state(mq.step).unwrap()).unwrap();
+    let phi_q = PointArray::vectors("mode", &qs.displacements(&mq.displacements));
+    let (_, arrays) = qs.whole(&uq, vec![phi_q], &mq.antisymmetric_about);
+    let fq = vectors(&arrays[0]);
+    let fw: Vec<Vector3<f64>> = ws.displacements(&mw.displacements).iter().map(|x| Vector3::new(x[0], x[1], x[2])).collect();
+    // The whole plate's mode carries a little of its rigid motions (weak springs): compare the
+    // parts orthogonal to them on the grid (positions of the reference plate).
+    let reference = ws.positions(&vec![0.0; mw.displacements.len()]);
+    let strip = |f: &[Vector3<f64>]| -> Vec<f64> {
+        let mut v: Vec<f64> = f.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
+        let mut basis: Vec<Vec<f64>> = Vec::new();
+        for m in 0..6 {
+            let mut r: Vec<f64> = reference
+                .iter()
+                .flat_map(|p| {
+                    let p = Vector3::new(p[0], p[1], p[2]);
+                    let e = Vector3::from_fn(|k, _| if k == m % 3 { 1.0 } else { 0.0 });
+                    let x = if m < 3 { e } else { e.cross(&p) };
+                    [x.x, x.y, x.z]
+                })
+                .collect();
+            for b in &basis {
+                let c: f64 = r.iter().zip(b).map(|(x, y)| x * y).sum();
+                r.iter_mut().zip(b).for_each(|(x, y)| *x -= c * y);
+            }
+            let n = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+            r.iter_mut().for_each(|x| *x /= n);
+            let c: f64 = v.iter().zip(&r).map(|(x, y)| x * y).sum();
+            v.iter_mut().zip(&r).for_each(|(x, y)| *x -= c * y);
+            basis.push(r);
+        }
+        v
+    };
+    let (vq, vw) = (strip(&fq), strip(&fw));
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let cosine = dot(&vq, &vw).abs() / (dot(&vq, &vq) * dot(&vw, &vw)).sqrt();
+    println!("mirrored antisymmetric mode vs whole plate's: 1 − cos = {:.2e}", 1.0 - cosine);
+    // Measured 1 − 7.3e-6 (the whole plate's mode carries a little of its neighbours).
+    assert!(1.0 - cosine < 7e-5, "mirrored quarter mode vs whole plate mode: cos = {cosine}");
 }

@@ -133,6 +133,16 @@ impl Edge {
         })
     }
 
+    /// The study name (`u0`, `u1`, `v0`, `v1`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Edge::U0 => "u0",
+            Edge::U1 => "u1",
+            Edge::V0 => "v0",
+            Edge::V1 => "v1",
+        }
+    }
+
     /// Direction across the edge (0 for u-edges) and the fixed parameter value.
     pub fn across(self) -> (usize, f64) {
         match self {

@@ -197,6 +197,11 @@ impl ShellProblem {
         Some((own, self.classes.iter().map(|c| (c.class.label.clone(), c.class.rigid_held)).collect()))
     }
 
+    /// The edges of the symmetry planes side class `class` is antisymmetric about.
+    pub fn class_antisymmetric(&self, class: usize) -> Vec<&'static str> {
+        self.classes[class].class.antisymmetric.iter().map(|e| e.name()).collect()
+    }
+
     /// A side class's mode (its unknowns) as full DOFs.
     pub fn class_direction_field(&self, class: usize, mode: &[f64]) -> Vec<f64> {
         // The classes prescribe nothing but zeros.
@@ -678,6 +683,9 @@ impl Problem for ShellProblem {
 
 /// The side classes of `model` when the study has symmetry planes (none otherwise).
 fn side_classes(model: &ShellModel, study: &Study) -> Result<Vec<SideClass>, ModelError> {
+    if study.stability.symmetry_classes == crate::study::SymmetryClasses::Own {
+        return Ok(Vec::new());
+    }
     let supports = crate::study::compile::supports(study);
     let free = |dofs: &crate::shell::dofs::DofMap| crate::study::admission::free_motions(model, study, dofs);
     crate::model::symmetry::side_classes(model, &supports, free)?

@@ -33,6 +33,8 @@ pub struct SymmetryClass {
     pub pattern: SymmetricPattern,
     /// Rigid motions the class admits that were held to remove them.
     pub rigid_held: usize,
+    /// The edges of the planes the class is antisymmetric about.
+    pub antisymmetric: Vec<Edge>,
 }
 
 /// The symmetry planes among `supports`: (support index, edge, normal component).
@@ -93,17 +95,18 @@ pub fn side_classes(
         let label = planes
             .iter()
             .enumerate()
-            .map(|(k, (_, e, _))| format!("{} {}", edge_name(*e), if anti(k) { "antisymmetric" } else { "symmetric" }))
+            .map(|(k, (_, e, _))| format!("{} {}", e.name(), if anti(k) { "antisymmetric" } else { "symmetric" }))
             .collect::<Vec<_>>()
             .join(", ");
-        classes.push(SymmetryClass { label, dofs, pattern, rigid_held: held.len() });
+        let antisymmetric = planes.iter().enumerate().filter(|(k, _)| anti(*k)).map(|(_, p)| p.1).collect();
+        classes.push(SymmetryClass { label, dofs, pattern, rigid_held: held.len(), antisymmetric });
     }
     Ok(classes)
 }
 
 /// The label of the model's own class (every plane symmetric).
 pub fn own_label(supports: &[Support]) -> String {
-    planes(supports).iter().map(|(_, e, _)| format!("{} symmetric", edge_name(*e))).collect::<Vec<_>>().join(", ")
+    planes(supports).iter().map(|(_, e, _)| format!("{} symmetric", e.name())).collect::<Vec<_>>().join(", ")
 }
 
 /// One DOF per free motion such that no combination of the motions leaves them all at zero:
@@ -132,13 +135,4 @@ fn rigid_holds(dofs: &DofMap, mut motions: Vec<Vec<f64>>) -> Vec<usize> {
         held.push(d);
     }
     held
-}
-
-fn edge_name(e: Edge) -> &'static str {
-    match e {
-        Edge::U0 => "u0",
-        Edge::U1 => "u1",
-        Edge::V0 => "v0",
-        Edge::V1 => "v1",
-    }
 }

@@ -14,6 +14,7 @@
 //! "timing": {...}}`; later versions add fields, none is removed.
 
 pub mod fonts;
+pub mod mirror;
 pub mod output;
 pub mod plot;
 pub(crate) mod recorder;

@@ -178,6 +178,17 @@ impl Recorder<'_> {
         (Some(label), notes)
     }
 
+    /// The unstable counts before and after a critical point: its operator's, or for a
+    /// symmetry-reduced model the whole structure's (the other classes' counts at the point,
+    /// from `rec.families`, added).
+    fn whole_counts(&self, c: &Critical, rec: &StepRecord) -> [usize; 2] {
+        let own = [c.negative.0, c.negative.1];
+        let (Some((own_label, side)), Some(families)) = (&self.classes, &rec.families) else { return own };
+        let critical = c.class.map_or(own_label.as_str(), |k| side[k].as_str());
+        let others: usize = families.iter().filter(|(label, _)| label.as_str() != critical).map(|(_, n)| n).sum();
+        own.map(|n| n + others)
+    }
+
     /// The whole structure's stability at a point of a symmetry-reduced model: the count per
     /// class (the model's own from its tangent, the side classes' from theirs) and their sum.
     /// Where the own tangent is singular (a located point of its own) the sum is not given.
@@ -210,9 +221,10 @@ impl Recorder<'_> {
             Some(k) => pr.class_direction_field(k, &c.mode),
         };
         let [nu, nv] = pr.model.control_net();
+        let antisymmetric: Vec<&str> = c.class.map_or(Vec::new(), |k| pr.class_antisymmetric(k));
         let doc = serde_json::json!({
             "kind": rec.kind, "parameter": rec.parameter, "eigenvalue": c.eigenvalue, "alignment": c.alignment,
-            "multiplicity": c.multiplicity, "control_net": [nu, nv],
+            "multiplicity": c.multiplicity, "control_net": [nu, nv], "antisymmetric_about": antisymmetric,
             "note": "displacement of each field control point (index i + n_u j), M-normalized mode",
             "displacements": full.chunks(3).collect::<Vec<_>>(),
         });
@@ -365,6 +377,7 @@ impl Recorder<'_> {
                 state.mode = c.mode.clone();
             }
             let (family, notes) = self.class_of(c);
+            let counts = self.whole_counts(c, &rec);
             let ev = EventRecord {
                 kind: rec.kind.clone(),
                 parameter: rec.parameter,
@@ -375,7 +388,7 @@ impl Recorder<'_> {
                 multiplicity: Some(c.multiplicity),
                 eigenvalue: Some(c.eigenvalue),
                 alignment: Some(c.alignment),
-                negative_eigenvalues: Some([c.negative.0, c.negative.1]),
+                negative_eigenvalues: Some(counts),
                 located_by: Some(c.located_by),
                 parameter_error: Some(c.parameter_error),
                 factorizations: Some(c.factorizations),

@@ -288,6 +288,9 @@ pub struct ModeFile {
     pub file: String,
     /// Mode displacement of every field control point (full DOFs, `3 I + i`, M-normalized).
     pub displacements: Vec<f64>,
+    /// The edges of the symmetry planes the mode is antisymmetric about (a side class of a
+    /// symmetry-reduced model; empty: symmetric about every plane).
+    pub antisymmetric_about: Vec<String>,
 }
 
 /// A run directory's contents, for post-processing.
@@ -432,5 +435,8 @@ fn read_mode(path: &Path, name: &str, step: usize, kind: String) -> Result<ModeF
         }
     }
     let parameter = doc["parameter"].as_f64().unwrap_or(f64::NAN);
-    Ok(ModeFile { step, kind, parameter, file: format!("modes/{name}"), displacements })
+    let antisymmetric_about = doc["antisymmetric_about"]
+        .as_array()
+        .map_or(Vec::new(), |a| a.iter().filter_map(|e| e.as_str().map(String::from)).collect());
+    Ok(ModeFile { step, kind, parameter, file: format!("modes/{name}"), displacements, antisymmetric_about })
 }

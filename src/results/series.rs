@@ -6,6 +6,7 @@
 //! natural strains), from the kernel's kinematics ([`crate::results::surface_fields`]).
 
 use crate::model::problem::ShellProblem;
+use crate::results::mirror::{self, Plane, SampledGrid};
 use crate::results::rundir::{PostError, RunDir};
 use crate::results::states::StateRecord;
 use crate::results::surface_fields::{FieldEvaluator, PointFields};
@@ -30,6 +31,8 @@ pub struct Sampler {
     pub problem: ShellProblem,
     /// Sampling grid (element boundaries are grid lines).
     pub grid: Grid,
+    /// The symmetry planes to mirror the grid across (empty: the model as modelled).
+    pub mirror: Vec<Plane>,
 }
 
 impl Sampler {
@@ -40,7 +43,30 @@ impl Sampler {
         }
         let problem = run.problem()?;
         let grid = vtk::grid(&problem.model, per_element);
-        Ok(Sampler { problem, grid })
+        Ok(Sampler { problem, grid, mirror: Vec::new() })
+    }
+
+    /// [`Sampler::new`] mirroring every sampled surface across the study's symmetry planes
+    /// (the whole structure; an input error when the study has none).
+    pub fn mirrored(run: &RunDir, per_element: usize) -> Result<Self, PostError> {
+        let mut s = Self::new(run, per_element)?;
+        let reference = SampledGrid { size: s.grid.size, points: s.positions(&vec![0.0; s.problem.model.full_len()]) };
+        s.mirror = mirror::planes(&run.loaded.study, &reference);
+        if s.mirror.is_empty() {
+            return Err(PostError::Input(format!(
+                "--mirror: {} has no symmetry planes (`symmetry` supports) to mirror across",
+                run.loaded.study.name
+            )));
+        }
+        Ok(s)
+    }
+
+    /// The sampled surface at full DOFs `u` with `arrays`, mirrored across [`Sampler::mirror`]
+    /// (the array `mode` odd across the planes of the edges `antisymmetric`).
+    pub fn whole(&self, u: &[f64], arrays: Vec<PointArray>, antisymmetric: &[String]) -> (SampledGrid, Vec<PointArray>) {
+        let grid = SampledGrid { size: self.grid.size, points: self.positions(u) };
+        let odd = |p: &Plane, name: &str| name == "mode" && antisymmetric.iter().any(|e| e == p.edge.name());
+        mirror::mirror_all(grid, arrays, &self.mirror, &odd)
     }
 
     /// Full DOFs of a saved state (sets the parameter: prescribed values may depend on it).
@@ -131,8 +157,11 @@ pub struct SeriesSummary {
 /// Writes `DIR/vtk/step_NNNN.vts` for every recorded step, `DIR/vtk/branch_B.pvd` per branch
 /// and, when the run wrote modes, `DIR/vtk/mode_NNNNN_KIND.vts` (the event state with the mode
 /// as the point vector `mode`) with `DIR/vtk/modes.pvd` (times: the event's step index).
-pub fn write_series(run: &RunDir, per_element: usize) -> Result<SeriesSummary, PostError> {
-    let mut sampler = Sampler::new(run, per_element)?;
+///
+/// With `mirror`, every surface is mirrored across the study's symmetry planes: the whole
+/// structure of a half or quarter model ([`crate::results::mirror`]).
+pub fn write_series(run: &RunDir, per_element: usize, mirror: bool) -> Result<SeriesSummary, PostError> {
+    let mut sampler = if mirror { Sampler::mirrored(run, per_element)? } else { Sampler::new(run, per_element)? };
     let out = run.dir.join("vtk");
     std::fs::create_dir_all(&out).map_err(|e| PostError::Output(format!("{}: {e}", out.display())))?;
     let mut files = Vec::with_capacity(run.steps.len());
@@ -141,7 +170,7 @@ pub fn write_series(run: &RunDir, per_element: usize) -> Result<SeriesSummary, P
         let name = format!("step_{:04}.vts", info.step);
         let u = sampler.full(state)?;
         let meta = [("parameter", state.p), ("step", info.step as f64), ("branch", info.branch as f64)];
-        write(&out.join(&name), &sampler, &u, &meta, Vec::new())?;
+        write(&out.join(&name), &sampler, &u, &meta, Vec::new(), &[])?;
         files.push(name);
     }
     let mut branches = Vec::new();
@@ -172,7 +201,7 @@ fn write_modes(run: &RunDir, sampler: &mut Sampler, out: &Path) -> Result<usize,
         let name = format!("mode_{:05}_{}.vts", m.step, m.kind);
         let mode = PointArray::vectors("mode", &sampler.displacements(&phi));
         let meta = [("parameter", m.parameter), ("step", m.step as f64)];
-        write(&out.join(&name), sampler, &u, &meta, vec![mode])?;
+        write(&out.join(&name), sampler, &u, &meta, vec![mode], &m.antisymmetric_about)?;
         entries.push((m.step as f64, name));
     }
     if !entries.is_empty() {
@@ -182,9 +211,17 @@ fn write_modes(run: &RunDir, sampler: &mut Sampler, out: &Path) -> Result<usize,
     Ok(entries.len())
 }
 
-fn write(path: &Path, s: &Sampler, u: &[f64], meta: &[(&str, f64)], extra: Vec<PointArray>) -> Result<(), PostError> {
+fn write(
+    path: &Path,
+    s: &Sampler,
+    u: &[f64],
+    meta: &[(&str, f64)],
+    extra: Vec<PointArray>,
+    antisymmetric: &[String],
+) -> Result<(), PostError> {
     let mut arrays = s.arrays(u)?;
     arrays.extend(extra);
-    vtk::write_grid(path, s.grid.size, &s.positions(u), meta, &arrays)
+    let (grid, arrays) = s.whole(u, arrays, antisymmetric);
+    vtk::write_grid(path, grid.size, &grid.points, meta, &arrays)
         .map_err(|e| PostError::Output(format!("{}: {e}", path.display())))
 }

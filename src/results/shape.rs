@@ -4,9 +4,12 @@
 //! A step's picture shows the state; an event's shows the event state plus the scaled critical
 //! mode `s φ`, with `s` chosen so that the largest mode displacement on the sampling grid is
 //! [`MODE_SIZE`] of the reference surface's bounding-box diagonal (the caption gives `s`).
-//! What is modelled is drawn (a symmetry-reduced model stays reduced; the caption says so).
+//! What is modelled is drawn (a symmetry-reduced model stays reduced; the caption says so),
+//! or with `mirror` the whole structure, mirrored across the symmetry planes.
 
+use crate::results::mirror::SampledGrid;
 use crate::results::render::{self, Canvas, Colours, Projection, View};
+use crate::results::vtk::PointArray;
 use crate::results::rundir::{ModeFile, PostError, RunDir};
 use crate::results::series::Sampler;
 use crate::shell::V3;
@@ -62,6 +65,8 @@ pub struct ShapeOptions {
     pub out: Option<PathBuf>,
     /// Sampling intervals per element and direction.
     pub per_element: usize,
+    /// Mirror a symmetry-reduced model across its symmetry planes: the whole structure.
+    pub mirror: bool,
 }
 
 /// One picture to draw.
@@ -81,7 +86,8 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
             run.dir.display()
         )));
     }
-    let mut sampler = Sampler::new(run, opts.per_element)?;
+    let mut sampler =
+        if opts.mirror { Sampler::mirrored(run, opts.per_element)? } else { Sampler::new(run, opts.per_element)? };
     crate::results::fonts::register();
     let names: Vec<String> = pictures
         .iter()
@@ -97,11 +103,11 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
             Picture::Step(i) => step_shape(run, &mut sampler, *i)?,
             Picture::Mode(m) => mode_shape(run, &mut sampler, m)?,
         };
-        let reference = sampler.positions(&vec![0.0; sampler.problem.model.full_len()]);
+        let reference = sampler.whole(&vec![0.0; sampler.problem.model.full_len()], Vec::new(), &[]).0;
         let mut lines = caption;
-        lines.push(view_line(run, &opts.view));
+        lines.push(view_line(run, &opts.view, opts.mirror));
         let label = if matches!(pic, Picture::Mode(_)) { "mode" } else { "deformed" };
-        picture(&path, &sampler.grid.size, &reference, &shape, &opts.view, &lines, label)?;
+        picture(&path, &reference.size, &reference.points, &shape.points, &opts.view, &lines, label)?;
         written.push(path);
     }
     Ok(written)
@@ -139,7 +145,7 @@ fn output_path(run: &RunDir, opts: &ShapeOptions, name: &str, count: usize) -> P
 }
 
 /// Positions of a step's state and its caption lines.
-fn step_shape(run: &RunDir, s: &mut Sampler, i: usize) -> Result<(Vec<V3>, Vec<String>), PostError> {
+fn step_shape(run: &RunDir, s: &mut Sampler, i: usize) -> Result<(SampledGrid, Vec<String>), PostError> {
     let info = &run.steps[i];
     let u = s.full(&run.state(i)?)?;
     let study = &run.loaded.study;
@@ -152,27 +158,37 @@ fn step_shape(run: &RunDir, s: &mut Sampler, i: usize) -> Result<(Vec<V3>, Vec<S
         info.kind,
         info.branch
     );
-    Ok((s.positions(&u), vec![line]))
+    Ok((s.whole(&u, Vec::new(), &[]).0, vec![line]))
 }
 
 /// Positions of an event state plus the scaled mode, and the caption lines (with the scale).
-fn mode_shape(run: &RunDir, s: &mut Sampler, m: &ModeFile) -> Result<(Vec<V3>, Vec<String>), PostError> {
+fn mode_shape(run: &RunDir, s: &mut Sampler, m: &ModeFile) -> Result<(SampledGrid, Vec<String>), PostError> {
     let u = s.full(&run.state(m.step)?)?;
     let phi = s.mode_dofs(m)?;
     let reference = s.positions(&vec![0.0; phi.len()]);
     let peak = s.displacements(&phi).iter().map(|w| w.norm()).fold(0.0, f64::max);
     let scale = if peak > 0.0 { MODE_SIZE * diagonal(&reference) / peak } else { 0.0 };
-    let shifted: Vec<f64> = u.iter().zip(&phi).map(|(a, b)| a + scale * b).collect();
     let study = &run.loaded.study;
     let lines = vec![
         format!("{} — {} = {} — {} at step {}", study.name, study.parameter.name, number(m.parameter), m.kind, m.step),
         format!("right: event state + s·φ (critical mode), s = {scale:.3e}: largest mode displacement {:.0} % of the model size", 100.0 * MODE_SIZE),
     ];
-    Ok((s.positions(&shifted), lines))
+    Ok((mirrored_mode(s, &u, &phi, scale, &m.antisymmetric_about), lines))
 }
 
-/// The view and what is modelled.
-fn view_line(run: &RunDir, view: &View) -> String {
+/// The event state plus `scale` times the mode, mirrored: the state even across every plane,
+/// the mode odd across the planes of the edges `antisymmetric`.
+fn mirrored_mode(s: &Sampler, u: &[f64], phi: &[f64], scale: f64, antisymmetric: &[String]) -> SampledGrid {
+    let mode = PointArray::vectors("mode", &s.displacements(phi));
+    let (mut grid, arrays) = s.whole(u, vec![mode], antisymmetric);
+    for (x, m) in grid.points.iter_mut().zip(arrays[0].values.chunks_exact(3)) {
+        *x += scale * V3::new(m[0], m[1], m[2]);
+    }
+    grid
+}
+
+/// The view and what is drawn.
+fn view_line(run: &RunDir, view: &View, mirrored: bool) -> String {
     let planes: Vec<String> = run
         .loaded
         .study
@@ -185,6 +201,8 @@ fn view_line(run: &RunDir, view: &View) -> String {
         .collect();
     let model = if planes.is_empty() {
         "the whole model".to_string()
+    } else if mirrored {
+        format!("mirrored to the whole structure across the symmetry planes ⊥ {}", planes.join(", "))
     } else {
         format!("as modelled: symmetry-reduced (symmetry planes ⊥ {})", planes.join(", "))
     };

@@ -448,6 +448,23 @@ pub struct StabilitySpec {
     /// result.json `linear_buckling`; default 0 (none).
     #[serde(default)]
     pub linear_buckling: usize,
+    /// What the `symmetry` supports are: `all` (default) — symmetry planes of a larger
+    /// structure, whose stability is checked in every class of symmetric and antisymmetric
+    /// modes about them (`model::symmetry`); `own` — the structure's own boundary conditions
+    /// (a sliding clamp: normal displacement and slope held), only the model's own tangent.
+    #[serde(default)]
+    pub symmetry_classes: SymmetryClasses,
+}
+
+/// Which stability classes a model with `symmetry` supports checks ([`StabilitySpec`]).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SymmetryClasses {
+    /// Every combination of symmetric and antisymmetric modes about the planes.
+    #[default]
+    All,
+    /// Only the model's own (the supports are boundary conditions, not symmetry planes).
+    Own,
 }
 
 fn default_eigenvalues() -> usize {
@@ -456,7 +473,7 @@ fn default_eigenvalues() -> usize {
 
 impl Default for StabilitySpec {
     fn default() -> Self {
-        StabilitySpec { eigenvalues: default_eigenvalues(), linear_buckling: 0 }
+        StabilitySpec { eigenvalues: default_eigenvalues(), linear_buckling: 0, symmetry_classes: SymmetryClasses::All }
     }
 }
 

@@ -31,7 +31,9 @@ pub(super) fn events<P: Problem>(
             let t0 = work(pr);
             let mut pt = crossing(pr, (a, b), class, index, set, range)?;
             if let Some(c) = pt.critical.as_mut() {
-                c.negative = (na, nb);
+                // Eigenvalue `index` crossing moves the count between index and index + 1 (a step
+                // may hold several crossings of one class).
+                c.negative = if nb > na { (index, index + 1) } else { (index + 1, index) };
                 c.multiplicity = 1;
             }
             cost(&mut pt, pr, t0);
