@@ -190,11 +190,13 @@ fn main() -> ExitCode {
         },
         // --- shapes and VTK (branch `shape`) ---
         Command::Vtk { dir, per_element, study, mirror } => shapes::vtk(&dir, per_element, study.as_deref(), mirror),
-        Command::Shape { dir, steps, events, view, azimuth, elevation, out, per_element, study, mirror } => shapes::shape(
-            &dir,
-            shapes::ShapeArgs { steps, events, view, azimuth, elevation, out, per_element, mirror },
-            study.as_deref(),
-        ),
+        Command::Shape { dir, steps, events, view, azimuth, elevation, out, per_element, study, mirror } => {
+            shapes::shape(
+                &dir,
+                shapes::ShapeArgs { steps, events, view, azimuth, elevation, out, per_element, mirror },
+                study.as_deref(),
+            )
+        }
         // --- end shapes and VTK ---
         Command::Plot { dir, kind, x, y, xlabel, ylabel, format, out } => {
             let req = stimshell::results::plot::Request { kind, x, y, xlabel, ylabel, format, out };
@@ -572,8 +574,14 @@ mod shapes {
             let steps = a.steps.as_deref().map(shape::parse_steps).transpose().map_err(PostError::Input)?;
             sampling_fits(dir, study, a.per_element, stimshell::study::admission::SHAPE_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
-            let opts =
-                ShapeOptions { steps, events: a.events, view, out: a.out, per_element: a.per_element, mirror: a.mirror };
+            let opts = ShapeOptions {
+                steps,
+                events: a.events,
+                view,
+                out: a.out,
+                per_element: a.per_element,
+                mirror: a.mirror,
+            };
             for p in shape::render(&run, &opts)? {
                 println!("{}", p.display());
             }

@@ -116,7 +116,8 @@ fn axially_compressed_cylinder_with_clustered_buckling_modes() {
     let mut unloaded = d.clone();
     unloaded["parameter"]["start"] = 0.0.into();
     unloaded["continuation"] = json!({"max_steps": 1});
-    unloaded["stability"] = json!({"eigenvalues": 0, "linear_buckling": 2});
+    unloaded["stability"]["eigenvalues"] = json!(0);
+    unloaded["stability"]["linear_buckling"] = json!(2);
     let _ = run(&unloaded, "cyl96-lb");
     let r: Value =
         serde_json::from_str(&std::fs::read_to_string(dir("cyl96-lb").join("result.json")).unwrap()).unwrap();
@@ -146,7 +147,7 @@ fn axially_compressed_cylinder_with_clustered_buckling_modes() {
     // Mesh convergence: 8x64 lies 1.5e-3 above 8x96 (measured), which is 1.2e-4 above 16x128.
     let mut coarse = d.clone();
     coarse["discretization"]["elements"] = json!([8, 64]);
-    coarse["stability"] = json!({"eigenvalues": 0});
+    coarse["stability"]["eigenvalues"] = json!(0);
     let c = run(&coarse, "cyl64");
     assert_eq!(c.status, "completed");
     let first64 = critical_events(&c)[0].parameter / e_c();

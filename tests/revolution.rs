@@ -888,7 +888,7 @@ fn side_class_modes_are_written_as_the_full_surface() {
 fn cylinder_buckles_in_the_n_9_pair_as_in_the_patch_model() {
     let e_c = 0.01 / (3.0f64 * (1.0 - 0.09)).sqrt();
     let mut json = shipped::shipped("cylinder_axial_compression.json");
-    json["stability"] = serde_json::json!({"eigenvalues": 0});
+    json["stability"]["eigenvalues"] = serde_json::json!(0);
     json["continuation"]["max_steps"] = serde_json::json!(12);
     json["parameter"]["end"] = serde_json::json!(0.9905 * e_c);
     let first = |json: &serde_json::Value, tag: &str| {

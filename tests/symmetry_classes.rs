@@ -92,8 +92,10 @@ fn parities(dir: &std::path::Path, mode: &str, elements: usize) -> [f64; 2] {
         .iter()
         .flat_map(|d| [0, 1, 2].map(|c| d[c].as_f64().unwrap()))
         .collect();
-    let knots: Vec<f64> = (0..elements + 7).map(|k| (k.saturating_sub(3).min(elements)) as f64 / elements as f64).collect();
-    let greville: Vec<f64> = (0..elements + 3).map(|i| (knots[i + 1] + knots[i + 2] + knots[i + 3]) / 3.0 - 0.5).collect();
+    let knots: Vec<f64> =
+        (0..elements + 7).map(|k| (k.saturating_sub(3).min(elements)) as f64 / elements as f64).collect();
+    let greville: Vec<f64> =
+        (0..elements + 3).map(|i| (knots[i + 1] + knots[i + 2] + knots[i + 3]) / 3.0 - 0.5).collect();
     let mut rigid: Vec<Vec<f64>> = (0..6)
         .map(|m| {
             (0..nu * nv)
@@ -140,10 +142,9 @@ fn parities(dir: &std::path::Path, mode: &str, elements: usize) -> [f64; 2] {
 #[test]
 fn the_quarter_plates_classes_find_the_whole_plates_instabilities() {
     let (q, qdir) = run(&quarter(8, 0.03), "quarter");
-    let classes: Value =
-        serde_json::from_str::<Value>(&std::fs::read_to_string(qdir.join("result.json")).unwrap()).unwrap()
-            ["stability_classes"]
-            .clone();
+    let classes: Value = serde_json::from_str::<Value>(&std::fs::read_to_string(qdir.join("result.json")).unwrap())
+        .unwrap()["stability_classes"]
+        .clone();
     assert_eq!(classes["own"], OWN);
     // The free plate's rigid motions by parity (translation x and rotation about y are odd
     // across x = 0 and even across y = 0, …; translation z, held at the centre, is even-even).
@@ -228,7 +229,8 @@ fn assert_mirrored_like_the_whole_plate(qdir: &std::path::Path, wdir: &std::path
     let b: Vec<Vector3<f64>> = ws.positions(&uw).iter().map(|x| Vector3::new(x[0], x[1], x[2])).collect();
     let b = aligned(&a, &b);
     let gap = a.iter().zip(&b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
-    let sag = a.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max) - a.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
+    let sag =
+        a.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max) - a.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
     println!("mirrored quarter vs whole plate at k = {TARGET}: largest gap {gap:.2e} m, sag {sag:.3e} m");
     // Measured 1.7e-12 m against a sag of 2.4e-3 m (7e-10 of it).
     assert!(gap <= 1.5e-11 && sag > 2e-3, "mirrored quarter vs whole plate: {gap:e} m (sag {sag:e} m)");
@@ -244,7 +246,8 @@ fn assert_mirrored_like_the_whole_plate(qdir: &std::path::Path, wdir: &std::path
     let phi_q = PointArray::vectors("mode", &qs.displacements(&mq.displacements));
     let (_, arrays) = qs.whole(&uq, vec![phi_q], &mq.antisymmetric_about);
     let fq = vectors(&arrays[0]);
-    let fw: Vec<Vector3<f64>> = ws.displacements(&mw.displacements).iter().map(|x| Vector3::new(x[0], x[1], x[2])).collect();
+    let fw: Vec<Vector3<f64>> =
+        ws.displacements(&mw.displacements).iter().map(|x| Vector3::new(x[0], x[1], x[2])).collect();
     // The whole plate's mode carries a little of its rigid motions (weak springs): compare the
     // parts orthogonal to them on the grid (positions of the reference plate).
     let reference = ws.positions(&vec![0.0; mw.displacements.len()]);

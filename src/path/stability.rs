@@ -131,8 +131,11 @@ pub fn eigenpair_of_index(
     solve: &mut dyn FnMut(&mut [f64]),
     mass: &mut dyn FnMut(&[f64], &mut [f64]),
 ) -> Result<(f64, Vec<f64>), String> {
-    let (which, count) =
-        if index < below { (Which::SmallestAlgebraic, below - index) } else { (Which::LargestAlgebraic, index - below + 1) };
+    let (which, count) = if index < below {
+        (Which::SmallestAlgebraic, below - index)
+    } else {
+        (Which::LargestAlgebraic, index - below + 1)
+    };
     if n < count + 2 {
         return Err(format!("eigenvalue {index} needs at least {} unknowns, the class has {n}", count + 2));
     }

@@ -98,7 +98,10 @@ pub fn mirror(
             let values = map
                 .iter()
                 .flat_map(|&(k, reflected)| {
-                    a.values[n * k..n * (k + 1)].iter().enumerate().map(move |(m, v)| if reflected { v * flip[m] } else { *v })
+                    a.values[n * k..n * (k + 1)]
+                        .iter()
+                        .enumerate()
+                        .map(move |(m, v)| if reflected { v * flip[m] } else { *v })
                 })
                 .collect();
             PointArray { name: a.name.clone(), components: n, values }

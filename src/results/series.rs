@@ -63,7 +63,12 @@ impl Sampler {
 
     /// The sampled surface at full DOFs `u` with `arrays`, mirrored across [`Sampler::mirror`]
     /// (the array `mode` odd across the planes of the edges `antisymmetric`).
-    pub fn whole(&self, u: &[f64], arrays: Vec<PointArray>, antisymmetric: &[String]) -> (SampledGrid, Vec<PointArray>) {
+    pub fn whole(
+        &self,
+        u: &[f64],
+        arrays: Vec<PointArray>,
+        antisymmetric: &[String],
+    ) -> (SampledGrid, Vec<PointArray>) {
         let grid = SampledGrid { size: self.grid.size, points: self.positions(u) };
         let odd = |p: &Plane, name: &str| name == "mode" && antisymmetric.iter().any(|e| e == p.edge.name());
         mirror::mirror_all(grid, arrays, &self.mirror, &odd)

@@ -9,9 +9,9 @@
 
 use crate::results::mirror::SampledGrid;
 use crate::results::render::{self, Canvas, Colours, Projection, View};
-use crate::results::vtk::PointArray;
 use crate::results::rundir::{ModeFile, PostError, RunDir};
 use crate::results::series::Sampler;
+use crate::results::vtk::PointArray;
 use crate::shell::V3;
 use crate::study::SupportSpec;
 use plotters::prelude::*;
