@@ -913,3 +913,33 @@ fn cylinder_buckles_in_the_n_9_pair_as_in_the_patch_model() {
     );
     assert!((p / r - 1.0).abs() < 1.5e-3, "patch {p} vs revolution {r}");
 }
+
+/// A critical curve on the model of revolution: the shipped annulus's critical thickness
+/// against the metric's curvature K (one path per K, stopped at its first critical point),
+/// against the independent plate Ritz solution at each K (its linear prestress differs from the
+/// nonlinear shell by O(K b²): the measured difference grows with K).
+#[test]
+fn annulus_critical_curve_on_the_model_of_revolution_against_the_plate_solution() {
+    let mut json = shipped::shipped("annulus_critical_thickness.json");
+    json["model"] = serde_json::json!("axisymmetric");
+    json["stability"] = serde_json::json!({"eigenvalues": 0});
+    let ks = [0.005, 0.01, 0.02];
+    json["critical_curve"] = serde_json::json!({"path": "/constants/K", "values": ks});
+    let loaded = stimshell::study::parse(&json.to_string(), "curve").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-revolution-curve-{}", std::process::id()));
+    let _ = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let text = std::fs::read_to_string(dir.join("critical_curve.json")).unwrap();
+    let curve: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let points = curve["points"].as_array().unwrap();
+    assert_eq!(points.len(), ks.len());
+    for (pt, k) in points.iter().zip(ks) {
+        let t = pt["critical"].as_f64().unwrap_or_else(|| panic!("{pt}"));
+        let (n_ref, t_ref) = annulus_reference::governing_mode(0.3, 1.0, k, 1.0, 0.3, 8);
+        let err = t / t_ref - 1.0;
+        eprintln!("K = {k}: t_c = {t:.7}, plate Ritz {t_ref:.7} (n = {n_ref}), relative {err:+.2e}");
+        assert_eq!((n_ref, pt.get("class")), (0, None), "{pt}");
+        // Measured −1.43e-4, −2.65e-4, −5.08e-4: −0.026 K to within 12 % (the prestress
+        // difference, not the mesh: 8 elements are converged to 2e-5).
+        assert!(err < 0.0 && err.abs() < 0.06 * k, "K = {k}: t_c {t} vs {t_ref}");
+    }
+}

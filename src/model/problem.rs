@@ -79,8 +79,16 @@ struct SideClass {
     class: crate::model::symmetry::SymmetryClass,
     solver: LdltSolver,
     mass: std::cell::OnceCell<crate::linalg::SymmetricMatrix>,
-    /// (u, p, σ) of the held factorization and its inertia.
-    factored: Option<(Vec<f64>, f64, f64, Result<Inertia, String>)>,
+    /// The state of the held factorization and its inertia.
+    factored: Option<ClassFactored>,
+}
+
+/// The state (u, p, shift σ) of a side class's factorization and its outcome.
+struct ClassFactored {
+    u: Vec<f64>,
+    p: f64,
+    sigma: f64,
+    inertia: Result<Inertia, String>,
 }
 
 /// A residual with the state and internal force norm it was assembled at.
@@ -211,10 +219,10 @@ impl ShellProblem {
     /// Side class `c`'s tangent at (u, p) factorized with shift σ (K − σM), unless its solver
     /// holds that already; its inertia.
     fn class_factorize(&mut self, u: &[f64], p: f64, c: usize, sigma: f64) -> Result<Inertia, ProblemError> {
-        let held = self.classes[c].factored.as_ref().filter(|f| f.1 == p && f.2 == sigma && f.0 == u);
+        let held = self.classes[c].factored.as_ref().filter(|f| f.p == p && f.sigma == sigma && f.u == u);
         if let Some(f) = held {
             self.timing.factorizations_reused += 1;
-            return f.3.clone().map_err(ProblemError::Recoverable);
+            return f.inertia.clone().map_err(ProblemError::Recoverable);
         }
         self.set_parameter(p).map_err(at_parameter(p))?;
         let full = self.model.full(u);
@@ -234,7 +242,7 @@ impl ShellProblem {
         let outcome = class.solver.factorize(&class.class.pattern, &k).map_err(|e| e.to_string());
         self.timing.factorization_s += t.elapsed().as_secs_f64();
         self.timing.factorizations += 1;
-        class.factored = Some((u.to_vec(), p, sigma, outcome.clone()));
+        class.factored = Some(ClassFactored { u: u.to_vec(), p, sigma, inertia: outcome.clone() });
         outcome.map_err(ProblemError::Recoverable)
     }
 

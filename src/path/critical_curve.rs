@@ -8,7 +8,10 @@ use crate::study::{self, LoadedStudy};
 
 /// The first located fold or bifurcation of the path for each value of a second parameter
 /// (critical voltage against thickness, critical thickness against the metric's curvature):
-/// `{"path", "parameter", "points": [{"value", "critical", "kind", "multiplicity"} | {"value", "error"}]}`.
+/// `{"path", "parameter", "points": [{"value", "critical", "kind", "multiplicity", "class"?} |
+/// {"value", "error"}]}` (`class`: the side stability class of the point, a circumferential
+/// family of a shell of revolution or a symmetry class). On the model the study runs on
+/// (`/model`).
 pub fn critical_curve(
     loaded: &LoadedStudy,
     cc: &crate::study::CriticalCurveSpec,
@@ -35,20 +38,39 @@ fn critical_point(loaded: &LoadedStudy, path: &str, value: f64) -> Result<serde_
     *json.pointer_mut(path).ok_or("critical_curve path vanished")? = serde_json::json!(value);
     let study = study::from_value(&json).map_err(|e| e.message)?;
     let one = LoadedStudy { study, json };
-    let mut pr = ShellProblem::new(&one).map_err(|e| e.to_string())?;
     let mut set = continuation_settings(&one.study);
     set.stop_at_event = true;
-    let mut found: Option<(f64, String, usize)> = None;
-    let mut emit = |pt: &Point, _: &mut ShellProblem| -> Result<(), String> {
+    let p0 = one.study.parameter.start;
+    let (p, kind, m, class) = if crate::study::runner::revolution::applies(&one) {
+        let (mut pr, _) = crate::study::runner::revolution::translate_path(&one)?;
+        first_critical(&mut pr, p0, &set)?
+    } else {
+        first_critical(&mut ShellProblem::new(&one).map_err(|e| e.to_string())?, p0, &set)?
+    };
+    let mut point = serde_json::json!({"value": value, "critical": p, "kind": kind, "multiplicity": m});
+    if let Some(class) = class {
+        point["class"] = class.into();
+    }
+    Ok(point)
+}
+
+/// The first located fold or bifurcation of the path from u = 0 at p0: its parameter value,
+/// kind, multiplicity and (a side class's point) the class.
+fn first_critical<P: Problem>(
+    pr: &mut P,
+    p0: f64,
+    set: &continuation::Settings,
+) -> Result<(f64, String, usize, Option<String>), String> {
+    let classes = pr.side_classes();
+    let mut found = None;
+    let mut emit = |pt: &Point, _: &mut P| -> Result<(), String> {
         if let Some(c) = &pt.critical {
             let kind = serde_json::to_value(pt.kind).unwrap().as_str().unwrap().to_string();
-            found.get_or_insert((pt.state.p, kind, c.multiplicity));
+            found.get_or_insert((pt.state.p, kind, c.multiplicity, c.class.map(|k| classes[k].clone())));
         }
         Ok(())
     };
     let zero = vec![0.0; pr.dim()];
-    continuation::follow(&mut pr, Start::Fresh { u0: zero, p0: one.study.parameter.start }, &set, &mut emit)
-        .map_err(|e| e.to_string())?;
-    let (p, kind, m) = found.ok_or("no fold or bifurcation in the parameter range")?;
-    Ok(serde_json::json!({"value": value, "critical": p, "kind": kind, "multiplicity": m}))
+    continuation::follow(pr, Start::Fresh { u0: zero, p0 }, set, &mut emit).map_err(|e| e.to_string())?;
+    found.ok_or_else(|| "no fold or bifurcation in the parameter range".to_string())
 }

@@ -1,8 +1,9 @@
 //! Running a study on the model of revolution (`/model`: `axisymmetric`, or `auto` where the
 //! study allows it): the main path by continuation, every accepted point and located event
 //! streamed, the side classes' crossings recorded with their wave number, Maxwell points and
-//! `result.json` at the end, every located event's mode as the full 3-D surface in VTK
-//! (`modes/event_K.vts`). Not yet: branches of branches, restarts, pictures.
+//! `result.json` at the end (with the critical curve, when asked), every located event's mode
+//! as the full 3-D surface in VTK (`modes/event_K.vts`). Not yet: branches of branches,
+//! restarts, pictures.
 
 use super::*;
 use crate::model::axisymmetric::fourier::Family;
@@ -35,9 +36,14 @@ pub fn translate(loaded: &LoadedStudy) -> Result<(RevolutionProblem, Vec<String>
                 .into(),
         );
     }
-    if loaded.study.critical_curve.is_some() || loaded.study.stability.linear_buckling > 0 {
-        return Err("/critical_curve, /stability/linear_buckling: not yet on the model of revolution".into());
+    if loaded.study.stability.linear_buckling > 0 {
+        return Err("/stability/linear_buckling: not yet on the model of revolution".into());
     }
+    translate_path(loaded)
+}
+
+/// [`translate`] of the study's path alone (the critical curve's points, each a path).
+pub fn translate_path(loaded: &LoadedStudy) -> Result<(RevolutionProblem, Vec<String>), String> {
     crate::model::axisymmetric::study::problem(loaded, waves(&loaded.study))
 }
 
@@ -334,12 +340,20 @@ pub fn run(
             }
         }
     }
-    let Records { mut writer, mut steps, mut events, branches, .. } = rec;
+    let Records { mut writer, mut steps, mut events, branches, log, .. } = rec;
     let io = |e: std::io::Error| RunError::Failed(format!("writing results to {}: {e}", out.display()));
     for mut ev in crate::path::maxwell::maxwell_points(&steps) {
         ev.record = steps.len();
         writer.event(&ev).map_err(io)?;
         events.push(ev);
+    }
+    let mut extra = BTreeMap::new();
+    if let Some(cc) = &s.critical_curve {
+        let curve = crate::path::critical_curve::critical_curve(loaded, cc, log);
+        let text = serde_json::to_string_pretty(&curve).expect("serializes");
+        std::fs::write(out.join("critical_curve.json"), text)
+            .map_err(|e| RunError::Failed(format!("writing critical_curve.json: {e}")))?;
+        extra.insert("critical_curve".to_string(), curve);
     }
     steps.sort_by_key(|r| r.step);
     warnings.extend(round_off_warning(&steps, s.solver.tolerance));
@@ -351,7 +365,6 @@ pub fn run(
         residual_evaluations: problem.residual_evaluations(),
         ..Default::default()
     };
-    let mut extra = BTreeMap::new();
     extra.insert(
         "model".to_string(),
         serde_json::json!({
