@@ -524,18 +524,14 @@ mod shapes {
         }
     }
 
-    /// The pictures and step VTK read a patch model's states: a run of the model of revolution
-    /// is refused with where its modes are.
-    fn patch_run(dir: &Path) -> Result<(), PostError> {
+    /// Whether the run is one of the model of revolution: its `result.json` says so, or (a run
+    /// that did not finish) its study runs on it.
+    fn revolution_run(run: &RunDir) -> bool {
         let result: Option<serde_json::Value> =
-            std::fs::read_to_string(dir.join("result.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+            std::fs::read_to_string(run.dir.join("result.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
         match result.as_ref().and_then(|r| r.pointer("/model/choice")).and_then(|c| c.as_str()) {
-            Some("axisymmetric") => Err(PostError::Input(format!(
-                "{} is a run of the model of revolution: its events' modes are the 3-D surfaces {}/modes/event_K.vts; step pictures and VTK series are not yet available for it",
-                dir.display(),
-                dir.display()
-            ))),
-            _ => Ok(()),
+            Some(choice) => choice == "axisymmetric",
+            None => result.is_none() && stimshell::study::runner::revolution::applies(&run.loaded),
         }
     }
 
@@ -551,10 +547,16 @@ mod shapes {
 
     pub fn vtk(dir: &Path, per_element: usize, study: Option<&Path>, mirror: bool) -> ExitCode {
         finish((|| {
-            patch_run(dir)?;
             sampling_fits(dir, study, per_element, stimshell::study::admission::VTK_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
-            let s = stimshell::results::series::write_series(&run, per_element, mirror)?;
+            let s = if revolution_run(&run) {
+                if mirror {
+                    return Err(PostError::Input("--mirror: a run of the model of revolution is whole already".into()));
+                }
+                stimshell::results::revolved::write_series(&run, per_element)?
+            } else {
+                stimshell::results::series::write_series(&run, per_element, mirror)?
+            };
             println!("{} step files, {} mode files in {}", s.steps, s.modes, s.dir.display());
             for (b, path, axis) in &s.branches {
                 println!("branch {b}: {} (time = {:?})", path.display(), axis);
@@ -570,7 +572,6 @@ mod shapes {
                 _ => View::named(a.view.as_deref().unwrap_or("iso"))
                     .ok_or_else(|| PostError::Input("unknown --view".into()))?,
             };
-            patch_run(dir)?;
             let steps = a.steps.as_deref().map(shape::parse_steps).transpose().map_err(PostError::Input)?;
             sampling_fits(dir, study, a.per_element, stimshell::study::admission::SHAPE_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
@@ -582,7 +583,12 @@ mod shapes {
                 per_element: a.per_element,
                 mirror: a.mirror,
             };
-            for p in shape::render(&run, &opts)? {
+            let written = if revolution_run(&run) {
+                stimshell::results::revolved::render(&run, &opts)?
+            } else {
+                shape::render(&run, &opts)?
+            };
+            for p in written {
                 println!("{}", p.display());
             }
             Ok(())

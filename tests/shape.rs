@@ -409,6 +409,40 @@ fn mirrored_pictures_show_the_whole_width() {
     assert!(stderr(&o).contains("--mirror") && stderr(&o).contains("no symmetry planes"), "{}", stderr(&o));
 }
 
+/// A run of the model of revolution post-processed as the revolved 3-D surface: every step's
+/// `.vts` is the annulus r ∈ [0.3, 1] of the study (to round-off, at the flat start), its
+/// `displacement` the move from it, and the located dome mode has a picture; `--mirror` is
+/// refused (exit 2).
+#[test]
+fn a_run_of_the_model_of_revolution_is_drawn_as_its_revolved_surface() {
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study_path("annulus_critical_thickness")).unwrap()).unwrap();
+    doc["model"] = "axisymmetric".into();
+    let loaded = stimshell::study::parse(&doc.to_string(), "annulus").unwrap();
+    let dir = tmp("revolution");
+    let s = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert!(s.events.iter().any(|e| e.kind == "bifurcation"), "{:?}", s.events);
+    let o = exe().arg("vtk").arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Every step's points less its displacement are the reference annulus, flat, r ∈ [0.3, 1].
+    for step in [0, s.steps.len() - 1] {
+        let v = parse_vts(&dir.join(format!("vtk/step_{step:04}.vts")));
+        let reference: Vec<[f64; 3]> = (0..v.extent[0] * v.extent[1])
+            .map(|i| std::array::from_fn(|k| v.at("Points", i)[k] - v.at("displacement", i)[k]))
+            .collect();
+        let radii: Vec<f64> = reference.iter().map(|p| p[0].hypot(p[1])).collect();
+        let (lo, hi) = radii.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(*r), b.max(*r)));
+        assert!((lo - 0.3).abs() < 1e-12 && (hi - 1.0).abs() < 1e-12, "step {step}: radii {lo} .. {hi}");
+        assert!(reference.iter().all(|p| p[2].abs() < 1e-12), "step {step}: not flat");
+    }
+    let o = exe().arg("shape").arg(&dir).arg("--events").output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (n, _) = silhouette(&image::open(dir.join("shape/mode_event_0.png")).unwrap().to_rgb8(), true);
+    assert!(n > 1000, "{n}");
+    let o = exe().arg("vtk").arg(&dir).arg("--mirror").output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
 /// A run killed mid-write: no result.json, a half-written last state. `vtk` asks for the study
 /// file, then writes every complete step.
 #[test]

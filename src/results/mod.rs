@@ -19,6 +19,7 @@ pub mod output;
 pub mod plot;
 pub(crate) mod recorder;
 pub mod render;
+pub mod revolved;
 pub mod rundir;
 pub mod series;
 pub mod shape;

@@ -114,7 +114,7 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
 }
 
 /// The chosen step indices, checked against the recorded range.
-fn resolve_steps(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<usize>, PostError> {
+pub(crate) fn resolve_steps(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<usize>, PostError> {
     let last = run.steps.len() - 1;
     let default = if opts.events { Vec::new() } else { vec![StepChoice::Last] };
     opts.steps
@@ -133,7 +133,7 @@ fn resolve_steps(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<usize>, PostEr
         .collect()
 }
 
-fn output_path(run: &RunDir, opts: &ShapeOptions, name: &str, count: usize) -> PathBuf {
+pub(crate) fn output_path(run: &RunDir, opts: &ShapeOptions, name: &str, count: usize) -> PathBuf {
     match &opts.out {
         Some(f) if count == 1 => f.clone(),
         Some(f) => {
@@ -209,7 +209,7 @@ fn view_line(run: &RunDir, view: &View, mirrored: bool) -> String {
     format!("orthographic, azimuth {}°, elevation {}°; left: reference, right: same view and scale; {model}; orange: +a₃ side, blue: −a₃ side", view.azimuth_deg, view.elevation_deg)
 }
 
-fn number(p: f64) -> String {
+pub(crate) fn number(p: f64) -> String {
     if p != 0.0 && (p.abs() < 1e-3 || p.abs() >= 1e5) {
         format!("{p:.4e}")
     } else {
@@ -218,14 +218,14 @@ fn number(p: f64) -> String {
 }
 
 /// Bounding-box diagonal of points, m.
-fn diagonal(x: &[V3]) -> f64 {
+pub(crate) fn diagonal(x: &[V3]) -> f64 {
     let lo = x.iter().fold(V3::repeat(f64::INFINITY), |a, b| a.inf(b));
     let hi = x.iter().fold(V3::repeat(f64::NEG_INFINITY), |a, b| a.sup(b));
     (hi - lo).norm()
 }
 
 /// Renders the two panels and the caption into a PNG at `path`.
-fn picture(
+pub(crate) fn picture(
     path: &Path,
     size: &[usize; 2],
     reference: &[V3],

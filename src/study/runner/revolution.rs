@@ -213,7 +213,8 @@ impl Records<'_> {
                     Some(k) => pr.side_coefficients(k, &c.mode),
                 };
                 let name = format!("modes/event_{}.vts", self.events.len());
-                write_mode(self.writer.dir(), &name, &self.place, pr, &pt.state.u, (family, &coefficients), pt.state.p)
+                let at = (pt.state.p, step);
+                write_mode(self.writer.dir(), &name, &self.place, pr, &pt.state.u, (family, &coefficients), at)
                     .map_err(|e| self.io(e))?;
                 (ev.mode, ev.family, ev.wave_number) = (Some(name), Some(family.label()), Some(family.wave_number()));
             }
@@ -245,7 +246,7 @@ fn write_mode(
     pr: &RevolutionProblem,
     u: &[f64],
     (family, coefficients): (Family, &[f64]),
-    p: f64,
+    (p, step): (f64, usize),
 ) -> std::io::Result<()> {
     let n_theta = (16 * family.wave_number()).max(64);
     let surface = pr.model.surface(&pr.coefficients(u), Some((family, coefficients)), 4, n_theta);
@@ -255,6 +256,13 @@ fn write_mode(
     let mode: Vec<V3> = to(&surface.mode).iter().map(|v| v / largest.max(f64::MIN_POSITIVE)).collect();
     let (points, displacement) = (to(&surface.points), to(&surface.displacement));
     std::fs::create_dir_all(dir.join("modes"))?;
+    // The coefficients too, for pictures (`stimshell shape --events`).
+    let doc = serde_json::json!({
+        "family": family.label(), "wave_number": family.wave_number(), "parameter": p, "step": step,
+        "note": "the mode's coefficients in its family's unknowns (meridian functions × 3 components), largest displacement 1 on the sampled surface",
+        "coefficients": coefficients.iter().map(|c| c / largest.max(f64::MIN_POSITIVE)).collect::<Vec<_>>(),
+    });
+    std::fs::write(dir.join(name).with_extension("json"), doc.to_string())?;
     let arrays = [
         crate::results::vtk::PointArray::vectors("mode", &mode),
         crate::results::vtk::PointArray::vectors("displacement", &displacement),
