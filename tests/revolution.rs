@@ -943,3 +943,58 @@ fn annulus_critical_curve_on_the_model_of_revolution_against_the_plate_solution(
         assert!(err < 0.0 && err.abs() < 0.06 * k, "K = {k}: t_c {t} vs {t_ref}");
     }
 }
+
+/// The `capsule` geometry as a study in both models: internal pressure such that the cylinder's
+/// membrane solution far from the caps is w = pR²(1 − ν/2)/(Et) = 1e-5 m (see
+/// `pressurized_capsule_cylinder_takes_the_membrane_solution`), the radial displacement at the
+/// cylinder's middle (u = ½) recorded by each. The patch model holds the free capsule's rigid
+/// motions by weak springs (1e-9 N/m; the model of revolution removes them itself and ignores
+/// the springs).
+#[test]
+fn a_capsule_study_takes_the_membrane_solution_in_both_models() {
+    let (r, t, nu) = (1.0, 0.01, 0.3);
+    let w_exact = 1e-5;
+    let pressure = w_exact * t / (r * r * (1.0 - 0.5 * nu));
+    let spring =
+        |at: &str, c: &[&str]| serde_json::json!({"type": "spring", "at": at, "stiffness": 1e-9, "components": c});
+    let study = |model: &str, elements: [usize; 2]| {
+        serde_json::json!({
+            "name": "capsule", "model": model,
+            "geometry": {"type": "capsule", "radius": r, "length": 4.0},
+            "discretization": {"degree": 3, "elements": elements},
+            "material": {"young": 1.0, "poisson": nu, "thickness": t},
+            "points": {"north": {"uv": [0.0, 0.0]}, "south": {"uv": [1.0, 0.0]}, "mid": {"uv": [0.5, 0.0]}},
+            "supports": [spring("north", &["x", "y", "z"]), spring("south", &["x", "y"]), spring("mid", &["y"])],
+            "loads": [{"type": "pressure", "value": pressure}],
+            "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+            "stability": {"eigenvalues": 0},
+            "solver": {"tolerance": 1e-8},
+            "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "x"}]
+        })
+    };
+    let w_of = |doc: serde_json::Value, tag: &str| {
+        let loaded = stimshell::study::parse(&doc.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
+        let dir = std::env::temp_dir().join(format!("stimshell-capsule-{tag}-{}", std::process::id()));
+        let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let last = run.steps.last().unwrap();
+        assert_eq!(last.parameter, 1.0, "{tag}: {}", run.status);
+        last.values["w_mid"]
+    };
+    let mut w = Vec::new();
+    for (model, elements) in [("axisymmetric", [96, 32]), ("patch", [48, 64]), ("patch", [48, 128])] {
+        w.push(w_of(study(model, elements), &format!("{model}{}", elements[1])));
+        eprintln!(
+            "capsule {model} {elements:?}: w = {:.9e}, membrane {w_exact:.9e}, relative {:+.2e}",
+            w.last().unwrap(),
+            w.last().unwrap() / w_exact - 1.0
+        );
+    }
+    // Measured −1.45e-5 on the model of revolution (the Koiter bending term and w/R).
+    assert!((w[0] / w_exact - 1.0).abs() < 1.5e-4, "model of revolution: {}", w[0]);
+    // The patch's periodic field only approximates the rational circle (THEORY; README): its
+    // hoop expansion converges in the azimuthal elements, +7.7e-2, +1.05e-2, +4.8e-4, −1.08e-4
+    // from the model of revolution on 16, 32, 64, 128 (48 along the meridian, converged there).
+    let (d64, d128) = (w[1] / w[0] - 1.0, w[2] / w[0] - 1.0);
+    assert!(d128.abs() < 1.1e-3 && d128.abs() < 0.5 * d64.abs(), "patch vs revolution: {d64:+.2e}, {d128:+.2e}");
+}

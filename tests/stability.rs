@@ -75,7 +75,10 @@ fn plate_under_isotropic_natural_curvature_breaks_symmetry_at_a_bifurcation() {
     d["discretization"]["elements"] = json!([8, 8]);
     let s = run(&d, "plate-iso");
     assert_eq!(s.status, "completed");
-    let bif: Vec<_> = s.events.iter().filter(|e| e.kind == "bifurcation").collect();
+    // The quarter's own (symmetric) class has one bifurcation; its antisymmetric classes have
+    // theirs (tests/symmetry_classes.rs checks them against the whole plate).
+    let own = Some("u0 symmetric, v0 symmetric".to_string());
+    let bif: Vec<_> = s.events.iter().filter(|e| e.kind == "bifurcation" && e.family == own).collect();
     assert_eq!(bif.len(), 1, "events {:?}", s.events);
     let e = bif[0];
     // The spherical branch loses stability at k L²/t of order 10 (full side L = 1, t = 1e-3).

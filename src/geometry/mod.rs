@@ -186,6 +186,30 @@ pub fn spherical_zone(radius: f64, polar_min: f64, polar_max: f64) -> Result<Pat
     Ok(Patch { surface: sphere_band(radius, polar_min, polar_max), closed: [false, true] })
 }
 
+/// The meridian of a closed capsule in the (ρ, z) half plane: from the pole (0, h + R) over the
+/// cap to (R, h), down the cylinder to (R, −h) and over the lower cap to the pole (0, −h − R),
+/// h = length/2; three spans joined C⁰ in the parameter (their parametric speeds differ), the
+/// curve itself smooth.
+pub fn capsule_meridian(radius: f64, length: f64) -> PlaneCurve {
+    let h = 0.5 * length;
+    let top = PlaneCurve::unit_arc(0.0, FRAC_PI_2).affine(|q| [radius * q[1], h + radius * q[0]]);
+    let side = PlaneCurve::line([radius, h], [radius, -h]);
+    let bottom = PlaneCurve::unit_arc(FRAC_PI_2, PI).affine(|q| [radius * q[1], -h + radius * q[0]]);
+    PlaneCurve::join(&[top, side, bottom]).expect("arcs and a line of matching ends join")
+}
+
+/// Closed capsule about z: [`capsule_meridian`] revolved, u along the meridian (degenerate pole
+/// rows at u = 0 and u = 1), v → azimuth closed, point (ρ cos λ, ρ sin λ, z). Normal A_u × A_v
+/// outward.
+pub fn capsule(radius: f64, length: f64) -> Result<Patch, GeometryError> {
+    positive("radius", radius)?;
+    positive("length", length)?;
+    let s = tensor(&capsule_meridian(radius, length), &PlaneCurve::unit_arc(0.0, TAU), |m, c| {
+        [m[0] * c[0], m[0] * c[1], m[1]]
+    });
+    Ok(Patch { surface: s, closed: [false, true] })
+}
+
 /// Doubly curved lobe (barrel or, for bulge < 0, waisted hourglass) about the x axis.
 ///
 /// The meridian in the (x, ρ) half plane is the circular arc through (0, R), (length/2,

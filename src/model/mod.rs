@@ -346,6 +346,7 @@ pub fn build_patch(g: &GeometrySpec) -> Result<Patch, FieldError> {
         GeometrySpec::SphericalZone { radius, polar_min_deg, polar_max_deg } => {
             geometry::spherical_zone(*radius, r(*polar_min_deg), r(*polar_max_deg))
         }
+        GeometrySpec::Capsule { radius, length } => geometry::capsule(*radius, *length),
         GeometrySpec::BarrelLobe { radius, length, bulge, angle_deg } => {
             geometry::barrel_lobe(*radius, *length, *bulge, full(*angle_deg))
         }

@@ -122,6 +122,11 @@ tagged_enum! {
         Hemisphere { radius: f64 },
         /// Spherical zone between two polar angles, closed in v.
         SphericalZone { radius: f64, polar_min_deg: f64, polar_max_deg: f64 },
+        /// Closed capsule about z: a cylinder of `radius` and `length` (between z = ∓length/2)
+        /// closed by hemispherical caps; u along the meridian from the pole on +z (u = 0) to the
+        /// pole on −z (u = 1), three spans (cap, cylinder, cap); v azimuthal, closed; normal
+        /// outward.
+        Capsule { radius: f64, length: f64 },
         /// Doubly curved lobe: a circular-arc meridian revolved about x.
         BarrelLobe { radius: f64, length: f64, bulge: f64, angle_deg: f64 },
         /// A NURBS patch given by its control net (index i + n_u j).

@@ -184,9 +184,10 @@ pub fn closed_directions(g: &GeometrySpec) -> [bool; 2] {
         GeometrySpec::Rectangle { .. } | GeometrySpec::CylindricalPanel { .. } => [false, false],
         GeometrySpec::Cylinder { .. } => [false, true],
         GeometrySpec::Annulus { angle_deg, .. } => [false, full(*angle_deg)],
-        GeometrySpec::SphericalCap { .. } | GeometrySpec::Hemisphere { .. } | GeometrySpec::SphericalZone { .. } => {
-            [false, true]
-        }
+        GeometrySpec::SphericalCap { .. }
+        | GeometrySpec::Hemisphere { .. }
+        | GeometrySpec::SphericalZone { .. }
+        | GeometrySpec::Capsule { .. } => [false, true],
         GeometrySpec::BarrelLobe { angle_deg, .. } => [false, full(*angle_deg)],
         GeometrySpec::ControlNet { closed, .. } => *closed,
     }
@@ -268,6 +269,10 @@ fn check_geometry(g: &GeometrySpec, e: &mut Errors) {
                     ),
                 ));
             }
+        }
+        GeometrySpec::Capsule { radius, length } => {
+            positive(*radius, &p("radius"), e);
+            positive(*length, &p("length"), e);
         }
         GeometrySpec::BarrelLobe { radius, length, bulge, angle_deg } => {
             positive(*radius, &p("radius"), e);

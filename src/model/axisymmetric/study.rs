@@ -44,6 +44,7 @@ impl Placement {
             GeometrySpec::SphericalZone { radius, polar_min_deg, polar_max_deg } => {
                 Ok(about_z(sphere(radius, polar_min_deg.to_radians(), polar_max_deg.to_radians())))
             }
+            GeometrySpec::Capsule { radius, length } => Ok(about_z(crate::geometry::capsule_meridian(radius, length))),
             // The patch's x from 0 to L is the axis; the meridian runs from x = L down so that
             // its normal points away from the axis, as the patch's does.
             GeometrySpec::Cylinder { radius, length } => Ok(Placement {
@@ -53,7 +54,7 @@ impl Placement {
                 axis_x: true,
             }),
             _ => Err(format!(
-                "/geometry: {g:?} is not a closed surface of revolution (the model of revolution takes an annulus of 360°, a spherical cap, hemisphere or zone, a closed cylinder)"
+                "/geometry: {g:?} is not a closed surface of revolution (the model of revolution takes an annulus of 360°, a spherical cap, hemisphere or zone, a capsule, a closed cylinder)"
             )),
         }
     }
