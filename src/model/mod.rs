@@ -560,18 +560,21 @@ impl ShellModel {
         Ok(())
     }
 
-    /// The tangent at full DOFs `u` on another DOF map's `pattern` (one built like the model's
-    /// own: the mesh's elements, then its edge-moment pseudo-elements): the operator of a
-    /// stability class of a symmetry-reduced model (`model::symmetry`).
-    pub fn tangent_on(&self, u: &[f64], pattern: &SymmetricPattern) -> Result<SymmetricMatrix, ModelError> {
-        let mut k = pattern.zeros();
+    /// The tangent at full DOFs `u` on other DOF maps' `patterns` (each built like the model's
+    /// own: the mesh's elements, then its edge-moment pseudo-elements), in one pass over the
+    /// elements: the operators of the stability classes of a symmetry-reduced model
+    /// (`model::symmetry`).
+    pub fn tangents_on(&self, u: &[f64], patterns: &[&SymmetricPattern]) -> Result<Vec<SymmetricMatrix>, ModelError> {
+        let mut k: Vec<SymmetricMatrix> = patterns.iter().map(|p| p.zeros()).collect();
         let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         let Scratch { wave, serial } = &mut *scratch;
-        self.for_each_element(u, Order::Tangent, None, wave, |e, l| pattern.add_element(&mut k, e, &l.k))?;
+        self.for_each_element(u, Order::Tangent, None, wave, |e, l| {
+            patterns.iter().zip(k.iter_mut()).for_each(|(p, m)| p.add_element(m, e, &l.k))
+        })?;
         let n_el = self.mesh.elements.len();
         for (i, m) in self.config.moments.iter().enumerate() {
             if self.edge_moment_terms(m, u, Order::Tangent, serial).1 {
-                pattern.add_element(&mut k, n_el + i, &serial.k);
+                patterns.iter().zip(k.iter_mut()).for_each(|(p, mk)| p.add_element(mk, n_el + i, &serial.k));
             }
         }
         Ok(k)

@@ -70,9 +70,14 @@ pub struct ShellProblem {
     solve_s: std::cell::Cell<f64>,
     /// The stability classes of a symmetry-reduced model besides its own (`model::symmetry`).
     classes: Vec<SideClass>,
+    /// The side classes' tangents assembled at (u, p) and not yet taken.
+    class_tangents: Option<ClassTangents>,
     /// Accumulated costs.
     pub timing: Timing,
 }
+
+/// Side-class tangents at a state (u, p), each taken once.
+type ClassTangents = (Vec<f64>, f64, Vec<Option<crate::linalg::SymmetricMatrix>>);
 
 /// A symmetry class with its solver and Gram matrix, and the state its solver holds.
 struct SideClass {
@@ -191,6 +196,7 @@ impl ShellProblem {
             solves: Default::default(),
             solve_s: Default::default(),
             classes,
+            class_tangents: None,
             timing,
         })
     }
@@ -216,6 +222,26 @@ impl ShellProblem {
         self.classes[class].class.dofs.expand(mode, 0.0)
     }
 
+    /// Side class `c`'s tangent at (u, p). The drivers count every class at each accepted
+    /// point in turn, so the first ask at a state assembles all classes' tangents in one pass
+    /// over the elements and keeps the others' for their turn.
+    fn class_tangent(&mut self, u: &[f64], p: f64, c: usize) -> Result<crate::linalg::SymmetricMatrix, ProblemError> {
+        if let Some(k) = self.class_tangents.as_mut().filter(|t| t.1 == p && t.0 == u).and_then(|t| t.2[c].take()) {
+            return Ok(k);
+        }
+        self.set_parameter(p).map_err(at_parameter(p))?;
+        let full = self.model.full(u);
+        let t = Instant::now();
+        let patterns: Vec<&crate::linalg::SymmetricPattern> = self.classes.iter().map(|x| &x.class.pattern).collect();
+        let mut all: Vec<Option<_>> =
+            self.model.tangents_on(&full, &patterns).map_err(fatal)?.into_iter().map(Some).collect();
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.tangent_assemblies += 1;
+        let k = all[c].take().expect("one per class");
+        self.class_tangents = Some((u.to_vec(), p, all));
+        Ok(k)
+    }
+
     /// Side class `c`'s tangent at (u, p) factorized with shift σ (K − σM), unless its solver
     /// holds that already; its inertia.
     fn class_factorize(&mut self, u: &[f64], p: f64, c: usize, sigma: f64) -> Result<Inertia, ProblemError> {
@@ -224,13 +250,8 @@ impl ShellProblem {
             self.timing.factorizations_reused += 1;
             return f.inertia.clone().map_err(ProblemError::Recoverable);
         }
-        self.set_parameter(p).map_err(at_parameter(p))?;
-        let full = self.model.full(u);
-        let t = Instant::now();
+        let mut k = self.class_tangent(u, p, c)?;
         let class = &self.classes[c];
-        let mut k = self.model.tangent_on(&full, &class.class.pattern).map_err(fatal)?;
-        self.timing.assembly_s += t.elapsed().as_secs_f64();
-        self.timing.tangent_assemblies += 1;
         if sigma != 0.0 {
             let mut shifted = class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern)).clone();
             shifted.scale(-sigma);
