@@ -8,7 +8,7 @@ use crate::model::axisymmetric::problem::RevolutionProblem;
 use crate::model::axisymmetric::study::Placement;
 use crate::results::render::View;
 use crate::results::rundir::{PostError, RunDir};
-use crate::results::series::{time_axis, SeriesSummary, TimeAxis};
+use crate::results::series::{write_branches, SeriesSummary};
 use crate::results::shape::{self, ShapeOptions, MODE_SIZE};
 use crate::results::vtk::{self, PointArray};
 use crate::shell::V3;
@@ -83,20 +83,7 @@ pub fn write_series(run: &RunDir, per_element: usize) -> Result<SeriesSummary, P
             .map_err(|e| output(&path, e))?;
         files.push(name);
     }
-    let mut branches = Vec::new();
-    for b in run.branches() {
-        let members: Vec<usize> = run.steps.iter().filter(|s| s.branch == b).map(|s| s.step).collect();
-        let params: Vec<f64> = members.iter().map(|&i| run.steps[i].parameter).collect();
-        let axis = time_axis(&params);
-        let entries: Vec<(f64, String)> = members
-            .iter()
-            .zip(&params)
-            .map(|(&i, &p)| (if axis == TimeAxis::Parameter { p } else { i as f64 }, files[i].clone()))
-            .collect();
-        let path = out.join(format!("branch_{b}.pvd"));
-        vtk::write_pvd(&path, &entries).map_err(|e| output(&path, e))?;
-        branches.push((b, path, axis));
-    }
+    let branches = write_branches(run, &files, &out)?;
     Ok(SeriesSummary { dir: out, steps: files.len(), branches, modes: modes(run)?.len() })
 }
 
@@ -167,24 +154,11 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
     let count = steps.len() + modes.len();
     crate::results::fonts::register();
     let zero = vec![0.0; state(run, &pr, 0)?.len()];
-    let study = &run.loaded.study;
     let mut written = Vec::new();
     for &i in &steps {
         let s = sample(&pr, &place, &state(run, &pr, i)?, None, opts.per_element);
         let reference = sample(&pr, &place, &zero, None, opts.per_element).points;
-        let info = &run.steps[i];
-        let lines = vec![
-            format!(
-                "{} — {} = {} — step {i} of {} ({}, branch {})",
-                study.name,
-                study.parameter.name,
-                shape::number(info.parameter),
-                run.range_text(),
-                info.kind,
-                info.branch
-            ),
-            view_line(&opts.view),
-        ];
+        let lines = vec![shape::step_caption(run, i), view_line(&opts.view)];
         let path = shape::output_path(run, opts, &format!("step_{i:04}"), count);
         shape::picture(&path, &s.size, &reference, &s.points, &opts.view, &lines, "deformed")?;
         written.push(path);
@@ -197,15 +171,7 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
         let scale = if peak > 0.0 { MODE_SIZE * shape::diagonal(&reference) / peak } else { 0.0 };
         let shifted: Vec<V3> = s.points.iter().zip(&s.mode).map(|(x, v)| x + scale * v).collect();
         let lines = vec![
-            format!(
-                "{} — {} = {} — {} mode ({}) at step {}",
-                study.name,
-                study.parameter.name,
-                shape::number(m.parameter),
-                m.family.label(),
-                m.file,
-                m.step
-            ),
+            shape::title(run, m.parameter, &format!("{} mode ({}) at step {}", m.family.label(), m.file, m.step)),
             format!(
                 "right: event state + s·φ, s = {scale:.3e}: largest mode displacement {:.0} % of the model size",
                 100.0 * MODE_SIZE

@@ -178,6 +178,18 @@ pub fn write_series(run: &RunDir, per_element: usize, mirror: bool) -> Result<Se
         write(&out.join(&name), &sampler, &u, &meta, Vec::new(), &[])?;
         files.push(name);
     }
+    let branches = write_branches(run, &files, &out)?;
+    let modes = write_modes(run, &mut sampler, &out)?;
+    Ok(SeriesSummary { dir: out, steps: files.len(), branches, modes })
+}
+
+/// `out/branch_B.pvd` for every branch of the run, listing its steps' files `files` (by global
+/// step): the time series and their time axes.
+pub fn write_branches(
+    run: &RunDir,
+    files: &[String],
+    out: &Path,
+) -> Result<Vec<(usize, PathBuf, TimeAxis)>, PostError> {
     let mut branches = Vec::new();
     for b in run.branches() {
         let members: Vec<usize> = run.steps.iter().filter(|s| s.branch == b).map(|s| s.step).collect();
@@ -192,8 +204,7 @@ pub fn write_series(run: &RunDir, per_element: usize, mirror: bool) -> Result<Se
         vtk::write_pvd(&path, &entries).map_err(|e| PostError::Output(format!("{}: {e}", path.display())))?;
         branches.push((b, path, axis));
     }
-    let modes = write_modes(run, &mut sampler, &out)?;
-    Ok(SeriesSummary { dir: out, steps: files.len(), branches, modes })
+    Ok(branches)
 }
 
 /// The mode files as `.vts` at their event states, and `modes.pvd`.

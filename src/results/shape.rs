@@ -146,19 +146,21 @@ pub(crate) fn output_path(run: &RunDir, opts: &ShapeOptions, name: &str, count: 
 
 /// Positions of a step's state and its caption lines.
 fn step_shape(run: &RunDir, s: &mut Sampler, i: usize) -> Result<(SampledGrid, Vec<String>), PostError> {
-    let info = &run.steps[i];
     let u = s.full(&run.state(i)?)?;
+    Ok((s.whole(&u, Vec::new(), &[]).0, vec![step_caption(run, i)]))
+}
+
+/// The caption of step `i`'s picture: study, parameter value, step, kind and branch.
+pub(crate) fn step_caption(run: &RunDir, i: usize) -> String {
+    let info = &run.steps[i];
+    let at = format!("step {i} of {} ({}, branch {})", run.range_text(), info.kind, info.branch);
+    title(run, info.parameter, &at)
+}
+
+/// `study — parameter = value — what`.
+pub(crate) fn title(run: &RunDir, p: f64, what: &str) -> String {
     let study = &run.loaded.study;
-    let line = format!(
-        "{} — {} = {} — step {i} of {} ({}, branch {})",
-        study.name,
-        study.parameter.name,
-        number(info.parameter),
-        run.range_text(),
-        info.kind,
-        info.branch
-    );
-    Ok((s.whole(&u, Vec::new(), &[]).0, vec![line]))
+    format!("{} — {} = {} — {what}", study.name, study.parameter.name, number(p))
 }
 
 /// Positions of an event state plus the scaled mode, and the caption lines (with the scale).
@@ -168,9 +170,8 @@ fn mode_shape(run: &RunDir, s: &mut Sampler, m: &ModeFile) -> Result<(SampledGri
     let reference = s.positions(&vec![0.0; phi.len()]);
     let peak = s.displacements(&phi).iter().map(|w| w.norm()).fold(0.0, f64::max);
     let scale = if peak > 0.0 { MODE_SIZE * diagonal(&reference) / peak } else { 0.0 };
-    let study = &run.loaded.study;
     let lines = vec![
-        format!("{} — {} = {} — {} at step {}", study.name, study.parameter.name, number(m.parameter), m.kind, m.step),
+        title(run, m.parameter, &format!("{} at step {}", m.kind, m.step)),
         format!("right: event state + s·φ (critical mode), s = {scale:.3e}: largest mode displacement {:.0} % of the model size", 100.0 * MODE_SIZE),
     ];
     Ok((mirrored_mode(s, &u, &phi, scale, &m.antisymmetric_about), lines))
