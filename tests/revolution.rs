@@ -998,3 +998,105 @@ fn a_capsule_study_takes_the_membrane_solution_in_both_models() {
     let (d64, d128) = (w[1] / w[0] - 1.0, w[2] / w[0] - 1.0);
     assert!(d128.abs() < 1.1e-3 && d128.abs() < 0.5 * d64.abs(), "patch vs revolution: {d64:+.2e}, {d128:+.2e}");
 }
+
+/// Dead loads along the axis in both models: a cylinder (R = 1, L = 2, t = 0.01, ν = 0.3)
+/// held axially at x = 0 by a symmetry plane and compressed at x = L by an edge force
+/// f = E t ε (ε = 1e-5) along −x is uniformly shortened by ε, so its end moves by −εL and it
+/// expands radially by νεR (membrane solution, exact up to O(ε)). The patch model holds the
+/// rigid motions the plane leaves by weak springs, which the model of revolution ignores.
+#[test]
+fn an_axially_compressed_cylinder_takes_the_membrane_solution_in_both_models() {
+    let (r, l, t, nu, strain) = (1.0, 2.0, 0.01, 0.3, 1e-5);
+    let spring =
+        |at: &str, c: &str| serde_json::json!({"type": "spring", "at": at, "stiffness": 1e-9, "components": [c]});
+    let study = |model: &str| {
+        serde_json::json!({
+            "name": "cylinder_edge_force", "model": model,
+            "geometry": {"type": "cylinder", "radius": r, "length": l},
+            "discretization": {"degree": 3, "elements": [32, 128]},
+            "material": {"young": 1.0, "poisson": nu, "thickness": t},
+            "points": {"top": {"uv": [0.0, 0.5]}, "left": {"uv": [0.0, 0.25]}, "right": {"uv": [0.0, 0.75]},
+                       "mid": {"uv": [0.5, 0.5]}, "end": {"uv": [1.0, 0.5]}},
+            "supports": [{"type": "symmetry", "at": "u0", "normal": "x"}, spring("top", "y"), spring("left", "z"), spring("right", "z")],
+            "loads": [{"type": "edge_force", "at": "u1", "force": [-1.0 * t * strain, 0.0, 0.0]}],
+            "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+            "stability": {"eigenvalues": 0, "symmetry_classes": "own"},
+            "solver": {"tolerance": 1e-8},
+            "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "z"},
+                        {"name": "u_end", "type": "displacement", "at": "end", "component": "x"}]
+        })
+    };
+    // A dead surface load q along −x instead (self-weight along the axis): N_x = −q(L − x), so
+    // the end moves by −qL²/(2Et) and the middle expands by ν q (L/2) R/(Et) (w linear in x has
+    // no bending; the symmetry plane's zero slope adds a layer that has decayed by the middle).
+    let q = t * strain / l;
+    let self_weight = serde_json::json!([{"type": "surface_load", "traction": [-q, 0.0, 0.0]}]);
+    let exact = [(nu * strain * r, -strain * l), (nu * q * 0.5 * l * r / t, -q * l * l / (2.0 * t))];
+    for model in ["axisymmetric", "patch"] {
+        for (case, (w_exact, u_exact)) in ["edge force", "surface load"].into_iter().zip(exact) {
+            let mut doc = study(model);
+            if case == "surface load" {
+                doc["loads"] = self_weight.clone();
+            }
+            let loaded = stimshell::study::parse(&doc.to_string(), model).unwrap_or_else(|e| panic!("{e}"));
+            let dir = std::env::temp_dir().join(format!("stimshell-axial-{model}-{}", std::process::id()));
+            let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+            let _ = std::fs::remove_dir_all(&dir);
+            let last = run.steps.last().unwrap();
+            assert_eq!(last.parameter, 1.0, "{model}: {}", run.status);
+            let (w, u) = (last.values["w_mid"], last.values["u_end"]);
+            let (ew, eu) = (w / w_exact - 1.0, u / u_exact - 1.0);
+            eprintln!("cylinder, {case}, {model}: w_mid {w:.9e} ({ew:+.2e}), u_end {u:.9e} ({eu:+.2e})");
+            // Measured within 2.0e-5 (the O(ε) of the nonlinear shell) in both cases and models,
+            // on 32 meridian elements (8 do not resolve the surface load's layer at x = 0:
+            // +2.9e-4 at the middle) and 128 azimuthal ones (the patch's hoop, as for the capsule).
+            assert!(ew.abs() < 1e-4 && eu.abs() < 1e-4, "{case}, {model}: {ew:e}, {eu:e}");
+        }
+    }
+}
+
+/// A point force F at the apex of a hemisphere (R = 1, t = 0.01, ν = 0.3, base clamped, 15
+/// bending lengths √(Rt) away) deflects it under the load by w = √(3(1−ν²)) F R/(4 E t²)
+/// (Reissner's point-loaded shallow sphere), which the deep shell approaches within its
+/// model error.
+#[test]
+fn a_point_force_at_the_pole_deflects_the_sphere_as_reissners_solution() {
+    let (r, t, nu): (f64, f64, f64) = (1.0, 0.01, 0.3);
+    let w_exact = 1e-5;
+    let force = w_exact * 4.0 * t * t / (r * (3.0 * (1.0 - nu * nu)).sqrt());
+    let mut w = Vec::new();
+    for per in [32, 64, 128] {
+        let doc = serde_json::json!({
+            "name": "pinched_hemisphere", "model": "axisymmetric",
+            "geometry": {"type": "hemisphere", "radius": r},
+            "discretization": {"degree": 3, "elements": [per, 32]},
+            "material": {"young": 1.0, "poisson": nu, "thickness": t},
+            "points": {"apex": {"uv": [0.0, 0.0]}},
+            "supports": [{"type": "clamped", "at": "u1"}],
+            "loads": [{"type": "point_force", "at": "apex", "force": [0.0, 0.0, -force]}],
+            "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+            "stability": {"eigenvalues": 0},
+            "solver": {"tolerance": 1e-8},
+            "outputs": [{"name": "w_apex", "type": "displacement", "at": "apex", "component": "z"}]
+        });
+        let loaded = stimshell::study::parse(&doc.to_string(), "pinched").unwrap_or_else(|e| panic!("{e}"));
+        let dir = std::env::temp_dir().join(format!("stimshell-pinched-{per}-{}", std::process::id()));
+        let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let last = run.steps.last().unwrap();
+        assert_eq!(last.parameter, 1.0, "{}", run.status);
+        w.push(-last.values["w_apex"]);
+        eprintln!(
+            "pinched hemisphere {per}: w = {:.9e}, Reissner {w_exact:.9e}, relative {:+.2e}",
+            w.last().unwrap(),
+            w.last().unwrap() / w_exact - 1.0
+        );
+    }
+    // Measured +4.1e-4, +1.15e-2, +1.41e-2 on 32, 64, 128 elements: the differences fall 4.3×
+    // per halving (the point load's singular moments limit the rate), towards about +1.5 %:
+    // the deep Kirchhoff–Love sphere against the shallow-shell formula. (On 16 elements −6 %;
+    // on 256 the corrector does not converge at the load's first step.)
+    let (d1, d2) = (w[1] - w[0], w[2] - w[1]);
+    assert!(d2.abs() < 0.3 * d1.abs(), "no convergence: {w:?}");
+    assert!((w[2] / w_exact - 1.0).abs() < 0.02, "{w:?}");
+}

@@ -134,8 +134,22 @@ pub struct RevolutionModel {
     pub ends: [End; 2],
     /// Pressure at load factor 1, Pa along +a₃.
     pub pressure: f64,
+    /// Dead loads along the axis (+z) at load factor 1.
+    pub dead: DeadLoads,
     /// Load factor.
     pub load_factor: f64,
+}
+
+/// Dead loads of a shell of revolution along its axis (+z), at load factor 1: the axisymmetric
+/// ones of the 2-D model's loads.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DeadLoads {
+    /// Per reference area (self-weight along the axis), N/m².
+    pub traction: f64,
+    /// Per reference length of each end circle (s = 0, s = 1), N/m; not at a pole.
+    pub end_forces: [f64; 2],
+    /// At each end that is a pole, N.
+    pub pole_forces: [f64; 2],
 }
 
 impl RevolutionModel {
@@ -174,6 +188,7 @@ impl RevolutionModel {
             naturals,
             ends,
             pressure: 0.0,
+            dead: DeadLoads::default(),
             load_factor: 1.0,
         };
         model.set_section(section);
@@ -371,6 +386,7 @@ impl RevolutionModel {
             }
             let ne = eqs.len();
             if axisymmetric {
+                out.work += self.add_dead_loads(e, state, &mut r_local);
                 for (j, &eq) in eqs.iter().enumerate() {
                     let v: f64 = (0..ncl).map(|a| t[a * ne + j] * r_local[a]).sum();
                     out.residual[eq] += v;
@@ -382,6 +398,33 @@ impl RevolutionModel {
             }
         }
         Ok(out)
+    }
+
+    /// Element `e`'s part of the dead loads' residual (−F·N, local coefficients r, z per
+    /// function) added to `r_local`, and their work at the axisymmetric state `state`, J.
+    fn add_dead_loads(&self, e: usize, state: &[f64], r_local: &mut [f64]) -> f64 {
+        let lf = self.load_factor;
+        let mut work = 0.0;
+        if self.dead.traction != 0.0 {
+            for pt in self.points.iter().filter(|pt| pt.element == e) {
+                let q = 2.0 * PI * pt.area * lf * self.dead.traction;
+                for (a, n) in pt.basis.ders[0].iter().enumerate() {
+                    r_local[2 * a + 1] -= q * n;
+                    work += q * n * state[2 * (pt.basis.first + a) + 1];
+                }
+            }
+        }
+        let last = self.n_elements() - 1;
+        let p = self.basis.degree();
+        let ends = [(0, 0, 0), (1, last, p)];
+        for (k, _, local) in ends.into_iter().filter(|x| x.1 == e) {
+            let function = if k == 0 { 0 } else { self.n_functions() - 1 };
+            let r_end = self.curve.pts[function][0];
+            let force = lf * (2.0 * PI * r_end * self.dead.end_forces[k] + self.dead.pole_forces[k]);
+            r_local[2 * local + 1] -= force;
+            work += force * state[2 * function + 1];
+        }
+        work
     }
 
     /// Area averages (over the reference area) of the mean and Gaussian curvature of the

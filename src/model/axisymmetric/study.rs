@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 
 use super::ends::End;
 use super::problem::{Binding, RevolutionProblem};
-use super::RevolutionModel;
+use super::{DeadLoads, RevolutionModel};
 use crate::geometry::curve::PlaneCurve;
 use crate::shell::stimulus::{Direction, Stimulus};
 use crate::shell::{Natural, V3};
@@ -163,16 +163,53 @@ fn axis(place: &Placement) -> Component {
     }
 }
 
-/// The follower pressure of the study's loads at load factor 1, Pa; other loads are refused.
-fn pressure(s: &Study) -> Result<f64, String> {
-    let mut p = 0.0;
+/// The follower pressure (Pa) and the dead loads along the axis of the study's loads at load
+/// factor 1: pressure, surface loads and edge forces on u0/u1 along the axis, point forces
+/// along the axis at a pole; other loads are refused with the reason.
+fn loads(s: &Study, place: &Placement, ends: &[End; 2]) -> Result<(f64, DeadLoads), String> {
+    let axis = place.to_patch(V3::new(0.0, 0.0, 1.0));
+    let along = |f: &[f64; 3], path: String| -> Result<f64, String> {
+        let f = V3::from(*f);
+        let a = f.dot(&axis);
+        if (f - a * axis).norm() > 1e-12 * f.norm() {
+            return Err(format!("{path}: {f:?} is not along the axis {axis:?}: not axisymmetric"));
+        }
+        Ok(a)
+    };
+    let (mut p, mut dead) = (0.0, DeadLoads::default());
     for (k, load) in s.loads.iter().enumerate() {
+        let path = |f: &str| format!("/loads/{k}/{f}");
         match load {
             LoadSpec::Pressure { value } => p += value,
+            LoadSpec::SurfaceLoad { traction } => dead.traction += along(traction, path("traction"))?,
+            LoadSpec::EdgeForce { at, force } => {
+                let end = match at.as_str() {
+                    "u0" => place.end_of(0),
+                    "u1" => place.end_of(1),
+                    _ => return Err(format!("{}: `{at}` is not an end of the meridian (u0 or u1)", path("at"))),
+                };
+                if ends[end] == End::Pole {
+                    return Err(format!("{}: `{at}` is a pole (no length): use a point force there", path("at")));
+                }
+                dead.end_forces[end] += along(force, path("force"))?;
+            }
+            LoadSpec::PointForce { at, force } => {
+                let uv = s.points.get(at).map(|pt| pt.uv).ok_or_else(|| format!("{}: no point `{at}`", path("at")))?;
+                let end = [0, 1].into_iter().find(|&e| uv[0] == e as f64).map(|e| place.end_of(e));
+                match end.filter(|&k| ends[k] == End::Pole) {
+                    Some(k) => dead.pole_forces[k] += along(force, path("force"))?,
+                    None => {
+                        return Err(format!(
+                            "{}: `{at}` is not a pole: a point force off the axis is not axisymmetric",
+                            path("at")
+                        ))
+                    }
+                }
+            }
             other => return Err(format!("/loads/{k}: {other:?} is not axisymmetric in the model of revolution")),
         }
     }
-    Ok(p)
+    Ok((p, dead))
 }
 
 /// Sets the section, stimulus and pressure of study `s` on `m`.
@@ -201,7 +238,7 @@ fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), St
         }
     }
     m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
-    m.pressure = pressure(s)?;
+    (m.pressure, m.dead) = loads(s, place, &m.ends)?;
     Ok(())
 }
 
