@@ -1018,7 +1018,7 @@ fn an_axially_compressed_cylinder_takes_the_membrane_solution_in_both_models() {
             "points": {"top": {"uv": [0.0, 0.5]}, "left": {"uv": [0.0, 0.25]}, "right": {"uv": [0.0, 0.75]},
                        "mid": {"uv": [0.5, 0.5]}, "end": {"uv": [1.0, 0.5]}},
             "supports": [{"type": "symmetry", "at": "u0", "normal": "x"}, spring("top", "y"), spring("left", "z"), spring("right", "z")],
-            "loads": [{"type": "edge_force", "at": "u1", "force": [-1.0 * t * strain, 0.0, 0.0]}],
+            "loads": [{"type": "edge_force", "at": "u1", "force": [-t * strain, 0.0, 0.0]}],
             "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
             "stability": {"eigenvalues": 0, "symmetry_classes": "own"},
             "solver": {"tolerance": 1e-8},
