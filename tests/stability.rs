@@ -158,6 +158,59 @@ fn linear_buckling_estimate_of_the_simply_supported_plate() {
     assert!((k2 - 6.25).abs() < 0.01 * 6.25, "k2 = {k2}");
 }
 
+/// The same simply supported plate as a quarter (symmetry planes through its centre, x = ½ and
+/// y = ½, on the quarter's edges u0 and v0): its own class holds only the modes symmetric about
+/// both planes (m, n odd), the class antisymmetric about x = ½ those with m even. The linear
+/// estimate over every class finds k = 4 (m = 1) in the own class and k = 6.25 (m = 2) in that
+/// one, as the whole plate's.
+#[test]
+fn linear_buckling_of_a_quarter_plate_covers_every_symmetry_class() {
+    let d_stiff = 1.0e4 * 1e-6 / (12.0 * (1.0 - 0.09));
+    let n_c = 4.0 * std::f64::consts::PI.powi(2) * d_stiff;
+    let d = json!({
+        "name": "ss_quarter", "geometry": {"type": "rectangle", "lx": 0.5, "ly": 0.5},
+        "discretization": {"degree": 3, "elements": [8, 8]},
+        "material": {"young": 1.0e4, "poisson": 0.3, "thickness": 0.01},
+        "supports": [
+            {"type": "symmetry", "at": "u0", "normal": "x"},
+            {"type": "symmetry", "at": "v0", "normal": "y"},
+            {"type": "fixed", "at": "u1", "components": ["z"]},
+            {"type": "fixed", "at": "v1", "components": ["z"]}
+        ],
+        "loads": [{"type": "edge_force", "at": "u1", "force": [-1.5 * n_c, 0.0, 0.0]}],
+        "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 4},
+        "stability": {"linear_buckling": 3, "eigenvalues": 0},
+        "continuation": {"max_steps": 1},
+        "outputs": []
+    });
+    let loaded = study::parse(&d.to_string(), "lbq").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-stab-lbq-{}", std::process::id()));
+    let _ = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    let lb = &r["linear_buckling"];
+    let k = |i: usize| {
+        lb["critical_parameters"][i].as_f64().unwrap() * 1.5 * n_c / (std::f64::consts::PI.powi(2) * d_stiff)
+    };
+    println!(
+        "quarter plate: k = {:.6} ({}), {:.6} ({}), {:.6} ({})",
+        k(0),
+        lb["classes"][0],
+        k(1),
+        lb["classes"][1],
+        k(2),
+        lb["classes"][2]
+    );
+    assert_eq!(lb["classes"][0], "u0 symmetric, v0 symmetric", "{lb}");
+    assert_eq!(lb["classes"][1], "u0 antisymmetric, v0 symmetric", "{lb}");
+    assert_eq!(lb["classes"][2], "u0 symmetric, v0 symmetric", "{lb}");
+    // Measured 1.0e-6, 2.2e-5 and 1.5e-4 from k = 4, 6.25 and (3 + 1/3)² (m = 3) on 8×8.
+    let m3 = (3.0f64 + 1.0 / 3.0).powi(2);
+    for (i, exact, tol) in [(0, 4.0, 1e-5), (1, 6.25, 2.2e-4), (2, m3, 1.5e-3)] {
+        assert!((k(i) / exact - 1.0).abs() < tol, "k{i} = {} vs {exact}", k(i));
+    }
+}
+
 /// A simple bifurcation located to |Δp| ≤ `rel` relative (by `method` when given), checked
 /// independently: the lowest eigenvalue ARPACK records at the event, divided by its slope
 /// dω/dp between the neighbouring steps, is the distance to the true critical point.

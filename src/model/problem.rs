@@ -211,6 +211,23 @@ impl ShellProblem {
         Some((own, self.classes.iter().map(|c| (c.class.label.clone(), c.class.rigid_held)).collect()))
     }
 
+    /// Every side class's tangent at full DOFs `u` and parameter p, in one pass (for the linear
+    /// buckling estimate of every class).
+    pub fn class_tangents_at(&mut self, u: &[f64], p: f64) -> Result<Vec<crate::linalg::SymmetricMatrix>, String> {
+        self.set_parameter(p).map_err(|e| e.to_string())?;
+        let patterns: Vec<&crate::linalg::SymmetricPattern> = self.classes.iter().map(|x| &x.class.pattern).collect();
+        let t = Instant::now();
+        let k = self.model.tangents_on(u, &patterns).map_err(|e| e.to_string())?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.tangent_assemblies += 1;
+        Ok(k)
+    }
+
+    /// Side class `class`'s tangent pattern (its equations).
+    pub fn class_pattern(&self, class: usize) -> &crate::linalg::SymmetricPattern {
+        &self.classes[class].class.pattern
+    }
+
     /// The edges of the symmetry planes side class `class` is antisymmetric about.
     pub fn class_antisymmetric(&self, class: usize) -> Vec<&'static str> {
         self.classes[class].class.antisymmetric.iter().map(|e| e.name()).collect()

@@ -38,45 +38,90 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
     let mut kmh = km;
     kmh.scale(-0.5 / h);
     kg.add_assign(&kmh);
-    // (−K_G) φ = μ K₀ φ with K₀ positive definite (a stable start), λ = 1/μ: the smallest
-    // positive multipliers are the largest algebraic μ, which ARPACK's regular-inverse mode
-    // finds directly (no shift to guess; the most negative μ, a buckling under the reversed
-    // load, may dominate in magnitude without hiding them).
-    let mut neg_kg = kg;
-    neg_kg.scale(-1.0);
-    let mut solver = pr.model.tangent_solver().map_err(|e| e.to_string())?;
+    let solver = pr.model.tangent_solver().map_err(|e| e.to_string())?;
+    let own = multipliers(&pr.model.pattern, &k0, kg, count, solver)?;
+    // A symmetry-reduced model's other classes: the same K₀ and K_G on their DOF maps.
+    let mut classes = Vec::new();
+    let labels = pr.side_classes();
+    if !labels.is_empty() {
+        let full = |u: &[f64]| pr.model.full(u);
+        let (f0, fp, fm) = (full(&zero), full(&up), full(&um));
+        let k0s = pr.class_tangents_at(&f0, p0)?;
+        let kps = pr.class_tangents_at(&fp, p0 + h)?;
+        let kms = pr.class_tangents_at(&fm, p0 - h)?;
+        for (c, ((k0c, mut kgc), mut kmc)) in k0s.into_iter().zip(kps).zip(kms).enumerate() {
+            kgc.scale(0.5 / h);
+            kmc.scale(-0.5 / h);
+            kgc.add_assign(&kmc);
+            let pattern = pr.class_pattern(c);
+            let solver = crate::linalg::LdltSolver::new(pattern).map_err(|e| e.to_string())?;
+            let m = multipliers(pattern, &k0c, kgc, count, solver).map_err(|e| format!("class {}: {e}", labels[c]))?;
+            classes.push((labels[c].clone(), m));
+        }
+    }
+    pr.set_parameter(p0).map_err(|e| e.to_string())?;
+    let mut all: Vec<(f64, Option<&str>)> = own.iter().map(|l| (*l, None)).collect();
+    all.extend(classes.iter().flat_map(|(label, m)| m.iter().map(move |l| (*l, Some(label.as_str())))));
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    all.truncate(count.max(1));
+    if all.is_empty() {
+        return Err(
+            "no buckling for this load direction: K_G does not soften K₀ along any mode (the largest eigenvalue of (−K_G, K₀) is ≤ 0)"
+                .into(),
+        );
+    }
+    let mut out = serde_json::json!({
+        "about_parameter": p0,
+        "multipliers": all.iter().map(|a| a.0).collect::<Vec<_>>(),
+        "critical_parameters": all.iter().map(|a| p0 + a.0).collect::<Vec<_>>(),
+        "method": "(K0 + lambda KG) phi = 0 with KG = dK/dp along the linear prebuckling path (central difference); the largest eigenvalues mu = 1/lambda of (-KG, K0) by ARPACK's regular-inverse mode",
+    });
+    if !classes.is_empty() {
+        let own_label = pr.stability_classes().map(|c| c.0).unwrap_or_default();
+        out["classes"] = all.iter().map(|a| a.1.unwrap_or(&own_label).to_string()).collect::<Vec<_>>().into();
+        out["per_class"] = std::iter::once((own_label.clone(), own))
+            .chain(classes)
+            .map(|(label, m)| (label, serde_json::json!(m)))
+            .collect::<serde_json::Map<_, _>>()
+            .into();
+    }
+    Ok(out)
+}
+
+/// The smallest positive multipliers λ of `(K₀ + λ K_G) φ = 0` on `pattern` (at most `count`,
+/// ascending; none when K_G softens no mode). (−K_G) φ = μ K₀ φ with K₀ positive definite (a
+/// stable start), λ = 1/μ: the smallest positive multipliers are the largest algebraic μ, which
+/// ARPACK's regular-inverse mode finds directly (no shift to guess; the most negative μ, a
+/// buckling under the reversed load, may dominate in magnitude without hiding them).
+fn multipliers(
+    pattern: &crate::linalg::SymmetricPattern,
+    k0: &crate::linalg::SymmetricMatrix,
+    mut kg: crate::linalg::SymmetricMatrix,
+    count: usize,
+    mut solver: crate::linalg::LdltSolver,
+) -> Result<Vec<f64>, String> {
+    let n = pattern.n();
+    kg.scale(-1.0);
     solver.set_pivot_tolerance(f64::EPSILON);
-    let inertia = pr.model.factorize(&mut solver, &k0).map_err(|e| format!("K₀ at the start: {e}"))?;
+    let inertia = solver.factorize(pattern, k0).map_err(|e| format!("K₀ at the start: {e}"))?;
     if inertia.negative > 0 {
         return Err(format!(
             "K₀ at the start has {} negative eigenvalues: the start is unstable, so the linear estimate does not apply",
             inertia.negative
         ));
     }
-    let mut opts = stimshell_arpack::Options::new(count.min(n - 2).max(1));
+    let mut opts = stimshell_arpack::Options::new(count.min(n.saturating_sub(2)).max(1));
     opts.ncv = Some((4 * opts.nev + 1).max(20).min(n));
     let pairs = stimshell_arpack::eigs_regular_inverse(
         n,
         stimshell_arpack::Which::LargestAlgebraic,
         &opts,
-        &mut |v, w| pr.model.apply(&neg_kg, v, w),
+        &mut |v, w| pattern.mul_vec(&kg, v, w),
         &mut |v| solver.solve_in_place(v),
-        &mut |v, w| pr.model.apply(&k0, v, w),
+        &mut |v, w| pattern.mul_vec(k0, v, w),
     )
     .map_err(|e| e.to_string())?;
-    pr.set_parameter(p0).map_err(|e| e.to_string())?;
-    let largest = pairs.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mut lambdas: Vec<f64> = pairs.values.iter().filter(|m| **m > 0.0).map(|m| 1.0 / m).collect();
     lambdas.sort_by(f64::total_cmp);
-    if lambdas.is_empty() {
-        return Err(format!(
-            "no buckling for this load direction: the largest eigenvalue of (−K_G, K₀) is μ = {largest:e} ≤ 0 (K_G does not soften K₀ along any mode)"
-        ));
-    }
-    Ok(serde_json::json!({
-        "about_parameter": p0,
-        "multipliers": lambdas,
-        "critical_parameters": lambdas.iter().map(|l| p0 + l).collect::<Vec<_>>(),
-        "method": "(K0 + lambda KG) phi = 0 with KG = dK/dp along the linear prebuckling path (central difference); the largest eigenvalues mu = 1/lambda of (-KG, K0) by ARPACK's regular-inverse mode",
-    }))
+    Ok(lambdas)
 }
