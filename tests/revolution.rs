@@ -1100,3 +1100,47 @@ fn a_point_force_at_the_pole_deflects_the_sphere_as_reissners_solution() {
     assert!(d2.abs() < 0.3 * d1.abs(), "no convergence: {w:?}");
     assert!((w[2] / w_exact - 1.0).abs() < 0.02, "{w:?}");
 }
+
+/// Linear buckling on the model of revolution, every family: the complete sphere (R/t = 100,
+/// external pressure) against Zoelly's p_c, its degeneracy (the harmonic degree's modes with
+/// n ≤ l share one pressure: the families n = 15 … 18 within 1e-5, each a cos/sin pair), and
+/// against the located nonlinear pressure 1.204093e-4 of
+/// `complete_sphere_buckles_at_the_classical_pressure`, which lies above it by the prebuckling
+/// membrane strain ε = pR(1 − ν)/(2Et) (the contracted sphere).
+#[test]
+fn linear_buckling_of_the_complete_sphere_on_the_model_of_revolution() {
+    let doc = serde_json::json!({
+        "name": "sphere_lb", "model": "axisymmetric",
+        "geometry": {"type": "spherical_cap", "radius": 1.0, "polar_angle_deg": 180.0},
+        "discretization": {"degree": 3, "elements": [96, 64]},
+        "material": {"young": 1.0, "poisson": 0.3, "thickness": 0.01},
+        "loads": [{"type": "pressure", "value": -1.0}],
+        "parameter": {"name": "p", "path": "load_factor", "start": 0.0, "end": 6e-5, "steps": 1},
+        "stability": {"eigenvalues": 0, "linear_buckling": 4},
+        "outputs": []
+    });
+    let loaded = stimshell::study::parse(&doc.to_string(), "sphere-lb").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-sphere-lb-{}", std::process::id()));
+    let _ = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let lb = &r["linear_buckling"];
+    let p: Vec<f64> = lb["critical_parameters"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{lb}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let classical = 2.0 * 1e-4 / (3.0f64 * 0.91).sqrt();
+    eprintln!("sphere, linear buckling: {:?} ({}), {:+.3e} against Zoelly", p, lb["classes"], p[0] / classical - 1.0);
+    // Measured −9.439e-3 (24 and 48 elements per 90° agree to 1e-6): within the 1 %;
+    // the four families within 2.2e-5 on 24 elements per 90°, 1e-6 on these 48.
+    assert!((p[0] / classical - 1.0).abs() < 0.01, "{p:?}");
+    assert!(p.iter().all(|x| (x / p[0] - 1.0).abs() < 1e-5), "degenerate: {p:?}");
+    assert!(lb["multiplicities"].as_array().unwrap().iter().all(|m| m == 2), "{lb}");
+    let strain = p[0] * (1.0 - 0.3) / (2.0 * 0.01);
+    let gap = 1.204093e-4 / p[0] - 1.0 - strain;
+    // Measured 1.5e-5 (ε = 4.2e-3).
+    assert!(gap.abs() < 1.5e-4, "nonlinear/linear − 1 − ε = {gap:e}");
+}

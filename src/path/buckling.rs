@@ -1,5 +1,6 @@
 //! Linear buckling estimate about the start state: `(K₀ + λ K_G) φ = 0`.
 
+use crate::model::axisymmetric::problem::RevolutionProblem;
 use crate::model::problem::ShellProblem;
 use crate::path::problem::Problem;
 use crate::shell::Order;
@@ -11,26 +12,16 @@ use crate::shell::Order;
 /// start) and the critical parameter values.
 pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json::Value, String> {
     let p0 = pr.study.parameter.start;
-    let n = pr.dim();
     let ns = crate::path::solver::NewtonSettings {
         tolerance: pr.study.solver.tolerance,
         max_iterations: pr.study.solver.max_iterations,
     };
-    let start =
-        crate::path::solver::newton(pr, &vec![0.0; n], p0, ns, false).map_err(|e| format!("the start state: {e}"))?;
-    let zero = start.u;
+    let h = 1e-4 * pr.step_scale;
+    let [zero, up, um] = prebuckling(pr, p0, ns, h)?;
     let k_of = |pr: &mut ShellProblem, u: &[f64], p: f64| -> Result<crate::linalg::SymmetricMatrix, String> {
         pr.set_parameter(p).map_err(|e| e.to_string())?;
         Ok(pr.model.assemble(u, Order::Tangent).map_err(|e| e.to_string())?.tangent.expect("tangent"))
     };
-    // Linear prebuckling direction z = −K₀⁻¹ R_p.
-    let f = pr.factorize(&zero, p0).map_err(|e| e.to_string())?;
-    let mut z = pr.parameter_derivative(&zero, p0).map_err(|e| e.to_string())?;
-    pr.solve(&f, &mut z);
-    z.iter_mut().for_each(|x| *x = -*x);
-    let h = 1e-4 * pr.step_scale;
-    let up: Vec<f64> = zero.iter().zip(&z).map(|(u, x)| u + h * x).collect();
-    let um: Vec<f64> = zero.iter().zip(&z).map(|(u, x)| u - h * x).collect();
     let k0 = k_of(pr, &zero, p0)?;
     let mut kg = k_of(pr, &up, p0 + h)?;
     let km = k_of(pr, &um, p0 - h)?;
@@ -86,6 +77,71 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
             .into();
     }
     Ok(out)
+}
+
+/// The start state u₀ (Newton from u = 0 at p0) and the states u₀ ± h z along the linear
+/// prebuckling direction z = −K₀⁻¹ ∂R/∂p, at which K_G is differenced.
+fn prebuckling<P: Problem>(
+    pr: &mut P,
+    p0: f64,
+    ns: crate::path::solver::NewtonSettings,
+    h: f64,
+) -> Result<[Vec<f64>; 3], String> {
+    let n = pr.dim();
+    let start =
+        crate::path::solver::newton(pr, &vec![0.0; n], p0, ns, false).map_err(|e| format!("the start state: {e}"))?;
+    let zero = start.u;
+    let f = pr.factorize(&zero, p0).map_err(|e| e.to_string())?;
+    let mut z = pr.parameter_derivative(&zero, p0).map_err(|e| e.to_string())?;
+    pr.solve(&f, &mut z);
+    let up: Vec<f64> = zero.iter().zip(&z).map(|(u, x)| u - h * x).collect();
+    let um: Vec<f64> = zero.iter().zip(&z).map(|(u, x)| u + h * x).collect();
+    Ok([zero, up, um])
+}
+
+/// [`linear_buckling`] on the model of revolution: every circumferential family's K₀ and K_G
+/// (the axisymmetric state's prebuckling path), the lowest multipliers over the families with
+/// their family and multiplicity (a family n ≥ 1 stands for its cosine and sine modes).
+pub fn linear_buckling_revolution(
+    pr: &mut RevolutionProblem,
+    study: &crate::study::Study,
+    count: usize,
+) -> Result<serde_json::Value, String> {
+    let p0 = study.parameter.start;
+    let ns = crate::path::solver::NewtonSettings {
+        tolerance: study.solver.tolerance,
+        max_iterations: study.solver.max_iterations,
+    };
+    let h = 1e-4 * (study.parameter.end - p0).abs().max(f64::MIN_POSITIVE);
+    let [zero, up, um] = prebuckling(pr, p0, ns, h)?;
+    let k0s: Vec<_> = pr.family_operators(&zero, p0)?.into_iter().map(|x| (x.0, x.2)).collect();
+    let kps: Vec<_> = pr.family_operators(&up, p0 + h)?.into_iter().map(|x| x.2).collect();
+    let kms: Vec<_> = pr.family_operators(&um, p0 - h)?.into_iter().map(|x| x.2).collect();
+    let patterns: Vec<_> = pr.family_patterns();
+    let mut all: Vec<(f64, String, usize)> = Vec::new();
+    for (((family, k0), (mut kg, mut km)), pattern) in k0s.into_iter().zip(kps.into_iter().zip(kms)).zip(patterns) {
+        kg.scale(0.5 / h);
+        km.scale(-0.5 / h);
+        kg.add_assign(&km);
+        let solver = crate::linalg::LdltSolver::new(pattern).map_err(|e| e.to_string())?;
+        let m = multipliers(pattern, &k0, kg, count, solver).map_err(|e| format!("family {}: {e}", family.label()))?;
+        let multiplicity = if family.wave_number() > 0 { 2 } else { 1 };
+        all.extend(m.into_iter().map(|l| (l, family.label(), multiplicity)));
+    }
+    pr.set_parameter(p0)?;
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    all.truncate(count.max(1));
+    if all.is_empty() {
+        return Err("no buckling for this load direction: K_G softens no family's operator".into());
+    }
+    Ok(serde_json::json!({
+        "about_parameter": p0,
+        "multipliers": all.iter().map(|a| a.0).collect::<Vec<_>>(),
+        "critical_parameters": all.iter().map(|a| p0 + a.0).collect::<Vec<_>>(),
+        "classes": all.iter().map(|a| a.1.clone()).collect::<Vec<_>>(),
+        "multiplicities": all.iter().map(|a| a.2).collect::<Vec<_>>(),
+        "method": "(K0 + lambda KG) phi = 0 per circumferential family, KG = dK/dp along the axisymmetric linear prebuckling path (central difference); the largest eigenvalues mu = 1/lambda of (-KG, K0) by ARPACK's regular-inverse mode",
+    }))
 }
 
 /// The smallest positive multipliers λ of `(K₀ + λ K_G) φ = 0` on `pattern` (at most `count`,

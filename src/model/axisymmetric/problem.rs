@@ -7,7 +7,7 @@ use nalgebra::DMatrix;
 
 use super::fourier::Family;
 use super::{Discrete, RevolutionError, RevolutionModel};
-use crate::linalg::{LdltSolver, SymmetricMatrix};
+use crate::linalg::{LdltSolver, SymmetricMatrix, SymmetricPattern};
 use crate::path::problem::{dot, norm, Factorization, Problem, ProblemError};
 use crate::shell::Order;
 
@@ -160,6 +160,34 @@ impl RevolutionProblem {
 
     fn inverse_iteration(&self, class: usize) -> f64 {
         nearest_by_inverse_iteration(&self.sides[class], &self.grams[class], &self.side_solvers[class])
+    }
+
+    /// Every family's operator at (u, p) with its family and pattern: the axisymmetric family
+    /// first, then the side classes (for the linear buckling estimate of every family).
+    pub fn family_operators(
+        &mut self,
+        u: &[f64],
+        p: f64,
+    ) -> Result<Vec<(Family, &SymmetricPattern, SymmetricMatrix)>, String> {
+        self.set(p).map_err(|e| e.to_string())?;
+        let state = self.axisymmetric.expand(u);
+        std::iter::once(&self.axisymmetric)
+            .chain(&self.sides)
+            .map(|d| {
+                let a = self.model.assemble(d, &state, Order::Tangent).map_err(|e| e.to_string())?;
+                Ok((d.family, &d.pattern, a.operator.expect("tangent order")))
+            })
+            .collect()
+    }
+
+    /// Every family's operator pattern, in the order of [`RevolutionProblem::family_operators`].
+    pub fn family_patterns(&self) -> Vec<&SymmetricPattern> {
+        std::iter::once(&self.axisymmetric).chain(&self.sides).map(|d| &d.pattern).collect()
+    }
+
+    /// Binds the parameter value p to the model.
+    pub fn set_parameter(&mut self, p: f64) -> Result<(), String> {
+        self.set(p).map_err(|e| e.to_string())
     }
 
     /// The side classes' families, in the order of [`Problem::side_classes`].

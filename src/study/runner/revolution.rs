@@ -36,9 +36,6 @@ pub fn translate(loaded: &LoadedStudy) -> Result<(RevolutionProblem, Vec<String>
                 .into(),
         );
     }
-    if loaded.study.stability.linear_buckling > 0 {
-        return Err("/stability/linear_buckling: not yet on the model of revolution".into());
-    }
     translate_path(loaded)
 }
 
@@ -356,6 +353,10 @@ pub fn run(
         events.push(ev);
     }
     let mut extra = BTreeMap::new();
+    if s.stability.linear_buckling > 0 {
+        let b = crate::path::buckling::linear_buckling_revolution(&mut problem, s, s.stability.linear_buckling);
+        extra.insert("linear_buckling".to_string(), b.unwrap_or_else(|e| serde_json::json!({"error": e})));
+    }
     if let Some(cc) = &s.critical_curve {
         let curve = crate::path::critical_curve::critical_curve(loaded, cc, log);
         let text = serde_json::to_string_pretty(&curve).expect("serializes");
