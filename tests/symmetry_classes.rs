@@ -173,6 +173,16 @@ fn the_quarter_plates_classes_find_the_whole_plates_instabilities() {
     assert_eq!(after.negative_eigenvalues, Some(2));
     assert_eq!(after.families.as_ref().unwrap()[AA], 1);
 
+    // Load stepping counts the classes too: at every step the whole structure's count is the
+    // number of crossings the continuation located below it.
+    let mut stepped = quarter(8, 0.03);
+    stepped["solver"]["method"] = "stepping".into();
+    let (st, _) = run(&stepped, "quarter-stepping");
+    for step in &st.steps {
+        let below = located.iter().filter(|(k, _)| *k < step.parameter).count();
+        assert_eq!(step.negative_eigenvalues, Some(below), "stepping at k = {}", step.parameter);
+    }
+
     let (w, wdir) = run(&whole(16, 0.02), "whole");
     let found: Vec<_> = w.events.iter().filter(|e| e.kind == "bifurcation").collect();
     assert_eq!(found.len(), 2, "{found:?}");

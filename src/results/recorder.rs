@@ -1,6 +1,7 @@
 //! The recorder of a run: steps, events and branches collected and streamed to the run
 //! directory as they are found, with the outputs, spectra and modes of every recorded state.
 
+use crate::linalg::Inertia;
 use crate::model::problem::ShellProblem;
 use crate::path::continuation::{self, Critical, Point, State};
 use crate::path::hermite;
@@ -138,6 +139,10 @@ impl Recorder<'_> {
                 Ok(i) => {
                     rec.negative_eigenvalues = Some(i.negative);
                     rec.stable = Some(i.negative == 0 && i.zero == 0);
+                    // A step the path drivers did not count (load stepping): the side classes here.
+                    if rec.families.is_none() {
+                        self.side_counts(pr, state, i, rec);
+                    }
                 }
                 Err(e) => rec.eigen_error = Some(format!("inertia: {e}")),
             }
@@ -205,6 +210,28 @@ impl Recorder<'_> {
             rec.stable = Some(total == 0 && i.zero == 0);
         }
         rec.families = Some(families);
+    }
+
+    /// The side classes' counts at a state whose own inertia is `own`, into `rec` as
+    /// [`Recorder::class_counts`] does for a continuation point.
+    fn side_counts(&self, pr: &mut ShellProblem, state: &StateRecord, own: Inertia, rec: &mut StepRecord) {
+        let Some((own_label, side)) = &self.classes else { return };
+        let counts: Result<Vec<usize>, _> = (0..side.len()).map(|c| pr.side_count(&state.u, state.p, c)).collect();
+        match counts {
+            Ok(counts) => {
+                let total = own.negative + counts.iter().sum::<usize>();
+                let mut families: BTreeMap<String, usize> = side.iter().cloned().zip(counts).collect();
+                families.insert(own_label.clone(), own.negative);
+                rec.families = Some(families);
+                rec.negative_eigenvalues = Some(total);
+                rec.stable = Some(total == 0 && own.zero == 0);
+            }
+            Err(e) => {
+                // The whole structure's count is not known: none rather than the own class's.
+                (rec.negative_eigenvalues, rec.stable) = (None, None);
+                rec.eigen_error = Some(format!("side classes: {e}"));
+            }
+        }
     }
 
     /// Writes a critical mode as control-point displacements (JSON) and as a VTK grid.
