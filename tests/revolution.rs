@@ -1144,3 +1144,41 @@ fn linear_buckling_of_the_complete_sphere_on_the_model_of_revolution() {
     // Measured 1.5e-5 (ε = 4.2e-3).
     assert!(gap.abs() < 1.5e-4, "nonlinear/linear − 1 − ε = {gap:e}");
 }
+
+/// A run of the model of revolution restarts from a step of its main path (`--restart DIR
+/// --from-step K`): the annulus with its dome branches, restarted in a copy before its
+/// bifurcation, records the same later steps, events and branches as the uninterrupted run.
+#[test]
+fn a_run_of_the_model_of_revolution_restarts_from_its_main_path() {
+    let mut json = shipped::shipped("annulus_critical_thickness.json");
+    json["model"] = serde_json::json!("axisymmetric");
+    json["continuation"] = serde_json::json!({"branch_depth": 1});
+    let loaded = stimshell::study::parse(&json.to_string(), "restart").unwrap();
+    let tmp =
+        |tag: &str| std::env::temp_dir().join(format!("stimshell-revolution-restart-{tag}-{}", std::process::id()));
+    let (whole, part) = (tmp("whole"), tmp("part"));
+    let full = stimshell::study::runner::run(&loaded, &whole, &mut |_| {}).unwrap();
+    let bifurcation = full.events.iter().find(|e| e.kind == "bifurcation" && e.branch == 0).expect("a bifurcation");
+    assert!(bifurcation.step >= 2, "{bifurcation:?}");
+    let from = bifurcation.step - 1;
+    let opts = stimshell::study::runner::RunOptions { restart: Some((whole.clone(), Some(from))) };
+    let again = stimshell::study::runner::run_with(&loaded, &part, &mut |_| {}, &opts).unwrap();
+    assert_eq!(again.status, full.status);
+    assert_eq!(again.steps.len(), full.steps.len());
+    for (a, b) in again.steps.iter().zip(&full.steps) {
+        assert_eq!((a.step, a.branch, &a.kind), (b.step, b.branch, &b.kind));
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-300);
+        assert!(close(a.parameter, b.parameter), "step {}: {} vs {}", a.step, a.parameter, b.parameter);
+        assert!(a.values.iter().all(|(k, v)| close(*v, b.values[k])), "step {}", a.step);
+    }
+    let kinds = |r: &stimshell::study::runner::RunSummary| {
+        r.events.iter().map(|e| (e.kind.clone(), e.branch)).collect::<Vec<_>>()
+    };
+    assert_eq!(kinds(&again), kinds(&full));
+    assert_eq!(again.branches.len(), full.branches.len());
+    // A step of a branch is refused with the reason.
+    let on_branch = full.steps.iter().find(|r| r.branch > 0).unwrap().step + 1;
+    let opts = stimshell::study::runner::RunOptions { restart: Some((whole.clone(), Some(on_branch))) };
+    let refused = stimshell::study::runner::run_with(&loaded, &tmp("branch"), &mut |_| {}, &opts);
+    assert!(matches!(&refused, Err(e) if e.to_string().contains("main path")), "{:?}", refused.err());
+}

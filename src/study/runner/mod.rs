@@ -102,15 +102,13 @@ pub fn run_with(
         crate::study::ModelChoice::Patch => {}
         crate::study::ModelChoice::Axisymmetric => {
             let (problem, warnings) = revolution::translate(loaded).map_err(RunError::Input)?;
-            refuse_restart(opts)?;
-            return revolution::run(loaded, problem, warnings, t0, out, log);
+            return revolution::run(loaded, problem, warnings, (t0, opts), out, log);
         }
         crate::study::ModelChoice::Auto => match revolution::translate(loaded) {
-            Ok((problem, mut warnings)) if opts.restart.is_none() => {
+            Ok((problem, mut warnings)) => {
                 warnings.push("/model: auto chose the model of revolution (geometry, supports, loads, stimulus and outputs are axisymmetric)".into());
-                return revolution::run(loaded, problem, warnings, t0, out, log);
+                return revolution::run(loaded, problem, warnings, (t0, opts), out, log);
             }
-            Ok(_) => notes.push("/model: auto chose the patch model (a restart continues a patch run)".to_string()),
             Err(why) => notes.push(format!("/model: auto chose the patch model: {why}")),
         },
     }
@@ -127,12 +125,35 @@ fn stability_classes_json(own: &str, side: &[(String, usize)]) -> serde_json::Va
     })
 }
 
-/// A run of the model of revolution cannot restart yet.
-fn refuse_restart(opts: &RunOptions) -> Result<(), RunError> {
-    match opts.restart {
-        Some(_) => Err(RunError::Input("--restart: runs of the model of revolution do not restart yet".into())),
-        None => Ok(()),
-    }
+/// The run directory `out` (locked by the caller) opened for writing a run of `equations`
+/// unknowns: a fresh run (an earlier one moved to `out/previous/`), or a restart's records
+/// kept up to its step (`opts.restart`), which it returns.
+pub(crate) fn open_run(
+    loaded: &LoadedStudy,
+    out: &Path,
+    opts: &RunOptions,
+    equations: usize,
+    warnings: &mut Vec<String>,
+) -> Result<(ResultWriter, Option<Prefix>), RunError> {
+    let hash = rundir::study_hash(&loaded.study);
+    let header = StateHeader { format: 2, equations, study_hash: hash.clone() };
+    Ok(match &opts.restart {
+        None => {
+            warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
+            rundir::write_run_json(out, loaded, equations).map_err(RunError::Failed)?;
+            (ResultWriter::create(out, &header).map_err(|e| RunError::Failed(e.to_string()))?, None)
+        }
+        Some((from, step)) => {
+            let same = same_dir(from, out);
+            let _from_lock = if same { None } else { Some(DirLock::acquire(from).map_err(RunError::Input)?) };
+            let prefix = rundir::read_prefix(from, *step, &hash, equations).map_err(RunError::Input)?;
+            if !same {
+                warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
+            }
+            rundir::keep_prefix(from, out, &prefix).map_err(RunError::Failed)?;
+            (ResultWriter::append(out).map_err(|e| RunError::Failed(e.to_string()))?, Some(prefix))
+        }
+    })
 }
 
 /// [`run_with`] on the model admission built and checked (`crate::study::admission::admit_model`).
@@ -164,26 +185,8 @@ fn run_problem(
 ) -> Result<RunSummary, RunError> {
     let s = &loaded.study;
     let _lock = DirLock::acquire(out).map_err(RunError::Input)?;
-    let hash = rundir::study_hash(s);
-    let header = StateHeader { format: 2, equations: problem.dim(), study_hash: hash.clone() };
     let mut warnings = notes;
-    let (writer, prefix) = match &opts.restart {
-        None => {
-            warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
-            rundir::write_run_json(out, loaded, problem.dim()).map_err(RunError::Failed)?;
-            (ResultWriter::create(out, &header).map_err(|e| RunError::Failed(e.to_string()))?, None)
-        }
-        Some((from, step)) => {
-            let same = same_dir(from, out);
-            let _from_lock = if same { None } else { Some(DirLock::acquire(from).map_err(RunError::Input)?) };
-            let prefix = rundir::read_prefix(from, *step, &hash, problem.dim()).map_err(RunError::Input)?;
-            if !same {
-                warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
-            }
-            rundir::keep_prefix(from, out, &prefix).map_err(RunError::Failed)?;
-            (ResultWriter::append(out).map_err(|e| RunError::Failed(e.to_string()))?, Some(prefix))
-        }
-    };
+    let (writer, prefix) = open_run(loaded, out, opts, problem.dim(), &mut warnings)?;
     for w in &warnings {
         log(&Progress {
             name: String::new(),

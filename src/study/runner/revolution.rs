@@ -2,8 +2,8 @@
 //! study allows it): the main path by continuation, every accepted point and located event
 //! streamed, the side classes' crossings recorded with their wave number, Maxwell points and
 //! `result.json` at the end (with the critical curve, when asked), every located event's mode
-//! as the full 3-D surface in VTK (`modes/event_K.vts`). Not yet: branches of branches,
-//! restarts, pictures.
+//! as the full 3-D surface in VTK (`modes/event_K.vts`); restarts from a step of the main path.
+//! Not yet: branches of branches.
 
 use super::*;
 use crate::model::axisymmetric::fourier::Family;
@@ -171,7 +171,7 @@ struct Records<'a> {
     /// The study's axes and parameters on the meridian.
     place: Placement,
     /// Axisymmetric bifurcations of the main path with their event index, for branch starts.
-    located: Vec<(Point, usize)>,
+    located: Vec<(continuation::State, Vec<f64>, usize)>,
     log: &'a mut dyn FnMut(&Progress),
 }
 
@@ -217,7 +217,8 @@ impl Records<'_> {
             }
             self.writer.event(&ev).map_err(|e| self.io(e))?;
             if branch == 0 && pt.critical.as_ref().is_some_and(|c| c.class.is_none() && c.multiplicity == 1) {
-                self.located.push((pt.clone(), self.events.len()));
+                let mode = pt.critical.as_ref().map_or(Vec::new(), |c| c.mode.clone());
+                self.located.push((pt.state.clone(), mode, self.events.len()));
             }
             self.events.push(ev);
         }
@@ -274,6 +275,50 @@ fn write_mode(
     )
 }
 
+/// A restart's kept records into `rec`, the main path's visited segments and its axisymmetric
+/// bifurcations (their states and modes, for the branches) rebuilt from the kept states; the
+/// state the main path continues from. A restart from a step of a branch is refused: the
+/// branches of a run of the model of revolution start once its main path is done.
+fn resume(
+    rec: &mut Records,
+    prefix: crate::results::rundir::Prefix,
+    out: &Path,
+    visited: &mut continuation::Visited,
+) -> Result<Start, RunError> {
+    if prefix.last.branch != 0 {
+        return Err(RunError::Input(format!(
+            "--restart: step {} is on branch {}: a run of the model of revolution restarts from a step of its main path (branch 0)",
+            prefix.last.step, prefix.last.branch
+        )));
+    }
+    let (states, _) = StateFile::open(&out.join("states.bin")).map_err(|e| RunError::Failed(e.to_string()))?;
+    let read = |step: usize| states.read(step).map_err(|e| RunError::Failed(e.to_string()));
+    (rec.steps, rec.events, rec.branches) = (prefix.steps, prefix.events, prefix.branches);
+    for (k, ev) in rec.events.iter().enumerate() {
+        let axisymmetric = ev.family.as_deref() == Some("n=0") && ev.multiplicity == Some(1);
+        if ev.branch == 0 && ev.kind == "bifurcation" && axisymmetric {
+            let r = read(ev.step)?;
+            if !r.mode.is_empty() {
+                rec.located.push((continuation_state(&r), r.mode, k));
+            }
+        }
+    }
+    let mut previous: Option<continuation::State> = None;
+    for step in rec.steps.iter().filter(|r| r.branch == 0) {
+        let r = read(step.step)?;
+        if !r.resumable {
+            continue;
+        }
+        let state = continuation_state(&r);
+        if let Some(a) = &previous {
+            // The path's own count: the axisymmetric family's.
+            visited.add(a, &state, step.families.as_ref().and_then(|f| f.get("n=0").copied()));
+        }
+        previous = Some(state);
+    }
+    Ok(Start::Restart(continuation_state(&prefix.last)))
+}
+
 /// Why a path ended, as a branch status.
 fn status_of(result: &Result<Stop, continuation::ContinuationError>) -> String {
     match result {
@@ -290,16 +335,13 @@ pub fn run(
     loaded: &LoadedStudy,
     mut problem: RevolutionProblem,
     mut warnings: Vec<String>,
-    t0: Instant,
+    (t0, opts): (Instant, &RunOptions),
     out: &Path,
     log: &mut dyn FnMut(&Progress),
 ) -> Result<RunSummary, RunError> {
     let s = &loaded.study;
     let _lock = DirLock::acquire(out).map_err(RunError::Input)?;
-    let header = StateHeader { format: 2, equations: problem.dim(), study_hash: rundir::study_hash(s) };
-    warnings.extend(rundir::move_previous_run(out).map_err(RunError::Failed)?);
-    rundir::write_run_json(out, loaded, problem.dim()).map_err(RunError::Failed)?;
-    let writer = ResultWriter::create(out, &header).map_err(|e| RunError::Failed(e.to_string()))?;
+    let (writer, prefix) = open_run(loaded, out, opts, problem.dim(), &mut warnings)?;
     let classes = problem.side_families();
     let mut rec = Records {
         writer,
@@ -313,17 +355,24 @@ pub fn run(
     };
     let set = continuation_settings(s);
     let mut visited = continuation::Visited::new(problem.dim(), 0);
-    rec.branch_line(main_branch(0))?;
-    let start = Start::Fresh { u0: vec![0.0; problem.dim()], p0: s.parameter.start };
+    let start = match prefix {
+        None => {
+            rec.branch_line(main_branch(0))?;
+            Start::Fresh { u0: vec![0.0; problem.dim()], p0: s.parameter.start }
+        }
+        Some(prefix) => {
+            warnings.extend(prefix.warnings.iter().cloned());
+            resume(&mut rec, prefix, out, &mut visited)?
+        }
+    };
     let result =
         continuation::follow_with(&mut problem, start, &set, &mut visited, &mut |pt, pr| rec.emit(pt, pr, s, 0));
     let status = status_of(&result);
     rec.branch_line(BranchRecord { status: status.clone(), ..main_branch(0) })?;
     if s.continuation.branch_depth.unwrap_or(0) >= 1 {
-        for (pt, event) in std::mem::take(&mut rec.located) {
-            let mode = pt.critical.as_ref().expect("located points are critical").mode.clone();
+        for (at, mode, event) in std::mem::take(&mut rec.located) {
             for sign in [1.0, -1.0] {
-                let Some(state) = continuation::branch_start(&pt.state, &mode, sign, set.ds) else { continue };
+                let Some(state) = continuation::branch_start(&at, &mode, sign, set.ds) else { continue };
                 let id = rec.branches.iter().map(|b| b.id).max().unwrap_or(0) + 1;
                 let step = rec.steps.len();
                 let line = BranchRecord {
