@@ -1182,3 +1182,37 @@ fn a_run_of_the_model_of_revolution_restarts_from_its_main_path() {
     let refused = stimshell::study::runner::run_with(&loaded, &tmp("branch"), &mut |_| {}, &opts);
     assert!(matches!(&refused, Err(e) if e.to_string().contains("main path")), "{:?}", refused.err());
 }
+
+/// Load stepping on the model of revolution: the shipped dielectric film stepped in voltage
+/// counts at every step as many negative eigenvalues (the whole shell's, n ≥ 1 twice) as the
+/// continuation located crossings below it.
+#[test]
+fn load_stepping_on_the_model_of_revolution_counts_the_located_crossings() {
+    let mut json = shipped::shipped("dielectric_film.json");
+    json["model"] = serde_json::json!("axisymmetric");
+    let run = |json: &serde_json::Value, tag: &str| {
+        let loaded = stimshell::study::parse(&json.to_string(), tag).unwrap();
+        let dir = std::env::temp_dir().join(format!("stimshell-film-{tag}-{}", std::process::id()));
+        let r = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        r
+    };
+    let path = run(&json, "continuation");
+    let crossings: Vec<(f64, usize)> = path
+        .events
+        .iter()
+        .filter(|e| e.kind == "bifurcation")
+        .map(|e| (e.parameter, e.multiplicity.unwrap()))
+        .collect();
+    assert!(!crossings.is_empty());
+    json["solver"] = serde_json::json!({"method": "stepping"});
+    json["parameter"]["steps"] = serde_json::json!(10);
+    let stepped = run(&json, "stepping");
+    assert_eq!(stepped.status, "completed");
+    assert_eq!(stepped.steps.len(), 11);
+    for s in &stepped.steps {
+        let below: usize = crossings.iter().filter(|(p, _)| *p < s.parameter).map(|c| c.1).sum();
+        assert_eq!(s.negative_eigenvalues, Some(below), "V = {}", s.parameter);
+    }
+    assert!(stepped.steps.last().unwrap().negative_eigenvalues > Some(0));
+}

@@ -30,9 +30,9 @@ pub fn applies(loaded: &LoadedStudy) -> bool {
 
 /// The study translated to the model of revolution, with the translation's warnings.
 pub fn translate(loaded: &LoadedStudy) -> Result<(RevolutionProblem, Vec<String>), String> {
-    if loaded.study.solver.linear || loaded.study.solver.method == Method::Stepping {
+    if loaded.study.solver.linear {
         return Err(
-            "/solver: the model of revolution follows its path by continuation (method \"continuation\", not linear)"
+            "/solver/linear: the model of revolution solves the nonlinear shell (a linear analysis is not yet on it)"
                 .into(),
         );
     }
@@ -109,20 +109,34 @@ fn step_record(
     values: results::Values,
     spectrum: &[(Family, Option<usize>, f64)],
 ) -> StepRecord {
+    let base = StepRecord {
+        arclength: Some(pt.state.s),
+        dp_ds: Some(pt.state.tp),
+        ..blank(&kind_name(pt.kind), pt.state.p, Solve::of(pt))
+    };
+    with_spectrum(base, step, values, spectrum)
+}
+
+/// A step line `base` (kind, parameter, solve) with its index, values and the stability of
+/// `spectrum` (see [`step_record`]).
+fn with_spectrum(
+    base: StepRecord,
+    step: usize,
+    values: results::Values,
+    spectrum: &[(Family, Option<usize>, f64)],
+) -> StepRecord {
     let physical = |f: &Family| if f.wave_number() > 0 { 2 } else { 1 };
     let negative: Option<usize> = spectrum.iter().map(|(f, n, _)| n.map(|n| n * physical(f))).sum();
     let critical = spectrum.iter().filter(|x| x.2.is_finite()).min_by(|a, b| a.2.total_cmp(&b.2)).map(|x| x.0.label());
     StepRecord {
         step,
         values,
-        arclength: Some(pt.state.s),
-        dp_ds: Some(pt.state.tp),
         negative_eigenvalues: negative,
         stable: negative.map(|n| n == 0),
         families: Some(spectrum.iter().filter_map(|(f, n, _)| n.map(|n| (f.label(), n))).collect()),
         family_eigenvalues: Some(spectrum.iter().map(|(f, _, w)| (f.label(), *w)).collect()),
         critical_family: critical,
-        ..blank(&kind_name(pt.kind), pt.state.p, Solve::of(pt))
+        ..base
     }
 }
 
@@ -222,6 +236,46 @@ impl Records<'_> {
             }
             self.events.push(ev);
         }
+        self.steps.push(rec);
+        Ok(())
+    }
+
+    /// Writes a load step (every family's count, no events: stepping locates none).
+    fn emit_step(&mut self, st: &solver::Step, pr: &mut RevolutionProblem, s: &Study) -> Result<(), String> {
+        let sol = &st.solution;
+        let values = outputs(pr, s, &self.place, &sol.u, st.p)?;
+        let step = self.steps.len();
+        let spectrum = pr.spectrum(&sol.u, st.p).map_err(|e| e.to_string())?;
+        let kind = if st.p == s.parameter.start { "start" } else { "step" };
+        let solve = Solve {
+            iterations: sol.iterations,
+            residual: [sol.residual_norm, sol.scale, sol.limit],
+            cuts: st.cuts,
+            round_off: sol.round_off,
+            update: sol.update,
+        };
+        let rec = with_spectrum(blank(kind, st.p, solve), step, values, &spectrum);
+        let p = &s.parameter;
+        let state = StateRecord {
+            driver: Driver::Stepping,
+            resumable: true,
+            p: st.p,
+            u: sol.u.clone(),
+            ds: (p.end - p.start) / p.steps as f64,
+            target: st.target,
+            cuts: st.cuts_after,
+            step,
+            ..Default::default()
+        };
+        self.writer.step(&rec, &state).map_err(|e| self.io(e))?;
+        (self.log)(&Progress {
+            name: p.name.clone(),
+            parameter: st.p,
+            step,
+            ds: state.ds,
+            iterations: sol.iterations,
+            kind: rec.kind.clone(),
+        });
         self.steps.push(rec);
         Ok(())
     }
@@ -355,6 +409,39 @@ pub fn run(
     };
     let set = continuation_settings(s);
     let mut visited = continuation::Visited::new(problem.dim(), 0);
+    if s.solver.method == Method::Stepping {
+        if prefix.is_some() {
+            return Err(RunError::Input(
+                "--restart: a load-stepping run of the model of revolution does not restart yet".into(),
+            ));
+        }
+        rec.branch_line(main_branch(0))?;
+        let settings = SteppingSettings {
+            newton: NewtonSettings { tolerance: s.solver.tolerance, max_iterations: s.solver.max_iterations },
+            max_cuts: s.solver.max_step_cuts,
+            linear: false,
+        };
+        let p = &s.parameter;
+        let mut on_step = |st: &solver::Step, pr: &mut RevolutionProblem| rec.emit_step(st, pr, s);
+        let r = solver::step_parameter(
+            &mut problem,
+            p.start,
+            p.end,
+            p.steps,
+            settings,
+            solver::Resume::Fresh,
+            &mut on_step,
+        )
+        .map_err(|e| {
+            format!("{e}; try more /solver/max_step_cuts or /solver/max_iterations, or the continuation method")
+        });
+        let status = match &r {
+            Ok(()) => "completed".to_string(),
+            Err(e) => format!("stopped: {e}"),
+        };
+        rec.branch_line(BranchRecord { status: status.clone(), ..main_branch(0) })?;
+        return finish(loaded, problem, rec, (status, warnings), (t0, out));
+    }
     let start = match prefix {
         None => {
             rec.branch_line(main_branch(0))?;
@@ -394,7 +481,20 @@ pub fn run(
             }
         }
     }
-    let Records { mut writer, mut steps, mut events, branches, log, .. } = rec;
+    finish(loaded, problem, rec, (status, warnings), (t0, out))
+}
+
+/// Maxwell points, linear buckling, the critical curve and `result.json`, once the paths are
+/// done.
+fn finish(
+    loaded: &LoadedStudy,
+    mut problem: RevolutionProblem,
+    rec: Records,
+    (status, mut warnings): (String, Vec<String>),
+    (t0, out): (Instant, &Path),
+) -> Result<RunSummary, RunError> {
+    let s = &loaded.study;
+    let Records { mut writer, mut steps, mut events, branches, log, classes, .. } = rec;
     let io = |e: std::io::Error| RunError::Failed(format!("writing results to {}: {e}", out.display()));
     for mut ev in crate::path::maxwell::maxwell_points(&steps) {
         ev.record = steps.len();
