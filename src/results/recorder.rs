@@ -521,6 +521,37 @@ impl Solve {
             update: pt.update,
         }
     }
+
+    /// The solver's data of a load step.
+    pub(crate) fn of_step(st: &crate::path::solver::Step) -> Solve {
+        let sol = &st.solution;
+        Solve {
+            iterations: sol.iterations,
+            residual: [sol.residual_norm, sol.scale, sol.limit],
+            cuts: st.cuts,
+            round_off: sol.round_off,
+            update: sol.update,
+        }
+    }
+}
+
+/// The state record of a load step of the parameter `p` (with the stepping's own fields for a
+/// restart) and its kind (`start` or `step`).
+pub(crate) fn stepping_record(
+    st: &crate::path::solver::Step,
+    p: &crate::study::ParameterSpec,
+) -> (StateRecord, &'static str) {
+    let state = StateRecord {
+        driver: Driver::Stepping,
+        resumable: true,
+        p: st.p,
+        u: st.solution.u.clone(),
+        ds: (p.end - p.start) / p.steps as f64,
+        target: st.target,
+        cuts: st.cuts_after,
+        ..Default::default()
+    };
+    (state, if st.p == p.start { "start" } else { "step" })
 }
 
 /// A step record with the solver's data of a point.

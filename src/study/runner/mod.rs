@@ -7,10 +7,10 @@ use crate::path::continuation::{self, Point, Settings as ContSettings, Start, St
 use crate::path::problem::Problem;
 use crate::path::solver::{self, NewtonSettings, SteppingSettings};
 use crate::results::recorder::{
-    blank, continuation_record, continuation_state, kind_name, main_branch, Recorder, Solve,
+    blank, continuation_record, continuation_state, kind_name, main_branch, stepping_record, Recorder, Solve,
 };
 use crate::results::rundir::{self, DirLock, Prefix};
-use crate::results::states::{Driver, StateFile, StateHeader, StateRecord};
+use crate::results::states::{StateFile, StateHeader, StateRecord};
 use crate::results::{self, BranchRecord, EventRecord, ResultWriter, StepRecord, Summary, Timing};
 use crate::study::{LoadedStudy, Method, Study};
 use std::collections::BTreeMap;
@@ -382,26 +382,8 @@ fn run_stepping(
         }
     };
     let mut on_step = |step: &solver::Step, pr: &mut ShellProblem| -> Result<(), String> {
-        let state = StateRecord {
-            driver: Driver::Stepping,
-            resumable: true,
-            p: step.p,
-            u: step.solution.u.clone(),
-            ds: (p.end - p.start) / p.steps as f64,
-            target: step.target,
-            cuts: step.cuts_after,
-            ..Default::default()
-        };
-        let kind = if step.p == p.start { "start" } else { "step" };
-        let sol = &step.solution;
-        let solve = Solve {
-            iterations: sol.iterations,
-            residual: [sol.residual_norm, sol.scale, sol.limit],
-            cuts: step.cuts,
-            round_off: sol.round_off,
-            update: sol.update,
-        };
-        let r = blank(kind, step.p, solve);
+        let (state, kind) = stepping_record(step, p);
+        let r = blank(kind, step.p, Solve::of_step(step));
         rec.record(pr, state, r, None).map(|_| ())
     };
     let status =

@@ -246,27 +246,10 @@ impl Records<'_> {
         let values = outputs(pr, s, &self.place, &sol.u, st.p)?;
         let step = self.steps.len();
         let spectrum = pr.spectrum(&sol.u, st.p).map_err(|e| e.to_string())?;
-        let kind = if st.p == s.parameter.start { "start" } else { "step" };
-        let solve = Solve {
-            iterations: sol.iterations,
-            residual: [sol.residual_norm, sol.scale, sol.limit],
-            cuts: st.cuts,
-            round_off: sol.round_off,
-            update: sol.update,
-        };
-        let rec = with_spectrum(blank(kind, st.p, solve), step, values, &spectrum);
         let p = &s.parameter;
-        let state = StateRecord {
-            driver: Driver::Stepping,
-            resumable: true,
-            p: st.p,
-            u: sol.u.clone(),
-            ds: (p.end - p.start) / p.steps as f64,
-            target: st.target,
-            cuts: st.cuts_after,
-            step,
-            ..Default::default()
-        };
+        let (mut state, kind) = stepping_record(st, p);
+        state.step = step;
+        let rec = with_spectrum(blank(kind, st.p, Solve::of_step(st)), step, values, &spectrum);
         self.writer.step(&rec, &state).map_err(|e| self.io(e))?;
         (self.log)(&Progress {
             name: p.name.clone(),
