@@ -146,6 +146,7 @@ fn the_quarter_plates_classes_find_the_whole_plates_instabilities() {
         .unwrap()["stability_classes"]
         .clone();
     assert_eq!(classes["own"], OWN);
+    assert_eq!(classes["copies"], 4);
     // The free plate's rigid motions by parity (translation x and rotation about y are odd
     // across x = 0 and even across y = 0, …; translation z, held at the centre, is even-even).
     let removed: Vec<(String, u64)> = classes["checked"]

@@ -122,6 +122,9 @@ fn stability_classes_json(own: &str, side: &[(String, usize)]) -> serde_json::Va
         "own": own,
         "checked": side.iter().map(|(label, rigid)| serde_json::json!({"class": label, "rigid_motions_removed": rigid})).collect::<Vec<_>>(),
         "note": "per symmetry plane, modes even (symmetric) or odd (antisymmetric) across it; the model's own tangent holds the all-symmetric class, every other class is checked at every step on the same tangent with its own conditions; negative_eigenvalues and stable are the whole structure's (the sum over the classes, per class in `families`), rigid motions a class admits are removed",
+        // The model and its mirror images: 2^m copies for m planes (the classes are 2^m).
+        "copies": side.len() + 1,
+        "copies_note": "the whole structure is this many mirror copies of the model: its energies and the loads' work are that many times the recorded ones; `stimshell vtk --mirror` and `stimshell shape --mirror` draw it",
     })
 }
 
