@@ -1216,3 +1216,38 @@ fn load_stepping_on_the_model_of_revolution_counts_the_located_crossings() {
     }
     assert!(stepped.steps.last().unwrap().negative_eigenvalues > Some(0));
 }
+
+/// A linear analysis on the model of revolution (`solver.linear`): the pressurized capsule's
+/// cylinder takes the membrane solution less the Koiter bending term of the hoop expansion,
+/// w = w_m (1 − t²/(12(1−ν²)R²)) (measured 4e-9 from it; the nonlinear solve adds O(w/R)), and
+/// the response is exactly proportional to the load (the reference stiffness, without the
+/// pressure's load stiffness).
+#[test]
+fn a_linear_analysis_on_the_model_of_revolution() {
+    let (r, t, nu) = (1.0, 0.01, 0.3);
+    let w_exact = 1e-3;
+    let pressure = w_exact * t / (r * r * (1.0 - 0.5 * nu));
+    let doc = serde_json::json!({
+        "name": "capsule_linear", "model": "axisymmetric",
+        "geometry": {"type": "capsule", "radius": r, "length": 4.0},
+        "discretization": {"degree": 3, "elements": [96, 32]},
+        "material": {"young": 1.0, "poisson": nu, "thickness": t},
+        "points": {"mid": {"uv": [0.5, 0.0]}},
+        "loads": [{"type": "pressure", "value": pressure}],
+        "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 2.0, "steps": 2},
+        "solver": {"linear": true},
+        "stability": {"eigenvalues": 0},
+        "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "x"}]
+    });
+    let loaded = stimshell::study::parse(&doc.to_string(), "linear").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-capsule-linear-{}", std::process::id()));
+    let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(run.status, "completed");
+    let w: Vec<f64> = run.steps.iter().map(|s| s.values["w_mid"]).collect();
+    let err = w[1] / w_exact - 1.0;
+    eprintln!("capsule, linear: w = {w:?}, relative {err:+.3e}");
+    let koiter = t * t / (12.0 * (1.0 - nu * nu) * r * r);
+    assert!((err + koiter).abs() < 5e-8, "{err:e} vs −{koiter:e}");
+    assert!((w[2] / w[1] - 2.0).abs() < 1e-10, "{w:?}");
+}

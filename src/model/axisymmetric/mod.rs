@@ -136,6 +136,9 @@ pub struct RevolutionModel {
     pub pressure: f64,
     /// Dead loads along the axis (+z) at load factor 1.
     pub dead: DeadLoads,
+    /// Whether the operator carries the follower pressure's load stiffness (not in a linear
+    /// analysis, whose operator is the unloaded reference stiffness).
+    pub load_stiffness: bool,
     /// Load factor.
     pub load_factor: f64,
 }
@@ -189,6 +192,7 @@ impl RevolutionModel {
             ends,
             pressure: 0.0,
             dead: DeadLoads::default(),
+            load_stiffness: true,
             load_factor: 1.0,
         };
         model.set_section(section);
@@ -379,7 +383,7 @@ impl RevolutionModel {
                 if let Some(h) = &terms.hessian {
                     let hz = |k: usize, l: usize| {
                         let kernel = if k >= 3 && l >= 3 { h.get(k - 3, l - 3) } else { 0.0 };
-                        kernel + if k < 9 && l < 9 { ph[k][l] } else { 0.0 }
+                        kernel + if self.load_stiffness && k < 9 && l < 9 { ph[k][l] } else { 0.0 }
                     };
                     add_operator(&b, ncl, &hz, (wc, ws), &mut k_local);
                 }

@@ -24,6 +24,9 @@ struct Held {
 
 /// A [`RevolutionModel`] with a bound parameter, as a path problem.
 pub struct RevolutionProblem {
+    /// A linear analysis: every factorization is of the reference stiffness K(0, p) (the
+    /// model's `load_stiffness` off).
+    pub linear: bool,
     /// The model (its parameter-dependent data are set by the binding).
     pub model: RevolutionModel,
     axisymmetric: Discrete,
@@ -81,6 +84,7 @@ impl RevolutionProblem {
             grams,
             axisymmetric_gram,
             spectrum_solver,
+            linear: false,
             counted: None,
             counts: vec![None; sides.len()],
             nearest: vec![f64::NAN; sides.len()],
@@ -227,7 +231,16 @@ impl Problem for RevolutionProblem {
         Ok(a.residual)
     }
 
+    /// In a linear analysis ([`RevolutionProblem::linear`]) the operator is the reference
+    /// stiffness K(0, p) whatever the state.
     fn factorize(&mut self, u: &[f64], p: f64) -> Result<Factorization, ProblemError> {
+        let zero;
+        let u = if self.linear {
+            zero = vec![0.0; u.len()];
+            &zero[..]
+        } else {
+            u
+        };
         if let Some(h) = self.held.as_ref().filter(|h| h.p == p && h.u == u) {
             return h.outcome.clone().map_err(ProblemError::Recoverable);
         }

@@ -30,13 +30,12 @@ pub fn applies(loaded: &LoadedStudy) -> bool {
 
 /// The study translated to the model of revolution, with the translation's warnings.
 pub fn translate(loaded: &LoadedStudy) -> Result<(RevolutionProblem, Vec<String>), String> {
+    let (mut problem, warnings) = translate_path(loaded)?;
     if loaded.study.solver.linear {
-        return Err(
-            "/solver/linear: the model of revolution solves the nonlinear shell (a linear analysis is not yet on it)"
-                .into(),
-        );
+        problem.linear = true;
+        problem.model.load_stiffness = false;
     }
-    translate_path(loaded)
+    Ok((problem, warnings))
 }
 
 /// [`translate`] of the study's path alone (the critical curve's points, each a path).
@@ -392,17 +391,21 @@ pub fn run(
     };
     let set = continuation_settings(s);
     let mut visited = continuation::Visited::new(problem.dim(), 0);
-    if s.solver.method == Method::Stepping {
+    if s.solver.method == Method::Stepping || s.solver.linear {
         if prefix.is_some() {
             return Err(RunError::Input(
                 "--restart: a load-stepping run of the model of revolution does not restart yet".into(),
             ));
         }
         rec.branch_line(main_branch(0))?;
+        let linear = s.solver.linear;
         let settings = SteppingSettings {
-            newton: NewtonSettings { tolerance: s.solver.tolerance, max_iterations: s.solver.max_iterations },
+            newton: NewtonSettings {
+                tolerance: s.solver.tolerance,
+                max_iterations: if linear { 1 } else { s.solver.max_iterations },
+            },
             max_cuts: s.solver.max_step_cuts,
-            linear: false,
+            linear,
         };
         let p = &s.parameter;
         let mut on_step = |st: &solver::Step, pr: &mut RevolutionProblem| rec.emit_step(st, pr, s);
