@@ -780,7 +780,7 @@ impl ShellModel {
         self.mass_matrix_on(&self.pattern)
     }
 
-    /// [`ShellModel::mass_matrix`] on another DOF map's `pattern` (see [`ShellModel::tangent_on`]).
+    /// [`ShellModel::mass_matrix`] on another DOF map's `pattern` (see [`ShellModel::tangents_on`]).
     pub fn mass_matrix_on(&self, pattern: &SymmetricPattern) -> SymmetricMatrix {
         let mut m = pattern.zeros();
         let (mut basis, mut scalar, mut local) = (LocalBasis::default(), Vec::new(), Vec::new());
