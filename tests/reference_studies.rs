@@ -96,3 +96,25 @@ fn free_plate_under_natural_curvature_approaches_three_quarters_mean_curvature()
     assert!((r - 0.75).abs() < 0.02 * 0.75, "H/k = {r}");
     assert!((ratios[0] - ratios[1]).abs() < 5e-3, "mesh dependence {ratios:?}");
 }
+
+/// The shipped complete sphere under external pressure on the model of revolution: the first
+/// crossing of its path is the degenerate harmonic degree's (families n = 15 … 18, each a
+/// cos/sin pair), 0.526 % under Zoelly's p_c (within the 1 % at R/t = 100), at the
+/// pressure the families' inertia gives by bisection on another mesh
+/// (`complete_sphere_buckles_at_the_classical_pressure`, 1.204093e-4; measured 3e-8 apart,
+/// asserted to that bisection's resolution, 1e-6).
+#[test]
+fn complete_sphere_under_external_pressure_buckles_at_the_classical_pressure() {
+    let mut doc = load_json("sphere_external_pressure.json");
+    doc["parameter"]["end"] = 1.20410e-4.into();
+    doc["stability"]["linear_buckling"] = 0.into();
+    let (_, s) = run(&doc, "sphere");
+    let classical = 2.0 * 1e-4 / (3.0f64 * 0.91).sqrt();
+    let first = s.events.iter().find(|e| e.kind == "bifurcation").expect("a crossing");
+    let (p, family) = (first.parameter, first.family.clone().unwrap());
+    println!("sphere: first crossing p = {p:.7e} ({family}), {:+.3e} against Zoelly", p / classical - 1.0);
+    assert!((p / classical - 1.0).abs() < 0.01, "p_c {p}");
+    assert!((p / 1.204093e-4 - 1.0).abs() < 1e-6, "p_c {p}");
+    assert!(["n=15", "n=16", "n=17", "n=18"].contains(&family.as_str()), "{family}");
+    assert_eq!(first.multiplicity, Some(2));
+}
