@@ -223,9 +223,29 @@ impl ShellProblem {
         Ok(k)
     }
 
-    /// Side class `class`'s tangent pattern (its equations).
-    pub fn class_pattern(&self, class: usize) -> &crate::linalg::SymmetricPattern {
-        &self.classes[class].class.pattern
+    /// Side class `class`'s number of unknowns.
+    pub fn class_dim(&self, class: usize) -> usize {
+        self.classes[class].class.dofs.n_equations
+    }
+
+    /// A solver for side class `class`'s matrices, its symbolic analysis done.
+    pub fn class_solver(&self, class: usize) -> Result<LdltSolver, crate::linalg::LinalgError> {
+        LdltSolver::new(&self.classes[class].class.pattern)
+    }
+
+    /// y = A x for a matrix `a` of side class `class` (x and y in its unknowns).
+    pub fn class_apply(&self, class: usize, a: &crate::linalg::SymmetricMatrix, x: &[f64], y: &mut [f64]) {
+        self.classes[class].class.pattern.mul_vec(a, x, y);
+    }
+
+    /// Factorizes a matrix `a` of side class `class` with `solver` ([`ShellProblem::class_solver`]).
+    pub fn class_factorize_with(
+        &self,
+        class: usize,
+        solver: &mut LdltSolver,
+        a: &crate::linalg::SymmetricMatrix,
+    ) -> Result<Inertia, crate::linalg::LinalgError> {
+        solver.factorize(&self.classes[class].class.pattern, a)
     }
 
     /// The edges of the symmetry planes side class `class` is antisymmetric about.

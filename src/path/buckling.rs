@@ -1,5 +1,6 @@
 //! Linear buckling estimate about the start state: `(K₀ + λ K_G) φ = 0`.
 
+use crate::linalg::{Inertia, LdltSolver, LinalgError, SymmetricMatrix, SymmetricPattern};
 use crate::model::axisymmetric::problem::RevolutionProblem;
 use crate::model::problem::ShellProblem;
 use crate::path::problem::Problem;
@@ -18,7 +19,7 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
     };
     let h = 1e-4 * pr.step_scale;
     let [zero, up, um] = prebuckling(pr, p0, ns, h)?;
-    let k_of = |pr: &mut ShellProblem, u: &[f64], p: f64| -> Result<crate::linalg::SymmetricMatrix, String> {
+    let k_of = |pr: &mut ShellProblem, u: &[f64], p: f64| -> Result<SymmetricMatrix, String> {
         pr.set_parameter(p).map_err(|e| e.to_string())?;
         Ok(pr.model.assemble(u, Order::Tangent).map_err(|e| e.to_string())?.tangent.expect("tangent"))
     };
@@ -30,7 +31,13 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
     kmh.scale(-0.5 / h);
     kg.add_assign(&kmh);
     let solver = pr.model.tangent_solver().map_err(|e| e.to_string())?;
-    let own = multipliers(&pr.model.pattern, &k0, kg, count, solver)?;
+    let model = &pr.model;
+    let own_op = Operator {
+        n: model.n_equations(),
+        apply: &|a, x, y| model.apply(a, x, y),
+        factorize: &|s, a| model.factorize(s, a),
+    };
+    let own = multipliers(&own_op, &k0, kg, count, solver)?;
     // A symmetry-reduced model's other classes: the same K₀ and K_G on their DOF maps.
     let mut classes = Vec::new();
     let labels = pr.side_classes();
@@ -44,9 +51,13 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
             kgc.scale(0.5 / h);
             kmc.scale(-0.5 / h);
             kgc.add_assign(&kmc);
-            let pattern = pr.class_pattern(c);
-            let solver = crate::linalg::LdltSolver::new(pattern).map_err(|e| e.to_string())?;
-            let m = multipliers(pattern, &k0c, kgc, count, solver).map_err(|e| format!("class {}: {e}", labels[c]))?;
+            let solver = pr.class_solver(c).map_err(|e| e.to_string())?;
+            let op = Operator {
+                n: pr.class_dim(c),
+                apply: &|a, x, y| pr.class_apply(c, a, x, y),
+                factorize: &|s, a| pr.class_factorize_with(c, s, a),
+            };
+            let m = multipliers(&op, &k0c, kgc, count, solver).map_err(|e| format!("class {}: {e}", labels[c]))?;
             classes.push((labels[c].clone(), m));
         }
     }
@@ -123,8 +134,13 @@ pub fn linear_buckling_revolution(
         kg.scale(0.5 / h);
         km.scale(-0.5 / h);
         kg.add_assign(&km);
-        let solver = crate::linalg::LdltSolver::new(pattern).map_err(|e| e.to_string())?;
-        let m = multipliers(pattern, &k0, kg, count, solver).map_err(|e| format!("family {}: {e}", family.label()))?;
+        let solver = LdltSolver::new(pattern).map_err(|e| e.to_string())?;
+        let (apply, factorize) = (
+            |a: &_, x: &[f64], y: &mut [f64]| pattern.mul_vec(a, x, y),
+            |s: &mut LdltSolver, a: &_| s.factorize(pattern, a),
+        );
+        let op = pattern_operator(pattern, &apply, &factorize);
+        let m = multipliers(&op, &k0, kg, count, solver).map_err(|e| format!("family {}: {e}", family.label()))?;
         let multiplicity = if family.wave_number() > 0 { 2 } else { 1 };
         all.extend(m.into_iter().map(|l| (l, family.label(), multiplicity)));
     }
@@ -150,16 +166,16 @@ pub fn linear_buckling_revolution(
 /// ARPACK's regular-inverse mode finds directly (no shift to guess; the most negative μ, a
 /// buckling under the reversed load, may dominate in magnitude without hiding them).
 fn multipliers(
-    pattern: &crate::linalg::SymmetricPattern,
-    k0: &crate::linalg::SymmetricMatrix,
-    mut kg: crate::linalg::SymmetricMatrix,
+    op: &Operator,
+    k0: &SymmetricMatrix,
+    mut kg: SymmetricMatrix,
     count: usize,
-    mut solver: crate::linalg::LdltSolver,
+    mut solver: LdltSolver,
 ) -> Result<Vec<f64>, String> {
-    let n = pattern.n();
+    let n = op.n;
     kg.scale(-1.0);
     solver.set_pivot_tolerance(f64::EPSILON);
-    let inertia = solver.factorize(pattern, k0).map_err(|e| format!("K₀ at the start: {e}"))?;
+    let inertia = (op.factorize)(&mut solver, k0).map_err(|e| format!("K₀ at the start: {e}"))?;
     if inertia.negative > 0 {
         return Err(format!(
             "K₀ at the start has {} negative eigenvalues: the start is unstable, so the linear estimate does not apply",
@@ -172,12 +188,31 @@ fn multipliers(
         n,
         stimshell_arpack::Which::LargestAlgebraic,
         &opts,
-        &mut |v, w| pattern.mul_vec(&kg, v, w),
+        &mut |v, w| (op.apply)(&kg, v, w),
         &mut |v| solver.solve_in_place(v),
-        &mut |v, w| pattern.mul_vec(k0, v, w),
+        &mut |v, w| (op.apply)(k0, v, w),
     )
     .map_err(|e| e.to_string())?;
     let mut lambdas: Vec<f64> = pairs.values.iter().filter(|m| **m > 0.0).map(|m| 1.0 / m).collect();
     lambdas.sort_by(f64::total_cmp);
     Ok(lambdas)
+}
+
+/// y = A x for a matrix of an operator.
+type Apply<'a> = &'a dyn Fn(&SymmetricMatrix, &[f64], &mut [f64]);
+/// A matrix of an operator factorized with a solver made for it: its inertia.
+type Factorize<'a> = &'a dyn Fn(&mut LdltSolver, &SymmetricMatrix) -> Result<Inertia, LinalgError>;
+
+/// How the matrices of one operator (the model's own, a symmetry class's, a family's) are
+/// multiplied and factorized: the model offers these, not its pattern.
+struct Operator<'a> {
+    /// Unknowns.
+    n: usize,
+    apply: Apply<'a>,
+    factorize: Factorize<'a>,
+}
+
+/// The operator of a matrix pattern (the model of revolution's families).
+fn pattern_operator<'a>(pattern: &SymmetricPattern, apply: Apply<'a>, factorize: Factorize<'a>) -> Operator<'a> {
+    Operator { n: pattern.n(), apply, factorize }
 }
