@@ -550,10 +550,7 @@ mod shapes {
             sampling_fits(dir, study, per_element, stimshell::study::admission::VTK_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
             let s = if revolution_run(&run) {
-                if mirror {
-                    return Err(PostError::Input("--mirror: a run of the model of revolution is whole already".into()));
-                }
-                stimshell::results::revolved::write_series(&run, per_element)?
+                stimshell::results::revolved::write_series(&run, per_element, mirror)?
             } else {
                 stimshell::results::series::write_series(&run, per_element, mirror)?
             };

@@ -330,6 +330,13 @@ pub struct ShellModel {
     scratch: Mutex<Scratch>,
 }
 
+/// The equations of every element's local DOFs on `dofs`, then of every edge moment's
+/// pseudo-element: what a tangent pattern on that DOF map is built from.
+fn element_equations(mesh: &Mesh, moments: &[loads::EdgeMoment], dofs: &DofMap) -> Vec<Vec<Option<usize>>> {
+    let elements = mesh.elements.iter().map(|e| dofs.equations_of(&e.functions));
+    elements.chain(moments.iter().map(|m| dofs.equations_of(&m.functions))).collect()
+}
+
 /// Builds the reference patch of a study.
 pub fn build_patch(g: &GeometrySpec) -> Result<Patch, FieldError> {
     let r = |d: f64| d.to_radians();
@@ -406,9 +413,7 @@ impl ShellModel {
         let mut config = configure(&mesh, study, load_factor, stepped_support)?;
         config.order = order.order(&mesh, &config.dofs).map(std::sync::Arc::new);
         config.number_equations();
-        let mut element_dofs: Vec<Vec<Option<usize>>> =
-            mesh.elements.iter().map(|e| config.dofs.equations_of(&e.functions)).collect();
-        element_dofs.extend(config.moments.iter().map(|m| config.dofs.equations_of(&m.functions)));
+        let element_dofs = element_equations(&mesh, &config.moments, &config.dofs);
         let pattern = SymmetricPattern::new(config.dofs.n_equations, &element_dofs)?;
         let scatter = ScatterMap::new(&element_dofs);
         Ok(ShellModel { mesh, pattern, config, scatter, scratch: Default::default() })
@@ -560,8 +565,14 @@ impl ShellModel {
         Ok(())
     }
 
-    /// The tangent at full DOFs `u` on other DOF maps' `patterns` (each built like the model's
-    /// own: the mesh's elements, then its edge-moment pseudo-elements), in one pass over the
+    /// The tangent pattern of another DOF map of this model (a stability class's), built like
+    /// the model's own: the mesh's elements, then its edge-moment pseudo-elements.
+    pub fn pattern_on(&self, dofs: &DofMap) -> Result<SymmetricPattern, ModelError> {
+        let element_dofs = element_equations(&self.mesh, &self.config.moments, dofs);
+        Ok(SymmetricPattern::new(dofs.n_equations, &element_dofs)?)
+    }
+
+    /// The tangent at full DOFs `u` on other DOF maps' `patterns` ([`ShellModel::pattern_on`]), in one pass over the
     /// elements: the operators of the stability classes of a symmetry-reduced model
     /// (`model::symmetry`).
     pub fn tangents_on(&self, u: &[f64], patterns: &[&SymmetricPattern]) -> Result<Vec<SymmetricMatrix>, ModelError> {

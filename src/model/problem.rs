@@ -214,13 +214,29 @@ impl ShellProblem {
     /// Every side class's tangent at full DOFs `u` and parameter p, in one pass (for the linear
     /// buckling estimate of every class).
     pub fn class_tangents_at(&mut self, u: &[f64], p: f64) -> Result<Vec<crate::linalg::SymmetricMatrix>, String> {
-        self.set_parameter(p).map_err(|e| e.to_string())?;
+        self.assemble_class_tangents(u, p).map_err(|e| e.to_string())
+    }
+
+    /// Every side class's tangent at full DOFs `u` and p in one pass over the elements, timed
+    /// and counted.
+    fn assemble_class_tangents(
+        &mut self,
+        u: &[f64],
+        p: f64,
+    ) -> Result<Vec<crate::linalg::SymmetricMatrix>, ProblemError> {
+        self.set_parameter(p).map_err(at_parameter(p))?;
         let patterns: Vec<&crate::linalg::SymmetricPattern> = self.classes.iter().map(|x| &x.class.pattern).collect();
         let t = Instant::now();
-        let k = self.model.tangents_on(u, &patterns).map_err(|e| e.to_string())?;
+        let k = self.model.tangents_on(u, &patterns).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.tangent_assemblies += 1;
         Ok(k)
+    }
+
+    /// Side class `c`'s Gram matrix, built on first use.
+    fn class_mass(&self, c: usize) -> &crate::linalg::SymmetricMatrix {
+        let class = &self.classes[c];
+        class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern))
     }
 
     /// Side class `class`'s number of unknowns.
@@ -268,12 +284,7 @@ impl ShellProblem {
         }
         self.set_parameter(p).map_err(at_parameter(p))?;
         let full = self.model.full(u);
-        let t = Instant::now();
-        let patterns: Vec<&crate::linalg::SymmetricPattern> = self.classes.iter().map(|x| &x.class.pattern).collect();
-        let mut all: Vec<Option<_>> =
-            self.model.tangents_on(&full, &patterns).map_err(fatal)?.into_iter().map(Some).collect();
-        self.timing.assembly_s += t.elapsed().as_secs_f64();
-        self.timing.tangent_assemblies += 1;
+        let mut all: Vec<Option<_>> = self.assemble_class_tangents(&full, p)?.into_iter().map(Some).collect();
         let k = all[c].take().expect("one per class");
         self.class_tangents = Some((u.to_vec(), p, all));
         Ok(k)
@@ -288,9 +299,8 @@ impl ShellProblem {
             return f.inertia.clone().map_err(ProblemError::Recoverable);
         }
         let mut k = self.class_tangent(u, p, c)?;
-        let class = &self.classes[c];
         if sigma != 0.0 {
-            let mut shifted = class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern)).clone();
+            let mut shifted = self.class_mass(c).clone();
             shifted.scale(-sigma);
             shifted.add_assign(&k);
             k = shifted;
@@ -725,8 +735,8 @@ impl Problem for ShellProblem {
             Err(e) => return Err(e),
         };
         let t = Instant::now();
+        let mass = self.class_mass(class);
         let c = &self.classes[class];
-        let mass = c.mass.get_or_init(|| self.model.mass_matrix_on(&c.class.pattern));
         let n = c.class.dofs.n_equations;
         let solves = std::cell::Cell::new(0);
         let pair = crate::path::stability::eigenpair_of_index(

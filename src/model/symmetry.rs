@@ -86,12 +86,7 @@ pub fn side_classes(
         })?;
         let held = rigid_holds(&dofs, free_motions(&dofs));
         dofs.hold(&held);
-        let n_el = model.mesh.elements.len();
-        let mut element_dofs: Vec<Vec<Option<usize>>> =
-            model.mesh.elements.iter().map(|e| dofs.equations_of(&e.functions)).collect();
-        element_dofs.extend(model.config.moments.iter().map(|m| dofs.equations_of(&m.functions)));
-        debug_assert_eq!(element_dofs.len(), n_el + model.config.moments.len());
-        let pattern = SymmetricPattern::new(dofs.n_equations, &element_dofs)?;
+        let pattern = model.pattern_on(&dofs)?;
         let label = planes
             .iter()
             .enumerate()

@@ -1,6 +1,6 @@
 //! Linear buckling estimate about the start state: `(K₀ + λ K_G) φ = 0`.
 
-use crate::linalg::{Inertia, LdltSolver, LinalgError, SymmetricMatrix, SymmetricPattern};
+use crate::linalg::{Inertia, LdltSolver, LinalgError, SymmetricMatrix};
 use crate::model::axisymmetric::problem::RevolutionProblem;
 use crate::model::problem::ShellProblem;
 use crate::path::problem::Problem;
@@ -24,12 +24,7 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
         Ok(pr.model.assemble(u, Order::Tangent).map_err(|e| e.to_string())?.tangent.expect("tangent"))
     };
     let k0 = k_of(pr, &zero, p0)?;
-    let mut kg = k_of(pr, &up, p0 + h)?;
-    let km = k_of(pr, &um, p0 - h)?;
-    kg.scale(0.5 / h);
-    let mut kmh = km;
-    kmh.scale(-0.5 / h);
-    kg.add_assign(&kmh);
+    let kg = difference(k_of(pr, &up, p0 + h)?, k_of(pr, &um, p0 - h)?, h);
     let solver = pr.model.tangent_solver().map_err(|e| e.to_string())?;
     let model = &pr.model;
     let own_op = Operator {
@@ -47,10 +42,8 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
         let k0s = pr.class_tangents_at(&f0, p0)?;
         let kps = pr.class_tangents_at(&fp, p0 + h)?;
         let kms = pr.class_tangents_at(&fm, p0 - h)?;
-        for (c, ((k0c, mut kgc), mut kmc)) in k0s.into_iter().zip(kps).zip(kms).enumerate() {
-            kgc.scale(0.5 / h);
-            kmc.scale(-0.5 / h);
-            kgc.add_assign(&kmc);
+        for (c, ((k0c, kpc), kmc)) in k0s.into_iter().zip(kps).zip(kms).enumerate() {
+            let kgc = difference(kpc, kmc, h);
             let solver = pr.class_solver(c).map_err(|e| e.to_string())?;
             let op = Operator {
                 n: pr.class_dim(c),
@@ -64,14 +57,8 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
     pr.set_parameter(p0).map_err(|e| e.to_string())?;
     let mut all: Vec<(f64, Option<&str>)> = own.iter().map(|l| (*l, None)).collect();
     all.extend(classes.iter().flat_map(|(label, m)| m.iter().map(move |l| (*l, Some(label.as_str())))));
-    all.sort_by(|a, b| a.0.total_cmp(&b.0));
-    all.truncate(count.max(1));
-    if all.is_empty() {
-        return Err(
-            "no buckling for this load direction: K_G does not soften K₀ along any mode (the largest eigenvalue of (−K_G, K₀) is ≤ 0)"
-                .into(),
-        );
-    }
+    let all = lowest(all, count)
+        .ok_or("no buckling for this load direction: K_G does not soften K₀ along any mode (the largest eigenvalue of (−K_G, K₀) is ≤ 0)")?;
     let mut out = serde_json::json!({
         "about_parameter": p0,
         "multipliers": all.iter().map(|a| a.0).collect::<Vec<_>>(),
@@ -125,37 +112,31 @@ pub fn linear_buckling_revolution(
     };
     let h = 1e-4 * (study.parameter.end - p0).abs().max(f64::MIN_POSITIVE);
     let [zero, up, um] = prebuckling(pr, p0, ns, h)?;
-    let k0s: Vec<_> = pr.family_operators(&zero, p0)?.into_iter().map(|x| (x.0, x.2)).collect();
-    let kps: Vec<_> = pr.family_operators(&up, p0 + h)?.into_iter().map(|x| x.2).collect();
-    let kms: Vec<_> = pr.family_operators(&um, p0 - h)?.into_iter().map(|x| x.2).collect();
+    let k0s = pr.family_operators(&zero, p0)?;
+    let kps = pr.family_operators(&up, p0 + h)?;
+    let kms = pr.family_operators(&um, p0 - h)?;
     let patterns: Vec<_> = pr.family_patterns();
-    let mut all: Vec<(f64, String, usize)> = Vec::new();
-    for (((family, k0), (mut kg, mut km)), pattern) in k0s.into_iter().zip(kps.into_iter().zip(kms)).zip(patterns) {
-        kg.scale(0.5 / h);
-        km.scale(-0.5 / h);
-        kg.add_assign(&km);
+    let mut all: Vec<(f64, (String, usize))> = Vec::new();
+    for ((((family, k0), (_, kp)), (_, km)), pattern) in k0s.into_iter().zip(kps).zip(kms).zip(patterns) {
+        let kg = difference(kp, km, h);
         let solver = LdltSolver::new(pattern).map_err(|e| e.to_string())?;
-        let (apply, factorize) = (
-            |a: &_, x: &[f64], y: &mut [f64]| pattern.mul_vec(a, x, y),
-            |s: &mut LdltSolver, a: &_| s.factorize(pattern, a),
-        );
-        let op = pattern_operator(pattern, &apply, &factorize);
+        let op = Operator {
+            n: pattern.n(),
+            apply: &|a, x, y| pattern.mul_vec(a, x, y),
+            factorize: &|s, a| s.factorize(pattern, a),
+        };
         let m = multipliers(&op, &k0, kg, count, solver).map_err(|e| format!("family {}: {e}", family.label()))?;
         let multiplicity = if family.wave_number() > 0 { 2 } else { 1 };
-        all.extend(m.into_iter().map(|l| (l, family.label(), multiplicity)));
+        all.extend(m.into_iter().map(|l| (l, (family.label(), multiplicity))));
     }
     pr.set_parameter(p0)?;
-    all.sort_by(|a, b| a.0.total_cmp(&b.0));
-    all.truncate(count.max(1));
-    if all.is_empty() {
-        return Err("no buckling for this load direction: K_G softens no family's operator".into());
-    }
+    let all = lowest(all, count).ok_or("no buckling for this load direction: K_G softens no family's operator")?;
     Ok(serde_json::json!({
         "about_parameter": p0,
         "multipliers": all.iter().map(|a| a.0).collect::<Vec<_>>(),
         "critical_parameters": all.iter().map(|a| p0 + a.0).collect::<Vec<_>>(),
-        "classes": all.iter().map(|a| a.1.clone()).collect::<Vec<_>>(),
-        "multiplicities": all.iter().map(|a| a.2).collect::<Vec<_>>(),
+        "classes": all.iter().map(|a| a.1 .0.clone()).collect::<Vec<_>>(),
+        "multiplicities": all.iter().map(|a| a.1 .1).collect::<Vec<_>>(),
         "method": "(K0 + lambda KG) phi = 0 per circumferential family, KG = dK/dp along the axisymmetric linear prebuckling path (central difference); the largest eigenvalues mu = 1/lambda of (-KG, K0) by ARPACK's regular-inverse mode",
     }))
 }
@@ -212,7 +193,18 @@ struct Operator<'a> {
     factorize: Factorize<'a>,
 }
 
-/// The operator of a matrix pattern (the model of revolution's families).
-fn pattern_operator<'a>(pattern: &SymmetricPattern, apply: Apply<'a>, factorize: Factorize<'a>) -> Operator<'a> {
-    Operator { n: pattern.n(), apply, factorize }
+/// K_G = (K(u₀ + hz) − K(u₀ − hz))/(2h), a central difference along the prebuckling path.
+fn difference(mut plus: SymmetricMatrix, mut minus: SymmetricMatrix, h: f64) -> SymmetricMatrix {
+    plus.scale(0.5 / h);
+    minus.scale(-0.5 / h);
+    plus.add_assign(&minus);
+    plus
+}
+
+/// The `count` (at least one) smallest multipliers of `all` (multiplier first), ascending;
+/// None when there is none.
+fn lowest<T>(mut all: Vec<(f64, T)>, count: usize) -> Option<Vec<(f64, T)>> {
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    all.truncate(count.max(1));
+    (!all.is_empty()).then_some(all)
 }

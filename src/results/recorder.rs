@@ -198,14 +198,19 @@ impl Recorder<'_> {
     /// class (the model's own from its tangent, the side classes' from theirs) and their sum.
     /// Where the own tangent is singular (a located point of its own) the sum is not given.
     pub(crate) fn class_counts(&self, pt: &Point, rec: &mut StepRecord) {
-        let Some((own, side)) = &self.classes else { return };
-        if pt.side.len() != side.len() {
-            return;
+        if self.classes.as_ref().is_some_and(|(_, side)| side.len() == pt.side.len()) {
+            self.set_class_counts(pt.inertia, &pt.side, rec);
         }
-        let mut families: BTreeMap<String, usize> = side.iter().cloned().zip(pt.side.iter().copied()).collect();
-        if let Some(i) = pt.inertia {
-            families.insert(own.clone(), i.negative);
-            let total = i.negative + pt.side.iter().sum::<usize>();
+    }
+
+    /// `rec`'s count per class from the side classes' `counts` and the own tangent's inertia
+    /// `own`, and with `own` the whole structure's sum (none without it: a singular own tangent).
+    fn set_class_counts(&self, own: Option<Inertia>, counts: &[usize], rec: &mut StepRecord) {
+        let Some((own_label, side)) = &self.classes else { return };
+        let mut families: BTreeMap<String, usize> = side.iter().cloned().zip(counts.iter().copied()).collect();
+        if let Some(i) = own {
+            families.insert(own_label.clone(), i.negative);
+            let total = i.negative + counts.iter().sum::<usize>();
             rec.negative_eigenvalues = Some(total);
             rec.stable = Some(total == 0 && i.zero == 0);
         }
@@ -215,17 +220,10 @@ impl Recorder<'_> {
     /// The side classes' counts at a state whose own inertia is `own`, into `rec` as
     /// [`Recorder::class_counts`] does for a continuation point.
     fn side_counts(&self, pr: &mut ShellProblem, state: &StateRecord, own: Inertia, rec: &mut StepRecord) {
-        let Some((own_label, side)) = &self.classes else { return };
+        let Some((_, side)) = &self.classes else { return };
         let counts: Result<Vec<usize>, _> = (0..side.len()).map(|c| pr.side_count(&state.u, state.p, c)).collect();
         match counts {
-            Ok(counts) => {
-                let total = own.negative + counts.iter().sum::<usize>();
-                let mut families: BTreeMap<String, usize> = side.iter().cloned().zip(counts).collect();
-                families.insert(own_label.clone(), own.negative);
-                rec.families = Some(families);
-                rec.negative_eigenvalues = Some(total);
-                rec.stable = Some(total == 0 && own.zero == 0);
-            }
+            Ok(counts) => self.set_class_counts(Some(own), &counts, rec),
             Err(e) => {
                 // The whole structure's count is not known: none rather than the own class's.
                 (rec.negative_eigenvalues, rec.stable) = (None, None);

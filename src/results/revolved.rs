@@ -64,8 +64,9 @@ fn state(run: &RunDir, pr: &RevolutionProblem, step: usize) -> Result<Vec<f64>, 
 
 /// `DIR/vtk/step_NNNN.vts` for every recorded step (the revolved surface with its
 /// `displacement`), and `DIR/vtk/branch_B.pvd` per branch; the events' modes are the run's own
-/// `modes/event_K.vts`.
-pub fn write_series(run: &RunDir, per_element: usize) -> Result<SeriesSummary, PostError> {
+/// `modes/event_K.vts`. `mirror` is refused.
+pub fn write_series(run: &RunDir, per_element: usize, mirror: bool) -> Result<SeriesSummary, PostError> {
+    refuse_mirror(mirror)?;
     if per_element == 0 {
         return Err(PostError::Input("--per-element must be at least 1".into()));
     }
@@ -127,6 +128,16 @@ fn modes(run: &RunDir) -> Result<Vec<Mode>, PostError> {
     Ok(out.into_iter().map(|m| m.1).collect())
 }
 
+/// `--mirror` on a run of the model of revolution: an input error, the run is whole already.
+fn refuse_mirror(mirror: bool) -> Result<(), PostError> {
+    match mirror {
+        true => Err(PostError::Input(
+            "--mirror: a run of the model of revolution is drawn whole already (it has no symmetry planes)".into(),
+        )),
+        false => Ok(()),
+    }
+}
+
 /// The family of a label (`n=0`, `twist`, `n=3`).
 fn family_of(label: &str) -> Option<Family> {
     match label {
@@ -140,11 +151,7 @@ fn family_of(label: &str) -> Option<Family> {
 /// revolution: the chosen steps' revolved surfaces and, with `events`, every event's state plus
 /// its scaled mode, beside the reference surface.
 pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostError> {
-    if opts.mirror {
-        return Err(PostError::Input(
-            "--mirror: a run of the model of revolution is drawn whole already (it has no symmetry planes)".into(),
-        ));
-    }
+    refuse_mirror(opts.mirror)?;
     let (pr, place) = model(run)?;
     let modes = if opts.events { modes(run)? } else { Vec::new() };
     if opts.events && modes.is_empty() {
@@ -155,9 +162,9 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
     crate::results::fonts::register();
     let zero = vec![0.0; state(run, &pr, 0)?.len()];
     let mut written = Vec::new();
+    let reference = sample(&pr, &place, &zero, None, opts.per_element).points;
     for &i in &steps {
         let s = sample(&pr, &place, &state(run, &pr, i)?, None, opts.per_element);
-        let reference = sample(&pr, &place, &zero, None, opts.per_element).points;
         let lines = vec![shape::step_caption(run, i), view_line(&opts.view)];
         let path = shape::output_path(run, opts, &format!("step_{i:04}"), count);
         shape::picture(&path, &s.size, &reference, &s.points, &opts.view, &lines, "deformed")?;

@@ -97,13 +97,13 @@ pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostErr
         })
         .collect();
     let mut written = Vec::new();
+    let reference = sampler.whole(&vec![0.0; sampler.problem.model.full_len()], Vec::new(), &[]).0;
     for (pic, name) in pictures.iter().zip(&names) {
         let path = output_path(run, opts, name, pictures.len());
         let (shape, caption) = match pic {
             Picture::Step(i) => step_shape(run, &mut sampler, *i)?,
             Picture::Mode(m) => mode_shape(run, &mut sampler, m)?,
         };
-        let reference = sampler.whole(&vec![0.0; sampler.problem.model.full_len()], Vec::new(), &[]).0;
         let mut lines = caption;
         lines.push(view_line(run, &opts.view, opts.mirror));
         let label = if matches!(pic, Picture::Mode(_)) { "mode" } else { "deformed" };

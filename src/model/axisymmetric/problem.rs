@@ -166,20 +166,17 @@ impl RevolutionProblem {
         nearest_by_inverse_iteration(&self.sides[class], &self.grams[class], &self.side_solvers[class])
     }
 
-    /// Every family's operator at (u, p) with its family and pattern: the axisymmetric family
-    /// first, then the side classes (for the linear buckling estimate of every family).
-    pub fn family_operators(
-        &mut self,
-        u: &[f64],
-        p: f64,
-    ) -> Result<Vec<(Family, &SymmetricPattern, SymmetricMatrix)>, String> {
+    /// Every family's operator at (u, p) with its family: the axisymmetric family first, then
+    /// the side classes, as [`RevolutionProblem::family_patterns`] (for the linear buckling
+    /// estimate of every family).
+    pub fn family_operators(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, SymmetricMatrix)>, String> {
         self.set(p).map_err(|e| e.to_string())?;
         let state = self.axisymmetric.expand(u);
         std::iter::once(&self.axisymmetric)
             .chain(&self.sides)
             .map(|d| {
                 let a = self.model.assemble(d, &state, Order::Tangent).map_err(|e| e.to_string())?;
-                Ok((d.family, &d.pattern, a.operator.expect("tangent order")))
+                Ok((d.family, a.operator.expect("tangent order")))
             })
             .collect()
     }

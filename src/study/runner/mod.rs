@@ -214,11 +214,12 @@ fn run_problem(
         history: Vec::new(),
         previous: None,
         plans: BTreeMap::new(),
-        classes: problem.stability_classes().map(|(own, side)| (own, side.into_iter().map(|c| c.0).collect())),
+        classes: None,
     };
     let mut extra = BTreeMap::new();
     if let Some((own, side)) = problem.stability_classes() {
         extra.insert("stability_classes".to_string(), stability_classes_json(&own, &side));
+        rec.classes = Some((own, side.into_iter().map(|c| c.0).collect()));
     }
     if s.model != crate::study::ModelChoice::Patch {
         let reason = rec.warnings.iter().find(|w| w.starts_with("/model")).cloned();
@@ -260,19 +261,9 @@ fn finish(
     t0: Instant,
 ) -> Result<RunSummary, RunError> {
     let failed = |e: String| RunError::Failed(e);
-    for mut ev in crate::path::maxwell::maxwell_points(&rec.steps) {
-        ev.record = rec.steps.len();
-        let r = rec.writer.event(&ev);
-        rec.io(r).map_err(failed)?;
-        rec.events.push(ev);
-    }
-    if let Some(cc) = &loaded.study.critical_curve {
-        let curve = crate::path::critical_curve::critical_curve(loaded, cc, &mut *rec.log);
-        let text = serde_json::to_string_pretty(&curve).expect("serializes");
-        std::fs::write(out.join("critical_curve.json"), text)
-            .map_err(|e| failed(format!("writing critical_curve.json: {e}")))?;
-        extra.insert("critical_curve".to_string(), curve);
-    }
+    let r = add_maxwell_points(&mut rec.writer, &rec.steps, &mut rec.events);
+    rec.io(r).map_err(failed)?;
+    add_critical_curve(loaded, out, &mut *rec.log, &mut extra)?;
     rec.warnings.extend(round_off_warning(&rec.steps, loaded.study.solver.tolerance));
     let mut timing = problem.costs();
     timing.total_s = t0.elapsed().as_secs_f64();
@@ -294,6 +285,37 @@ fn finish(
     };
     results::write_result(out, &loaded.json, &summary).map_err(|e| failed(format!("writing result.json: {e}")))?;
     Ok(RunSummary { steps: rec.steps, events: rec.events, branches, warnings: rec.warnings, timing, status })
+}
+
+/// The Maxwell points of the recorded `steps`, written and appended to `events`.
+fn add_maxwell_points(
+    writer: &mut ResultWriter,
+    steps: &[StepRecord],
+    events: &mut Vec<EventRecord>,
+) -> std::io::Result<()> {
+    for mut ev in crate::path::maxwell::maxwell_points(steps) {
+        ev.record = steps.len();
+        writer.event(&ev)?;
+        events.push(ev);
+    }
+    Ok(())
+}
+
+/// The study's critical curve, when it asks for one: computed, written to
+/// `out/critical_curve.json` and put into `extra` for `result.json`.
+fn add_critical_curve(
+    loaded: &LoadedStudy,
+    out: &Path,
+    log: &mut dyn FnMut(&Progress),
+    extra: &mut BTreeMap<String, serde_json::Value>,
+) -> Result<(), RunError> {
+    let Some(cc) = &loaded.study.critical_curve else { return Ok(()) };
+    let curve = crate::path::critical_curve::critical_curve(loaded, cc, log);
+    let text = serde_json::to_string_pretty(&curve).expect("serializes");
+    std::fs::write(out.join("critical_curve.json"), text)
+        .map_err(|e| RunError::Failed(format!("writing critical_curve.json: {e}")))?;
+    extra.insert("critical_curve".to_string(), curve);
+    Ok(())
 }
 
 /// A note when steps were accepted at round-off: the tolerance asked for is below what double

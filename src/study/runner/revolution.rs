@@ -229,9 +229,9 @@ impl Records<'_> {
                 (ev.mode, ev.family, ev.wave_number) = (Some(name), Some(family.label()), Some(family.wave_number()));
             }
             self.writer.event(&ev).map_err(|e| self.io(e))?;
-            if branch == 0 && pt.critical.as_ref().is_some_and(|c| c.class.is_none() && c.multiplicity == 1) {
-                let mode = pt.critical.as_ref().map_or(Vec::new(), |c| c.mode.clone());
-                self.located.push((pt.state.clone(), mode, self.events.len()));
+            let axisymmetric = pt.critical.as_ref().filter(|c| c.class.is_none() && c.multiplicity == 1);
+            if let (0, Some(c)) = (branch, axisymmetric) {
+                self.located.push((pt.state.clone(), c.mode.clone(), self.events.len()));
             }
             self.events.push(ev);
         }
@@ -482,23 +482,13 @@ fn finish(
     let s = &loaded.study;
     let Records { mut writer, mut steps, mut events, branches, log, classes, .. } = rec;
     let io = |e: std::io::Error| RunError::Failed(format!("writing results to {}: {e}", out.display()));
-    for mut ev in crate::path::maxwell::maxwell_points(&steps) {
-        ev.record = steps.len();
-        writer.event(&ev).map_err(io)?;
-        events.push(ev);
-    }
+    add_maxwell_points(&mut writer, &steps, &mut events).map_err(io)?;
     let mut extra = BTreeMap::new();
     if s.stability.linear_buckling > 0 {
         let b = crate::path::buckling::linear_buckling_revolution(&mut problem, s, s.stability.linear_buckling);
         extra.insert("linear_buckling".to_string(), b.unwrap_or_else(|e| serde_json::json!({"error": e})));
     }
-    if let Some(cc) = &s.critical_curve {
-        let curve = crate::path::critical_curve::critical_curve(loaded, cc, log);
-        let text = serde_json::to_string_pretty(&curve).expect("serializes");
-        std::fs::write(out.join("critical_curve.json"), text)
-            .map_err(|e| RunError::Failed(format!("writing critical_curve.json: {e}")))?;
-        extra.insert("critical_curve".to_string(), curve);
-    }
+    add_critical_curve(loaded, out, log, &mut extra)?;
     steps.sort_by_key(|r| r.step);
     warnings.extend(round_off_warning(&steps, s.solver.tolerance));
     let timing = Timing {
