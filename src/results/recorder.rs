@@ -186,20 +186,26 @@ impl Recorder<'_> {
     /// The unstable counts before and after a critical point: its operator's, or for a
     /// symmetry-reduced model the whole structure's (the other classes' counts at the point,
     /// from `rec.families`, added).
-    fn whole_counts(&self, c: &Critical, rec: &StepRecord) -> [usize; 2] {
+    /// None for a symmetry-reduced model whose other classes were not counted at the point.
+    fn whole_counts(&self, c: &Critical, rec: &StepRecord) -> Option<[usize; 2]> {
         let own = [c.negative.0, c.negative.1];
-        let (Some((own_label, side)), Some(families)) = (&self.classes, &rec.families) else { return own };
+        let Some((own_label, side)) = &self.classes else { return Some(own) };
+        let families = rec.families.as_ref()?;
         let critical = c.class.map_or(own_label.as_str(), |k| side[k].as_str());
         let others: usize = families.iter().filter(|(label, _)| label.as_str() != critical).map(|(_, n)| n).sum();
-        own.map(|n| n + others)
+        Some(own.map(|n| n + others))
     }
 
     /// The whole structure's stability at a point of a symmetry-reduced model: the count per
     /// class (the model's own from its tangent, the side classes' from theirs) and their sum.
     /// Where the own tangent is singular (a located point of its own) the sum is not given.
     pub(crate) fn class_counts(&self, pt: &Point, rec: &mut StepRecord) {
-        if self.classes.as_ref().is_some_and(|(_, side)| side.len() == pt.side.len()) {
+        let Some((_, side)) = &self.classes else { return };
+        if side.len() == pt.side.len() {
             self.set_class_counts(pt.inertia, &pt.side, rec);
+        } else {
+            // Not the whole structure's count: none here, so that `spectrum` counts every class.
+            (rec.negative_eigenvalues, rec.stable) = (None, None);
         }
     }
 
@@ -413,7 +419,7 @@ impl Recorder<'_> {
                 multiplicity: Some(c.multiplicity),
                 eigenvalue: Some(c.eigenvalue),
                 alignment: Some(c.alignment),
-                negative_eigenvalues: Some(counts),
+                negative_eigenvalues: counts,
                 located_by: Some(c.located_by),
                 parameter_error: Some(c.parameter_error),
                 factorizations: Some(c.factorizations),
