@@ -65,6 +65,9 @@ fn check(m: &ShellModel, seed: u64, amp: f64, check_energy: bool) -> (f64, f64) 
 
 const PANEL: &str = r#"{"type": "cylindrical_panel", "radius": 2.0, "length": 3.0, "angle_deg": 100.0}"#;
 const CAP: &str = r#"{"type": "spherical_zone", "radius": 1.5, "polar_min_deg": 20.0, "polar_max_deg": 80.0}"#;
+/// Both poles C¹ (`geometry::pole`): elements 0 and 5 touch the rows the pole at u = 0
+/// replaces, 10 and 15 those of the pole at u = 1.
+const SPHERE: &str = r#"{"type": "spherical_cap", "radius": 1.5, "polar_angle_deg": 180.0}"#;
 
 fn assert_fd(name: &str, m: &ShellModel, energy: bool) {
     for seed in 0..3 {
@@ -78,6 +81,15 @@ fn assert_fd(name: &str, m: &ShellModel, energy: bool) {
 fn bare_shell_on_curved_patches() {
     assert_fd("panel", &model(PANEL, ""), true);
     assert_fd("zone (closed, periodic seam)", &model(CAP, ""), true);
+    let sphere = model(SPHERE, "");
+    for e in [0, 5, 10, 15] {
+        assert!(sphere.mesh.elements[e].functions.len() < 16, "element {e} has pole functions");
+    }
+    assert_fd("closed sphere (C¹ poles)", &sphere, true);
+    // The element's share of the enclosed volume is not its pressure load's potential (that is
+    // the closed surface's only): tangent against residual, as for the panel's pressure.
+    let pressure = r#", "loads": [{"type": "pressure", "value": 2.5}]"#;
+    assert_fd("closed sphere under pressure", &model_e(SPHERE, pressure, 1e-3), false);
 }
 
 #[test]

@@ -11,6 +11,7 @@
 //! (geometry-independent field): smooth across joints and seams, with rigid rotations
 //! reproduced to discretization accuracy only.
 
+use crate::geometry::pole::{smooth_pole, Pole};
 use crate::geometry::quadrature::gauss_legendre;
 use crate::geometry::spline::{BasisValues, BsplineBasis, SplineError};
 use crate::geometry::Patch;
@@ -30,6 +31,9 @@ pub enum MeshError {
     /// A degenerate geometry point inside the patch.
     #[error("reference surface at (u, v) = {uv:?}: {source}")]
     Degenerate { uv: [f64; 2], source: ShellError },
+    /// Too few functions along u for the C¹ conditions of its poles.
+    #[error("a pole's C¹ conditions replace two rows of field functions along u: {poles} pole(s) need at least {needed} functions along u, got {got} (use more elements or a higher degree)")]
+    PoleRows { poles: usize, needed: usize, got: usize },
 }
 
 /// Basis values and derivatives of an element's local functions at one point.
@@ -102,10 +106,57 @@ pub struct QuadPoint {
 pub struct Element {
     /// Element indices (i along u, j along v).
     pub cell: [usize; 2],
-    /// Global field functions, local order `a + (p+1) b`.
+    /// Global field functions: the tensor-product ones in local order `a + (p+1) b`, then a
+    /// pole's three where the element touches the rows they replace ([`crate::geometry::pole`]).
     pub functions: Vec<usize>,
     /// Its Gauss points in [`Mesh::points`].
     pub points: Range<usize>,
+    /// How its functions follow from the tensor-product ones next to a pole.
+    extraction: Option<Extraction>,
+}
+
+/// An element's functions next to a pole in terms of its tensor-product ones: those kept
+/// (local tensor indices, increasing), then each pole function as a combination of them.
+#[derive(Clone, Debug, PartialEq)]
+struct Extraction {
+    kept: Vec<usize>,
+    combinations: Vec<Vec<(usize, f64)>>,
+}
+
+/// An element's global functions and, next to a pole, their [`Extraction`].
+type CellFunctions = (Vec<usize>, Option<Extraction>);
+
+/// At most two poles of three functions each touch one element.
+const MAX_POLE_FUNCTIONS: usize = 6;
+
+impl Extraction {
+    /// The values of the element's functions from those of the tensor-product ones, in place.
+    fn apply(&self, values: &mut Vec<f64>) {
+        let mut pole = [0.0; MAX_POLE_FUNCTIONS];
+        for (p, c) in pole.iter_mut().zip(&self.combinations) {
+            *p = c.iter().map(|(a, w)| w * values[*a]).sum();
+        }
+        // kept[k] ≥ k: compacting forward reads every value before it is overwritten.
+        for (k, &a) in self.kept.iter().enumerate() {
+            values[k] = values[a];
+        }
+        values.truncate(self.kept.len());
+        values.extend_from_slice(&pole[..self.combinations.len()]);
+    }
+
+    fn apply_basis(&self, b: &mut LocalBasis) {
+        let LocalBasis { n, d, dd } = b;
+        std::iter::once(n).chain(d.iter_mut()).chain(dd.iter_mut()).for_each(|v| self.apply(v));
+    }
+}
+
+/// What a field function is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FunctionKind {
+    /// The tensor-product B-spline (i along u, j along v).
+    Tensor([usize; 2]),
+    /// Function `k` (Φ₀, Φ₁, Φ₂) of pole `pole` ([`Mesh::poles`]).
+    Pole { pole: usize, k: usize },
 }
 
 /// A patch edge.
@@ -189,6 +240,12 @@ pub struct Mesh {
     /// product ([`Mesh::point_basis_into`]); storing it per point instead was a quarter of a
     /// large model's memory (768 B per cubic point, 240 MB at 128² elements).
     tables: [Vec<BasisValues>; 2],
+    /// The C¹ poles ([`crate::geometry::pole`]).
+    pub poles: Vec<Pole>,
+    /// Function of each tensor-product index `i + n_u j`, `usize::MAX` where a pole replaced it.
+    numbering: Vec<usize>,
+    /// What each function is.
+    kinds: Vec<FunctionKind>,
 }
 
 impl Mesh {
@@ -201,9 +258,57 @@ impl Mesh {
         let gauss = gauss.unwrap_or(degree + 1);
         let weights = [0, 1].map(|d| field_weights(&patch, d, &bases[d]));
         let tables = [0, 1].map(|d| gauss_tables(&bases[d], weights[d].as_deref(), gauss));
-        let mut mesh = Mesh { patch, bases, elements: Vec::new(), points: Vec::new(), gauss, weights, tables };
+        let mut mesh = Mesh {
+            patch,
+            bases,
+            elements: Vec::new(),
+            points: Vec::new(),
+            gauss,
+            weights,
+            tables,
+            poles: Vec::new(),
+            numbering: Vec::new(),
+            kinds: Vec::new(),
+        };
+        mesh.find_poles()?;
         mesh.build_elements()?;
         Ok(mesh)
+    }
+
+    /// The smooth poles of a patch closed in v (none otherwise) and the functions' numbering:
+    /// the tensor-product functions the poles leave, in their order, then each pole's three.
+    fn find_poles(&mut self) -> Result<(), MeshError> {
+        if self.patch.closed[1] && !self.patch.closed[0] {
+            let v_values =
+                |v: f64| field_values(&self.bases[1], self.weights[1].as_deref(), self.bases[1].element_of(v), v);
+            for end in 0..2 {
+                let u = end as f64;
+                let u_values = field_values(&self.bases[0], self.weights[0].as_deref(), self.bases[0].element_of(u), u);
+                if let Some(p) = smooth_pole(&self.patch, &self.bases, end, &u_values, &v_values) {
+                    self.poles.push(p);
+                }
+            }
+        }
+        let [nu, nv] = [self.bases[0].n_functions(), self.bases[1].n_functions()];
+        let needed = 2 * self.poles.len() + 1;
+        if !self.poles.is_empty() && nu < needed.max(4) {
+            return Err(MeshError::PoleRows { poles: self.poles.len(), needed: needed.max(4), got: nu });
+        }
+        let replaced = |i: usize| self.poles.iter().any(|p| p.rows(nu).contains(&i));
+        self.numbering = vec![usize::MAX; nu * nv];
+        for j in 0..nv {
+            for i in (0..nu).filter(|&i| !replaced(i)) {
+                self.numbering[i + nu * j] = self.kinds.len();
+                self.kinds.push(FunctionKind::Tensor([i, j]));
+            }
+        }
+        for (pole, p) in self.poles.iter_mut().enumerate() {
+            for k in 0..3 {
+                p.functions[k] = self.kinds.len();
+                self.kinds.push(FunctionKind::Pole { pole, k });
+            }
+        }
+        Ok(())
     }
 
     /// Builds every element's Gauss points, element by element in parallel (each is
@@ -225,10 +330,11 @@ impl Mesh {
                 .collect();
             for (k, b) in wave.into_iter().enumerate() {
                 let e = first + k;
-                let (functions, points) = b?;
+                let ((functions, extraction), points) = b?;
                 let start = self.points.len();
                 self.points.extend(points);
-                self.elements.push(Element { cell: [e % nu, e / nu], functions, points: start..self.points.len() });
+                let points = start..self.points.len();
+                self.elements.push(Element { cell: [e % nu, e / nu], functions, points, extraction });
             }
         }
         Ok(())
@@ -239,7 +345,7 @@ impl Mesh {
         &self,
         [i, j]: [usize; 2],
         brk: &[Vec<f64>; 2],
-    ) -> Result<(Vec<usize>, Vec<QuadPoint>), MeshError> {
+    ) -> Result<(CellFunctions, Vec<QuadPoint>), MeshError> {
         let rule = [
             gauss_legendre(self.gauss, brk[0][i], brk[0][i + 1]),
             gauss_legendre(self.gauss, brk[1][j], brk[1][j + 1]),
@@ -258,15 +364,48 @@ impl Mesh {
         Ok((self.cell_functions([i, j]), points))
     }
 
-    /// Global functions of element `cell`, local order `a + (p+1) b`.
-    fn cell_functions(&self, [i, j]: [usize; 2]) -> Vec<usize> {
+    /// Global functions of element `cell` ([`Element::functions`]) and their extraction.
+    fn cell_functions(&self, [i, j]: [usize; 2]) -> CellFunctions {
         self.tensor_functions(&self.tables[0][i * self.gauss], &self.tables[1][j * self.gauss])
     }
 
-    /// Global functions of the tensor product of two 1-D evaluations, local order `a + (p+1) b`.
-    fn tensor_functions(&self, bu: &BasisValues, bv: &BasisValues) -> Vec<usize> {
+    /// Global functions of the tensor product of two 1-D evaluations (local order `a + (p+1) b`)
+    /// and, next to a pole, how the element's functions follow from them.
+    fn tensor_functions(&self, bu: &BasisValues, bv: &BasisValues) -> CellFunctions {
         let nu = self.bases[0].n_functions();
-        bv.indices.iter().flat_map(|&jv| bu.indices.iter().map(move |&iu| iu + nu * jv)).collect()
+        let tensor = bv.indices.iter().flat_map(|&jv| bu.indices.iter().map(move |&iu| (iu, jv)));
+        let mut functions = Vec::with_capacity(bu.indices.len() * bv.indices.len());
+        let mut kept = Vec::new();
+        let mut combinations: Vec<(usize, Vec<(usize, f64)>)> = Vec::new();
+        for (a, (iu, jv)) in tensor.enumerate() {
+            let f = self.numbering[iu + nu * jv];
+            if f != usize::MAX {
+                functions.push(f);
+                kept.push(a);
+                continue;
+            }
+            for p in &self.poles {
+                if let Some(w) = p.weights(nu, iu, jv) {
+                    for (k, wk) in w.iter().enumerate().filter(|(_, wk)| **wk != 0.0) {
+                        let slot = match combinations.iter().position(|(g, _)| *g == p.functions[k]) {
+                            Some(s) => s,
+                            None => {
+                                combinations.push((p.functions[k], Vec::new()));
+                                combinations.len() - 1
+                            }
+                        };
+                        combinations[slot].1.push((a, *wk));
+                    }
+                }
+            }
+        }
+        if combinations.is_empty() {
+            return (functions, None);
+        }
+        combinations.sort_by_key(|(g, _)| *g);
+        functions.extend(combinations.iter().map(|(g, _)| *g));
+        let combinations = combinations.into_iter().map(|(_, c)| c).collect();
+        (functions, Some(Extraction { kept, combinations }))
     }
 
     /// The local basis of element `e` at its Gauss point `qi` (an index into [`Mesh::points`]
@@ -281,6 +420,9 @@ impl Mesh {
         let (gu, gv) = (l % self.gauss, l / self.gauss);
         let [i, j] = el.cell;
         out.tensor_into(&self.tables[0][i * self.gauss + gu], &self.tables[1][j * self.gauss + gv]);
+        if let Some(x) = &el.extraction {
+            x.apply_basis(out);
+        }
     }
 
     /// [`Mesh::point_basis_into`] into new buffers.
@@ -292,17 +434,80 @@ impl Mesh {
 
     /// Number of field functions (control points of the displacement).
     pub fn n_functions(&self) -> usize {
-        self.bases[0].n_functions() * self.bases[1].n_functions()
+        self.kinds.len()
     }
 
-    /// Functions per direction.
+    /// Tensor-product functions per direction (before poles replace two rows each).
     pub fn shape(&self) -> [usize; 2] {
         [self.bases[0].n_functions(), self.bases[1].n_functions()]
     }
 
-    /// Global function index of (i along u, j along v).
+    /// Global function index of the tensor-product function (i along u, j along v).
+    ///
+    /// # Panics
+    /// If a pole replaced it (see [`Mesh::edge_row`]).
     pub fn function(&self, i: usize, j: usize) -> usize {
-        i + self.bases[0].n_functions() * j
+        let f = self.numbering[i + self.bases[0].n_functions() * j];
+        assert!(f != usize::MAX, "function ({i}, {j}) is replaced by a pole's");
+        f
+    }
+
+    /// What function `f` is.
+    pub fn kind(&self, f: usize) -> FunctionKind {
+        self.kinds[f]
+    }
+
+    /// The pole at edge `edge`, when it is a C¹ pole.
+    pub fn pole_at(&self, edge: Edge) -> Option<&Pole> {
+        let end = match edge {
+            Edge::U0 => 0,
+            Edge::U1 => 1,
+            _ => return None,
+        };
+        self.poles.iter().find(|p| p.end == end)
+    }
+
+    /// Functions of control-point row `row` (0 = on the edge) of an edge; at a C¹ pole row 0
+    /// is Φ₀ (the pole's displacement) and row 1 Φ₁, Φ₂ (its slopes).
+    pub fn edge_row(&self, edge: Edge, row: usize) -> Vec<usize> {
+        if let Some(p) = self.pole_at(edge).filter(|_| row < 2) {
+            return if row == 0 { vec![p.functions[0]] } else { p.functions[1..].to_vec() };
+        }
+        let [nu, nv] = self.shape();
+        match edge {
+            Edge::U0 => (0..nv).map(|j| self.function(row, j)).collect(),
+            Edge::U1 => (0..nv).map(|j| self.function(nu - 1 - row, j)).collect(),
+            Edge::V0 => (0..nu).map(|i| self.function(i, row)).collect(),
+            Edge::V1 => (0..nu).map(|i| self.function(i, nv - 1 - row)).collect(),
+        }
+    }
+
+    /// The function that interpolates a corner point `uv` (each 0 or 1): Φ₀ at a pole.
+    pub fn corner_function(&self, uv: [f64; 2]) -> usize {
+        let [nu, nv] = self.shape();
+        let i = if uv[0] == 0.0 { 0 } else { nu - 1 };
+        let j = if uv[1] == 0.0 { 0 } else { nv - 1 };
+        match self.numbering[i + nu * j] {
+            usize::MAX => self.pole_at(if uv[0] == 0.0 { Edge::U0 } else { Edge::U1 }).expect("a pole").functions[0],
+            f => f,
+        }
+    }
+
+    /// Each function's coefficients of the constant 1 and of the reference position X (m) in
+    /// the field basis, given those of the tensor-product functions `tensor` (index
+    /// `i + n_u j`): an affine field `a + B X` then has the coefficient `t a + B x` on a
+    /// function with coefficients (x, t). A pole's Φ₀ carries the pole (x₀, 1), Φ₁ and Φ₂ the
+    /// scaled tangent axes with no constant.
+    pub fn affine_coefficients(&self, tensor: &[V3]) -> Vec<(V3, f64)> {
+        let nu = self.bases[0].n_functions();
+        self.kinds
+            .iter()
+            .map(|k| match *k {
+                FunctionKind::Tensor([i, j]) => (tensor[i + nu * j], 1.0),
+                FunctionKind::Pole { pole, k: 0 } => (self.poles[pole].position, 1.0),
+                FunctionKind::Pole { pole, k } => (self.poles[pole].axes[k - 1], 0.0),
+            })
+            .collect()
     }
 
     /// Element index of cell (i, j).
@@ -313,7 +518,12 @@ impl Mesh {
     /// Global functions and local basis of element `cell` at `uv`.
     pub fn basis_in(&self, cell: [usize; 2], uv: [f64; 2]) -> (Vec<usize>, LocalBasis) {
         let [bu, bv] = [0, 1].map(|d| field_values(&self.bases[d], self.weights[d].as_deref(), cell[d], uv[d]));
-        (self.tensor_functions(&bu, &bv), LocalBasis::tensor(&bu, &bv))
+        let (functions, extraction) = self.tensor_functions(&bu, &bv);
+        let mut basis = LocalBasis::tensor(&bu, &bv);
+        if let Some(x) = extraction {
+            x.apply_basis(&mut basis);
+        }
+        (functions, basis)
     }
 
     /// Element containing `uv` (a point on an element boundary goes to the upper element, the
@@ -331,7 +541,7 @@ impl Mesh {
     /// Control points of the reference surface in the field basis, `X = Σ R_J P_J`, when the
     /// field is isoparametric in both directions (None otherwise). Index `i + n_u j`.
     pub fn isoparametric_net(&self) -> Option<Vec<V3>> {
-        if self.weights.iter().any(|w| w.is_none()) {
+        if self.weights.iter().any(|w| w.is_none()) || !self.poles.is_empty() {
             return None;
         }
         let mut r = self.patch.surface.clone();

@@ -8,6 +8,7 @@
 
 pub mod curve;
 pub mod mesh;
+pub mod pole;
 pub mod quadrature;
 pub mod spline;
 

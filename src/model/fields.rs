@@ -9,7 +9,9 @@ use crate::linalg::{Inertia, LdltSolver, LinalgError, SymmetricMatrix};
 use crate::shell::{self, loads, Forms, V3};
 
 impl ShellModel {
-    /// Length of a full-DOF field: 3 per field function (control point), index `3 (i + n_u j) + c`.
+    /// Length of a full-DOF field: 3 per field function (control point), index `3 f + c`: the
+    /// tensor-product functions in the order `i + n_u j` (those a C¹ pole leaves), then three
+    /// per pole (`geometry::pole`).
     pub fn full_len(&self) -> usize {
         3 * self.mesh.n_functions()
     }

@@ -256,7 +256,7 @@ impl Recorder<'_> {
         let doc = serde_json::json!({
             "kind": rec.kind, "parameter": rec.parameter, "eigenvalue": c.eigenvalue, "alignment": c.alignment,
             "multiplicity": c.multiplicity, "control_net": [nu, nv], "antisymmetric_about": antisymmetric,
-            "note": "displacement of each field control point (index i + n_u j), M-normalized mode",
+            "note": "displacement of each field control point (index i + n_u j; at a C1 pole its two rows are replaced by three functions at the end: the pole's displacement and its slopes), M-normalized mode",
             "displacements": full.chunks(3).collect::<Vec<_>>(),
         });
         let path = self.writer.dir().join(name);

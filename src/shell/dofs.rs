@@ -99,25 +99,6 @@ impl Ties {
     }
 }
 
-/// Functions of control-point row `row` (0 = on the edge) of an edge.
-pub fn edge_row(mesh: &Mesh, edge: Edge, row: usize) -> Vec<usize> {
-    let [nu, nv] = mesh.shape();
-    match edge {
-        Edge::U0 => (0..nv).map(|j| mesh.function(row, j)).collect(),
-        Edge::U1 => (0..nv).map(|j| mesh.function(nu - 1 - row, j)).collect(),
-        Edge::V0 => (0..nu).map(|i| mesh.function(i, row)).collect(),
-        Edge::V1 => (0..nu).map(|i| mesh.function(i, nv - 1 - row)).collect(),
-    }
-}
-
-/// The function that interpolates a corner point `uv` (validated to be a corner).
-fn corner_function(mesh: &Mesh, uv: [f64; 2]) -> usize {
-    let [nu, nv] = mesh.shape();
-    let i = if uv[0] == 0.0 { 0 } else { nu - 1 };
-    let j = if uv[1] == 0.0 { 0 } else { nv - 1 };
-    mesh.function(i, j)
-}
-
 impl DofMap {
     /// Builds the map from the supports (of a validated study). `stepped_support` is the
     /// index of a support whose `value` is the stepped parameter (its value is then not scaled
@@ -250,7 +231,7 @@ fn tie_poles(mesh: &Mesh, ties: &mut Ties) {
             .sum();
         let size = mesh.reference_frame([0.5, 0.5]).a[across].norm();
         if length <= 1e-12 * size {
-            let row = edge_row(mesh, edge, 0);
+            let row = mesh.edge_row(edge, 0);
             for c in 0..3 {
                 for f in &row[1..] {
                     ties.tie(3 * row[0] + c, 3 * f + c);
@@ -282,8 +263,8 @@ pub fn cartesian_normal(mesh: &Mesh, edge: Edge) -> Option<usize> {
 /// Functions of row `row` of an edge, or the function of a corner point.
 fn targets(mesh: &Mesh, at: &Place, row: usize) -> Vec<usize> {
     match at {
-        Place::Edge(edge) => edge_row(mesh, *edge, row),
-        Place::Corner(uv) => vec![corner_function(mesh, *uv)],
+        Place::Edge(edge) => mesh.edge_row(*edge, row),
+        Place::Corner(uv) => vec![mesh.corner_function(*uv)],
     }
 }
 

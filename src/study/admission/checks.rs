@@ -3,7 +3,7 @@
 //! contradict each other.
 
 use crate::geometry::mesh::{Edge, Mesh};
-use crate::shell::dofs::{edge_row, DofMap};
+use crate::shell::dofs::DofMap;
 use crate::shell::stimulus;
 use crate::shell::V3;
 use crate::study::expr::{Field, PointVars};
@@ -223,12 +223,8 @@ fn naturals(mesh: &Mesh, study: &Study, label: &str) -> Option<FieldError> {
 /// The DOFs (`3 I + i`) a displacement support prescribes.
 fn displacement_dofs(mesh: &Mesh, study: &Study, at: &str, c: Component) -> Vec<usize> {
     let functions = match Edge::parse(at) {
-        Some(edge) => edge_row(mesh, edge, 0),
-        None => {
-            let [nu, nv] = mesh.shape();
-            let uv = study.points[at].uv;
-            vec![mesh.function(if uv[0] == 0.0 { 0 } else { nu - 1 }, if uv[1] == 0.0 { 0 } else { nv - 1 })]
-        }
+        Some(edge) => mesh.edge_row(edge, 0),
+        None => vec![mesh.corner_function(study.points[at].uv)],
     };
     functions.iter().map(|f| 3 * f + c.index()).collect()
 }

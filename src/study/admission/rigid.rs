@@ -28,7 +28,9 @@
 //! across it. The perturbation of the other entries is O(h²) of entries of order one, far above
 //! the threshold, so the count is the exact one unless a constraint holds a motion only by
 //! this approximation error (a mechanism the field itself would carry with near-zero
-//! stiffness).
+//! stiffness). A C¹ pole's functions ([`crate::geometry::pole`]) carry a motion's value at the
+//! pole (Φ₀) and its linear part along the scaled tangent axes (Φ₁, Φ₂: no translation):
+//! [`Mesh::affine_coefficients`].
 
 use crate::geometry::mesh::Mesh;
 use crate::model::ShellModel;
@@ -67,15 +69,16 @@ pub fn free_motions(model: &ShellModel, study: &Study, dofs: &DofMap) -> Vec<Vec
     let (free, frame, _) = free_combinations(model, study, dofs);
     let net = net_of(&model.mesh).0;
     free.iter()
-        .map(|a| (0..3 * net.len()).map(|d| Vector6::from(frame.row(&net[d / 3], d % 3)).dot(a)).collect())
+        .map(|a| (0..3 * net.len()).map(|d| Vector6::from(frame.row(net[d / 3], d % 3)).dot(a)).collect())
         .collect()
 }
 
-/// The control net the motions are written on, and whether it is exact (see the module docs).
-fn net_of(mesh: &Mesh) -> (Vec<V3>, bool) {
+/// The control net the motions are written on (each function's coefficients of X and of 1),
+/// and whether it is exact (see the module docs).
+fn net_of(mesh: &Mesh) -> (Vec<(V3, f64)>, bool) {
     match mesh.isoparametric_net() {
-        Some(n) => (n, true),
-        None => (greville_net(mesh), false),
+        Some(n) => (n.into_iter().map(|x| (x, 1.0)).collect(), true),
+        None => (mesh.affine_coefficients(&greville_net(mesh)), false),
     }
 }
 
@@ -101,17 +104,19 @@ struct Frame {
 }
 
 impl Frame {
-    fn of(net: &[V3]) -> Self {
-        let centre = net.iter().fold(V3::zeros(), |a, p| a + p) / net.len().max(1) as f64;
-        let size = net.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max);
+    fn of(net: &[(V3, f64)]) -> Self {
+        let points: Vec<V3> = net.iter().filter(|(_, t)| *t == 1.0).map(|(x, _)| *x).collect();
+        let centre = points.iter().fold(V3::zeros(), |a, p| a + p) / points.len().max(1) as f64;
+        let size = points.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max);
         Frame { centre, size: if size > 0.0 { size } else { 1.0 } }
     }
 
-    /// The six motions' values at `p`, component `i`.
-    fn row(&self, p: &V3, i: usize) -> [f64; 6] {
-        let r = (p - self.centre) / self.size;
+    /// The six motions' coefficients, component `i`, on a function with the coefficients `x`
+    /// of the position and `t` of the constant (a control point: its position and 1).
+    fn row(&self, (x, t): (V3, f64), i: usize) -> [f64; 6] {
+        let r = (x - self.centre * t) / self.size;
         let mut out = [0.0; 6];
-        out[i] = 1.0;
+        out[i] = t;
         for k in 0..3 {
             let mut w = V3::zeros();
             w[k] = 1.0;
@@ -122,8 +127,8 @@ impl Frame {
 }
 
 /// G = Σ c cᵀ over the constraint rows c.
-fn gram(model: &ShellModel, study: &Study, dofs: &DofMap, net: &[V3], frame: &Frame) -> Matrix6<f64> {
-    let value = |d: usize| Vector6::from(frame.row(&net[d / 3], d % 3));
+fn gram(model: &ShellModel, study: &Study, dofs: &DofMap, net: &[(V3, f64)], frame: &Frame) -> Matrix6<f64> {
+    let value = |d: usize| Vector6::from(frame.row(net[d / 3], d % 3));
     let mut g = Matrix6::zeros();
     let mut add = |c: Vector6<f64>| g += c * c.transpose();
     let mut first_of_equation: Vec<Option<usize>> = vec![None; dofs.n_equations];
@@ -144,7 +149,7 @@ fn gram(model: &ShellModel, study: &Study, dofs: &DofMap, net: &[V3], frame: &Fr
                 let row = functions
                     .iter()
                     .zip(&basis.n)
-                    .fold(Vector6::zeros(), |acc, (f, n)| acc + Vector6::from(frame.row(&net[*f], c.index())) * *n);
+                    .fold(Vector6::zeros(), |acc, (f, n)| acc + Vector6::from(frame.row(net[*f], c.index())) * *n);
                 add(row);
             }
         }
