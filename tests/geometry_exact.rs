@@ -312,3 +312,45 @@ fn bad_arguments_are_named() {
     assert!(msg(geometry::spherical_zone(1.0, 1.0, 0.5)).starts_with("polar_max must be"));
     assert!(msg(geometry::barrel_lobe(1.0, 1.0, -1.0, 1.0)).starts_with("bulge must be finite with radius + bulge > 0"));
 }
+
+/// A closed direction's patch parameter is the arc length of its middle isoline: on a surface
+/// of revolution v is the azimuth over 2π on every parallel (the NURBS parameter is not: its
+/// rational arcs run at a speed that is only C¹ across their joints). Reference: the azimuth
+/// atan2(y, x) of the evaluated point, and central differences of `Patch::eval` for the
+/// chain-ruled derivatives.
+#[test]
+fn closed_directions_are_parameterized_by_the_azimuth() {
+    let azimuth = |x: Vector3<f64>, axis: usize| match axis {
+        0 => x.z.atan2(x.y),
+        _ => x.y.atan2(x.x),
+    };
+    let cases = [
+        ("cylinder", geometry::cylinder(1.3, 2.0).unwrap(), 0),
+        ("closed sphere", geometry::spherical_cap(0.7, PI).unwrap(), 2),
+        ("disc", geometry::annulus(0.0, 1.0, TAU).unwrap(), 2),
+        ("capsule", geometry::capsule(1.0, 3.0).unwrap(), 2),
+    ];
+    let (mut angle, mut first, mut second) = (0.0f64, 0.0f64, 0.0f64);
+    for (name, p, axis) in &cases {
+        let v0 = p.eval(0.5, 0.0);
+        for k in 0..40 {
+            let (u, v) = (0.05 + 0.9 * (k % 7) as f64 / 6.0, (k as f64 + 0.3) / 40.0);
+            let a = azimuth(p.eval(u, v), *axis) - azimuth(v0, *axis);
+            // Either sense of rotation (the cylinder's v turns clockwise about x).
+            let off = |sense: f64| ((a - sense * TAU * v + PI).rem_euclid(TAU) - PI).abs();
+            let err = off(1.0).min(off(-1.0));
+            angle = angle.max(err);
+            let h = 1e-5;
+            let d = p.eval_derivs(u, v);
+            let (xp, xm) = (p.eval(u, v + h), p.eval(u, v - h));
+            let (dp, dm) = (p.eval_derivs(u, v + h), p.eval_derivs(u, v - h));
+            let scale = d.xv.norm();
+            first = first.max(((xp - xm) / (2.0 * h) - d.xv).norm() / scale);
+            second = second.max(((dp.xv - dm.xv) / (2.0 * h) - d.xvv).norm() / scale);
+            second = second.max(((dp.xu - dm.xu) / (2.0 * h) - d.xuv).norm() / d.xu.norm().max(scale));
+            assert!(err < 1e-12, "{name}: v = {v} at azimuth {a} (error {err:e})");
+        }
+    }
+    eprintln!("azimuth error {angle:.1e}, derivative errors {first:.1e}, {second:.1e}");
+    assert!(first < 1e-8 && second < 1e-8, "derivatives: {first:e}, {second:e}");
+}

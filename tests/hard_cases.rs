@@ -144,7 +144,7 @@ fn axially_compressed_cylinder_with_clustered_buckling_modes() {
     // A degenerate pair (cos 9θ, sin 9θ) crosses at once.
     assert_eq!(crit[0].multiplicity, Some(2));
 
-    // Mesh convergence: 8x64 lies 1.5e-3 above 8x96 (measured), which is 1.2e-4 above 16x128.
+    // Mesh convergence: 8x64 lies 1.4e-3 above 8x96 (measured).
     let mut coarse = d.clone();
     coarse["discretization"]["elements"] = json!([8, 64]);
     coarse["stability"]["eigenvalues"] = json!(0);

@@ -2,7 +2,7 @@
 //! Scordelis–Lo roof (0.3006), the cantilever rolled up by an end moment (exact elastica), and
 //! the free plate under natural curvature (H/k̄ → (1+ν)/2). Each prints its convergence table.
 
-use serde_json::Value;
+use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::Path;
 use stimshell::study::{self, runner};
@@ -116,5 +116,35 @@ fn complete_sphere_under_external_pressure_buckles_at_the_classical_pressure() {
     assert!((p / classical - 1.0).abs() < 0.01, "p_c {p}");
     assert!((p / 1.204093e-4 - 1.0).abs() < 1e-6, "p_c {p}");
     assert!(["n=15", "n=16", "n=17", "n=18"].contains(&family.as_str()), "{family}");
+    assert_eq!(first.multiplicity, Some(2));
+}
+
+/// The same complete sphere in the 2-D patch model (C¹ poles, the azimuth as the closed
+/// parameter), its rigid motions held by weak springs: the first crossing is a cos/sin pair,
+/// within the 1 % of Zoelly's p_c and converging to the model of revolution's
+/// 1.204093e-4 from above: +0.418 %, +0.036 %, +0.0071 % on 32×64, 48×96, 64×128 (46 s, 119 s,
+/// 249 s to just past the first crossings; run here on 32×64 to just past the first). The difference to the model of revolution is asserted to 1.5
+/// times the measured one on this mesh, its sign (a conforming discretization is too stiff),
+/// and the distance to Zoelly's to the 1 % (measured −0.11 %).
+#[test]
+fn complete_sphere_in_the_patch_model_converges_to_the_model_of_revolution() {
+    let mut doc = load_json("sphere_external_pressure.json");
+    let spring = |at: &str, c: &[&str]| json!({"type": "spring", "at": at, "stiffness": 1e-9, "components": c});
+    doc["model"] = "patch".into();
+    doc["discretization"]["elements"] = json!([32, 64]);
+    doc["points"]["south"] = json!({"uv": [1.0, 0.0]});
+    doc["supports"] = json!([spring("north", &["x", "y", "z"]), spring("south", &["x", "y"]), spring("equator", &["y"])]);
+    doc["parameter"]["end"] = 1.20925e-4.into();
+    doc["parameter"]["steps"] = 8.into();
+    doc["continuation"] = json!({"max_steps": 30});
+    doc["stability"] = json!({"eigenvalues": 0});
+    let (_, s) = run(&doc, "sphere-patch");
+    let classical = 2.0 * 1e-4 / (3.0f64 * 0.91).sqrt();
+    let first = s.events.iter().find(|e| e.kind == "bifurcation").expect("a crossing");
+    let p = first.parameter;
+    let d = p / 1.204093e-4 - 1.0;
+    println!("sphere, patch 32x64: first crossing p = {p:.7e}, {:+.3e} against Zoelly, {d:+.3e} against the model of revolution", p / classical - 1.0);
+    assert!((p / classical - 1.0).abs() < 0.01, "p_c {p}");
+    assert!(d > 0.0 && d < 1.5 * 4.18e-3, "p_c {p}: {d:+e} from the model of revolution");
     assert_eq!(first.multiplicity, Some(2));
 }

@@ -490,13 +490,13 @@ fn annulus_critical_thickness_against_the_plate_solution() {
 /// bifurcation located) and in the model of revolution, with the spherical metric (n = 0, on
 /// the shipped 8×16 cubic mesh) and the hyperbolic one (n = 2, a mode the tangent of the model
 /// of revolution does not contain, on 16×32): the two models of one kernel agree on t_c and n
-/// (the issue asks 0.5 %). The patch model converges to the other: n = 2 at 0.02830383,
-/// 0.02835854, 0.02836144 on 8×16, 16×32, 16×64 against 0.02836288 (differences −2.1e-3,
-/// −1.5e-4, −5.1e-5); n = 0 at 0.02862798 on 8×16 against 0.02862893 (−3.3e-5). Asserted to
-/// ten times the measured difference on the mesh used.
+/// (the issue asks 0.5 %). Measured: n = 2 at 0.02836191 on 16×32 against 0.02836288 (−3.4e-5;
+/// −1.5e-4 before the patch's closed direction took the azimuth as its parameter); n = 0 at
+/// 0.02862836 on 8×16 against 0.02862893 (−2.0e-5). Asserted to ten times the measured
+/// difference on the mesh used.
 #[test]
 fn annulus_critical_thickness_agrees_with_the_patch_model() {
-    for (k, n, mesh, tolerance) in [(0.01, 0, [8, 16], 3.5e-4), (-0.01, 2, [16, 32], 1.5e-3)] {
+    for (k, n, mesh, tolerance) in [(0.01, 0, [8, 16], 2e-4), (-0.01, 2, [16, 32], 3.4e-4)] {
         let mut json = shipped::shipped("annulus_critical_thickness.json");
         json["discretization"]["elements"] = serde_json::json!(mesh);
         json["constants"]["K"] = serde_json::json!(k);
@@ -880,9 +880,8 @@ fn side_class_modes_are_written_as_the_full_surface() {
 /// The shipped axially compressed cylinder (symmetry ends, R/t = 100) on the model of
 /// revolution: its first crossing is the degenerate pair n = 9 (cos and sin 9θ, multiplicity 2),
 /// as the patch model finds; converged in the meridian (0.9899091, 0.9899073, 0.9899072 e_c on
-/// 8, 16, 32 elements). The patch model on the shipped 8×96 mesh crosses at 0.9900618 e_c,
-/// +1.56e-4 (its circumferential error: tests/hard_cases.rs measures 8×64 1.5e-3 above 8×96,
-/// and 8×96 1.2e-4 above 16×128); asserted to ten times that. About 0.5 s against 16 s for
+/// 8, 16, 32 elements). The patch model on the shipped 8×96 mesh crosses at 0.9900360 e_c,
+/// +1.30e-4 (its discretization error); asserted to ten times that. About 0.5 s against 16 s for
 /// the whole shipped path (three crossings) on the two models.
 #[test]
 fn cylinder_buckles_in_the_n_9_pair_as_in_the_patch_model() {
@@ -911,7 +910,7 @@ fn cylinder_buckles_in_the_n_9_pair_as_in_the_patch_model() {
         (revolution.family.as_deref(), revolution.multiplicity, patch.multiplicity),
         (Some("n=9"), Some(2), Some(2))
     );
-    assert!((p / r - 1.0).abs() < 1.5e-3, "patch {p} vs revolution {r}");
+    assert!((p / r - 1.0).abs() < 1.3e-3, "patch {p} vs revolution {r}");
 }
 
 /// A critical curve on the model of revolution: the shipped annulus's critical thickness
@@ -982,7 +981,7 @@ fn a_capsule_study_takes_the_membrane_solution_in_both_models() {
         last.values["w_mid"]
     };
     let mut w = Vec::new();
-    for (model, elements) in [("axisymmetric", [96, 32]), ("patch", [48, 64]), ("patch", [48, 128])] {
+    for (model, elements) in [("axisymmetric", [96, 32]), ("patch", [96, 32]), ("patch", [96, 64])] {
         w.push(w_of(study(model, elements), &format!("{model}{}", elements[1])));
         eprintln!(
             "capsule {model} {elements:?}: w = {:.9e}, membrane {w_exact:.9e}, relative {:+.2e}",
@@ -992,11 +991,12 @@ fn a_capsule_study_takes_the_membrane_solution_in_both_models() {
     }
     // Measured −1.45e-5 on the model of revolution (the Koiter bending term and w/R).
     assert!((w[0] / w_exact - 1.0).abs() < 1.5e-4, "model of revolution: {}", w[0]);
-    // The patch's periodic field only approximates the rational circle (THEORY; README): its
-    // hoop expansion converges in the azimuthal elements, +7.7e-2, +1.05e-2, +4.8e-4, −1.08e-4
-    // from the model of revolution on 16, 32, 64, 128 (48 along the meridian, converged there).
-    let (d64, d128) = (w[1] / w[0] - 1.0, w[2] / w[0] - 1.0);
-    assert!(d128.abs() < 1.1e-3 && d128.abs() < 0.5 * d64.abs(), "patch vs revolution: {d64:+.2e}, {d128:+.2e}");
+    // The patch's closed direction is parameterized by the azimuth (`geometry::arc_length`), so
+    // its periodic field carries the hoop expansion to O(h⁴): measured +2.1e-6 and +8.9e-8 from
+    // the model of revolution on 32 and 64 azimuthal elements (96 along the meridian; 48 there
+    // give −1.4e-4, 192 give +8.1e-8). On the NURBS parameter it was +1.05e-2 and +4.8e-4.
+    let (d32, d64) = (w[1] / w[0] - 1.0, w[2] / w[0] - 1.0);
+    assert!(d32.abs() < 2e-5 && d64.abs() < 9e-7, "patch vs revolution: {d32:+.2e}, {d64:+.2e}");
 }
 
 /// Dead loads along the axis in both models: a cylinder (R = 1, L = 2, t = 0.01, ν = 0.3)

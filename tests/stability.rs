@@ -261,6 +261,14 @@ fn clamped_circular_plate_under_radial_compression() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
     let lb = r["linear_buckling"]["critical_parameters"][0].as_f64().unwrap();
     assert!((k_of(lb) - 14.682).abs() < 0.01 * 14.682, "linear buckling k = {}", k_of(lb));
+    // The next, the n = 1 pair with slope at the centre, at j₂,₁² = 26.3746: measured 26.3787
+    // (+1.6e-4) on the shipped 8×16 mesh with the C¹ centre and the azimuth as parameter
+    // (27.034, +2.5 %, on the NURBS parameter, whose circle the field carries to O(h²) only).
+    for k in 1..3 {
+        let lb = k_of(r["linear_buckling"]["critical_parameters"][k].as_f64().unwrap());
+        println!("clamped disc: linear buckling {k}: k = {lb:.5} (26.3746)");
+        assert!((lb / 26.3746 - 1.0).abs() < 1.6e-3, "n = 1: k = {lb}");
+    }
 }
 
 #[test]

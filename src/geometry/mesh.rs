@@ -322,11 +322,17 @@ impl Mesh {
         let n = nu * (brk[1].len() - 1);
         self.points.reserve_exact(n * self.gauss * self.gauss);
         self.elements.reserve_exact(n);
+        // The patch's parameter maps at every span's Gauss points, once (a closed direction's
+        // inverts its arc length by Newton).
+        let maps = [0, 1].map(|d| {
+            let rules = brk[d].windows(2).flat_map(|w| gauss_legendre(self.gauss, w[0], w[1]));
+            rules.map(|(t, _)| self.patch.parameter_map(d, t)).collect::<Vec<_>>()
+        });
         for first in (0..n).step_by(WAVE) {
             let this = &*self;
             let wave: Vec<_> = (first..n.min(first + WAVE))
                 .into_par_iter()
-                .map(|e| this.element_points([e % nu, e / nu], &brk))
+                .map(|e| this.element_points([e % nu, e / nu], &brk, &maps))
                 .collect();
             for (k, b) in wave.into_iter().enumerate() {
                 let e = first + k;
@@ -340,20 +346,22 @@ impl Mesh {
         Ok(())
     }
 
-    /// The functions and Gauss points of element `cell` between the breakpoints `brk`.
+    /// The functions and Gauss points of element `cell` between the breakpoints `brk`, the
+    /// patch's parameter `maps` at every span's Gauss points given.
     fn element_points(
         &self,
         [i, j]: [usize; 2],
         brk: &[Vec<f64>; 2],
+        maps: &[Vec<[f64; 3]>; 2],
     ) -> Result<(CellFunctions, Vec<QuadPoint>), MeshError> {
         let rule = [
             gauss_legendre(self.gauss, brk[0][i], brk[0][i + 1]),
             gauss_legendre(self.gauss, brk[1][j], brk[1][j + 1]),
         ];
         let mut points = Vec::with_capacity(rule[0].len() * rule[1].len());
-        for &(v, wv) in &rule[1] {
-            for &(u, wu) in &rule[0] {
-                let s = self.patch.surface.eval_derivs(u, v);
+        for (gv, &(v, wv)) in rule[1].iter().enumerate() {
+            for (gu, &(u, wu)) in rule[0].iter().enumerate() {
+                let s = self.patch.eval_derivs_mapped([maps[0][i * self.gauss + gu], maps[1][j * self.gauss + gv]]);
                 let frame = SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] };
                 let reference = Forms::new(frame).map_err(|source| MeshError::Degenerate { uv: [u, v], source })?;
                 let param_weight = wu * wv;
@@ -534,7 +542,7 @@ impl Mesh {
 
     /// Reference surface derivatives at `uv`.
     pub fn reference_frame(&self, uv: [f64; 2]) -> SurfaceFrame {
-        let s = self.patch.surface.eval_derivs(uv[0], uv[1]);
+        let s = self.patch.eval_derivs(uv[0], uv[1]);
         SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] }
     }
 

@@ -6,6 +6,7 @@
 //! C^{p-1} basis whose element boundaries contain these breakpoints ([`Patch::breakpoints`]).
 //! Lengths are in the caller's unit, angles in radians.
 
+pub mod arc_length;
 pub mod curve;
 pub mod mesh;
 pub mod pole;
@@ -14,22 +15,81 @@ pub mod spline;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
+use crate::geometry::arc_length::ArcLength;
 use crate::geometry::curve::PlaneCurve;
-use crate::geometry::spline::{NurbsSurface, SplineError};
+use crate::geometry::spline::{NurbsSurface, SplineError, SurfaceDerivs};
+use crate::shell::V3;
 
-/// A reference surface patch: exact NURBS geometry on \[0,1\]^2 plus which directions are closed (seam at 0 == 1).
+/// A reference surface patch: exact NURBS geometry on \[0,1\]^2 plus which directions are
+/// closed (seam at 0 == 1). A closed direction's parameter is the arc length of its middle
+/// isoline ([`arc_length`]; the azimuth over 2π on a surface of revolution), not the NURBS
+/// parameter: evaluate through [`Patch::eval`] and [`Patch::eval_derivs`].
 #[derive(Clone, Debug)]
 pub struct Patch {
-    /// The exact geometry, parameter domain \[0,1\]^2.
+    /// The exact geometry, NURBS parameter domain \[0,1\]^2.
     pub surface: NurbsSurface,
     /// `closed[d]`: the surface is periodic in direction d, x(..0..) == x(..1..).
     pub closed: [bool; 2],
+    /// The arc-length parameter of each closed direction.
+    arc: [Option<ArcLength>; 2],
 }
 
 impl Patch {
-    /// Geometry breakpoints per direction (the field mesh must contain them).
+    /// The patch of `surface` with the directions `closed` closed.
+    pub fn new(surface: NurbsSurface, closed: [bool; 2]) -> Self {
+        let arc = [0, 1].map(|d| closed[d].then(|| ArcLength::new(&surface, d)));
+        Patch { surface, closed, arc }
+    }
+
+    /// Geometry breakpoints per direction in the patch's parameters (the field mesh must
+    /// contain them).
     pub fn breakpoints(&self, dir: usize) -> Vec<f64> {
-        self.surface.breakpoints(dir)
+        let b = self.surface.breakpoints(dir);
+        match &self.arc[dir] {
+            Some(a) => {
+                // Equal arcs keep their joints where the NURBS has them (to round-off).
+                let snap = |t: f64, s: f64| if (s - t).abs() <= 1e-13 { t } else { s };
+                let mut s: Vec<f64> = b.iter().map(|t| snap(*t, a.forward(&self.surface, *t))).collect();
+                (s[0], *s.last_mut().expect("breakpoints")) = (0.0, 1.0);
+                s
+            }
+            None => b,
+        }
+    }
+
+    /// The NURBS parameter t of patch parameter `s` in direction `dir`, with dt/ds and d²t/ds².
+    pub fn parameter_map(&self, dir: usize, s: f64) -> [f64; 3] {
+        match &self.arc[dir] {
+            Some(a) => a.inverse(&self.surface, s),
+            None => [s, 1.0, 0.0],
+        }
+    }
+
+    fn nurbs_parameters(&self, uv: [f64; 2]) -> [[f64; 3]; 2] {
+        [0, 1].map(|d| self.parameter_map(d, uv[d]))
+    }
+
+    /// Position at patch parameters (u, v), m.
+    pub fn eval(&self, u: f64, v: f64) -> V3 {
+        let [tu, tv] = self.nurbs_parameters([u, v]);
+        self.surface.eval(tu[0], tv[0])
+    }
+
+    /// Position and first and second derivatives in the patch parameters at (u, v).
+    pub fn eval_derivs(&self, u: f64, v: f64) -> SurfaceDerivs {
+        self.eval_derivs_mapped(self.nurbs_parameters([u, v]))
+    }
+
+    /// [`Patch::eval_derivs`] at the parameter maps `[tu, tv]` ([`Patch::parameter_map`]).
+    pub fn eval_derivs_mapped(&self, [tu, tv]: [[f64; 3]; 2]) -> SurfaceDerivs {
+        let mut d = self.surface.eval_derivs(tu[0], tv[0]);
+        if self.arc[0].is_some() {
+            d = arc_length::chain(d, 0, tu);
+        }
+        if self.arc[1].is_some() {
+            d = arc_length::chain(d, 1, tv);
+        }
+        d
     }
 }
 
@@ -108,7 +168,7 @@ pub fn rectangle(lx: f64, ly: f64) -> Result<Patch, GeometryError> {
     let s = tensor(&PlaneCurve::line([0.0, 0.0], [lx, 0.0]), &PlaneCurve::line([0.0, 0.0], [ly, 0.0]), |a, b| {
         [a[0], b[0], 0.0]
     });
-    Ok(Patch { surface: s, closed: [false, false] })
+    Ok(Patch::new(s, [false, false]))
 }
 
 /// Open circular cylindrical panel about the x axis: u → x ∈ [0, length] (linear),
@@ -119,7 +179,7 @@ pub fn cylindrical_panel(radius: f64, length: f64, angle: f64) -> Result<Patch, 
     positive("radius", radius)?;
     positive("length", length)?;
     check("angle", angle, "in (0, 2π) (use cylinder() for a closed tube)", angle > 0.0 && angle < TAU)?;
-    Ok(Patch { surface: revolve_line_x(radius, length, -0.5 * angle, 0.5 * angle), closed: [false, false] })
+    Ok(Patch::new(revolve_line_x(radius, length, -0.5 * angle, 0.5 * angle), [false, false]))
 }
 
 /// Straight generator at radius r revolved about x from θ0 to θ1, (y, z) = (r sin θ, r cos θ).
@@ -134,7 +194,7 @@ fn revolve_line_x(r: f64, length: f64, t0: f64, t1: f64) -> NurbsSurface {
 pub fn cylinder(radius: f64, length: f64) -> Result<Patch, GeometryError> {
     positive("radius", radius)?;
     positive("length", length)?;
-    Ok(Patch { surface: revolve_line_x(radius, length, -PI, PI), closed: [false, true] })
+    Ok(Patch::new(revolve_line_x(radius, length, -PI, PI), [false, true]))
 }
 
 /// Flat annulus sector in the plane z = 0: u → r ∈ [inner, outer] (linear), v → θ ∈ [0, angle],
@@ -147,7 +207,7 @@ pub fn annulus(inner: f64, outer: f64, angle: f64) -> Result<Patch, GeometryErro
     check("angle", angle, "in (0, 2π]", angle > 0.0 && angle <= TAU)?;
     let radial = PlaneCurve::line([inner, 0.0], [outer, 0.0]);
     let s = tensor(&radial, &PlaneCurve::unit_arc(0.0, angle), |m, c| [m[0] * c[0], m[0] * c[1], 0.0]);
-    Ok(Patch { surface: s, closed: [false, angle == TAU] })
+    Ok(Patch::new(s, [false, angle == TAU]))
 }
 
 /// Sphere of radius R about the origin between polar angles φ0 < φ1 (from +z):
@@ -165,7 +225,7 @@ fn sphere_band(radius: f64, p0: f64, p1: f64) -> NurbsSurface {
 pub fn spherical_cap(radius: f64, polar_angle: f64) -> Result<Patch, GeometryError> {
     positive("radius", radius)?;
     check("polar_angle", polar_angle, "in (0, π]", polar_angle > 0.0 && polar_angle <= PI)?;
-    Ok(Patch { surface: sphere_band(radius, 0.0, polar_angle), closed: [false, true] })
+    Ok(Patch::new(sphere_band(radius, 0.0, polar_angle), [false, true]))
 }
 
 /// Upper hemisphere (z >= 0): [`spherical_cap`] with polar angle π/2 (one span in u, four in v).
@@ -184,7 +244,7 @@ pub fn spherical_zone(radius: f64, polar_min: f64, polar_max: f64) -> Result<Pat
         polar_min > 0.0 && polar_min < PI,
     )?;
     check("polar_max", polar_max, "in (polar_min, π)", polar_max > polar_min && polar_max < PI)?;
-    Ok(Patch { surface: sphere_band(radius, polar_min, polar_max), closed: [false, true] })
+    Ok(Patch::new(sphere_band(radius, polar_min, polar_max), [false, true]))
 }
 
 /// The meridian of a closed capsule in the (ρ, z) half plane: from the pole (0, h + R) over the
@@ -208,7 +268,7 @@ pub fn capsule(radius: f64, length: f64) -> Result<Patch, GeometryError> {
     let s = tensor(&capsule_meridian(radius, length), &PlaneCurve::unit_arc(0.0, TAU), |m, c| {
         [m[0] * c[0], m[0] * c[1], m[1]]
     });
-    Ok(Patch { surface: s, closed: [false, true] })
+    Ok(Patch::new(s, [false, true]))
 }
 
 /// Doubly curved lobe (barrel or, for bulge < 0, waisted hourglass) about the x axis.
@@ -229,7 +289,7 @@ pub fn barrel_lobe(radius: f64, length: f64, bulge: f64, angle: f64) -> Result<P
     let (t0, t1) = if closed { (-PI, PI) } else { (-0.5 * angle, 0.5 * angle) };
     let meridian = barrel_meridian(radius, length, bulge);
     let s = tensor(&meridian, &PlaneCurve::unit_arc(t0, t1), |m, c| [m[0], m[1] * c[1], m[1] * c[0]]);
-    Ok(Patch { surface: s, closed: [false, closed] })
+    Ok(Patch::new(s, [false, closed]))
 }
 
 /// Meridian (x, ρ) of [`barrel_lobe`]: the arc c + r_m (sin ψ, ±cos ψ), ψ ∈ [−α, α].
@@ -263,7 +323,7 @@ pub fn from_control_net(
             check_seam(&surface, dir)?;
         }
     }
-    Ok(Patch { surface, closed })
+    Ok(Patch::new(surface, closed))
 }
 
 /// First and last rows along `dir` must coincide for the seam to close.

@@ -77,13 +77,13 @@ pub fn smooth_pole(
     v_values: &dyn Fn(f64) -> BasisValues,
 ) -> Option<Pole> {
     let u_end = end as f64;
-    let size = patch.surface.eval_derivs(0.5, 0.5).xu.norm();
+    let size = patch.eval_derivs(0.5, 0.5).xu.norm();
     let samples = tangent_samples(bases, v_values);
-    let position = patch.surface.eval(u_end, 0.0);
-    if samples.iter().any(|(v, _)| (patch.surface.eval(u_end, *v) - position).norm() > 1e-12 * size) {
+    let position = patch.eval(u_end, 0.0);
+    if samples.iter().any(|(v, _)| (patch.eval(u_end, *v) - position).norm() > 1e-12 * size) {
         return None;
     }
-    let tangents: Vec<V3> = samples.iter().map(|(v, _)| patch.surface.eval_derivs(u_end, *v).xu).collect();
+    let tangents: Vec<V3> = samples.iter().map(|(v, _)| patch.eval_derivs(u_end, *v).xu).collect();
     let [e1, e2] = tangent_axes(&tangents)?;
     // ∂_u N_1j(end, v) = c M_j(v): the row-1 function's u-derivative at the end.
     let nu = bases[0].n_functions();

@@ -161,7 +161,9 @@ fn gram(model: &ShellModel, study: &Study, dofs: &DofMap, net: &[(V3, f64)], fra
 /// points of Schoenberg's approximation of the geometry in the field basis).
 fn greville_net(mesh: &Mesh) -> Vec<V3> {
     let [gu, gv] = [mesh.bases[0].greville(), mesh.bases[1].greville()];
-    gv.iter().flat_map(|v| gu.iter().map(move |u| (*u, *v))).map(|(u, v)| mesh.patch.surface.eval(u, v)).collect()
+    let [mu, mv] =
+        [(0, gu), (1, gv)].map(|(d, g)| g.iter().map(|t| mesh.patch.parameter_map(d, *t)).collect::<Vec<_>>());
+    mv.iter().flat_map(|v| mu.iter().map(move |u| mesh.patch.surface.eval(u[0], v[0]))).collect()
 }
 
 /// The translation (rows 0–2) and rotation (rows 3–5) parts of a set of motions, as 3×k.
