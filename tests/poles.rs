@@ -3,10 +3,11 @@
 //! differentiable at the pole. Reference: a C¹ field has one gradient there, so its
 //! derivative across the pole along each direction v is one linear map G of the reference
 //! tangent, `∂_u u(pole, v) = G ∂_u X(pole, v)` for all v; G is fitted by least squares over
-//! 64 directions and the misfit measured. A field that is only continuous there (the pole's
+//! 97 directions and the misfit measured. A field that is only continuous there (the pole's
 //! row tied, the next row free) misfits by O(1). The closed direction's periodic cubic field
-//! carries the circle's tangent, which is only C¹ at the arcs' joints, to O(h²): the misfit
-//! falls by 4 per halving of h (measured 2.4e-3, 5.4e-4, 1.3e-4 on 16, 32, 64 elements).
+//! carries the circle's tangent (in the azimuth, `geometry::arc_length`) to O(h⁴): the misfit
+//! falls by 16 per halving of h (measured 3.5e-5, 2.2e-6, 1.3e-7 on 16, 32, 64 elements; on the
+//! NURBS parameter, whose speed is only C¹ at the arcs' joints, it was O(h²): 1.3e-4 on 64).
 
 use nalgebra::{DMatrix, Matrix3x2};
 use rand::rngs::StdRng;
@@ -22,8 +23,9 @@ fn misfit(mesh: &Mesh, end: f64, u: &[f64]) -> (f64, f64) {
     let pole = mesh.pole_at(if end == 0.0 { Edge::U0 } else { Edge::U1 }).expect("a C¹ pole");
     let axes = pole.axes.map(|a| a.normalize());
     let (mut rows, mut values) = (Vec::new(), Vec::new());
-    for k in 0..64 {
-        let uv = [end, (k as f64 + 0.37) / 64.0];
+    for k in 0..97 {
+        // Spread over the elements' local positions (a uniform grid may sit on the fit's zeros).
+        let uv = [end, (0.37 + k as f64 * 0.618_033_988_749_895).fract()];
         let (functions, basis) = mesh.basis_in(mesh.cell_of(uv), uv);
         let field = |w: &[f64]| {
             functions
@@ -75,10 +77,10 @@ fn every_field_is_c1_at_the_poles() {
                     .fold((0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
                 eprintln!("{name} nv = {nv}, pole u = {end}: gradient misfit {err:.2e}, value spread {spread:.1e}");
                 assert!(spread < 1e-14, "{name}: the value at the pole is not single-valued: {spread:e}");
-                // Measured 1.26e-4 to 1.32e-4 at 64 elements, ratios 4.1 to 4.8 per halving.
-                assert!(nv < 64 || err < 2e-4, "{name} nv = {nv}: not C¹ at u = {end}: {err:e}");
+                // Measured 1.29e-7 at 64 elements, ratios 15.6 to 16.4 per halving.
+                assert!(nv < 64 || err < 2e-7, "{name} nv = {nv}: not C¹ at u = {end}: {err:e}");
                 if end == 0.0 {
-                    assert!(!(previous / err < 3.5), "{name} nv = {nv}: misfit {previous:e} → {err:e}");
+                    assert!(!(previous / err < 14.0), "{name} nv = {nv}: misfit {previous:e} → {err:e}");
                     previous = err;
                 }
             }

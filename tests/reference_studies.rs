@@ -133,7 +133,8 @@ fn complete_sphere_in_the_patch_model_converges_to_the_model_of_revolution() {
     doc["model"] = "patch".into();
     doc["discretization"]["elements"] = json!([32, 64]);
     doc["points"]["south"] = json!({"uv": [1.0, 0.0]});
-    doc["supports"] = json!([spring("north", &["x", "y", "z"]), spring("south", &["x", "y"]), spring("equator", &["y"])]);
+    doc["supports"] =
+        json!([spring("north", &["x", "y", "z"]), spring("south", &["x", "y"]), spring("equator", &["y"])]);
     doc["parameter"]["end"] = 1.20925e-4.into();
     doc["parameter"]["steps"] = 8.into();
     doc["continuation"] = json!({"max_steps": 30});

@@ -13,10 +13,11 @@
 //! tangent axes) carry `ρ G e_k`, both in metres (ρ = max |P_j|).
 //!
 //! The positions `P_j` are the reference surface's row-1 offsets in the field basis. A closed
-//! direction's field is a periodic polynomial B-spline, which carries the circle's rational
-//! tangent `∂_u X(pole, v)` only approximately, so `P_j` is its least-squares fit (relative
-//! error O(h^{p+1})): the field's derivative at the pole is then single-valued up to that
-//! error, as its rigid rotations are reproduced to it everywhere else in a closed direction.
+//! direction's field is a periodic polynomial B-spline, which carries the circle's tangent
+//! `∂_u X(pole, v)` (cos and sin of the azimuth 2πv) only approximately, so `P_j` is its
+//! least-squares fit (relative error O(h^{p+1}), 1.3e-7 for 64 cubic elements): the field's
+//! derivative at the pole is single-valued up to that error, as its rigid rotations are
+//! reproduced to it everywhere else in a closed direction.
 //! A pole where the tangents do not lie in one plane (a cone's apex) is not smooth: its row is
 //! tied C⁰ only (`shell::dofs`).
 
