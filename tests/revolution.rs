@@ -910,6 +910,8 @@ fn cylinder_buckles_in_the_n_9_pair_as_in_the_patch_model() {
         (revolution.family.as_deref(), revolution.multiplicity, patch.multiplicity),
         (Some("n=9"), Some(2), Some(2))
     );
+    // The whole shell's unstable counts before and after, as the patch model counts them.
+    assert_eq!((revolution.negative_eigenvalues, patch.negative_eigenvalues), (Some([0, 2]), Some([0, 2])));
     assert!((p / r - 1.0).abs() < 1.3e-3, "patch {p} vs revolution {r}");
 }
 

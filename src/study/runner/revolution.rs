@@ -139,10 +139,23 @@ fn with_spectrum(
     }
 }
 
-/// The event line of a located point.
-fn event_record(pt: &Point, step: usize, values: results::Values, classes: &[Family]) -> Option<EventRecord> {
+/// The event line of a located point, with `spectrum` (every family's count and eigenvalue
+/// nearest zero at it) for the whole shell's unstable counts before and after: the critical
+/// family's counts before and after plus every other family's at the point, a family n ≥ 1
+/// counting twice, as the step lines count (none where another family was not counted).
+fn event_record(
+    pt: &Point,
+    step: usize,
+    values: results::Values,
+    classes: &[Family],
+    spectrum: &[(Family, Option<usize>, f64)],
+) -> Option<EventRecord> {
     let c = pt.critical.as_ref()?;
     let family = c.class.map_or(Family::Axisymmetric, |k| classes[k]);
+    let physical = |f: &Family| if f.wave_number() > 0 { 2 } else { 1 };
+    let others: Option<usize> =
+        spectrum.iter().filter(|(f, _, _)| *f != family).map(|(f, n, _)| n.map(|n| n * physical(f))).sum();
+    let whole = others.map(|o| [c.negative.0, c.negative.1].map(|n| o + n * physical(&family)));
     let mut notes = c.notes.clone();
     notes.push(match c.class {
         None => format!("family {} (axisymmetric; the model of revolution's own path)", family.label()),
@@ -164,7 +177,7 @@ fn event_record(pt: &Point, step: usize, values: results::Values, classes: &[Fam
         multiplicity: Some(multiplicity),
         eigenvalue: Some(c.eigenvalue),
         alignment: c.alignment.is_finite().then_some(c.alignment),
-        negative_eigenvalues: Some([c.negative.0, c.negative.1]),
+        negative_eigenvalues: whole,
         located_by: Some(c.located_by),
         parameter_error: Some(c.parameter_error),
         factorizations: Some(c.factorizations),
@@ -214,7 +227,7 @@ impl Records<'_> {
             iterations: pt.iterations,
             kind: rec.kind.clone(),
         });
-        if let Some(ev) = event_record(pt, step, values, &self.classes) {
+        if let Some(ev) = event_record(pt, step, values, &self.classes, &spectrum) {
             let mut ev = EventRecord { branch, ..ev };
             if let Some(c) = pt.critical.as_ref() {
                 let family = c.class.map_or(Family::Axisymmetric, |k| self.classes[k]);
