@@ -1067,9 +1067,9 @@ fn a_point_force_at_the_pole_deflects_the_sphere_as_reissners_solution() {
     let w_exact = 1e-5;
     let force = w_exact * 4.0 * t * t / (r * (3.0 * (1.0 - nu * nu)).sqrt());
     let mut w = Vec::new();
-    for per in [32, 64, 128] {
+    for (model, per) in [("axisymmetric", 32), ("axisymmetric", 64), ("axisymmetric", 128), ("patch", 32)] {
         let doc = serde_json::json!({
-            "name": "pinched_hemisphere", "model": "axisymmetric",
+            "name": "pinched_hemisphere", "model": model,
             "geometry": {"type": "hemisphere", "radius": r},
             "discretization": {"degree": 3, "elements": [per, 32]},
             "material": {"young": 1.0, "poisson": nu, "thickness": t},
@@ -1089,7 +1089,7 @@ fn a_point_force_at_the_pole_deflects_the_sphere_as_reissners_solution() {
         assert_eq!(last.parameter, 1.0, "{}", run.status);
         w.push(-last.values["w_apex"]);
         eprintln!(
-            "pinched hemisphere {per}: w = {:.9e}, Reissner {w_exact:.9e}, relative {:+.2e}",
+            "pinched hemisphere, {model} {per}: w = {:.9e}, Reissner {w_exact:.9e}, relative {:+.2e}",
             w.last().unwrap(),
             w.last().unwrap() / w_exact - 1.0
         );
@@ -1101,6 +1101,10 @@ fn a_point_force_at_the_pole_deflects_the_sphere_as_reissners_solution() {
     let (d1, d2) = (w[1] - w[0], w[2] - w[1]);
     assert!(d2.abs() < 0.3 * d1.abs(), "no convergence: {w:?}");
     assert!((w[2] / w_exact - 1.0).abs() < 0.02, "{w:?}");
+    // The 2-D patch model with its C¹ pole under the same point force (32×32 elements): −2.4e-5
+    // from the model of revolution's 32 (and −1.2e-5 from its 64 on 64×32), so the +1.5 % is the
+    // deep shell's, not either model's.
+    assert!((w[3] / w[0] - 1.0).abs() < 2.5e-4, "patch {} vs revolution {}", w[3], w[0]);
 }
 
 /// Linear buckling on the model of revolution, every family: the complete sphere (R/t = 100,
