@@ -148,4 +148,37 @@ fn complete_sphere_in_the_patch_model_converges_to_the_model_of_revolution() {
     assert!((p / classical - 1.0).abs() < 0.01, "p_c {p}");
     assert!(d > 0.0 && d < 1.5 * 4.18e-3, "p_c {p}: {d:+e} from the model of revolution");
     assert_eq!(first.multiplicity, Some(2));
+    // The weak springs' rigid motions are eigenvalues as near zero as the critical one's
+    // (k/‖u‖²_M ≈ 1e-10 against |ω| ≲ 1e-10 at the located point), so the eigen solve returns
+    // one of them as the mode: the event says so. Reference: the translation content of the
+    // written mode, |∫ φ dA| / (A ∫|φ|² dA)^½, which a buckling mode of harmonic degree ≥ 2
+    // does not have (measured 0.65).
+    let loaded = study::parse(&doc.to_string(), "sphere-patch").unwrap();
+    let model = stimshell::model::ShellModel::new(&loaded.study, 1.0, None).unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-ref-sphere-patch-{}", std::process::id()));
+    let mode: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(first.mode.as_ref().unwrap())).unwrap()).unwrap();
+    let phi: Vec<f64> = mode["displacements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|d| d.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+        .collect();
+    let (mut mean, mut square, mut area) = ([0.0f64; 3], 0.0, 0.0);
+    for (e, el) in model.mesh.elements.iter().enumerate() {
+        for qi in el.points.clone() {
+            let b = model.mesh.point_basis(e, qi);
+            let w = model.mesh.points[qi].area;
+            let v: Vec<f64> =
+                (0..3).map(|c| el.functions.iter().zip(&b.n).map(|(f, n)| n * phi[3 * f + c]).sum()).collect();
+            (0..3).for_each(|c| mean[c] += w * v[c]);
+            square += w * v.iter().map(|x| x * x).sum::<f64>();
+            area += w;
+        }
+    }
+    let translation = mean.iter().map(|m| m * m).sum::<f64>().sqrt() / (area * square).sqrt();
+    let rigid = mode["rigid_motion"].as_f64().unwrap();
+    println!("sphere, patch 32x64: the mode's translation content {translation:.2e}, rigid motion {rigid}");
+    assert!(translation > 0.1 && rigid >= translation, "translation {translation}, rigid {rigid}");
+    assert!(first.notes.iter().any(|n| n.contains("is not the critical one")), "{:?}", first.notes);
 }

@@ -21,6 +21,7 @@ use super::{ModelError, ShellModel};
 use crate::geometry::mesh::Edge;
 use crate::linalg::SymmetricPattern;
 use crate::shell::dofs::{DofMap, Place, Support};
+use crate::study::Study;
 
 /// One stability class of a symmetry-reduced model other than its own.
 pub struct SymmetryClass {
@@ -130,4 +131,58 @@ fn rigid_holds(dofs: &DofMap, mut motions: Vec<Vec<f64>>) -> Vec<usize> {
         held.push(d);
     }
     held
+}
+
+/// `mode` (in the unknowns of `model`'s own DOF map) with the rigid motions that the study's
+/// supports other than springs leave free projected out M-orthogonally (M the model's Gram
+/// matrix) and M-normalized again, and the M-norm of what was removed. A structure held against
+/// rigid motion by weak springs (1e-9 N/m on a free sphere or plate) has those motions as
+/// eigenvalues of order k/‖u‖²_M ≈ 1e-10, as near zero as a located critical point's, so the
+/// eigen solve there returns its mode mixed with them: the free plate's first mode (a cylinder)
+/// is 0.89 of its M-norm rigid motion, and its remainder is the quarter model's mode to 3e-5
+/// (tests/symmetry_classes.rs); the free sphere's is 1 − 1.5e-8 rigid, and its remainder is not
+/// resolved (tests/reference_studies.rs). Returns `mode` unchanged (and 0) when the supports
+/// hold every rigid motion.
+pub fn without_spring_held_motions(model: &ShellModel, study: &Study, mode: &[f64]) -> (Vec<f64>, f64) {
+    let mut bare = study.clone();
+    bare.supports.retain(|s| !matches!(s, crate::study::SupportSpec::Spring { .. }));
+    let dofs = &model.config.dofs;
+    let motions = crate::study::admission::free_motions(model, &bare, dofs);
+    if motions.is_empty() {
+        return (mode.to_vec(), 0.0);
+    }
+    // Each motion in the unknowns: its value at a DOF of every equation.
+    let n = dofs.n_equations;
+    let in_unknowns: Vec<Vec<f64>> = motions
+        .iter()
+        .map(|m| {
+            let mut q = vec![0.0; n];
+            dofs.equation.iter().zip(m).for_each(|(e, v)| e.iter().for_each(|k| q[*k] = *v));
+            q
+        })
+        .collect();
+    let mass = model.mass_matrix();
+    let m_times = |x: &[f64]| {
+        let mut y = vec![0.0; n];
+        model.apply(&mass, x, &mut y);
+        y
+    };
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mr: Vec<Vec<f64>> = in_unknowns.iter().map(|r| m_times(r)).collect();
+    let k = in_unknowns.len();
+    let gram = nalgebra::DMatrix::from_fn(k, k, |i, j| dot(&in_unknowns[i], &mr[j]));
+    let rhs = nalgebra::DVector::from_fn(k, |i, _| dot(&mr[i], mode));
+    let Some(c) = gram.cholesky().map(|ch| ch.solve(&rhs)) else { return (mode.to_vec(), 0.0) };
+    let mut out = mode.to_vec();
+    for (ci, r) in c.iter().zip(&in_unknowns) {
+        out.iter_mut().zip(r).for_each(|(o, x)| *o -= ci * x);
+    }
+    let before = dot(mode, &m_times(mode)).sqrt();
+    let after = dot(&out, &m_times(&out)).sqrt();
+    if after <= 0.0 || !after.is_finite() {
+        return (mode.to_vec(), 0.0);
+    }
+    out.iter_mut().for_each(|x| *x *= before / after);
+    let removed = (1.0 - (after / before).powi(2)).max(0.0).sqrt();
+    (out, removed)
 }

@@ -14,6 +14,11 @@ use crate::shell::Order;
 use crate::study::runner::Progress;
 use std::collections::BTreeMap;
 use std::time::Instant;
+
+/// The part of a critical mode's M-norm (of the model's own class) beyond which the rigid
+/// motions that only springs hold are not projected out of it: the remainder, under 44 % of the
+/// norm, would be the round-off of an eigen solve that returned the springs' motion.
+const RESOLVED_RIGID: f64 = 0.9;
 /// Collects the records of a run and streams them to its directory as they are found.
 pub(crate) struct Recorder<'a> {
     pub(crate) writer: ResultWriter,
@@ -238,7 +243,10 @@ impl Recorder<'_> {
         }
     }
 
-    /// Writes a critical mode as control-point displacements (JSON) and as a VTK grid.
+    /// Writes a critical mode as control-point displacements (JSON) and as a VTK grid; a mode of
+    /// the model's own class without the rigid motions only springs hold
+    /// ([`crate::model::symmetry::without_spring_held_motions`]), unless it is mostly such a
+    /// motion ([`RESOLVED_RIGID`]). Returns the part of its M-norm that is such a motion.
     pub(crate) fn write_mode(
         &self,
         pr: &ShellProblem,
@@ -246,16 +254,22 @@ impl Recorder<'_> {
         c: &Critical,
         rec: &StepRecord,
         u: &[f64],
-    ) -> Result<(), String> {
-        let full = match c.class {
-            None => pr.model.direction_field(&c.mode),
-            Some(k) => pr.class_direction_field(k, &c.mode),
+    ) -> Result<f64, String> {
+        let (full, removed) = match c.class {
+            None => {
+                let (mode, removed) =
+                    crate::model::symmetry::without_spring_held_motions(&pr.model, &pr.study, &c.mode);
+                // A mode that is mostly rigid motion keeps it: its remainder is not the critical mode.
+                (pr.model.direction_field(if removed > RESOLVED_RIGID { &c.mode } else { &mode }), removed)
+            }
+            Some(k) => (pr.class_direction_field(k, &c.mode), 0.0),
         };
         let [nu, nv] = pr.model.control_net();
         let antisymmetric: Vec<&str> = c.class.map_or(Vec::new(), |k| pr.class_antisymmetric(k));
         let doc = serde_json::json!({
             "kind": rec.kind, "parameter": rec.parameter, "eigenvalue": c.eigenvalue, "alignment": c.alignment,
             "multiplicity": c.multiplicity, "control_net": [nu, nv], "antisymmetric_about": antisymmetric,
+            "rigid_motion": removed, "rigid_motion_projected_out": removed > 1e-3 && removed <= RESOLVED_RIGID,
             "note": "displacement of each field control point (index i + n_u j; at a C1 pole its two rows are replaced by three functions at the end: the pole's displacement and its slopes), M-normalized mode",
             "displacements": full.chunks(3).collect::<Vec<_>>(),
         });
@@ -266,7 +280,8 @@ impl Recorder<'_> {
         let grid = crate::results::vtk::grid(&pr.model, 4);
         let vts = path.with_extension("vts");
         crate::results::vtk::write_vts(&vts, &pr.model, &grid, &state, &[("mode", &full)])
-            .map_err(|e| format!("writing {}: {e}", vts.display()))
+            .map_err(|e| format!("writing {}: {e}", vts.display()))?;
+        Ok(removed)
     }
 
     /// Energies and outputs at a state; the edge rotations are unwrapped from the path's last
@@ -401,13 +416,24 @@ impl Recorder<'_> {
         if let Some(c) = critical {
             let mode = format!("modes/step{index:05}_{}.json", rec.kind);
             let t = Instant::now();
-            self.write_mode(pr, &mode, c, &rec, &state.u)?;
+            let removed = self.write_mode(pr, &mode, c, &rec, &state.u)?;
             pr.timing.output_s += t.elapsed().as_secs_f64();
             // A side class's mode lives in its own unknowns: no branch starts from it.
             if c.class.is_none() {
                 state.mode = c.mode.clone();
             }
-            let (family, notes) = self.class_of(c);
+            let (family, mut notes) = self.class_of(c);
+            if removed > RESOLVED_RIGID {
+                notes.push(format!(
+                    "the critical mode is {:.4} % (of its M-norm) rigid motion that only springs hold: the eigen solve cannot tell it from the critical mode (a weak spring's eigenvalue, about k/‖u‖²_M, is as near zero), so the written mode is not the critical one; hold the rigid motions by supports, stiffer springs or symmetry planes",
+                    100.0 * removed
+                ));
+            } else if removed > 1e-3 {
+                notes.push(format!(
+                    "the critical mode carried rigid motion that only springs hold ({:.1} % of its M-norm), projected out of the written mode",
+                    100.0 * removed
+                ));
+            }
             let counts = self.whole_counts(c, &rec);
             let ev = EventRecord {
                 kind: rec.kind.clone(),
