@@ -1257,3 +1257,26 @@ fn a_linear_analysis_on_the_model_of_revolution() {
     assert!((err + koiter).abs() < 5e-8, "{err:e} vs −{koiter:e}");
     assert!((w[2] / w[1] - 2.0).abs() < 1e-10, "{w:?}");
 }
+
+/// Step lines write the families in their order (n = 0, twist, n = 1, 2, … 10), not in the
+/// string order of the map ("n=10" before "n=2"), and read back the same.
+#[test]
+fn step_lines_list_the_families_in_their_order() {
+    let labels = ["n=10", "n=2", "twist", "n=0", "n=1"];
+    let rec = stimshell::results::StepRecord {
+        families: Some(labels.iter().map(|l| (l.to_string(), 0)).collect()),
+        family_eigenvalues: Some(labels.iter().map(|l| (l.to_string(), 1.0)).collect()),
+        ..Default::default()
+    };
+    let line = serde_json::to_string(&rec).unwrap();
+    for field in ["families", "family_eigenvalues"] {
+        let at = line.find(&format!("\"{field}\"")).unwrap();
+        let order: Vec<usize> = ["n=0", "twist", "n=1", "n=2", "n=10"]
+            .iter()
+            .map(|l| line[at..].find(&format!("\"{l}\"")).unwrap())
+            .collect();
+        assert!(order.windows(2).all(|w| w[0] < w[1]), "{field}: {line}");
+    }
+    let back: stimshell::results::StepRecord = serde_json::from_str(&line).unwrap();
+    assert_eq!(back, rec);
+}

@@ -113,11 +113,11 @@ pub struct StepRecord {
     /// A model of revolution's unstable count per stability family (`n=0`, `twist`, `n=1`, …),
     /// each in its own operator (a family n ≥ 1 stands for its cosine and sine modes: twice its
     /// count in `negative_eigenvalues`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "in_family_order")]
     pub families: Option<BTreeMap<String, usize>>,
     /// Its eigenvalue nearest zero per family, N/m³ (of K φ = ω M φ with the family's Gram
     /// matrix ∫ δx·δx dA, so that the families compare).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", serialize_with = "in_family_order")]
     pub family_eigenvalues: Option<BTreeMap<String, f64>>,
     /// The family whose eigenvalue nearest zero is lowest: the critical n of the state.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -415,4 +415,31 @@ pub fn write_result(dir: &Path, study: &serde_json::Value, s: &Summary) -> std::
     fs::write(&tmp, serde_json::to_string_pretty(&doc)?)?;
     fs::rename(&tmp, &path)?;
     Ok(path)
+}
+
+/// A per-family map written in the families' order — `n=0`, `twist`, `n=1`, `n=2`, … `n=24`,
+/// then other labels (a reduced patch's classes) alphabetically — not the map's string order,
+/// which puts `n=10` before `n=2`.
+fn in_family_order<S: serde::Serializer, T: Serialize>(
+    map: &Option<BTreeMap<String, T>>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let Some(map) = map else { return s.serialize_none() };
+    let rank = |label: &str| match label {
+        "twist" => Some(1),
+        _ => label.strip_prefix("n=").and_then(|n| n.parse::<usize>().ok()).map(|n| 2 * n),
+    };
+    let mut entries: Vec<(&String, &T)> = map.iter().collect();
+    entries.sort_by(|a, b| match (rank(a.0), rank(b.0)) {
+        (Some(x), Some(y)) => x.cmp(&y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => a.0.cmp(b.0),
+    });
+    let mut out = s.serialize_map(Some(entries.len()))?;
+    for (k, v) in entries {
+        out.serialize_entry(k, v)?;
+    }
+    out.end()
 }
