@@ -143,6 +143,17 @@ pub struct RevolutionModel {
     pub load_factor: f64,
 }
 
+/// What a parameter binding sets in a [`RevolutionModel`]: its sections, natural forms, loads and
+/// load factor, kept for a parameter value the path solvers come back to.
+#[derive(Clone, Debug)]
+pub struct BoundData {
+    sections: Vec<Section>,
+    naturals: Vec<Natural>,
+    pressure: f64,
+    dead: DeadLoads,
+    load_factor: f64,
+}
+
 /// Dead loads of a shell of revolution along its axis (+z), at load factor 1: the axisymmetric
 /// ones of the 2-D model's loads.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -197,6 +208,23 @@ impl RevolutionModel {
         };
         model.set_section(section);
         Ok(model)
+    }
+
+    /// Its parameter-dependent data ([`BoundData`]).
+    pub fn bound_data(&self) -> BoundData {
+        let (sections, naturals) = (self.sections.clone(), self.naturals.clone());
+        BoundData { sections, naturals, pressure: self.pressure, dead: self.dead, load_factor: self.load_factor }
+    }
+
+    /// Sets its parameter-dependent data to `data` (of this model), returning the previous.
+    pub fn swap_bound_data(&mut self, data: BoundData) -> BoundData {
+        BoundData {
+            sections: std::mem::replace(&mut self.sections, data.sections),
+            naturals: std::mem::replace(&mut self.naturals, data.naturals),
+            pressure: std::mem::replace(&mut self.pressure, data.pressure),
+            dead: std::mem::replace(&mut self.dead, data.dead),
+            load_factor: std::mem::replace(&mut self.load_factor, data.load_factor),
+        }
     }
 
     /// The section at every point from `section` (its thickness, layers and Poisson's ratio).

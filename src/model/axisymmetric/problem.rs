@@ -47,6 +47,8 @@ pub struct RevolutionProblem {
     scales: Vec<(f64, f64)>,
     bind: Binding,
     bound: Option<f64>,
+    /// The data bound for recent parameter values ([`RevolutionProblem::set`]).
+    cache: Vec<(f64, super::BoundData)>,
     solver: LdltSolver,
     side_solvers: Vec<LdltSolver>,
     held: Option<Held>,
@@ -94,6 +96,7 @@ impl RevolutionProblem {
             sides,
             bind,
             bound: None,
+            cache: Vec::new(),
             solver,
             side_solvers,
             held: None,
@@ -196,11 +199,35 @@ impl RevolutionProblem {
         self.sides.iter().map(|d| d.family).collect()
     }
 
+    /// Binds the parameter to `p`. The path solvers alternate between a few values (p ± h for
+    /// ∂R/∂p, then p): the data bound for the last three are kept and swapped back in instead
+    /// of binding again (a binding re-reads the study at the value and evaluates its sections,
+    /// natural forms at three azimuths and loads: a quarter of a small run).
     fn set(&mut self, p: f64) -> Result<(), ProblemError> {
-        if self.bound != Some(p) {
-            (self.bind)(&mut self.model, p).map_err(|m| ProblemError::Recoverable(format!("at p = {p}: {m}")))?;
-            self.bound = Some(p);
+        if self.bound == Some(p) {
+            return Ok(());
         }
+        let previous = self.bound.map(|b| (b, self.model.bound_data()));
+        match self.cache.iter().position(|(q, _)| *q == p) {
+            Some(i) => {
+                let (_, data) = self.cache.remove(i);
+                self.model.swap_bound_data(data);
+            }
+            None => {
+                if let Err(m) = (self.bind)(&mut self.model, p) {
+                    // A failed binding may have set part of the data: restore the bound value's.
+                    if let Some((_, data)) = &previous {
+                        self.model.swap_bound_data(data.clone());
+                    }
+                    return Err(ProblemError::Recoverable(format!("at p = {p}: {m}")));
+                }
+            }
+        }
+        self.cache.extend(previous);
+        if self.cache.len() > 3 {
+            self.cache.remove(0);
+        }
+        self.bound = Some(p);
         Ok(())
     }
 
