@@ -149,10 +149,10 @@ fn complete_sphere_in_the_patch_model_converges_to_the_model_of_revolution() {
     assert!(d > 0.0 && d < 1.5 * 4.18e-3, "p_c {p}: {d:+e} from the model of revolution");
     assert_eq!(first.multiplicity, Some(2));
     // The weak springs' rigid motions are eigenvalues as near zero as the critical one's
-    // (k/‖u‖²_M ≈ 1e-10 against |ω| ≲ 1e-10 at the located point), so the eigen solve returns
-    // one of them as the mode: the event says so. Reference: the translation content of the
-    // written mode, |∫ φ dA| / (A ∫|φ|² dA)^½, which a buckling mode of harmonic degree ≥ 2
-    // does not have (measured 0.65).
+    // (k/‖u‖²_M ≈ 1e-10 against |ω| ≲ 1e-10 at the located point): the eigen solves leave them
+    // out (`path::problem::Deflation`), so the written mode is a buckling mode of harmonic
+    // degree ≥ 2, without translation. Reference: its translation content
+    // |∫ φ dA| / (A ∫|φ|² dA)^½ (0.65 before the deflation: the mode was the springs' motion).
     let loaded = study::parse(&doc.to_string(), "sphere-patch").unwrap();
     let model = stimshell::model::ShellModel::new(&loaded.study, 1.0, None).unwrap();
     let dir = std::env::temp_dir().join(format!("stimshell-ref-sphere-patch-{}", std::process::id()));
@@ -179,6 +179,5 @@ fn complete_sphere_in_the_patch_model_converges_to_the_model_of_revolution() {
     let translation = mean.iter().map(|m| m * m).sum::<f64>().sqrt() / (area * square).sqrt();
     let rigid = mode["rigid_motion"].as_f64().unwrap();
     println!("sphere, patch 32x64: the mode's translation content {translation:.2e}, rigid motion {rigid}");
-    assert!(translation > 0.1 && rigid >= translation, "translation {translation}, rigid {rigid}");
-    assert!(first.notes.iter().any(|n| n.contains("is not the critical one")), "{:?}", first.notes);
+    assert!(translation < 1e-8 && rigid < 1e-8, "translation {translation}, rigid {rigid}");
 }

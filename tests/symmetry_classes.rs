@@ -199,6 +199,14 @@ fn the_quarter_plates_classes_find_the_whole_plates_instabilities() {
         // the neighbouring modes.
         let off = (px - expected[0]).abs().max((py - expected[1]).abs());
         assert!(off < 3e-4, "{family}: parities {px}, {py}");
+        // The eigen solves leave the springs' rigid motions out (the first mode was 0.89 of them
+        // before): the mode file's measure of them, 2.1e-8 and 0 (what is left is the
+        // located mode's refinement on the path, which is not deflated).
+        let mode: Value =
+            serde_json::from_str(&std::fs::read_to_string(wdir.join(ev.mode.as_deref().unwrap())).unwrap()).unwrap();
+        let rigid = mode["rigid_motion"].as_f64().unwrap();
+        eprintln!("{family}: parities {px}, {py}, rigid motion {rigid:.1e}");
+        assert!(rigid < 2e-7, "{family}: rigid motion {rigid}");
     }
     assert_eq!(w.steps.last().unwrap().negative_eigenvalues, Some(2));
     assert_mirrored_like_the_whole_plate(&qdir, &wdir, [located[1].0, found[1].parameter]);

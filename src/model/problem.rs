@@ -4,7 +4,7 @@
 
 use crate::linalg::{Inertia, LdltSolver};
 use crate::model::{Assembled, ModelError, ShellModel};
-use crate::path::problem::{norm, Factorization, Problem, ProblemError};
+use crate::path::problem::{norm, Deflation, Factorization, Problem, ProblemError};
 use crate::results::Timing;
 use crate::shell::Order;
 use crate::study::{self, LoadedStudy, Study};
@@ -74,6 +74,8 @@ pub struct ShellProblem {
     class_tangents: Option<ClassTangents>,
     /// Accumulated costs.
     pub timing: Timing,
+    /// The rigid motions only springs hold, left out of the own class's eigen solves.
+    deflation: Option<Deflation>,
 }
 
 /// Side-class tangents at a state (u, p), each taken once.
@@ -167,6 +169,7 @@ impl ShellProblem {
         timing.tangent_assemblies += 1;
         let spectral = spectral_scale(&model, &reference)?;
         let classes = side_classes(&model, &study)?;
+        let deflation = spring_deflation(&model, &study);
         Ok(ShellProblem {
             model,
             study,
@@ -197,6 +200,7 @@ impl ShellProblem {
             solve_s: Default::default(),
             classes,
             class_tangents: None,
+            deflation,
             timing,
         })
     }
@@ -709,6 +713,10 @@ impl Problem for ShellProblem {
         self.model.pattern.mul_vec(self.mass(), x, y);
     }
 
+    fn deflation(&self) -> Option<&Deflation> {
+        self.deflation.as_ref()
+    }
+
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
         self.set_parameter(p).map_err(at_parameter(p))?;
         Ok(self.model.assemble(u, Order::Energy).map_err(fatal)?.energy.total())
@@ -772,4 +780,23 @@ fn side_classes(model: &ShellModel, study: &Study) -> Result<Vec<SideClass>, Mod
             Ok(SideClass { class, solver, mass: Default::default(), factored: None })
         })
         .collect()
+}
+
+/// The deflation of the rigid motions that only the study's springs hold on `model`
+/// ([`crate::model::symmetry::spring_held_motions`]), None when the supports hold them all.
+fn spring_deflation(model: &ShellModel, study: &Study) -> Option<Deflation> {
+    let r = crate::model::symmetry::spring_held_motions(model, study);
+    if r.is_empty() {
+        return None;
+    }
+    let mass = model.mass_matrix();
+    let mr = r
+        .iter()
+        .map(|x| {
+            let mut y = vec![0.0; x.len()];
+            model.pattern.mul_vec(&mass, x, &mut y);
+            y
+        })
+        .collect();
+    Deflation::new(r, mr)
 }

@@ -137,30 +137,17 @@ fn rigid_holds(dofs: &DofMap, mut motions: Vec<Vec<f64>>) -> Vec<usize> {
 /// supports other than springs leave free projected out M-orthogonally (M the model's Gram
 /// matrix) and M-normalized again, and the M-norm of what was removed. A structure held against
 /// rigid motion by weak springs (1e-9 N/m on a free sphere or plate) has those motions as
-/// eigenvalues of order k/‖u‖²_M ≈ 1e-10, as near zero as a located critical point's, so the
-/// eigen solve there returns its mode mixed with them: the free plate's first mode (a cylinder)
-/// is 0.89 of its M-norm rigid motion, and its remainder is the quarter model's mode to 3e-5
-/// (tests/symmetry_classes.rs); the free sphere's is 1 − 1.5e-8 rigid, and its remainder is not
-/// resolved (tests/reference_studies.rs). Returns `mode` unchanged (and 0) when the supports
-/// hold every rigid motion.
+/// eigenvalues of order k/‖u‖²_M ≈ 1e-10, as near zero as a located critical point's; the own
+/// class's eigen solves leave them out (`path::problem::Deflation`), and this measures (and
+/// removes) what is left in a written mode. Without the deflation the free plate's first mode
+/// (a cylinder) was 0.89 of its M-norm rigid motion and the free sphere's 1 − 1.5e-8. Returns
+/// `mode` unchanged (and 0) when the supports hold every rigid motion.
 pub fn without_spring_held_motions(model: &ShellModel, study: &Study, mode: &[f64]) -> (Vec<f64>, f64) {
-    let mut bare = study.clone();
-    bare.supports.retain(|s| !matches!(s, crate::study::SupportSpec::Spring { .. }));
-    let dofs = &model.config.dofs;
-    let motions = crate::study::admission::free_motions(model, &bare, dofs);
-    if motions.is_empty() {
+    let in_unknowns = spring_held_motions(model, study);
+    if in_unknowns.is_empty() {
         return (mode.to_vec(), 0.0);
     }
-    // Each motion in the unknowns: its value at a DOF of every equation.
-    let n = dofs.n_equations;
-    let in_unknowns: Vec<Vec<f64>> = motions
-        .iter()
-        .map(|m| {
-            let mut q = vec![0.0; n];
-            dofs.equation.iter().zip(m).for_each(|(e, v)| e.iter().for_each(|k| q[*k] = *v));
-            q
-        })
-        .collect();
+    let n = model.config.dofs.n_equations;
     let mass = model.mass_matrix();
     let m_times = |x: &[f64]| {
         let mut y = vec![0.0; n];
@@ -185,4 +172,22 @@ pub fn without_spring_held_motions(model: &ShellModel, study: &Study, mode: &[f6
     out.iter_mut().for_each(|x| *x *= before / after);
     let removed = (1.0 - (after / before).powi(2)).max(0.0).sqrt();
     (out, removed)
+}
+
+/// The rigid motions that the study's supports other than springs leave free on `model`'s own
+/// DOF map, in its unknowns (each its value at a DOF of every equation): those only springs
+/// hold.
+pub fn spring_held_motions(model: &ShellModel, study: &Study) -> Vec<Vec<f64>> {
+    let mut bare = study.clone();
+    bare.supports.retain(|s| !matches!(s, crate::study::SupportSpec::Spring { .. }));
+    let dofs = &model.config.dofs;
+    let motions = crate::study::admission::free_motions(model, &bare, dofs);
+    motions
+        .iter()
+        .map(|m| {
+            let mut q = vec![0.0; dofs.n_equations];
+            dofs.equation.iter().zip(m).for_each(|(e, v)| e.iter().for_each(|k| q[*k] = *v));
+            q
+        })
+        .collect()
 }

@@ -108,6 +108,11 @@ pub trait Problem {
     fn apply_mass(&self, x: &[f64], y: &mut [f64]) {
         y.copy_from_slice(x);
     }
+    /// Directions the eigen solves of the tangent's own class leave out ([`Deflation`]): the
+    /// rigid motions that only weak springs hold. None by default.
+    fn deflation(&self) -> Option<&Deflation> {
+        None
+    }
     /// Stability classes besides the tangent's own, by label: operators of the second variation
     /// that the path's tangent does not contain (the circumferential wave numbers of a shell of
     /// revolution; the antisymmetric classes of a symmetry-reduced patch). The drivers count
@@ -188,4 +193,60 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Euclidean norm.
 pub fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Directions R (in the unknowns) taken out of eigen solves M-orthogonally: the rigid motions of
+/// a structure that only weak springs hold, whose eigenvalues (about k/‖u‖²_M) are as near zero
+/// as a critical point's, so that inverse iteration and the Lanczos solves there would return
+/// a mixture of them and the critical mode (the free sphere's mode was 1 − 1.5e-8 rigid). The
+/// shift-invert operator becomes P (K − σM)⁻¹ Pᵀ M with P = I − R G⁻¹ (MR)ᵀ, G = Rᵀ M R, which
+/// is M-self-adjoint and has the directions R in its null space.
+#[derive(Clone, Debug)]
+pub struct Deflation {
+    r: Vec<Vec<f64>>,
+    mr: Vec<Vec<f64>>,
+    inverse: nalgebra::DMatrix<f64>,
+}
+
+impl Deflation {
+    /// The deflation of the directions `r`, with `mr` = M r each; None when they are not
+    /// independent in M.
+    pub fn new(r: Vec<Vec<f64>>, mr: Vec<Vec<f64>>) -> Option<Self> {
+        let k = r.len();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let gram = nalgebra::DMatrix::from_fn(k, k, |i, j| dot(&r[i], &mr[j]));
+        let inverse = gram.cholesky()?.inverse();
+        Some(Deflation { r, mr, inverse })
+    }
+
+    /// Number of directions.
+    pub fn len(&self) -> usize {
+        self.r.len()
+    }
+
+    /// True without directions.
+    pub fn is_empty(&self) -> bool {
+        self.r.is_empty()
+    }
+
+    /// x ← P x = x − R G⁻¹ (MR)ᵀ x: x made M-orthogonal to the directions.
+    pub fn project(&self, x: &mut [f64]) {
+        Self::remove(x, &self.mr, &self.r, &self.inverse);
+    }
+
+    /// b ← Pᵀ b = b − MR G⁻¹ Rᵀ b: the same on a vector b = M x (M P x from M x).
+    pub fn project_dual(&self, b: &mut [f64]) {
+        Self::remove(b, &self.r, &self.mr, &self.inverse);
+    }
+
+    fn remove(x: &mut [f64], test: &[Vec<f64>], along: &[Vec<f64>], inverse: &nalgebra::DMatrix<f64>) {
+        let t = nalgebra::DVector::from_iterator(
+            test.len(),
+            test.iter().map(|v| v.iter().zip(&*x).map(|(a, b)| a * b).sum()),
+        );
+        let c = inverse * t;
+        for (ci, a) in c.iter().zip(along) {
+            x.iter_mut().zip(a).for_each(|(xi, ai)| *xi -= ci * ai);
+        }
+    }
 }

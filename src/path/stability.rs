@@ -82,9 +82,18 @@ fn shifted_pairs<P: Problem>(
     warm: Option<&[f64]>,
 ) -> Result<Eigenpairs, String> {
     let s = pr.spectral_scale();
-    shifted_eigenpairs(pr.dim(), (sigma, s), which, count, warm, &mut |x| pr.solve(f, x), &mut |x, y| {
-        pr.apply_mass(x, y)
-    })
+    let deflation = pr.deflation();
+    // With a deflation the operator is P (K − σM)⁻¹ Pᵀ on M x (see `Deflation`).
+    let mut solve = |x: &mut [f64]| {
+        if let Some(d) = deflation {
+            d.project_dual(x);
+        }
+        pr.solve(f, x);
+        if let Some(d) = deflation {
+            d.project(x);
+        }
+    };
+    shifted_eigenpairs(pr.dim(), (sigma, s), which, count, warm, &mut solve, &mut |x, y| pr.apply_mass(x, y))
 }
 
 /// `count` eigenpairs of K φ = ω M φ (n unknowns) at the `which` end of θ = 1/(ω − σ) by

@@ -1772,6 +1772,9 @@ fn inverse_iteration_steps<P: Problem>(
     let mut mx = vec![0.0; n];
     let mut omega = sigma;
     for _ in 0..steps {
+        if let Some(d) = pr.deflation() {
+            d.project(&mut x);
+        }
         pr.apply_mass(&x, &mut mx);
         let m_norm = dot(&x, &mx).sqrt();
         x.iter_mut().for_each(|v| *v /= m_norm);
@@ -1780,6 +1783,9 @@ fn inverse_iteration_steps<P: Problem>(
         pr.solve(f, &mut y);
         omega = sigma + 1.0 / dot(&mx, &y);
         x = y;
+    }
+    if let Some(d) = pr.deflation() {
+        d.project(&mut x);
     }
     (x, omega)
 }
