@@ -205,7 +205,10 @@ fn verdict(ok: bool) -> &'static str {
 /// Each target of issue #10 against the measured numbers (or "not measured").
 pub fn targets(rows: &[Row], newton: &[NewtonRow]) -> Vec<String> {
     let mut t = Vec::new();
-    let nonlinear: Vec<&Row> = rows.iter().filter(|r| r.problem != "scordelis_lo" && r.newton_iterations > 0).collect();
+    let runs = rows.iter().filter(|r| r.problem != "scordelis_lo" && r.newton_iterations > 0);
+    // The model of revolution's runs do not count their factorizations (NaN): not compared.
+    let (nonlinear, uncounted): (Vec<&Row>, Vec<&Row>) =
+        runs.partition(|r| r.path_factorizations_per_iteration.is_finite());
     if nonlinear.is_empty() {
         t.push("Factorizations and residual evaluations per Newton iteration: not measured (no nonlinear run).".into());
     } else {
@@ -217,11 +220,16 @@ pub fn targets(rows: &[Row], newton: &[NewtonRow]) -> Vec<String> {
         let (pe, pec) = worst(|r| r.path_residuals_per_iteration).expect("non-empty");
         let events = nonlinear.iter().map(|r| r.event_factorizations).max().unwrap_or(0);
         t.push(format!(
-            "≤ 1.2 factorizations per Newton iteration on the path (the run's less its events'): {} (largest {f:.2}, `{fc}`); ≤ 1.5 residual evaluations (R alone; a tangent's pass gives R too) per iteration: {} counting the whole run (largest {e:.2}, `{ec}`), {} on the path (largest {pe:.2}, `{pec}`), over the {} nonlinear runs; events: see their `factorizations` and `residual_evaluations` (largest factorization sum over one run {events}).",
+            "≤ 1.2 factorizations per Newton iteration on the path (the run's less its events'): {} (largest {f:.2}, `{fc}`); ≤ 1.5 residual evaluations (R alone; a tangent's pass gives R too) per iteration: {} counting the whole run (largest {e:.2}, `{ec}`), {} on the path (largest {pe:.2}, `{pec}`), over the {} nonlinear runs{}; events: see their `factorizations` and `residual_evaluations` (largest factorization sum over one run {events}).",
             verdict(f <= 1.2),
             verdict(e <= 1.5),
             verdict(pe <= 1.5),
-            nonlinear.len()
+            nonlinear.len(),
+            if uncounted.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} runs of the model of revolution, which does not count its work per phase, left out)", uncounted.len())
+            }
         ));
     }
     match rows.iter().find(|r| r.case == "panel_snap_through/p3/8x8") {
@@ -268,4 +276,27 @@ pub fn targets(rows: &[Row], newton: &[NewtonRow]) -> Vec<String> {
         ));
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run without per-phase counts (NaN, the model of revolution's) is not the "largest".
+    #[test]
+    fn uncounted_runs_are_left_out_of_the_targets() {
+        let run = |case: &str, f: f64| Row {
+            case: case.into(),
+            problem: case.split('/').next().unwrap().into(),
+            newton_iterations: 4,
+            path_factorizations_per_iteration: f,
+            residuals_per_iteration: f,
+            path_residuals_per_iteration: f,
+            ..Default::default()
+        };
+        let rows = [run("clamped_disc/p3/8x16", 4.0), run("clamped_disc_revolution/p3/8x16", f64::NAN)];
+        let line = &targets(&rows, &[])[0];
+        assert!(line.contains("largest 4.00, `clamped_disc/p3/8x16`"), "{line}");
+        assert!(line.contains("over the 1 nonlinear runs (1 runs of the model of revolution"), "{line}");
+    }
 }
