@@ -74,8 +74,9 @@ pub struct ShellProblem {
     class_tangents: Option<ClassTangents>,
     /// Accumulated costs.
     pub timing: Timing,
-    /// The rigid motions only springs hold, left out of the own class's eigen solves.
-    deflation: Option<Deflation>,
+    /// The rigid motions only springs hold, left out of the own class's eigen solves (built
+    /// with the Gram matrix on first use).
+    deflation: std::cell::OnceCell<Option<Deflation>>,
 }
 
 /// Side-class tangents at a state (u, p), each taken once.
@@ -169,7 +170,6 @@ impl ShellProblem {
         timing.tangent_assemblies += 1;
         let spectral = spectral_scale(&model, &reference)?;
         let classes = side_classes(&model, &study)?;
-        let deflation = spring_deflation(&model, &study);
         Ok(ShellProblem {
             model,
             study,
@@ -200,7 +200,7 @@ impl ShellProblem {
             solve_s: Default::default(),
             classes,
             class_tangents: None,
-            deflation,
+            deflation: std::cell::OnceCell::new(),
             timing,
         })
     }
@@ -714,7 +714,7 @@ impl Problem for ShellProblem {
     }
 
     fn deflation(&self) -> Option<&Deflation> {
-        self.deflation.as_ref()
+        self.deflation.get_or_init(|| spring_deflation(&self.model, &self.study, self.mass())).as_ref()
     }
 
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
@@ -783,18 +783,18 @@ fn side_classes(model: &ShellModel, study: &Study) -> Result<Vec<SideClass>, Mod
 }
 
 /// The deflation of the rigid motions that only the study's springs hold on `model`
-/// ([`crate::model::symmetry::spring_held_motions`]), None when the supports hold them all.
-fn spring_deflation(model: &ShellModel, study: &Study) -> Option<Deflation> {
+/// ([`crate::model::symmetry::spring_held_motions`]) with its Gram matrix `mass`, None when the
+/// supports hold them all.
+fn spring_deflation(model: &ShellModel, study: &Study, mass: &crate::linalg::SymmetricMatrix) -> Option<Deflation> {
     let r = crate::model::symmetry::spring_held_motions(model, study);
     if r.is_empty() {
         return None;
     }
-    let mass = model.mass_matrix();
     let mr = r
         .iter()
         .map(|x| {
             let mut y = vec![0.0; x.len()];
-            model.pattern.mul_vec(&mass, x, &mut y);
+            model.apply(mass, x, &mut y);
             y
         })
         .collect();

@@ -133,50 +133,13 @@ fn rigid_holds(dofs: &DofMap, mut motions: Vec<Vec<f64>>) -> Vec<usize> {
     held
 }
 
-/// `mode` (in the unknowns of `model`'s own DOF map) with the rigid motions that the study's
-/// supports other than springs leave free projected out M-orthogonally (M the model's Gram
-/// matrix) and M-normalized again, and the M-norm of what was removed. A structure held against
-/// rigid motion by weak springs (1e-9 N/m on a free sphere or plate) has those motions as
-/// eigenvalues of order k/‖u‖²_M ≈ 1e-10, as near zero as a located critical point's; the own
-/// class's eigen solves leave them out (`path::problem::Deflation`), and this measures (and
-/// removes) what is left in a written mode. Without the deflation the free plate's first mode
-/// (a cylinder) was 0.89 of its M-norm rigid motion and the free sphere's 1 − 1.5e-8. Returns
-/// `mode` unchanged (and 0) when the supports hold every rigid motion.
-pub fn without_spring_held_motions(model: &ShellModel, study: &Study, mode: &[f64]) -> (Vec<f64>, f64) {
-    let in_unknowns = spring_held_motions(model, study);
-    if in_unknowns.is_empty() {
-        return (mode.to_vec(), 0.0);
-    }
-    let n = model.config.dofs.n_equations;
-    let mass = model.mass_matrix();
-    let m_times = |x: &[f64]| {
-        let mut y = vec![0.0; n];
-        model.apply(&mass, x, &mut y);
-        y
-    };
-    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-    let mr: Vec<Vec<f64>> = in_unknowns.iter().map(|r| m_times(r)).collect();
-    let k = in_unknowns.len();
-    let gram = nalgebra::DMatrix::from_fn(k, k, |i, j| dot(&in_unknowns[i], &mr[j]));
-    let rhs = nalgebra::DVector::from_fn(k, |i, _| dot(&mr[i], mode));
-    let Some(c) = gram.cholesky().map(|ch| ch.solve(&rhs)) else { return (mode.to_vec(), 0.0) };
-    let mut out = mode.to_vec();
-    for (ci, r) in c.iter().zip(&in_unknowns) {
-        out.iter_mut().zip(r).for_each(|(o, x)| *o -= ci * x);
-    }
-    let before = dot(mode, &m_times(mode)).sqrt();
-    let after = dot(&out, &m_times(&out)).sqrt();
-    if after <= 0.0 || !after.is_finite() {
-        return (mode.to_vec(), 0.0);
-    }
-    out.iter_mut().for_each(|x| *x *= before / after);
-    let removed = (1.0 - (after / before).powi(2)).max(0.0).sqrt();
-    (out, removed)
-}
-
 /// The rigid motions that the study's supports other than springs leave free on `model`'s own
 /// DOF map, in its unknowns (each its value at a DOF of every equation): those only springs
-/// hold.
+/// hold. A structure held against rigid motion by weak springs (1e-9 N/m on a free sphere or
+/// plate) has them as eigenvalues of order k/‖u‖²_M ≈ 1e-10, as near zero as a located
+/// critical point's: the own class's eigen solves leave them out (`path::problem::Deflation`).
+/// Without that the free plate's first mode (a cylinder) was 0.89 of its M-norm rigid motion
+/// and the free sphere's 1 − 1.5e-8.
 pub fn spring_held_motions(model: &ShellModel, study: &Study) -> Vec<Vec<f64>> {
     let mut bare = study.clone();
     bare.supports.retain(|s| !matches!(s, crate::study::SupportSpec::Spring { .. }));

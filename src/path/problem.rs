@@ -213,20 +213,9 @@ impl Deflation {
     /// independent in M.
     pub fn new(r: Vec<Vec<f64>>, mr: Vec<Vec<f64>>) -> Option<Self> {
         let k = r.len();
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let gram = nalgebra::DMatrix::from_fn(k, k, |i, j| dot(&r[i], &mr[j]));
         let inverse = gram.cholesky()?.inverse();
         Some(Deflation { r, mr, inverse })
-    }
-
-    /// Number of directions.
-    pub fn len(&self) -> usize {
-        self.r.len()
-    }
-
-    /// True without directions.
-    pub fn is_empty(&self) -> bool {
-        self.r.is_empty()
     }
 
     /// x ← P x = x − R G⁻¹ (MR)ᵀ x: x made M-orthogonal to the directions.
@@ -239,12 +228,27 @@ impl Deflation {
         Self::remove(b, &self.r, &self.mr, &self.inverse);
     }
 
+    /// `x` projected ([`Deflation::project`]) and scaled back to its M-norm, with the part of
+    /// that norm the directions carried (0 to 1; `mass` applies M). `x` itself (and 0) when
+    /// nothing is left.
+    pub fn split(&self, x: &[f64], mass: impl Fn(&[f64], &mut [f64])) -> (Vec<f64>, f64) {
+        let m_norm = |v: &[f64]| {
+            let mut mv = vec![0.0; v.len()];
+            mass(v, &mut mv);
+            dot(v, &mv).sqrt()
+        };
+        let mut out = x.to_vec();
+        self.project(&mut out);
+        let (before, after) = (m_norm(x), m_norm(&out));
+        if !(after > 0.0 && after.is_finite()) {
+            return (x.to_vec(), 0.0);
+        }
+        out.iter_mut().for_each(|v| *v *= before / after);
+        (out, (1.0 - (after / before).powi(2)).max(0.0).sqrt())
+    }
+
     fn remove(x: &mut [f64], test: &[Vec<f64>], along: &[Vec<f64>], inverse: &nalgebra::DMatrix<f64>) {
-        let t = nalgebra::DVector::from_iterator(
-            test.len(),
-            test.iter().map(|v| v.iter().zip(&*x).map(|(a, b)| a * b).sum()),
-        );
-        let c = inverse * t;
+        let c = inverse * nalgebra::DVector::from_iterator(test.len(), test.iter().map(|v| dot(v, x)));
         for (ci, a) in c.iter().zip(along) {
             x.iter_mut().zip(a).for_each(|(xi, ai)| *xi -= ci * ai);
         }

@@ -245,7 +245,7 @@ impl Recorder<'_> {
 
     /// Writes a critical mode as control-point displacements (JSON) and as a VTK grid; a mode of
     /// the model's own class without the rigid motions only springs hold
-    /// ([`crate::model::symmetry::without_spring_held_motions`]), unless it is mostly such a
+    /// ([`crate::path::problem::Deflation::split`]), unless it is mostly such a
     /// motion ([`RESOLVED_RIGID`]). Returns the part of its M-norm that is such a motion.
     pub(crate) fn write_mode(
         &self,
@@ -257,8 +257,10 @@ impl Recorder<'_> {
     ) -> Result<f64, String> {
         let (full, removed) = match c.class {
             None => {
-                let (mode, removed) =
-                    crate::model::symmetry::without_spring_held_motions(&pr.model, &pr.study, &c.mode);
+                let (mode, removed) = match pr.deflation() {
+                    Some(d) => d.split(&c.mode, |x, y| pr.apply_mass(x, y)),
+                    None => (c.mode.clone(), 0.0),
+                };
                 // A mode that is mostly rigid motion keeps it: its remainder is not the critical mode.
                 (pr.model.direction_field(if removed > RESOLVED_RIGID { &c.mode } else { &mode }), removed)
             }
