@@ -207,22 +207,24 @@ impl RevolutionProblem {
         if self.bound == Some(p) {
             return Ok(());
         }
-        let previous = self.bound.map(|b| (b, self.model.bound_data()));
-        match self.cache.iter().position(|(q, _)| *q == p) {
+        let previous = match self.cache.iter().position(|(q, _)| *q == p) {
             Some(i) => {
                 let (_, data) = self.cache.remove(i);
-                self.model.swap_bound_data(data);
+                let old = self.model.swap_bound_data(data);
+                self.bound.map(|b| (b, old))
             }
             None => {
+                let old = self.bound.map(|b| (b, self.model.bound_data()));
                 if let Err(m) = (self.bind)(&mut self.model, p) {
                     // A failed binding may have set part of the data: restore the bound value's.
-                    if let Some((_, data)) = &previous {
-                        self.model.swap_bound_data(data.clone());
+                    if let Some((_, data)) = old {
+                        self.model.swap_bound_data(data);
                     }
                     return Err(ProblemError::Recoverable(format!("at p = {p}: {m}")));
                 }
+                old
             }
-        }
+        };
         self.cache.extend(previous);
         if self.cache.len() > 3 {
             self.cache.remove(0);
