@@ -30,10 +30,12 @@ fn a_linear_solve_is_one_assembly_one_factorization_one_solve() {
 }
 
 /// The snap-through roof (two folds, two bifurcations): every event within 15 factorizations
-/// (the budget; measured 3, 7, 14, 4) and the path, less its events, within 1.2 per
-/// Newton iteration (the budget; measured 83 for 95 iterations: per step Newton at the
+/// (the budget; measured 4, 7, 14, 4) and the path, less its events, within 1.2 per
+/// Newton iteration (the budget; measured 81 for 96 iterations: per step Newton at the
 /// predictor, a chord to the tolerance on its factorization, the converged point's tangent and
-/// the count in the step's middle), and so are the path's residuals within 1.5.
+/// the count in the step's middle), and so are the path's residuals within 1.5. A fold's
+/// augmented Newton makes one residual pass per iteration (the one-sided difference for g_u; R
+/// comes with the tangent's pass): at most its factorizations (measured 3 for 4 on both).
 #[test]
 fn snap_through_events_cost_at_most_fifteen_factorizations() {
     let s = run("panel_snap_through");
@@ -48,8 +50,13 @@ fn snap_through_events_cost_at_most_fifteen_factorizations() {
     let t = &s.timing;
     let path = t.factorizations - located;
     assert!((path as f64) <= 1.2 * iterations as f64, "{path} factorizations for {iterations} Newton iterations");
-    // Residuals (R alone) on the path, less the events' (measured 131 of 193 for 95 iterations;
-    // the events' 7, 16, 29, 10): within the 1.5 per iteration.
+    for e in critical.iter().filter(|e| e.kind == "fold") {
+        let (f, r) = (e.factorizations.unwrap(), e.residual_evaluations.unwrap());
+        assert!(r <= f, "fold at p = {}: {r} residuals for {f} factorizations", e.parameter);
+    }
+    // Residuals (R alone) on the path, less the events' (measured 101 of 152 for 96 iterations;
+    // the events' 3, 16, 29, 3; one per step's middle, whose count's pass gives the residual of
+    // its first chord iterate): within the 1.5 per iteration.
     let located_r: usize = critical.iter().map(|e| e.residual_evaluations.expect("located events record it")).sum();
     let path_r = t.residual_evaluations - located_r;
     assert!((path_r as f64) <= 1.5 * iterations as f64, "{path_r} residuals for {iterations} Newton iterations");

@@ -534,6 +534,9 @@ impl ShellProblem {
         let a = self.model.assemble_with_rate(u, Order::Residual, Some(rates)).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.residual_evaluations += 1;
+        // The same pass gave R: a corrector that asks for the rate first reads R from here.
+        self.internal = norm(&a.magnitude);
+        self.last_residual = Some(LastResidual { u: u.to_vec(), p, r: a.residual.clone(), internal: self.internal });
         Ok((a.residual, a.rate.expect("rates requested")))
     }
 

@@ -10,10 +10,12 @@
 //! of g along the path instead ([`test_function`]).
 //!
 //! With K symmetric the left and right null vectors coincide, so g_u = −vᵀ(∂K/∂u)v and
-//! g_p = −vᵀ(∂K/∂p)v. Both are third derivatives of the energy along v and are taken by finite
-//! differences of residuals: g_u = −D²R[v, v] (a second difference along v) and
-//! g_p = −v·(R_p(u + hv) − R_p(u − hv))/2h. They only set the rate of convergence; the located
-//! point is defined by R and g themselves, which are exact.
+//! g_p = −vᵀ(∂K/∂p)v. Both are third derivatives of the energy along v and are taken by one-sided
+//! differences from the iterate, one residual (and one R_p) at u + hv: g_u = −D²R[v, v] =
+//! −2(R(u + hv) − R(u) − h K v)/h² with K v = −g φ from the bordered solve, and
+//! g_p = −v·(R_p(u + hv) − R_p(u))/h. They only set the rate of convergence (their O(h) error,
+//! about 1e-4 relative, leaves it superlinear); the located point is defined by R and g
+//! themselves, which are exact.
 
 use crate::path::problem::{dot, norm, Convergence, Factorization, Problem, ProblemError};
 
@@ -83,12 +85,14 @@ pub fn locate<P: Problem>(
     // p moves within the rough bracket only: the effective load there is that at p0.
     let test = Convergence { tolerance: set.tolerance, load: pr.residual_scale(p0)? };
     for it in 0..=set.max_iterations {
+        // Factorized first: where the tangent's pass gives R (the patch model), R is free.
+        let bordered = border(pr, &u, p, &phi);
         let r = pr.residual(&u, p)?;
         let internal = pr.internal_force_norm();
         let rn = norm(&r);
         let (scale, limit) = (test.scale(internal), test.limit(internal));
         let ok_r = test.met(rn, internal);
-        let (v, g, held) = match border(pr, &u, p, &phi) {
+        let (v, g, held) = match bordered {
             Ok((v, g, f)) => (v, g, Some(f)),
             // K singular to machine precision after a Newton update (its smallest pivot below
             // ε·max|K_ij|): the factorization cannot resolve g from zero, so the point is
@@ -124,7 +128,7 @@ pub fn locate<P: Problem>(
             break;
         }
         let f = held.expect("a singular tangent returned above");
-        let (du, dp) = newton_step(pr, &f, &u, p, &r, &v, g)?;
+        let (du, dp) = newton_step(pr, &f, &u, p, &r, (&v, g, &phi))?;
         last_v = v;
         u.iter_mut().zip(&du).for_each(|(x, d)| *x += d);
         p += dp;
@@ -185,11 +189,10 @@ fn newton_step<P: Problem>(
     u: &[f64],
     p: f64,
     r: &[f64],
-    v: &[f64],
-    g: f64,
+    (v, g, phi): (&[f64], f64, &[f64]),
 ) -> Result<(Vec<f64>, f64), ProblemError> {
     let rp = pr.parameter_derivative(u, p)?;
-    let (gu, gp) = border_gradient(pr, u, p, v, r)?;
+    let (gu, gp) = border_gradient(pr, (u, p), (v, g, phi), r, &rp)?;
     let mut b = rp.clone();
     pr.solve(f, &mut b);
     let denominator = gp - dot(&gu, &b);
@@ -218,25 +221,23 @@ fn newton_step<P: Problem>(
     Ok((du, dp))
 }
 
-/// g_u = −D²R[v, v] and g_p = −v·∂(Kv)/∂p by central differences along v with a step of 1e-4 of
-/// the model size (R of a Koiter shell is nearly cubic in u, so the second difference is
-/// accurate long before round-off matters).
+/// g_u = −D²R[v, v] and g_p = −v·∂(Kv)/∂p by one-sided differences along v from (u, p), where
+/// R = `r0`, R_p = `rp0` and K v = −g φ, with a step of 1e-4 of the model size (R of a Koiter
+/// shell is nearly cubic in u, so the difference is accurate long before round-off matters).
 fn border_gradient<P: Problem>(
     pr: &mut P,
-    u: &[f64],
-    p: f64,
-    v: &[f64],
+    (u, p): (&[f64], f64),
+    (v, g, phi): (&[f64], f64, &[f64]),
     r0: &[f64],
+    rp0: &[f64],
 ) -> Result<(Vec<f64>, f64), ProblemError> {
     let vmax = v.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(f64::MIN_POSITIVE);
     let h = 1e-4 * pr.length_scale() / vmax;
-    let shifted = |s: f64| -> Vec<f64> { u.iter().zip(v).map(|(x, y)| x + s * h * y).collect() };
-    let (up, um) = (shifted(1.0), shifted(-1.0));
-    let rplus = pr.residual(&up, p)?;
-    let rminus = pr.residual(&um, p)?;
-    let gu = (0..u.len()).map(|i| -(rplus[i] - 2.0 * r0[i] + rminus[i]) / (h * h)).collect();
+    let up: Vec<f64> = u.iter().zip(v).map(|(x, y)| x + h * y).collect();
+    // R_p first: a stimulus parameter's exact rate comes with R in one pass.
     let kp_plus = pr.parameter_derivative(&up, p)?;
-    let kp_minus = pr.parameter_derivative(&um, p)?;
-    let gp = -(0..u.len()).map(|i| v[i] * (kp_plus[i] - kp_minus[i])).sum::<f64>() / (2.0 * h);
+    let rplus = pr.residual(&up, p)?;
+    let gu = (0..u.len()).map(|i| -2.0 * (rplus[i] - r0[i] + h * g * phi[i]) / (h * h)).collect();
+    let gp = -(0..u.len()).map(|i| v[i] * (kp_plus[i] - rp0[i])).sum::<f64>() / h;
     Ok((gu, gp))
 }

@@ -262,6 +262,8 @@ struct Corrected {
     limit: f64,
     round_off: bool,
     update: f64,
+    /// The unstable count at the converged point, where [`Chord::Count`] took it there.
+    inertia: Option<Result<Inertia, ProblemError>>,
 }
 
 /// Newton on R = 0, w²t_u·(u − u₀) + t_p(p − p₀) = σ, from the predictor at σ: Newton's step
@@ -291,6 +293,11 @@ enum Chord<'a> {
     /// only linear there, a nearby regular factorization contracts), or where the caller
     /// counts the point on a side factorization so that this one stays held.
     Keep(&'a [f64], f64),
+    /// [`Chord::Keep`], and the unstable count taken at the first chord iterate by a side
+    /// factorization before its residual, whose pass gives that residual: where the first
+    /// chord step converges (a step's middle, close to its interpolation), the count costs
+    /// no residual pass of its own ([`Corrected::inertia`]).
+    Count(&'a [f64], f64),
 }
 
 /// A chord iteration (on a factorization of a nearby state) is kept while the residual falls by
@@ -346,8 +353,10 @@ fn correct_from<P: Problem>(
     let (mut held, keep) = match chord {
         Chord::None => (None, false),
         Chord::At(cu, cp) => (pr.factorization_at(cu, cp), false),
-        Chord::Keep(cu, cp) => (pr.factorization_at(cu, cp), true),
+        Chord::Keep(cu, cp) | Chord::Count(cu, cp) => (pr.factorization_at(cu, cp), true),
     };
+    let count = matches!(chord, Chord::Count(..));
+    let mut counted = None;
     let mut next = if held.is_some() { Next::Chord } else { Next::Factorize };
     let mut last_rn = f64::INFINITY;
     // The iterate before the last chord step: a chord step that makes the residual grow is
@@ -357,6 +366,21 @@ fn correct_from<P: Problem>(
     let mut slow_newton = 0;
     for it in 0..=set.max_iterations {
         let mut factorized = (next == Next::Factorize).then(|| pr.factorize(&u, p));
+        if next == Next::Chord && rp.is_none() {
+            // A stimulus parameter's rate comes with R in one pass: asked first, R is free.
+            rp = Some(pr.parameter_derivative(&u, p)?);
+        }
+        if count && it == 1 {
+            counted = Some(pr.inertia_elsewhere(&u, p));
+            // A problem that counts in place (the trait's default) no longer holds the chord's
+            // factorization: the iterate's own, just made, takes its place (Newton's step).
+            if let Chord::Count(cu, cp) = chord {
+                if held.is_some() && pr.factorization_at(cu, cp).is_none() {
+                    next = Next::Factorize;
+                    factorized = Some(pr.factorize(&u, p));
+                }
+            }
+        }
         let r = pr.residual(&u, p)?;
         let internal = pr.internal_force_norm();
         let rn = norm(&r);
@@ -386,6 +410,7 @@ fn correct_from<P: Problem>(
                 limit,
                 round_off: at_round_off,
                 update: relative_update,
+                inertia: if it == 1 { counted } else { None },
             });
         }
         if it == set.max_iterations || rn > 1e8 * test.scale(internal) {
@@ -615,12 +640,13 @@ fn probe_middle<P: Problem>(
     let du: Vec<f64> = u.iter().zip(&a.u).map(|(x, y)| x - y).collect();
     let sigma = wdot(a.w, &a.tu, a.tp, &du, p - a.p);
     // The chord on b's factorization (the path's own, which the next step and b's eigenvalues
-    // reuse): the middle is close to its interpolation, so a few residuals converge it.
-    // The middle is only measured against its interpolation (to 2 % of the step) and counted:
-    // converged to 1e-6 (or the path's tolerance, if looser).
-    let loose = Settings { tolerance: set.tolerance.max(1e-6), ..set.clone() };
+    // reuse): the middle is close to its interpolation, so one chord step mostly converges it,
+    // and its count's pass gives that iterate's residual. The middle is only measured against
+    // its interpolation (to 2 % of the step) and counted: converged to 1e-5 (or the path's
+    // tolerance, if looser), where the iterate is 1e-5 of the load from the path.
+    let loose = Settings { tolerance: set.tolerance.max(1e-5), ..set.clone() };
     let corrected = load_at(pr, p)
-        .and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, Chord::Keep(&b.u, b.p)));
+        .and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, Chord::Count(&b.u, b.p)));
     let c = match corrected {
         Ok(c) => c,
         Err(ProblemError::Recoverable(why)) => {
@@ -636,7 +662,11 @@ fn probe_middle<P: Problem>(
             100.0 * departure
         )));
     }
-    let nm = pr.inertia_elsewhere(&c.u, c.p).ok().map(|i| i.negative);
+    let inertia = match c.inertia {
+        Some(i) => i,
+        None => pr.inertia_elsewhere(&c.u, c.p),
+    };
+    let nm = inertia.ok().map(|i| i.negative);
     if nm.is_some() && nm != na && nm != nb {
         return Ok(Some(format!(
             "the unstable count in the middle of the step ({nm:?}) differs from both ends ({na:?}, {nb:?})"
