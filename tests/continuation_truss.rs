@@ -130,6 +130,7 @@ fn von_mises_truss_path_and_both_folds() {
         direction: 1.0,
         fold_tolerance: 1e-10,
         stop_at_event: false,
+        locate: stimshell::path::continuation::Locate::ALL,
     };
     let mut pts: Vec<Point> = Vec::new();
     let mut emit = |p: &Point, _: &mut Truss| {
@@ -224,6 +225,7 @@ fn pitchfork_settings() -> Settings {
         direction: 1.0,
         fold_tolerance: 1e-9,
         stop_at_event: false,
+        locate: stimshell::path::continuation::Locate::ALL,
     }
 }
 

@@ -60,6 +60,7 @@ fn settings(ds: f64) -> Settings {
         direction: 1.0,
         fold_tolerance: 1e-9,
         stop_at_event: false,
+        locate: stimshell::path::continuation::Locate::ALL,
     }
 }
 

@@ -569,6 +569,7 @@ fn thickness_path(pr: &mut RevolutionProblem) -> Vec<Point> {
         direction: -1.0,
         fold_tolerance: 1e-9,
         stop_at_event: false,
+        locate: stimshell::path::continuation::Locate::ALL,
     };
     let mut points = Vec::new();
     let u0 = vec![0.0; pr.dim()];

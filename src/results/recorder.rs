@@ -117,10 +117,18 @@ impl Recorder<'_> {
         self.branch_line(line)
     }
 
-    /// Plans the two branches of a simple bifurcation (event `event`, recorded as step `step`).
-    pub(crate) fn plan_branches(&mut self, pt: &Point, event: usize, step: usize, ds: f64) -> Result<(), String> {
+    /// Plans the first `room` (at most two) branches of a simple bifurcation (event `event`,
+    /// recorded as step `step`).
+    pub(crate) fn plan_branches(
+        &mut self,
+        pt: &Point,
+        event: usize,
+        step: usize,
+        ds: f64,
+        room: usize,
+    ) -> Result<(), String> {
         let Some(c) = pt.critical.as_ref().filter(|c| c.multiplicity == 1) else { return Ok(()) };
-        for sign in [1.0, -1.0] {
+        for sign in [1.0, -1.0].into_iter().take(room) {
             let Some(state) = continuation::branch_start(&pt.state, &c.mode, sign, ds) else { continue };
             let id = self.branches.iter().map(|b| b.id).max().unwrap_or(0) + 1;
             self.branch_line(BranchRecord {

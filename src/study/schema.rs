@@ -523,6 +523,56 @@ pub struct ContinuationSpec {
     /// automatic (the first tangent has equal parts).
     #[serde(default)]
     pub scale: Option<f64>,
+    /// Which simple bifurcations branch switching leaves from (with `branch_depth` ≥ 1);
+    /// default every one.
+    #[serde(default)]
+    pub branch_at: Option<BranchSelection>,
+    /// The most branches a run follows besides the main path (each direction of a switch is
+    /// one); default no limit. Bifurcations past it are recorded but not followed, with a
+    /// warning.
+    #[serde(default)]
+    pub max_branches: Option<usize>,
+    /// Which critical points are detected and located along each path: `["fold",
+    /// "bifurcation"]` by default; `[]` follows the path (through folds) and records its
+    /// unstable counts without locating any critical point.
+    #[serde(default)]
+    pub locate: Option<Vec<CriticalKind>>,
+}
+
+/// A kind of critical point the path drivers can locate ([`ContinuationSpec::locate`]).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum CriticalKind {
+    /// Limit points of the parameter (dp/ds = 0).
+    Fold,
+    /// Bifurcations: a change of the unstable count with p monotone (of every stability class).
+    Bifurcation,
+}
+
+/// Which simple bifurcations of a branch branch switching leaves from
+/// ([`ContinuationSpec::branch_at`]): those meeting every condition given.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BranchSelection {
+    /// Only the first this many bifurcations located along each branch (in path order).
+    #[serde(default)]
+    pub first: Option<usize>,
+    /// Only these, by index along their branch (0 = the first bifurcation located on it, as
+    /// `events.jsonl` lists them for that branch).
+    #[serde(default)]
+    pub bifurcations: Option<Vec<usize>>,
+    /// Only those whose parameter lies in [min, max] (the parameter's units).
+    #[serde(default)]
+    pub parameter_range: Option<[f64; 2]>,
+}
+
+impl BranchSelection {
+    /// Whether the bifurcation of index `index` along its branch, at parameter `p`, is selected.
+    pub fn admits(&self, index: usize, p: f64) -> bool {
+        self.first.is_none_or(|k| index < k)
+            && self.bifurcations.as_ref().is_none_or(|list| list.contains(&index))
+            && self.parameter_range.is_none_or(|[lo, hi]| (lo..=hi).contains(&p))
+    }
 }
 
 /// Newton and stepping settings.

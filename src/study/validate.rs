@@ -60,7 +60,7 @@ pub(crate) fn validate_fields(s: &Study, json: &serde_json::Value) -> Vec<FieldE
 
 /// Accepted ranges of the study's integer fields (`*` stands for one index) and why, where
 /// the reason is not obvious; `usize::MAX` means no upper bound.
-const INTEGERS: [(&str, usize, usize, &str); 12] = [
+const INTEGERS: [(&str, usize, usize, &str); 14] = [
     ("/discretization/degree", 2, 5, " (Kirchhoff–Love needs C¹ fields)"),
     ("/discretization/elements/*", 1, 4096, ""),
     ("/discretization/quadrature", 1, 10, " Gauss points"),
@@ -73,6 +73,8 @@ const INTEGERS: [(&str, usize, usize, &str); 12] = [
     ("/continuation/max_steps", 1, usize::MAX, ""),
     ("/continuation/target_iterations", 1, usize::MAX, ""),
     ("/continuation/branch_depth", 0, usize::MAX, ""),
+    ("/continuation/max_branches", 1, usize::MAX, " (without a limit, leave it out)"),
+    ("/continuation/branch_at/first", 1, usize::MAX, ""),
 ];
 
 /// The entry of [`INTEGERS`] for a concrete path.
@@ -729,6 +731,57 @@ fn check_continuation(c: &ContinuationSpec, e: &mut Errors) {
     for (name, v) in [("max_steps", c.max_steps), ("target_iterations", c.target_iterations)] {
         if let Some(v) = v {
             integer(&format!("/continuation/{name}"), v, e);
+        }
+    }
+    check_branching(c, e);
+    if let Some(kinds) = &c.locate {
+        let unique: BTreeSet<_> = kinds.iter().collect();
+        if unique.len() < kinds.len() {
+            e.push(FieldError::new("/continuation/locate", "must name each kind (\"fold\", \"bifurcation\") at most once"));
+        }
+        let switching = c.branch_depth.unwrap_or(0) >= 1;
+        if switching && !kinds.contains(&CriticalKind::Bifurcation) {
+            e.push(FieldError::new(
+                "/continuation/locate",
+                "must include \"bifurcation\" while /continuation/branch_depth ≥ 1 (branches leave from located bifurcations)",
+            ));
+        }
+    }
+}
+
+/// The branch selection: only with branch switching on, and meaningful values.
+fn check_branching(c: &ContinuationSpec, e: &mut Errors) {
+    let switching = c.branch_depth.unwrap_or(0) >= 1;
+    for (field, given) in [("branch_at", c.branch_at.is_some()), ("max_branches", c.max_branches.is_some())] {
+        if given && !switching {
+            e.push(FieldError::new(
+                format!("/continuation/{field}"),
+                "has no effect without branch switching: set /continuation/branch_depth to 1 or more",
+            ));
+        }
+    }
+    if let Some(m) = c.max_branches {
+        integer("/continuation/max_branches", m, e);
+    }
+    let Some(sel) = &c.branch_at else { return };
+    if let Some(k) = sel.first {
+        integer("/continuation/branch_at/first", k, e);
+    }
+    if let Some(list) = &sel.bifurcations {
+        let unique: BTreeSet<_> = list.iter().collect();
+        if list.is_empty() || unique.len() < list.len() {
+            e.push(FieldError::new(
+                "/continuation/branch_at/bifurcations",
+                "must be a non-empty list of distinct indices (0 = a branch's first located bifurcation)",
+            ));
+        }
+    }
+    if let Some([lo, hi]) = sel.parameter_range {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            e.push(FieldError::new(
+                "/continuation/branch_at/parameter_range",
+                format!("must be [min, max] with finite min ≤ max (the parameter's units), got [{lo}, {hi}]"),
+            ));
         }
     }
 }

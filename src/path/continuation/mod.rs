@@ -47,6 +47,29 @@ pub struct Settings {
     pub fold_tolerance: f64,
     /// End the path at the first located fold or bifurcation (critical curves).
     pub stop_at_event: bool,
+    /// Which critical points are detected and located.
+    pub locate: Locate,
+}
+
+/// Which critical points [`follow`] detects and locates ([`Settings::locate`]). A kind not
+/// located is passed without a point of its own (a fold by the arclength, a change of the
+/// unstable count recorded at the step after it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Locate {
+    /// Folds (dp/ds changes sign).
+    pub folds: bool,
+    /// Bifurcations (the unstable count of the tangent or of a side class changes).
+    pub bifurcations: bool,
+}
+
+impl Locate {
+    /// Every kind.
+    pub const ALL: Locate = Locate { folds: true, bifurcations: true };
+
+    /// Any kind at all.
+    pub fn any(self) -> bool {
+        self.folds || self.bifurcations
+    }
 }
 
 /// The driver's complete state at an accepted point (enough to restart exactly).
@@ -546,7 +569,11 @@ pub fn follow_with<P: Problem>(
         let (next, mut point, mut inside, stop) = checked_step(pr, &state, negative, set, range)?;
         if classes > 0 {
             let after = side::counts(pr, &next.u, next.p, classes)?;
-            let mut found = side::events(pr, (&state, &next), (&side_counts, &after), set, range)?;
+            let mut found = if set.locate.bifurcations {
+                side::events(pr, (&state, &next), (&side_counts, &after), set, range)?
+            } else {
+                Vec::new()
+            };
             // Not past a point where the path stops (a bound or an event inside the step).
             if let Some(end) = stop.as_ref().and(inside.last()) {
                 found.retain(|pt| pt.state.s <= end.state.s);
@@ -645,8 +672,8 @@ fn probe_middle<P: Problem>(
     // its interpolation (to 2 % of the step) and counted: converged to 1e-5 (or the path's
     // tolerance, if looser), where the iterate is 1e-5 of the load from the path.
     let loose = Settings { tolerance: set.tolerance.max(1e-5), ..set.clone() };
-    let corrected = load_at(pr, p)
-        .and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, Chord::Count(&b.u, b.p)));
+    let chord = if set.locate.any() { Chord::Count(&b.u, b.p) } else { Chord::Keep(&b.u, b.p) };
+    let corrected = load_at(pr, p).and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, chord));
     let c = match corrected {
         Ok(c) => c,
         Err(ProblemError::Recoverable(why)) => {
@@ -661,6 +688,10 @@ fn probe_middle<P: Problem>(
             "the path departs from the step's smooth interpolation by {:.1} % of the step at its middle",
             100.0 * departure
         )));
+    }
+    if !set.locate.any() {
+        // Nothing is located: two crossings that cancel inside the step hide nothing asked for.
+        return Ok(None);
     }
     let inertia = match c.inertia {
         Some(i) => i,
@@ -887,7 +918,11 @@ fn between<P: Problem>(
     // (σ, kind, value, located point).
     let mut found: Vec<(f64, Kind, f64, Option<Point>)> = Vec::new();
     let mut explained = 0;
-    if fold {
+    if fold && !set.locate.folds {
+        // Passed, not located: it accounts for its change of the count.
+        explained += 1;
+    }
+    if fold && set.locate.folds {
         let before = work(pr);
         let mut pt = match fold_by_augmented(pr, a, b, counts, set, range)? {
             Some(pt) => pt,
@@ -901,7 +936,7 @@ fn between<P: Problem>(
         found.push((pt.state.s - a.s, Kind::Fold, 0.0, Some(pt)));
         explained += 1;
     }
-    if let (Some(na), Some(nb)) = counts {
+    if let (Some(na), Some(nb), true) = (counts.0, counts.1, set.locate.bifurcations) {
         let change = na.abs_diff(nb);
         // A fold changes the count by one, or by none where it touches a bifurcation point
         // (the turn of a branch that joins two pitchforks); more is a second crossing.

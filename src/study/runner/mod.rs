@@ -12,7 +12,7 @@ use crate::results::recorder::{
 use crate::results::rundir::{self, DirLock, Prefix};
 use crate::results::states::{StateFile, StateHeader, StateRecord};
 use crate::results::{self, BranchRecord, EventRecord, ResultWriter, StepRecord, Summary, Timing};
-use crate::study::{LoadedStudy, Method, Study};
+use crate::study::{ContinuationSpec, CriticalKind, LoadedStudy, Method, Study};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -446,7 +446,35 @@ pub fn continuation_settings(s: &Study) -> ContSettings {
         direction: (p.end - p.start).signum(),
         fold_tolerance: 1e-9,
         stop_at_event: false,
+        locate: c.locate.as_ref().map_or(continuation::Locate::ALL, |kinds| continuation::Locate {
+            folds: kinds.contains(&CriticalKind::Fold),
+            bifurcations: kinds.contains(&CriticalKind::Bifurcation),
+        }),
     }
+}
+
+/// How many of a bifurcation's two branches the run follows (0 where `/continuation/branch_at`
+/// leaves it out): `index` is its place among the bifurcations located on its branch, `p` its
+/// parameter, `planned` the branches planned so far; with the warning where
+/// `/continuation/max_branches` stops one.
+pub(crate) fn branch_room(c: &ContinuationSpec, index: usize, p: f64, planned: usize) -> (usize, Option<String>) {
+    if !c.branch_at.as_ref().is_none_or(|sel| sel.admits(index, p)) {
+        return (0, None);
+    }
+    let room = c.max_branches.map_or(2, |m| m.saturating_sub(planned).min(2));
+    let warning = (room < 2).then(|| {
+        format!(
+            "branch switching reached /continuation/max_branches = {}: {room} of the 2 branches of the bifurcation at p = {p} (its branch's bifurcation {index}) followed",
+            c.max_branches.unwrap_or(0)
+        )
+    });
+    (room, warning)
+}
+
+/// The place of event `event` among the bifurcations of its branch (in `events`' order).
+pub(crate) fn bifurcation_index(events: &[EventRecord], event: usize) -> usize {
+    let branch = events[event].branch;
+    events[..event].iter().filter(|e| e.branch == branch && e.kind == "bifurcation").count()
 }
 
 /// The main path and every planned branch, in id order (the order of their bifurcations), from
@@ -553,7 +581,11 @@ fn follow_branch(
         if let (Some(ev), continuation::Kind::Bifurcation) = (event, pt.kind) {
             // A side class's bifurcation breaks a symmetry of the model: not followed in it.
             if rec.depth < max_depth && pt.critical.as_ref().is_some_and(|c| c.class.is_none()) {
-                rec.plan_branches(pt, ev, step, set.ds)?;
+                let planned = rec.branches.iter().filter(|b| b.id != 0).count();
+                let index = bifurcation_index(&rec.events, ev);
+                let (room, warning) = branch_room(&pr.study.continuation, index, pt.state.p, planned);
+                rec.warnings.extend(warning);
+                rec.plan_branches(pt, ev, step, set.ds, room)?;
             }
         }
         Ok(())
