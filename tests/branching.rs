@@ -61,7 +61,10 @@ fn locating_less_keeps_the_path_and_its_folds() {
 /// Where branch switching leaves: the first bifurcation only, the second by index or by a
 /// parameter range. Each branch is the loop of asymmetric states and comes back to the main path
 /// at the other bifurcation, where it turns (the bifurcating branch of a symmetric pitchfork is
-/// even in the mode's amplitude): its fold there matches the main path's located bifurcation.
+/// even in the mode's amplitude): its fold is recognized as that located bifurcation (its step's
+/// interpolation turns within a fiftieth of a step of it) at one factorization. Before, the
+/// augmented Newton (singular there) and then a regula falsi whose correctors landed on either
+/// path took 74 factorizations and put it 1.1e-7 off with an error estimate of 4e-10.
 #[test]
 fn branches_leave_from_the_selected_bifurcations_only() {
     let (first, r) = roof("first", json!({"branch_depth": 1, "branch_at": {"first": 1}}));
@@ -70,10 +73,13 @@ fn branches_leave_from_the_selected_bifurcations_only() {
     assert_eq!(branches.len(), 3, "the main path and the two directions of one bifurcation");
     let parent = |b: &serde_json::Value| first.events[b["parent_event"].as_u64().unwrap() as usize].parameter;
     assert!(branches[1..].iter().all(|b| parent(b) == bif[0]), "{bif:?}");
-    // Measured 1.1e-7 relative on this mesh (the branch's fold, by regula falsi next to the
-    // singular crossing, against the main path's test-function location, 7e-13).
-    let turn = first.events.iter().find(|e| e.branch == 1 && e.kind == "fold").expect("the loop turns");
-    assert!(((turn.parameter - bif[1]) / bif[1]).abs() < 1e-6, "{} vs {}", turn.parameter, bif[1]);
+    let turns_at = |s: &runner::RunSummary, p: f64| {
+        let turn = s.events.iter().find(|e| e.branch == 1 && e.kind == "fold").expect("the loop turns");
+        assert_eq!(turn.parameter, p);
+        assert_eq!(turn.located_by, Some(stimshell::path::continuation::Location::Crossing));
+        assert!(turn.factorizations.unwrap() <= 15, "{turn:?}");
+    };
+    turns_at(&first, bif[1]);
 
     for (tag, at) in [("index", json!({"bifurcations": [1]})), ("range", json!({"parameter_range": [0.8, 1.0]}))] {
         let (s, r) = roof(tag, json!({"branch_depth": 1, "branch_at": at}));
@@ -81,8 +87,7 @@ fn branches_leave_from_the_selected_bifurcations_only() {
         assert_eq!(branches.len(), 3, "{tag}");
         let parent = |b: &serde_json::Value| s.events[b["parent_event"].as_u64().unwrap() as usize].parameter;
         assert!(branches[1..].iter().all(|b| parent(b) == bif[1]), "{tag}");
-        let turn = s.events.iter().find(|e| e.branch == 1 && e.kind == "fold").expect("the loop turns");
-        assert!(((turn.parameter - bif[0]) / bif[0]).abs() < 1e-6, "{tag}: {} vs {}", turn.parameter, bif[0]);
+        turns_at(&s, bif[0]);
     }
 }
 

@@ -186,6 +186,9 @@ pub enum Location {
     Bisection,
     /// Regula falsi on dp/ds along the path (a fold where the augmented Newton failed).
     RegulaFalsi,
+    /// A fold where the path crosses another at a bifurcation located there before (a symmetric
+    /// pitchfork's bifurcating branch turns at it): that point ([`fold_at_crossing`]).
+    Crossing,
 }
 
 /// Why the path ended.
@@ -566,7 +569,7 @@ pub fn follow_with<P: Problem>(
         if state.s >= set.max_arclength {
             return Ok(Stop::MaxArclength);
         }
-        let (next, mut point, mut inside, stop) = checked_step(pr, &state, negative, set, range)?;
+        let (next, mut point, mut inside, stop) = checked_step(pr, &state, negative, set, range, visited)?;
         if classes > 0 {
             let after = side::counts(pr, &next.u, next.p, classes)?;
             let mut found = if set.locate.bifurcations {
@@ -598,6 +601,11 @@ pub fn follow_with<P: Problem>(
         }
         for pt in &inside {
             emit(pt, pr).map_err(ContinuationError::Fatal)?;
+            if let Some(c) = pt.critical.as_ref().filter(|c| c.multiplicity == 1 && c.class.is_none()) {
+                if pt.kind == Kind::Bifurcation {
+                    visited.add_crossing(visited.branch, &pt.state, c.parameter_error);
+                }
+            }
         }
         if let Some(stop) = stop {
             return Ok(stop);
@@ -617,6 +625,7 @@ fn checked_step<P: Problem>(
     negative: Option<usize>,
     set: &Settings,
     range: f64,
+    known: &Visited,
 ) -> Result<(State, Point, Vec<Point>, Option<Stop>), ContinuationError> {
     let mut trial = state.clone();
     let mut rejected = 0;
@@ -629,7 +638,7 @@ fn checked_step<P: Problem>(
         let hidden = if may_reject && reached.is_none() { probe_middle(pr, &trial, &next, counts, set)? } else { None };
         let verdict = match hidden {
             Some(why) => Between::Reject(why),
-            None => between(pr, &trial, &next, counts, set, range, may_reject, reached)?,
+            None => between(pr, (&trial, &next), counts, set, range, (may_reject, reached), known)?,
         };
 
         match verdict {
@@ -890,13 +899,12 @@ enum Between {
 #[allow(clippy::too_many_arguments)]
 fn between<P: Problem>(
     pr: &mut P,
-    a: &State,
-    b: &State,
+    (a, b): (&State, &State),
     counts: (Option<usize>, Option<usize>),
     set: &Settings,
     range: f64,
-    may_reject: bool,
-    reached: Option<&Point>,
+    (may_reject, reached): (bool, Option<&Point>),
+    known: &Visited,
 ) -> Result<Between, ContinuationError> {
     let sigma_b = b.s - a.s;
     let fold = a.tp * b.tp < 0.0;
@@ -924,7 +932,11 @@ fn between<P: Problem>(
     }
     if fold && set.locate.folds {
         let before = work(pr);
-        let mut pt = match fold_by_augmented(pr, a, b, counts, set, range)? {
+        let located = match fold_at_crossing(pr, (a, b), counts, set, known)? {
+            Some(pt) => Some(pt),
+            None => fold_by_augmented(pr, a, b, counts, set, range)?,
+        };
+        let mut pt = match located {
             Some(pt) => pt,
             None => {
                 let (pt, p_error) = locate(pr, a, sigma_b, set, range, |s| s.tp, 0.0, Kind::Fold)?;
@@ -1050,6 +1062,56 @@ fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec
 /// the border from b's factorization: a few factorizations where regula falsi on dp/ds needs a
 /// corrector and a tangent per iterate. None when that Newton fails or lands away from the step
 /// (the caller then brackets the fold by regula falsi).
+/// A fold inside the step from `a` to `b` at a bifurcation located on another branch: where
+/// the step's Hermite interpolation turns within a fiftieth of the step of it, the branch crosses
+/// that path there and turns (a symmetric pitchfork's bifurcating branch is even in the mode's
+/// amplitude). The point is that bifurcation: the augmented system is singular at it, and next
+/// to the crossing a corrector lands on either path, so dp/ds cannot be bracketed.
+fn fold_at_crossing<P: Problem>(
+    pr: &mut P,
+    (a, b): (&State, &State),
+    counts: (Option<usize>, Option<usize>),
+    set: &Settings,
+    known: &Visited,
+) -> Result<Option<Point>, ContinuationError> {
+    let Some(t) = hermite_root_of_slope(a, b) else { return Ok(None) };
+    let ((u, p), sigma) = hermite_point(a, b, t);
+    let h = b.s - a.s;
+    let Some(x) = known.crossing_near(&State { u, p, ..a.clone() }, 0.02 * h) else { return Ok(None) };
+    let (u, p) = (x.u.clone(), x.p);
+    let r = pr.residual(&u, p).map_err(lift)?;
+    let internal = pr.internal_force_norm();
+    let test = Convergence { tolerance: set.tolerance, load: load_at(pr, p).map_err(lift)? };
+    let c = Corrected {
+        u,
+        p,
+        iterations: 0,
+        residual_norm: norm(&r),
+        scale: test.scale(internal),
+        limit: test.limit(internal),
+        round_off: false,
+        update: 0.0,
+        inertia: None,
+    };
+    // The tangent system is singular at the crossing: the interpolation's, turning (dp/ds = 0).
+    let slope = |xa: f64, xb: f64, ta: f64, tb: f64| {
+        let (alpha, beta, gamma) = hermite::slope_coefficients(xa, xb, h * ta, h * tb);
+        ((alpha * t + beta) * t + gamma) / h
+    };
+    let tu: Vec<f64> = (0..a.u.len()).map(|i| slope(a.u[i], b.u[i], a.tu[i], b.tu[i])).collect();
+    let len = wdot(a.w, &tu, 0.0, &tu, 0.0).sqrt();
+    let tu = tu.iter().map(|x| x / len).collect();
+    let pt = segment_point(a, sigma, c, (tu, 0.0), None, Kind::Fold);
+    let mut pt = classify(pr, pt, counts, 1, (Location::Crossing, x.parameter_error), None)?;
+    if let Some(c) = pt.critical.as_mut() {
+        c.notes.push(format!(
+            "the branch turns where it crosses the path of branch {} at the bifurcation located there: this point (p = {}), where a symmetric pitchfork's bifurcating branch turns",
+            x.branch, x.p
+        ));
+    }
+    Ok(Some(pt))
+}
+
 fn fold_by_augmented<P: Problem>(
     pr: &mut P,
     a: &State,
@@ -1353,6 +1415,9 @@ fn locate<P: Problem>(
             Err(e) => return Err(e),
         };
         let pt = segment_point(a, sigma, c, (tu, tp), inertia, kind);
+        if std::env::var_os("STIMSHELL_TRACE").is_some() {
+            eprintln!("    regula falsi ({kind:?}): sigma = {sigma:.15e}, p = {:.15e}, f = {:.6e}", pt.state.p, f(&pt.state));
+        }
         Ok((f(&pt.state), pt))
     };
     let hi = eval(pr, sigma_b).map_err(lift)?.0;
@@ -1897,6 +1962,20 @@ pub struct Visited {
     segments: Vec<Segment>,
     branch: usize,
     index: usize,
+    crossings: Vec<Crossing>,
+}
+
+/// A simple bifurcation located on one of the run's paths: a point other paths cross.
+#[derive(Clone, Debug)]
+pub struct Crossing {
+    /// The located state (u, p).
+    pub u: Vec<f64>,
+    /// Its parameter.
+    pub p: f64,
+    /// Its error estimate in p.
+    pub parameter_error: f64,
+    /// The branch it was located on.
+    pub branch: usize,
 }
 
 /// Directions of the fingerprint.
@@ -1929,7 +2008,29 @@ impl Visited {
                 }
             })
             .collect();
-        Visited { n, rows, segments: Vec::new(), branch, index: 0 }
+        Visited { n, rows, segments: Vec::new(), branch, index: 0, crossings: Vec::new() }
+    }
+
+    /// Records a simple bifurcation located on branch `branch` at `state` (error estimate
+    /// `parameter_error` in p).
+    pub fn add_crossing(&mut self, branch: usize, state: &State, parameter_error: f64) {
+        self.crossings.push(Crossing { u: state.u.clone(), p: state.p, parameter_error, branch });
+    }
+
+    /// The bifurcation of another branch within `radius` (the path norm of weight `w`) of
+    /// `state`, the nearest if several.
+    pub fn crossing_near(&self, state: &State, radius: f64) -> Option<&Crossing> {
+        let distance = |c: &Crossing| {
+            let du: Vec<f64> = state.u.iter().zip(&c.u).map(|(a, b)| a - b).collect();
+            wdot(state.w, &du, state.p - c.p, &du, state.p - c.p).sqrt()
+        };
+        self.crossings
+            .iter()
+            .filter(|c| c.branch != self.branch)
+            .map(|c| (distance(c), c))
+            .filter(|(d, _)| *d <= radius)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, c)| c)
     }
 
     /// Records on branch `branch` from now on (a new branch starts its segments' count at 0; the
