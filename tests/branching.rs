@@ -6,8 +6,8 @@
 #[path = "common/shipped.rs"]
 mod shipped;
 
-use shipped::shipped;
 use serde_json::json;
+use shipped::shipped;
 use stimshell::study::{self, runner};
 
 /// Runs the roof with `continuation` merged into its own settings.

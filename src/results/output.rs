@@ -2,6 +2,7 @@
 
 use crate::model::{EnergyParts, ShellModel};
 use crate::shell::V3;
+use crate::study::expr::OutputExpr;
 use crate::study::{OutputKind, Study};
 use std::collections::BTreeMap;
 
@@ -13,12 +14,14 @@ pub fn average_curvatures(model: &ShellModel, u: &[f64]) -> Result<(f64, f64), S
     Ok((h, k))
 }
 
-/// Values of all outputs at unknowns `q` with energies `energy`.
+/// Values of all outputs at unknowns `q` and parameter `p` with energies `energy`; the run's
+/// first point had the values `initial` (None: this is it), which expression outputs may read.
 pub fn evaluate(
     study: &Study,
     model: &ShellModel,
-    q: &[f64],
+    (q, p): (&[f64], f64),
     energy: &EnergyParts,
+    initial: Option<&BTreeMap<String, f64>>,
 ) -> Result<BTreeMap<String, f64>, String> {
     let u = model.full(q);
     let mut curv = None;
@@ -43,8 +46,28 @@ pub fn evaluate(
             OutputKind::StrainEnergy {} => energy.strain.total(),
             OutputKind::ExternalPotential {} => -energy.work,
             OutputKind::TotalEnergy {} => energy.total(),
+            OutputKind::Expression { .. } => continue,
         };
         out.insert(o.name.clone(), v);
     }
+    add_expressions(study, &mut out, p, initial);
     Ok(out)
+}
+
+/// Adds the study's expression outputs to `values` (its other outputs at a state of parameter
+/// `p`), the run's first point having `initial` (None: this is it); NaN where one is undefined.
+pub fn add_expressions(
+    study: &Study,
+    values: &mut BTreeMap<String, f64>,
+    p: f64,
+    initial: Option<&BTreeMap<String, f64>>,
+) {
+    let measured = study.measured_outputs();
+    for o in &study.outputs {
+        let OutputKind::Expression { value } = &o.kind else { continue };
+        // Validated with the study: compiles.
+        let v = OutputExpr::compile(value, &measured, study.parameter_alias(), &study.constants)
+            .map_or(f64::NAN, |e| e.eval(values, initial.unwrap_or(values), p));
+        values.insert(o.name.clone(), v);
+    }
 }

@@ -306,7 +306,8 @@ impl Recorder<'_> {
         let mut energy = pr.model.assemble(&state.u, Order::Energy).map_err(|e| e.to_string())?.energy;
         let (rotations, extra_work) = pr.model.unwrapped_edge_rotations(&state.u, &self.history);
         energy.work += extra_work;
-        rec.values = output::evaluate(&pr.study, &pr.model, &state.u, &energy)?;
+        let initial = self.steps.first().map(|r| &r.values);
+        rec.values = output::evaluate(&pr.study, &pr.model, (&state.u, state.p), &energy, initial)?;
         rec.energy = Some(energy.total());
         rec.stretching_energy = Some(energy.strain.stretching);
         rec.bending_energy = Some(energy.strain.bending);
@@ -320,6 +321,7 @@ impl Recorder<'_> {
     pub(crate) fn rates(&self, pr: &mut ShellProblem, state: &StateRecord) -> Result<BTreeMap<String, f64>, String> {
         let h = 1e-4 * state.ds.max(f64::MIN_POSITIVE);
         let energies = pr.study.outputs.iter().any(|o| needs_energy(&o.kind));
+        let initial = self.steps.first().map(|r| &r.values);
         let mut at = |t: f64| -> Result<BTreeMap<String, f64>, String> {
             let u: Vec<f64> = state.u.iter().zip(&state.tu).map(|(x, d)| x + t * d).collect();
             pr.set_parameter(state.p + t * state.tp).map_err(|e| e.to_string())?;
@@ -328,7 +330,7 @@ impl Recorder<'_> {
                 energy = pr.model.assemble(&u, Order::Energy).map_err(|e| e.to_string())?.energy;
                 energy.work += pr.model.unwrapped_edge_rotations(&u, &state.history).1;
             }
-            output::evaluate(&pr.study, &pr.model, &u, &energy)
+            output::evaluate(&pr.study, &pr.model, (&u, state.p + t * state.tp), &energy, initial)
         };
         let combine = |terms: &[(f64, &BTreeMap<String, f64>)]| -> BTreeMap<String, f64> {
             terms[0].1.keys().map(|k| (k.clone(), terms.iter().map(|(c, v)| c * v[k]).sum::<f64>() / h)).collect()

@@ -145,3 +145,80 @@ impl ParameterExpr {
         &self.text
     }
 }
+
+/// A derived output: an expression of a state's other outputs (by name), their values at the
+/// run's first point (`NAME_0`), the parameter (`p`, or the stepped constant's own name) and the
+/// study's constants, e.g. `"mean_curvature / mean_curvature_0"` or `"gap / d0"`.
+#[derive(Clone, Debug)]
+pub struct OutputExpr {
+    expr: FlatEx<f64>,
+    slots: Vec<OutputSlot>,
+}
+
+/// Source of one variable of an [`OutputExpr`].
+#[derive(Clone, Debug, PartialEq)]
+enum OutputSlot {
+    /// The named output at the state.
+    Output(String),
+    /// The named output at the run's first point.
+    Initial(String),
+    /// The parameter.
+    Parameter,
+    /// A constant's value.
+    Value(f64),
+}
+
+impl OutputExpr {
+    /// Compiles `text` over the outputs `outputs` (those it may read), the parameter (`p`, and
+    /// `alias` as in [`ParameterExpr::compile`]) and `constants`.
+    pub fn compile(
+        text: &str,
+        outputs: &[&str],
+        alias: Option<&str>,
+        constants: &BTreeMap<String, f64>,
+    ) -> Result<Self, String> {
+        let expr = exmex::parse::<f64>(text).map_err(|e| format!("cannot parse expression \"{text}\": {e}"))?;
+        let slot = |name: &str| -> Option<OutputSlot> {
+            if outputs.contains(&name) {
+                return Some(OutputSlot::Output(name.into()));
+            }
+            if let Some(base) = name.strip_suffix("_0").filter(|b| outputs.contains(b)) {
+                return Some(OutputSlot::Initial(base.into()));
+            }
+            if name == PARAMETER_VAR || Some(name) == alias {
+                return Some(OutputSlot::Parameter);
+            }
+            constants.get(name).map(|c| OutputSlot::Value(*c))
+        };
+        let slots = expr
+            .var_names()
+            .iter()
+            .map(|name| {
+                slot(name).ok_or_else(|| {
+                    format!(
+                        "expression \"{text}\" uses unknown variable `{name}` (known: the outputs {}, their first values NAME_0, {PARAMETER_VAR} for the parameter, and the study's constants)",
+                        outputs.join(", ")
+                    )
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(OutputExpr { expr, slots })
+    }
+
+    /// Value at a state with outputs `values` and parameter `p`, the run's first point having
+    /// `initial`; NaN where the expression is undefined there (e.g. a ratio to a zero start).
+    pub fn eval(&self, values: &BTreeMap<String, f64>, initial: &BTreeMap<String, f64>, p: f64) -> f64 {
+        let get = |m: &BTreeMap<String, f64>, k: &str| m.get(k).copied().unwrap_or(f64::NAN);
+        let vals: Vec<f64> = self
+            .slots
+            .iter()
+            .map(|s| match s {
+                OutputSlot::Output(k) => get(values, k),
+                OutputSlot::Initial(k) => get(initial, k),
+                OutputSlot::Parameter => p,
+                OutputSlot::Value(c) => *c,
+            })
+            .collect();
+        self.expr.eval(&vals).unwrap_or(f64::NAN)
+    }
+}

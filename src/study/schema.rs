@@ -683,5 +683,22 @@ tagged_enum! {
         ExternalPotential {},
         /// Strain energy + external potential, J.
         TotalEnergy {},
+        /// An expression of the other outputs (not of other expressions), their values at the
+        /// run's first point (`NAME_0`), the parameter `p` and the constants, in their units:
+        /// e.g. `"mean_curvature / mean_curvature_0"` (H/H₀), `"gap / d0"`.
+        Expression { value: String },
+    }
+}
+
+impl Study {
+    /// The outputs an expression output may read: those that are not expressions.
+    pub fn measured_outputs(&self) -> Vec<&str> {
+        let measured = self.outputs.iter().filter(|o| !matches!(o.kind, OutputKind::Expression { .. }));
+        measured.map(|o| o.name.as_str()).collect()
+    }
+
+    /// The stepped constant's own name (the parameter's alias in expressions), if it is one.
+    pub fn parameter_alias(&self) -> Option<&str> {
+        self.parameter.path.strip_prefix("/constants/")
     }
 }

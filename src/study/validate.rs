@@ -1,5 +1,6 @@
 //! Semantic checks of a parsed study; each error names the field path and the reason.
 
+use super::expr::OutputExpr;
 use super::json::child;
 use super::*;
 use std::collections::BTreeSet;
@@ -737,7 +738,10 @@ fn check_continuation(c: &ContinuationSpec, e: &mut Errors) {
     if let Some(kinds) = &c.locate {
         let unique: BTreeSet<_> = kinds.iter().collect();
         if unique.len() < kinds.len() {
-            e.push(FieldError::new("/continuation/locate", "must name each kind (\"fold\", \"bifurcation\") at most once"));
+            e.push(FieldError::new(
+                "/continuation/locate",
+                "must name each kind (\"fold\", \"bifurcation\") at most once",
+            ));
         }
         let switching = c.branch_depth.unwrap_or(0) >= 1;
         if switching && !kinds.contains(&CriticalKind::Bifurcation) {
@@ -822,6 +826,12 @@ fn check_outputs(s: &Study, e: &mut Errors) {
             OutputKind::Distance { between } => {
                 point(&between[0], "between/0");
                 point(&between[1], "between/1");
+            }
+            OutputKind::Expression { value } => {
+                let outputs = s.measured_outputs();
+                if let Err(msg) = OutputExpr::compile(value, &outputs, s.parameter_alias(), &s.constants) {
+                    e.push(FieldError::new(format!("{base}/value"), msg));
+                }
             }
             _ => {}
         }

@@ -1416,7 +1416,11 @@ fn locate<P: Problem>(
         };
         let pt = segment_point(a, sigma, c, (tu, tp), inertia, kind);
         if std::env::var_os("STIMSHELL_TRACE").is_some() {
-            eprintln!("    regula falsi ({kind:?}): sigma = {sigma:.15e}, p = {:.15e}, f = {:.6e}", pt.state.p, f(&pt.state));
+            eprintln!(
+                "    regula falsi ({kind:?}): sigma = {sigma:.15e}, p = {:.15e}, f = {:.6e}",
+                pt.state.p,
+                f(&pt.state)
+            );
         }
         Ok((f(&pt.state), pt))
     };

@@ -553,7 +553,9 @@ fn rebuild_visited(rec: &Recorder, n: usize) -> Result<continuation::Visited, St
     }
     // The simple bifurcations of the path's own class, which later branches may cross.
     let own = rec.classes.as_ref().map(|(own, _)| own.as_str());
-    for e in rec.events.iter().filter(|e| e.kind == "bifurcation" && e.multiplicity == Some(1) && e.family.as_deref() == own) {
+    for e in
+        rec.events.iter().filter(|e| e.kind == "bifurcation" && e.multiplicity == Some(1) && e.family.as_deref() == own)
+    {
         let record = states.read(e.step).map_err(|e| e.to_string())?;
         visited.add_crossing(e.branch, &continuation_state(&record), e.parameter_error.unwrap_or(f64::NAN));
     }

@@ -43,13 +43,13 @@ pub fn translate_path(loaded: &LoadedStudy) -> Result<(RevolutionProblem, Vec<St
     crate::model::axisymmetric::study::problem(loaded, waves(&loaded.study))
 }
 
-/// The values of the study's outputs at the axisymmetric state of `u` at p.
+/// The values of the study's outputs at the axisymmetric state of `u` at p, the run's first
+/// point having `initial` (None: this is it).
 fn outputs(
     pr: &mut RevolutionProblem,
-    s: &Study,
-    place: &Placement,
-    u: &[f64],
-    p: f64,
+    (s, place): (&Study, &Placement),
+    (u, p): (&[f64], f64),
+    initial: Option<&results::Values>,
 ) -> Result<results::Values, String> {
     let energy = pr.energy_parts(u, p)?;
     let state = pr.coefficients(u);
@@ -91,9 +91,11 @@ fn outputs(
                 let ((xa, da), (xb, db)) = (at(&between[0])?, at(&between[1])?);
                 ((xa + da) - (xb + db)).norm()
             }
+            OutputKind::Expression { .. } => continue,
         };
         values.insert(o.name.clone(), v);
     }
+    crate::results::output::add_expressions(s, &mut values, p, initial);
     Ok(values)
 }
 
@@ -208,7 +210,7 @@ impl Records<'_> {
 
     /// Writes the point as a step of `branch` (and as an event if it is one).
     fn emit(&mut self, pt: &Point, pr: &mut RevolutionProblem, s: &Study, branch: usize) -> Result<(), String> {
-        let values = outputs(pr, s, &self.place, &pt.state.u, pt.state.p)?;
+        let values = outputs(pr, (s, &self.place), (&pt.state.u, pt.state.p), self.steps.first().map(|r| &r.values))?;
         let step = self.steps.len();
         let spectrum = pr.spectrum(&pt.state.u, pt.state.p).map_err(|e| e.to_string())?;
         let rec = StepRecord { branch, ..step_record(pt, step, values.clone(), &spectrum) };
@@ -255,7 +257,7 @@ impl Records<'_> {
     /// Writes a load step (every family's count, no events: stepping locates none).
     fn emit_step(&mut self, st: &solver::Step, pr: &mut RevolutionProblem, s: &Study) -> Result<(), String> {
         let sol = &st.solution;
-        let values = outputs(pr, s, &self.place, &sol.u, st.p)?;
+        let values = outputs(pr, (s, &self.place), (&sol.u, st.p), self.steps.first().map(|r| &r.values))?;
         let step = self.steps.len();
         let spectrum = pr.spectrum(&sol.u, st.p).map_err(|e| e.to_string())?;
         let p = &s.parameter;

@@ -1,0 +1,87 @@
+//! Expression outputs (`{"type": "expression", "value": ...}`): functions of a state's other
+//! outputs, their first values (`NAME_0`), the parameter and the constants, in `values` and
+//! `rates` of every step and in both models.
+
+#[path = "common/shipped.rs"]
+mod shipped;
+
+use serde_json::json;
+use shipped::shipped;
+use stimshell::study::{self, runner};
+
+fn run(d: &serde_json::Value, tag: &str) -> runner::RunSummary {
+    let loaded = study::parse(&d.to_string(), tag).unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-derived-{tag}-{}", std::process::id()));
+    runner::run(&loaded, &dir, &mut |_| {}).unwrap()
+}
+
+/// On the roof: the energy per load factor and the deflection from the start, against the same
+/// arithmetic on the recorded outputs at every step (to round-off), and the rate of the ratio
+/// against the chain rule on the outputs' own rates (both central differences along the
+/// tangent, O(h²) with h = 1e-4 ds: measured agreement 9.5e-10 relative at worst, asserted 1e-8).
+#[test]
+fn expressions_of_outputs_follow_their_values_and_rates() {
+    let mut d = shipped("panel_snap_through.json");
+    let outputs = d["outputs"].as_array_mut().unwrap();
+    let names: Vec<String> = outputs.iter().map(|o| o["name"].as_str().unwrap().to_string()).collect();
+    assert!(names.contains(&"w_center".to_string()) && names.contains(&"strain_energy".to_string()), "{names:?}");
+    outputs.push(json!({"name": "energy_per_load", "type": "expression", "value": "strain_energy / p"}));
+    outputs.push(json!({"name": "sag", "type": "expression", "value": "w_center - w_center_0 + scale"}));
+    d["constants"] = json!({"scale": 0.5});
+    d["continuation"]["max_steps"] = json!(6);
+    let s = run(&d, "roof");
+    let w0 = s.steps[0].values["w_center"];
+    let mut checked = 0;
+    for r in s.steps.iter().filter(|r| r.parameter != 0.0) {
+        let (v, p) = (&r.values, r.parameter);
+        let ratio = v["strain_energy"] / p;
+        assert!((v["energy_per_load"] - ratio).abs() <= 1e-14 * ratio.abs(), "step {}", r.step);
+        assert_eq!(v["sag"], v["w_center"] - w0 + 0.5);
+        let (rates, Some(dp)) = (&r.rates, r.dp_ds) else { continue };
+        if rates.is_empty() {
+            continue;
+        }
+        let chain = rates["strain_energy"] / p - v["strain_energy"] * dp / (p * p);
+        let got = rates["energy_per_load"];
+        assert!((got - chain).abs() <= 1e-8 * chain.abs().max(1e-300), "step {}: {got} vs {chain}", r.step);
+        assert!((rates["sag"] - rates["w_center"]).abs() <= 1e-8 * rates["w_center"].abs(), "step {}", r.step);
+        checked += 1;
+    }
+    assert!(checked >= 4, "{checked} steps with rates");
+}
+
+/// The model of revolution evaluates them alike: the annulus' bending energy over t³ (its
+/// bending stiffness scale) against the arithmetic on its recorded outputs.
+#[test]
+fn the_model_of_revolution_evaluates_expressions() {
+    let mut d = shipped("annulus_critical_thickness.json");
+    d["model"] = json!("axisymmetric");
+    d["outputs"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"name": "b3", "type": "expression", "value": "bending_energy / p^3"}));
+    let s = run(&d, "rev");
+    assert!(s.steps.len() > 3);
+    for r in &s.steps {
+        let want = r.values["bending_energy"] / r.parameter.powi(3);
+        assert!((r.values["b3"] - want).abs() <= 1e-14 * want.abs(), "step {}: {} vs {want}", r.step, r.values["b3"]);
+    }
+}
+
+/// An expression reads only measured outputs, their first values, p and the constants.
+#[test]
+fn expression_variables_are_checked() {
+    let with = |value: &str| {
+        let mut d = shipped("panel_snap_through.json");
+        let o = d["outputs"].as_array_mut().unwrap();
+        o.push(json!({"name": "a", "type": "expression", "value": "w_center * 2"}));
+        o.push(json!({"name": "b", "type": "expression", "value": value}));
+        let n = o.len() - 1;
+        let err = study::parse(&d.to_string(), "v").expect_err("rejected");
+        let path = format!("/outputs/{n}/value");
+        assert!(err.errors.iter().any(|e| e.path == path && e.message.contains("unknown variable")), "{err}");
+    };
+    with("a + 1");
+    with("height");
+    with("w_center_1");
+}
