@@ -704,6 +704,12 @@ impl Problem for ShellProblem {
         Ok(rate)
     }
 
+    /// A stimulus or material parameter: its exact rate comes from the kernel in one residual
+    /// pass, which keeps R (a parameter that also moves loads or supports is differenced).
+    fn rate_gives_residual(&self) -> bool {
+        self.binding != Binding::LoadFactor
+    }
+
     fn internal_force_norm(&self) -> f64 {
         self.internal
     }

@@ -234,9 +234,14 @@ fn border_gradient<P: Problem>(
     let vmax = v.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(f64::MIN_POSITIVE);
     let h = 1e-4 * pr.length_scale() / vmax;
     let up: Vec<f64> = u.iter().zip(v).map(|(x, y)| x + h * y).collect();
-    // R_p first: a stimulus parameter's exact rate comes with R in one pass.
-    let kp_plus = pr.parameter_derivative(&up, p)?;
-    let rplus = pr.residual(&up, p)?;
+    // R_p first where its pass gives R (a stimulus parameter's exact rate).
+    let (kp_plus, rplus) = if pr.rate_gives_residual() {
+        let kp = pr.parameter_derivative(&up, p)?;
+        (kp, pr.residual(&up, p)?)
+    } else {
+        let r = pr.residual(&up, p)?;
+        (pr.parameter_derivative(&up, p)?, r)
+    };
     let gu = (0..u.len()).map(|i| -2.0 * (rplus[i] - r0[i] + h * g * phi[i]) / (h * h)).collect();
     let gp = -(0..u.len()).map(|i| v[i] * (kp_plus[i] - rp0[i])).sum::<f64>() / h;
     Ok((gu, gp))

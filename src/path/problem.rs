@@ -92,6 +92,12 @@ pub trait Problem {
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError>;
     /// ∂R/∂p at (u, p): exact where R is linear in p, else a central difference.
     fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError>;
+    /// Whether [`Problem::parameter_derivative`] at a state gives R there in the same pass, so
+    /// that a driver needing both asks for the rate first (R is then free). False by default:
+    /// a rate by differences of residuals asked for needlessly costs two passes.
+    fn rate_gives_residual(&self) -> bool {
+        false
+    }
     /// A characteristic size of the unknowns (m for displacements: the model's size), used to
     /// keep the automatic path scaling sane on trivial branches where du/dp ≈ 0.
     fn length_scale(&self) -> f64 {

@@ -392,7 +392,7 @@ fn correct_from<P: Problem>(
     let mut slow_newton = 0;
     for it in 0..=set.max_iterations {
         let mut factorized = (next == Next::Factorize).then(|| pr.factorize(&u, p));
-        if next == Next::Chord && rp.is_none() {
+        if next == Next::Chord && rp.is_none() && pr.rate_gives_residual() {
             // A stimulus parameter's rate comes with R in one pass: asked first, R is free.
             rp = Some(pr.parameter_derivative(&u, p)?);
         }
