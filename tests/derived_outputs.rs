@@ -85,3 +85,27 @@ fn expression_variables_are_checked() {
     with("height");
     with("w_center_1");
 }
+
+/// The cantilever strip rolled by an end moment M = p·2πEI/L into an arc of angle φ = 2πp
+/// (exact elastica): the chord from root to tip turns by φ/2 = πp about the moment's axis, and
+/// the tip section's chord across the width (along the axis) does not turn. At the targets
+/// p = 0.25, 0.5, 0.75 on the shipped 32×1 mesh the chord is +2.9e-5, +1.1e-4, +2.6e-4 above πp,
+/// converged (16 and 64 elements: +2.8e-5…+2.6e-4, within 4e-5 of it): the Koiter strip's own
+/// deviation from the inextensible elastica, growing as p². Asserted 1e-3.
+#[test]
+fn a_rolled_strip_turns_its_chord_by_half_the_arc() {
+    let mut d = shipped("cantilever_moment.json");
+    d["points"]["root"] = json!({"uv": [0.0, 0.0]});
+    d["points"]["edge"] = json!({"uv": [1.0, 1.0]});
+    let o = d["outputs"].as_array_mut().unwrap();
+    o.push(json!({"name": "chord", "type": "section_rotation", "between": ["root", "tip"], "axis": [0.0, -1.0, 0.0]}));
+    o.push(json!({"name": "across", "type": "section_rotation", "between": ["tip", "edge"], "axis": [1.0, 0.0, 0.0]}));
+    o.push(json!({"name": "chord_over_pi", "type": "expression", "value": "chord / PI"}));
+    let s = run(&d, "strip");
+    for r in s.steps.iter().filter(|r| r.kind == "target") {
+        let p = r.parameter;
+        assert!((r.values["chord_over_pi"] / p - 1.0).abs() < 1e-3, "p = {p}: {}", r.values["chord_over_pi"]);
+        assert!(r.values["across"].abs() < 1e-9, "p = {p}: {}", r.values["across"]);
+    }
+    assert_eq!(s.steps.iter().filter(|r| r.kind == "target").count(), 3);
+}

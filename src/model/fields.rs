@@ -69,6 +69,25 @@ impl ShellModel {
         Ok(sum.map(|s| s / area))
     }
 
+    /// ⅓∮(x − x₀)·(a₁×a₂) dθ¹dθ² over the current surface of full DOFs `u`, m³: the volume
+    /// enclosed by it and the cones from `origin` to its edges (the pressure's potential per
+    /// unit pressure, [`crate::shell::loads::pressure_terms`]).
+    pub fn enclosed_volume(&self, u: &[f64], origin: V3) -> f64 {
+        let mut volume = 0.0;
+        let mut basis = LocalBasis::default();
+        for (e, el) in self.mesh.elements.iter().enumerate() {
+            let ul = gather(&el.functions, u);
+            for qi in el.points.clone() {
+                let qp = &self.mesh.points[qi];
+                self.mesh.point_basis_into(e, qi, &mut basis);
+                let [a1, a2] = shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul).a;
+                let x = qp.x + loads::displacement(&basis.n, &ul);
+                volume += qp.param_weight * (x - origin).dot(&a1.cross(&a2));
+            }
+        }
+        volume / 3.0
+    }
+
     /// y = A x for a matrix `a` on the tangent's pattern (a tangent, a mass matrix, a
     /// difference of tangents), x and y in the unknowns.
     pub fn apply(&self, a: &SymmetricMatrix, x: &[f64], y: &mut [f64]) {

@@ -39,6 +39,10 @@ pub fn evaluate(
             }
             OutputKind::Position { at: p, component } => at(p).0[component.index()],
             OutputKind::Distance { between } => (at(&between[0]).0 - at(&between[1]).0).norm(),
+            OutputKind::SectionRotation { between, axis } => {
+                let ((xa, wa), (xb, wb)) = (at(&between[0]), at(&between[1]));
+                chord_rotation((xb - wb) - (xa - wa), xb - xa, V3::from(*axis))
+            }
             OutputKind::MeanCurvature {} => curv.get_or_insert(average_curvatures(model, &u)?).0,
             OutputKind::GaussianCurvature {} => curv.get_or_insert(average_curvatures(model, &u)?).1,
             OutputKind::StretchingEnergy {} => energy.strain.stretching,
@@ -46,12 +50,21 @@ pub fn evaluate(
             OutputKind::StrainEnergy {} => energy.strain.total(),
             OutputKind::ExternalPotential {} => -energy.work,
             OutputKind::TotalEnergy {} => energy.total(),
+            OutputKind::Volume { origin } => model.enclosed_volume(&u, origin.map_or(V3::zeros(), V3::from)),
             OutputKind::Expression { .. } => continue,
         };
         out.insert(o.name.clone(), v);
     }
     add_expressions(study, &mut out, p, initial);
     Ok(out)
+}
+
+/// The rotation (rad, right-handed about `axis`, in (−π, π]) from chord `reference` to chord
+/// `current`, both projected on the plane normal to the axis.
+pub fn chord_rotation(reference: V3, current: V3, axis: V3) -> f64 {
+    let n = axis.normalize();
+    let (a, b) = (reference - n * n.dot(&reference), current - n * n.dot(&current));
+    a.cross(&b).dot(&n).atan2(a.dot(&b))
 }
 
 /// Adds the study's expression outputs to `values` (its other outputs at a state of parameter

@@ -500,6 +500,8 @@ pub(crate) fn output_resolution(pr: &ShellProblem) -> BTreeMap<String, f64> {
         Displacement { .. } | Position { .. } | Distance { .. } => 1e-9 * size,
         MeanCurvature {} => 1e-9 / size,
         GaussianCurvature {} => 1e-9 / (size * size),
+        Volume { .. } => 1e-9 * size * size * size,
+        SectionRotation { .. } => 1e-9,
         _ => 0.0,
     };
     pr.study.outputs.iter().map(|o| (o.name.clone(), res(&o.kind))).collect()

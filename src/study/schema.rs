@@ -683,6 +683,19 @@ tagged_enum! {
         ExternalPotential {},
         /// Strain energy + external potential, J.
         TotalEnergy {},
+        /// Rotation (rad, right-handed about `axis`, in (−π, π]) of the chord from point
+        /// `between[0]` to `between[1]` from its reference direction, both projected on the
+        /// plane normal to `axis`: a section's rotation about a strip's axis (twist per length:
+        /// an expression of two of them).
+        SectionRotation { between: [String; 2], axis: [f64; 3] },
+        /// Volume enclosed by the current surface and the cones from `origin` (m; default the
+        /// coordinate origin) to its edges, ⅓∮(x − x₀)·a₃ dA, m³, positive where the normal
+        /// points away from x₀: a closed surface's volume (any origin), an open one's closed by
+        /// those cones (a cap with x₀ on its base plane: the volume between cap and base).
+        Volume {
+            #[serde(default)]
+            origin: Option<[f64; 3]>,
+        },
         /// An expression of the other outputs (not of other expressions), their values at the
         /// run's first point (`NAME_0`), the parameter `p` and the constants, in their units:
         /// e.g. `"mean_curvature / mean_curvature_0"` (H/H₀), `"gap / d0"`.

@@ -827,6 +827,11 @@ fn check_outputs(s: &Study, e: &mut Errors) {
                 point(&between[0], "between/0");
                 point(&between[1], "between/1");
             }
+            OutputKind::SectionRotation { between, axis } => {
+                point(&between[0], "between/0");
+                point(&between[1], "between/1");
+                direction_vector(axis, &format!("{base}/axis"), e);
+            }
             OutputKind::Expression { value } => {
                 let outputs = s.measured_outputs();
                 if let Err(msg) = OutputExpr::compile(value, &outputs, s.parameter_alias(), &s.constants) {

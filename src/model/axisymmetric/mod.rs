@@ -459,6 +459,23 @@ impl RevolutionModel {
         work
     }
 
+    /// ⅓∮(x − z₀e_z)·(a₁×a₂) dA over the current surface of revolution of the axisymmetric
+    /// state `state`, m³ (the pressure's potential per unit pressure): the volume enclosed by it
+    /// and the cones from the axis point at height `z0` to its edge circles. A point off the
+    /// axis changes nothing but through its height (∮a₃ dA lies along the axis).
+    pub fn enclosed_volume(&self, state: &[f64], z0: f64) -> f64 {
+        let origin = V3::new(0.0, 0.0, z0);
+        let sum: f64 = self
+            .points
+            .iter()
+            .map(|pt| {
+                let (frame, x) = self.current_frame(pt, state);
+                pt.weight * (x - origin).dot(&frame.a[0].cross(&frame.a[1]))
+            })
+            .sum();
+        2.0 * PI * sum / 3.0
+    }
+
     /// Area averages (over the reference area) of the mean and Gaussian curvature of the
     /// current surface of the axisymmetric state `state`, 1/m and 1/m².
     pub fn average_curvatures(&self, state: &[f64]) -> Result<(f64, f64), RevolutionError> {

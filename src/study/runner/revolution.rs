@@ -91,6 +91,14 @@ fn outputs(
                 let ((xa, da), (xb, db)) = (at(&between[0])?, at(&between[1])?);
                 ((xa + da) - (xb + db)).norm()
             }
+            OutputKind::SectionRotation { between, axis } => {
+                let ((xa, da), (xb, db)) = (at(&between[0])?, at(&between[1])?);
+                crate::results::output::chord_rotation(xb - xa, (xb + db) - (xa + da), V3::from(*axis))
+            }
+            OutputKind::Volume { origin } => {
+                let axis = place.to_patch(V3::new(0.0, 0.0, 1.0));
+                m.enclosed_volume(&state, origin.map_or(0.0, |o| V3::from(o).dot(&axis)))
+            }
             OutputKind::Expression { .. } => continue,
         };
         values.insert(o.name.clone(), v);
