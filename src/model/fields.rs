@@ -4,7 +4,7 @@
 //! Post-processing asks these instead of reaching into the mesh, the pattern or the DOF map.
 
 use super::ShellModel;
-use crate::geometry::mesh::{gather, LocalBasis};
+use crate::geometry::mesh::{gather, LocalBasis, QuadPoint};
 use crate::linalg::{Inertia, LdltSolver, LinalgError, SymmetricMatrix};
 use crate::shell::{self, loads, Forms, V3};
 
@@ -55,17 +55,12 @@ impl ShellModel {
         f: impl Fn(&Forms) -> [f64; N],
     ) -> Result<[f64; N], shell::ShellError> {
         let (mut sum, mut area) = ([0.0; N], 0.0);
-        let mut basis = LocalBasis::default();
-        for (e, el) in self.mesh.elements.iter().enumerate() {
-            let ul = gather(&el.functions, u);
-            for qi in el.points.clone() {
-                let qp = &self.mesh.points[qi];
-                self.mesh.point_basis_into(e, qi, &mut basis);
-                let current = Forms::new(shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul))?;
-                sum.iter_mut().zip(f(&current)).for_each(|(s, v)| *s += v * qp.area);
-                area += qp.area;
-            }
-        }
+        self.each_current_point(u, |qp, frame, _| {
+            let current = Forms::new(frame)?;
+            sum.iter_mut().zip(f(&current)).for_each(|(s, v)| *s += v * qp.area);
+            area += qp.area;
+            Ok(())
+        })?;
         Ok(sum.map(|s| s / area))
     }
 
@@ -74,18 +69,32 @@ impl ShellModel {
     /// unit pressure, [`crate::shell::loads::pressure_terms`]).
     pub fn enclosed_volume(&self, u: &[f64], origin: V3) -> f64 {
         let mut volume = 0.0;
+        let visited = self.each_current_point(u, |qp, frame, x| {
+            volume += qp.param_weight * (x - origin).dot(&frame.a[0].cross(&frame.a[1]));
+            Ok(())
+        });
+        visited.expect("the volume asks nothing that can fail");
+        volume / 3.0
+    }
+
+    /// Calls `f` at every Gauss point with the point, the current frame of full DOFs `u` and the
+    /// current position there (m), element by element; stops at `f`'s first error.
+    fn each_current_point(
+        &self,
+        u: &[f64],
+        mut f: impl FnMut(&QuadPoint, shell::SurfaceFrame, V3) -> Result<(), shell::ShellError>,
+    ) -> Result<(), shell::ShellError> {
         let mut basis = LocalBasis::default();
         for (e, el) in self.mesh.elements.iter().enumerate() {
             let ul = gather(&el.functions, u);
             for qi in el.points.clone() {
                 let qp = &self.mesh.points[qi];
                 self.mesh.point_basis_into(e, qi, &mut basis);
-                let [a1, a2] = shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul).a;
-                let x = qp.x + loads::displacement(&basis.n, &ul);
-                volume += qp.param_weight * (x - origin).dot(&a1.cross(&a2));
+                let frame = shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul);
+                f(qp, frame, qp.x + loads::displacement(&basis.n, &ul))?;
             }
         }
-        volume / 3.0
+        Ok(())
     }
 
     /// y = A x for a matrix `a` on the tangent's pattern (a tangent, a mass matrix, a
