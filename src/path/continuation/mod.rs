@@ -1063,7 +1063,8 @@ fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec
 /// corrector and a tangent per iterate. None when that Newton fails or lands away from the step
 /// (the caller then brackets the fold by regula falsi).
 /// A fold inside the step from `a` to `b` at a bifurcation located on another branch: where
-/// the step's Hermite interpolation turns within a fiftieth of the step of it, the branch crosses
+/// the unstable count is the same at both ends and the step's Hermite interpolation turns
+/// within a fiftieth of the step of the bifurcation, the branch crosses
 /// that path there and turns (a symmetric pitchfork's bifurcating branch is even in the mode's
 /// amplitude). The point is that bifurcation: the augmented system is singular at it, and next
 /// to the crossing a corrector lands on either path, so dp/ds cannot be bracketed.
@@ -1074,6 +1075,12 @@ fn fold_at_crossing<P: Problem>(
     set: &Settings,
     known: &Visited,
 ) -> Result<Option<Point>, ContinuationError> {
+    // A regular fold changes the unstable count by one; the bifurcating branch only touches the
+    // crossing's singularity (its eigenvalue is even in the mode's amplitude), so the count
+    // keeps its value across.
+    if counts.0.is_none() || counts.0 != counts.1 {
+        return Ok(None);
+    }
     let Some(t) = hermite_root_of_slope(a, b) else { return Ok(None) };
     let ((u, p), sigma) = hermite_point(a, b, t);
     let h = b.s - a.s;
