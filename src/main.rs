@@ -30,9 +30,9 @@ enum Command {
     ///
     /// Each case runs in its own child process (peak memory per case) and the results go to
     /// OUT/bench.json, a Markdown report OUT/bench.md and figures OUT/plots/bench*.png. The
-    /// default (full) plan takes several minutes on 2 cores; --quick is a smoke run of every
-    /// kind of case (< 1 min); --large adds the 256x256 Newton iterations (~2*10^5 unknowns,
-    /// up to 4.1 GB measured). Cases are run directly, without the memory admission of `run` (their
+    /// default (full) plan takes about a minute on 2 cores (51 s measured); --quick is a smoke
+    /// run of every kind of case (about 10 s); --large adds the 256x256 Newton iterations
+    /// (~2*10^5 unknowns, up to 4.1 GB measured; 116 s in all). Cases are run directly, without the memory admission of `run` (their
     /// estimate is reported beside the measured peak).
     Bench {
         /// Scratch and result directory (bench.json is written there).
