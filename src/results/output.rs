@@ -68,7 +68,8 @@ pub fn chord_rotation(reference: V3, current: V3, axis: V3) -> f64 {
 }
 
 /// Adds the study's expression outputs to `values` (its other outputs at a state of parameter
-/// `p`), the run's first point having `initial` (None: this is it); NaN where one is undefined.
+/// `p`), the run's first point having `initial` (None: this is it); NaN where one is undefined
+/// there (e.g. a ratio to a zero start).
 pub fn add_expressions(
     study: &Study,
     values: &mut BTreeMap<String, f64>,
@@ -78,9 +79,9 @@ pub fn add_expressions(
     let measured = study.measured_outputs();
     for o in &study.outputs {
         let OutputKind::Expression { value } = &o.kind else { continue };
-        // Validated with the study: compiles.
-        let v = OutputExpr::compile(value, &measured, study.parameter_alias(), &study.constants)
-            .map_or(f64::NAN, |e| e.eval(values, initial.unwrap_or(values), p));
+        let e = OutputExpr::compile(value, &measured, study.parameter_alias(), &study.constants)
+            .expect("study validation compiles every expression output with these arguments");
+        let v = e.eval(values, initial.unwrap_or(values), p);
         values.insert(o.name.clone(), v);
     }
 }

@@ -453,14 +453,22 @@ pub fn continuation_settings(s: &Study) -> ContSettings {
     }
 }
 
-/// How many of a bifurcation's two branches the run follows (0 where `/continuation/branch_at`
-/// leaves it out): `index` is its place among the bifurcations located on its branch, `p` its
-/// parameter, `planned` the branches planned so far; with the warning where
+/// How many of the two branches of the bifurcation `events[event]` the run follows, given the
+/// branches recorded so far (0 where `/continuation/branch_at` leaves it out: its place among
+/// the bifurcations located on its branch and its parameter decide), with the warning where
 /// `/continuation/max_branches` stops one.
-pub(crate) fn branch_room(c: &ContinuationSpec, index: usize, p: f64, planned: usize) -> (usize, Option<String>) {
+pub(crate) fn branch_room(
+    c: &ContinuationSpec,
+    events: &[EventRecord],
+    event: usize,
+    branches: &[BranchRecord],
+) -> (usize, Option<String>) {
+    let (branch, p) = (events[event].branch, events[event].parameter);
+    let index = events[..event].iter().filter(|e| e.branch == branch && e.kind == "bifurcation").count();
     if !c.branch_at.as_ref().is_none_or(|sel| sel.admits(index, p)) {
         return (0, None);
     }
+    let planned = branches.iter().filter(|b| b.id != 0).count();
     let room = c.max_branches.map_or(2, |m| m.saturating_sub(planned).min(2));
     let warning = (room < 2).then(|| {
         format!(
@@ -469,12 +477,6 @@ pub(crate) fn branch_room(c: &ContinuationSpec, index: usize, p: f64, planned: u
         )
     });
     (room, warning)
-}
-
-/// The place of event `event` among the bifurcations of its branch (in `events`' order).
-pub(crate) fn bifurcation_index(events: &[EventRecord], event: usize) -> usize {
-    let branch = events[event].branch;
-    events[..event].iter().filter(|e| e.branch == branch && e.kind == "bifurcation").count()
 }
 
 /// The main path and every planned branch, in id order (the order of their bifurcations), from
@@ -589,9 +591,7 @@ fn follow_branch(
         if let (Some(ev), continuation::Kind::Bifurcation) = (event, pt.kind) {
             // A side class's bifurcation breaks a symmetry of the model: not followed in it.
             if rec.depth < max_depth && pt.critical.as_ref().is_some_and(|c| c.class.is_none()) {
-                let planned = rec.branches.iter().filter(|b| b.id != 0).count();
-                let index = bifurcation_index(&rec.events, ev);
-                let (room, warning) = branch_room(&pr.study.continuation, index, pt.state.p, planned);
+                let (room, warning) = branch_room(&pr.study.continuation, &rec.events, ev, &rec.branches);
                 rec.warnings.extend(warning);
                 rec.plan_branches(pt, ev, step, set.ds, room)?;
             }

@@ -467,9 +467,7 @@ pub fn run(
     rec.branch_line(BranchRecord { status: status.clone(), ..main_branch(0) })?;
     if s.continuation.branch_depth.unwrap_or(0) >= 1 {
         for (at, mode, event) in std::mem::take(&mut rec.located) {
-            let planned = rec.branches.iter().filter(|b| b.id != 0).count();
-            let index = super::bifurcation_index(&rec.events, event);
-            let (room, warning) = super::branch_room(&s.continuation, index, at.p, planned);
+            let (room, warning) = super::branch_room(&s.continuation, &rec.events, event, &rec.branches);
             warnings.extend(warning);
             for sign in [1.0, -1.0].into_iter().take(room) {
                 let Some(state) = continuation::branch_start(&at, &mode, sign, set.ds) else { continue };
