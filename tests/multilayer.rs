@@ -3,20 +3,22 @@
 
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use std::path::Path;
-use stimshell::shell::material::SectionModel;
+use stimshell::shell::material::Multilayer;
 use stimshell::shell::stimulus::{dielectric_stretch, equivalent_monolayer};
 use stimshell::study::{self, runner};
 use stimshell::study::{LayerSpec, MaterialSpec};
 
-fn bilayer(t1: f64, t2: f64, e1: f64, e2: f64, x1: f64, x2: f64) -> SectionModel {
+fn bilayer(t1: f64, t2: f64, e1: f64, e2: f64, x1: f64, x2: f64) -> Multilayer {
     let layer = |thickness, young, x| LayerSpec { thickness, young, expansion: [x, 0.0] };
     let spec = MaterialSpec {
-        poisson: 0.3,
+        poisson: Some(0.3),
         young: None,
         thickness: None,
         layers: Some(vec![layer(t1, e1, x1), layer(t2, e2, x2)]),
+        plies: None,
+        direction: None,
     };
-    stimshell::study::compile::section_model(&spec)
+    stimshell::study::compile::section_model(&spec).layers().unwrap().clone()
 }
 
 #[test]
@@ -57,8 +59,15 @@ fn equivalent_moduli_of_a_homogeneous_stack_are_the_material_moduli() {
 #[test]
 fn incompressible_dielectric_film_carries_the_resultant_eps_v2_over_t() {
     // THEORY §3, §6: ν = ½ gives N = t E e / (1 − ν) = ε V² / t.
-    let spec = MaterialSpec { poisson: 0.5, young: Some(1.0e6), thickness: Some(1.0e-4), layers: None };
-    let s = stimshell::study::compile::section_model(&spec);
+    let spec = MaterialSpec {
+        poisson: Some(0.5),
+        young: Some(1.0e6),
+        thickness: Some(1.0e-4),
+        layers: None,
+        plies: None,
+        direction: None,
+    };
+    let s = stimshell::study::compile::section_model(&spec).layers().unwrap().clone();
     let (eps, v) = (4.0 * 8.854e-12, 300.0);
     let lam = dielectric_stretch(&s, v, eps);
     let e = 0.5 * (lam * lam - 1.0);

@@ -21,6 +21,16 @@ fn rv(rng: &mut StdRng, s: f64) -> V3 {
     Vector3::new(rng.random_range(-s..s), rng.random_range(-s..s), rng.random_range(-s..s))
 }
 
+/// A laminate-like section: [`case`]'s with a random symmetric membrane–bending coupling B.
+fn coupled_case(seed: u64, with_stimulus: bool) -> Case {
+    let mut c = case(seed, with_stimulus);
+    let mut rng = StdRng::seed_from_u64(seed ^ 0xb0b);
+    let m = nalgebra::Matrix3::from_fn(|_, _| rng.random_range(-0.1..0.1));
+    c.section.coupling = m + m.transpose();
+    assert!(c.section.is_coupled());
+    c
+}
+
 fn case(seed: u64, with_stimulus: bool) -> Case {
     let mut rng = StdRng::seed_from_u64(seed);
     let a1 = Vector3::new(1.3, 0.1, 0.2) + rv(&mut rng, 0.2);
@@ -91,6 +101,44 @@ fn stimulus_and_density_ratio_terms_agree_with_finite_differences() {
     }
 }
 
+/// The general (coupled, B ≠ 0) path of the kernel, bare and with stimulus, at the same
+/// central differences as the uncoupled path (h = 1e-5; measured worst 1.2e-9, bound 1e-8).
+#[test]
+fn coupled_section_energy_residual_tangent_agree_with_finite_differences() {
+    let mut worst = 0.0f64;
+    for seed in 300..320 {
+        let (er, ek, asym) = check(&coupled_case(seed, seed % 2 == 0));
+        worst = worst.max(er).max(ek);
+        // Measured worst 1.2e-9 over these seeds.
+        assert!(er < 1e-8 && ek < 1e-8, "seed {seed}: residual err {er:e}, tangent err {ek:e}");
+        assert!(asym < 1e-13, "tangent not symmetric: {asym:e}");
+    }
+    eprintln!("coupled kernel: worst relative error {worst:.1e}");
+}
+
+/// With `B = 0` written explicitly the general path is not taken; the coupled energy reduces to
+/// the uncoupled one plus `(ε−ε̄)·B(κ−κ̄)`, split equally between the stretching and bending parts.
+#[test]
+fn coupling_energy_is_the_mixed_product() {
+    let c = coupled_case(41, true);
+    let b = BasisDerivs { d: [&c.basis[0], &c.basis[1]], dd: [&c.basis[2], &c.basis[3], &c.basis[4]] };
+    let rf = Forms::new(c.reference).unwrap();
+    let cur = Forms::new(current_frame(&c.reference, &b, &c.u)).unwrap();
+    let nd = c.u.len();
+    let energy = |s: &Section| {
+        let (mut e, mut r, mut k) = (Energy::default(), vec![0.0; nd], vec![0.0; nd * nd]);
+        add_point(&rf, &cur, s, &c.natural, &b, 0.7, Order::Energy, &mut e, &mut r, &mut k);
+        e
+    };
+    let bare = Section { coupling: nalgebra::Matrix3::zeros(), ..c.section };
+    let (eps, kap) = strains(&rf, &cur);
+    let (de, dk) = (eps - c.natural.strain, kap - c.natural.bending);
+    let mixed = 0.7 * c.natural.density_ratio * de.dot(&(c.section.coupling * dk));
+    let (with, without) = (energy(&c.section), energy(&bare));
+    assert!((with.total() - without.total() - mixed).abs() <= 1e-14 * with.total().abs().max(mixed.abs()));
+    assert!((with.stretching - without.stretching - 0.5 * mixed).abs() <= 1e-14 * with.total().abs());
+}
+
 #[test]
 fn natural_state_is_stress_free() {
     // When the current forms equal the natural forms, residual and energy vanish.
@@ -117,17 +165,22 @@ fn natural_state_is_stress_free() {
 fn point_rate_agrees_with_residual_difference_along_the_data() {
     let mut worst = 0.0f64;
     for seed in 200..220 {
-        let c = case(seed, true);
+        // Every other seed with a coupled section and a coupling rate.
+        let c = if seed % 2 == 0 { case(seed, true) } else { coupled_case(seed, true) };
         let mut rng = StdRng::seed_from_u64(seed);
         let sym = |rng: &mut StdRng| {
             let m = nalgebra::Matrix3::from_fn(|_, _| rng.random_range(-0.3..0.3));
             m + m.transpose()
         };
-        let sr = SectionRate { membrane: sym(&mut rng), bending: sym(&mut rng) };
+        let coupling = if c.section.is_coupled() { sym(&mut rng) * 0.3 } else { nalgebra::Matrix3::zeros() };
+        let sr = SectionRate { membrane: sym(&mut rng), bending: sym(&mut rng), coupling };
         let nr = NaturalRate { strain: rv(&mut rng, 0.1), bending: rv(&mut rng, 0.4), density_ratio: 0.7 };
         let at = |p: f64| {
-            let section =
-                Section { membrane: c.section.membrane + sr.membrane * p, bending: c.section.bending + sr.bending * p };
+            let section = Section {
+                membrane: c.section.membrane + sr.membrane * p,
+                bending: c.section.bending + sr.bending * p,
+                coupling: c.section.coupling + sr.coupling * p,
+            };
             let natural = Natural {
                 strain: c.natural.strain + nr.strain * p,
                 bending: c.natural.bending + nr.bending * p,

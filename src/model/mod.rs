@@ -915,7 +915,7 @@ impl Configuration {
     pub fn update(&mut self, mesh: &Mesh, study: &Study, parts: Parts) -> Result<(), ModelError> {
         self.section_model = crate::study::compile::section_model(&study.material);
         if parts.sections {
-            self.update_sections(mesh);
+            self.update_sections(mesh)?;
         }
         if parts.naturals {
             self.update_naturals(mesh, study)?;
@@ -940,9 +940,14 @@ impl Configuration {
     }
 
     /// Sections per Gauss point from the section model (`/material`).
-    fn update_sections(&mut self, mesh: &Mesh) {
+    fn update_sections(&mut self, mesh: &Mesh) -> Result<(), ModelError> {
         self.sections.clear();
-        self.sections.extend(mesh.points.iter().map(|qp| self.section_model.section(&qp.reference)));
+        for qp in &mesh.points {
+            let section =
+                self.section_model.section(&qp.reference).map_err(|m| FieldError::new("/material/direction", m))?;
+            self.sections.push(section);
+        }
+        Ok(())
     }
 
     /// Natural data per Gauss point from `/stimulus`, `/constants` and the section model.

@@ -1,8 +1,51 @@
-//! Section stiffness from the material: homogeneous, or a multilayer reduced to an equivalent
-//! monolayer about its neutral plane (THEORY §3). The reference surface is the neutral surface,
-//! so there is no membrane–bending coupling.
+//! Section stiffness from the material: homogeneous, a multilayer of isotropic layers reduced
+//! to an equivalent monolayer about its neutral plane (THEORY §3; the reference surface is the
+//! neutral surface, so there is no membrane–bending coupling), or a laminate of orthotropic
+//! plies about its mid-plane ([`Laminate`], THEORY §8).
 
+use crate::shell::laminate::Laminate;
 use crate::shell::{lame_plane_stress, Forms, Section};
+
+/// Through-thickness description of a section.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SectionModel {
+    /// Isotropic layers with one Poisson's ratio (one layer: a homogeneous section).
+    Layers(Multilayer),
+    /// Orthotropic plies.
+    Plies(Laminate),
+}
+
+impl SectionModel {
+    /// Layers stacked bottom to top (see [`Multilayer::stacked`]).
+    pub fn stacked(poisson: f64, layers: &[(f64, f64, [f64; 2])]) -> Self {
+        SectionModel::Layers(Multilayer::stacked(poisson, layers))
+    }
+
+    /// Section stiffness on the reference forms at a point. Errors: a laminate whose material
+    /// direction has no tangential part there.
+    pub fn section(&self, reference: &Forms) -> Result<Section, String> {
+        match self {
+            SectionModel::Layers(m) => Ok(m.section(reference)),
+            SectionModel::Plies(l) => l.section(reference),
+        }
+    }
+
+    /// Total thickness, m.
+    pub fn thickness(&self) -> f64 {
+        match self {
+            SectionModel::Layers(m) => m.thickness,
+            SectionModel::Plies(l) => l.thickness(),
+        }
+    }
+
+    /// The multilayer, None for a laminate.
+    pub fn layers(&self) -> Option<&Multilayer> {
+        match self {
+            SectionModel::Layers(m) => Some(m),
+            SectionModel::Plies(_) => None,
+        }
+    }
+}
 
 /// One layer, through-thickness coordinate z along +a₃ measured from the bottom face.
 #[derive(Clone, Debug, PartialEq)]
@@ -15,9 +58,9 @@ pub struct Layer {
     pub expansion: [f64; 2],
 }
 
-/// Through-thickness description of a section.
+/// Isotropic layers through the thickness.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SectionModel {
+pub struct Multilayer {
     /// Poisson's ratio (common to all layers).
     pub poisson: f64,
     /// Total thickness t, m.
@@ -28,7 +71,7 @@ pub struct SectionModel {
     pub neutral: f64,
 }
 
-impl SectionModel {
+impl Multilayer {
     /// Layers stacked bottom to top, each `(thickness m, Young's modulus Pa, expansion strains
     /// along the stimulus directions at full amount)`, with one Poisson's ratio.
     pub fn stacked(poisson: f64, layers: &[(f64, f64, [f64; 2])]) -> Self {
@@ -43,7 +86,7 @@ impl SectionModel {
             .collect();
         let stiff: f64 = layers.iter().map(|l| l.young * (l.z.1 - l.z.0)).sum();
         let moment: f64 = layers.iter().map(|l| l.young * 0.5 * (l.z.1 * l.z.1 - l.z.0 * l.z.0)).sum();
-        SectionModel { poisson, thickness: z, layers, neutral: moment / stiff }
+        Multilayer { poisson, thickness: z, layers, neutral: moment / stiff }
     }
 
     /// `Σ E_i t_i`, N/m · (1/strain): the membrane modulus–thickness product.

@@ -14,6 +14,7 @@
 //!   local index `r = 3 I + i`.
 
 pub mod dofs;
+pub mod laminate;
 pub mod loads;
 pub mod material;
 pub mod stimulus;
@@ -110,14 +111,20 @@ pub fn lame_plane_stress(young: f64, poisson: f64) -> (f64, f64) {
     (young * poisson / (1.0 - poisson * poisson), young / (2.0 * (1.0 + poisson)))
 }
 
-/// Section stiffness at a point in Voigt form: membrane `t Cᵐ` (N/m) and bending
-/// `(t³/12) Cᵇ` (N·m); the two differ for a multilayer's equivalent monolayer (THEORY §3).
+/// Section stiffness at a point in Voigt form (stress type = matrix × strain type): membrane
+/// `A` (N/m), membrane–bending coupling `B` (N) and bending `D` (N·m), so that the resultants are
+/// `n = A(ε−ε̄) + B(κ−κ̄)`, `m = B(ε−ε̄) + D(κ−κ̄)` (THEORY §8). For a homogeneous section
+/// `A = t C`, `B = 0`, `D = (t³/12) C`; a multilayer's equivalent monolayer about its neutral
+/// plane has `B = 0` too (THEORY §3); a laminate about its mid-plane has `B ≠ 0` unless its
+/// lay-up is symmetric.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Section {
-    /// `t Cᵐ`, N/m.
+    /// `A` (`t Cᵐ` for a monolayer), N/m.
     pub membrane: Matrix3<f64>,
-    /// `(t³/12) Cᵇ`, N·m.
+    /// `D` (`(t³/12) Cᵇ` for a monolayer), N·m.
     pub bending: Matrix3<f64>,
+    /// `B`, N; zero for a section without membrane–bending coupling.
+    pub coupling: Matrix3<f64>,
 }
 
 impl Section {
@@ -133,6 +140,24 @@ impl Section {
         Section {
             membrane: elasticity_voigt(&g, membrane.0, membrane.1) * t,
             bending: elasticity_voigt(&g, bending.0, bending.1) * (t * t * t / 12.0),
+            coupling: Matrix3::zeros(),
+        }
+    }
+
+    /// Whether the section couples membrane and bending (`B ≠ 0`): the kernel then takes the
+    /// general path, which costs about a third more per point.
+    pub fn is_coupled(&self) -> bool {
+        self.coupling.iter().any(|b| *b != 0.0)
+    }
+
+    /// Resultants `(n, m) = (A de + B dk, B de + D dk)` of the strain differences
+    /// `de = ε − ε̄`, `dk = κ − κ̄` (strain Voigt form).
+    pub fn resultants(&self, de: &Voigt, dk: &Voigt) -> (Voigt, Voigt) {
+        let (n, m) = (self.membrane * de, self.bending * dk);
+        if self.is_coupled() {
+            (n + self.coupling * dk, m + self.coupling * de)
+        } else {
+            (n, m)
         }
     }
 }
@@ -166,26 +191,32 @@ impl Natural {
     }
 }
 
-/// Rate of a point's [`Section`] with respect to a scalar parameter p: `∂(t Cᵐ)/∂p` (N/m per
-/// unit of p) and `∂((t³/12) Cᵇ)/∂p` (N·m per unit of p).
+/// Rate of a point's [`Section`] with respect to a scalar parameter p: `∂A/∂p` (N/m per unit
+/// of p), `∂D/∂p` (N·m per unit of p) and `∂B/∂p` (N per unit of p).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SectionRate {
-    /// `∂(t Cᵐ)/∂p`.
+    /// `∂A/∂p`.
     pub membrane: Matrix3<f64>,
-    /// `∂((t³/12) Cᵇ)/∂p`.
+    /// `∂D/∂p`.
     pub bending: Matrix3<f64>,
+    /// `∂B/∂p`.
+    pub coupling: Matrix3<f64>,
 }
 
 impl SectionRate {
     /// A section that does not depend on p.
     pub fn zero() -> Self {
-        SectionRate { membrane: Matrix3::zeros(), bending: Matrix3::zeros() }
+        SectionRate { membrane: Matrix3::zeros(), bending: Matrix3::zeros(), coupling: Matrix3::zeros() }
     }
 
     /// Central difference `(plus − minus) / (2h)` of the sections at p − h and p + h.
     pub fn central(minus: &Section, plus: &Section, h: f64) -> Self {
         let s = 0.5 / h;
-        SectionRate { membrane: (plus.membrane - minus.membrane) * s, bending: (plus.bending - minus.bending) * s }
+        SectionRate {
+            membrane: (plus.membrane - minus.membrane) * s,
+            bending: (plus.bending - minus.bending) * s,
+            coupling: (plus.coupling - minus.coupling) * s,
+        }
     }
 }
 
@@ -537,8 +568,11 @@ impl PointStress {
         out: &mut [f64],
     ) {
         let wr = weight * nr.density_ratio;
-        let n_p = self.n_res * wr + (sr.membrane * self.de - section.membrane * nr.strain) * self.w;
-        let m_p = self.m_res * wr + (sr.bending * self.dk - section.bending * nr.bending) * self.w;
+        let mut n_p = self.n_res * wr + (sr.membrane * self.de - section.membrane * nr.strain) * self.w;
+        let mut m_p = self.m_res * wr + (sr.bending * self.dk - section.bending * nr.bending) * self.w;
+        // B enters n through κ − κ̄ and m through ε − ε̄.
+        n_p += (sr.coupling * self.dk - section.coupling * nr.bending) * self.w;
+        m_p += (sr.coupling * self.de - section.coupling * nr.strain) * self.w;
         add_frame_residual(&frame_gradient(dd, &n_p, &m_p, 1.0), basis, out);
     }
 }
@@ -556,7 +590,8 @@ fn point_energy(
     let (eps, kap) = strains(reference, current);
     let w = weight * natural.density_ratio;
     let (de, dk) = (eps - natural.strain, kap - natural.bending);
-    let (n_res, m_res) = (section.membrane * de, section.bending * dk);
+    let (n_res, m_res) = section.resultants(&de, &dk);
+    // With coupling each part carries half of the coupling energy (ε − ε̄)·B(κ − κ̄).
     energy.stretching += 0.5 * w * de.dot(&n_res);
     energy.bending += 0.5 * w * dk.dot(&m_res);
     (order != Order::Energy).then_some(PointStress { n_res, m_res, de, dk, w })
@@ -607,12 +642,16 @@ impl FrameHessian {
         // `frame_dof_derivs`): their membrane products are exact zeros and are skipped.
         debug_assert!(dd[MEMBRANE_FREE..].iter().all(|d| d.eps == Voigt::zeros()));
         // Indexing instead of `map` avoids copying the (large) derivative array.
-        let cm: [Voigt; MEMBRANE_FREE] = std::array::from_fn(|r| section.membrane * dd[r].eps);
-        let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
-        for r in 0..NY {
-            for s in r..NY {
-                let bending = dd[r].kap.dot(&cb[s]);
-                hess[r * NY + s] = if s < MEMBRANE_FREE { dd[r].eps.dot(&cm[s]) + bending } else { bending };
+        if section.is_coupled() {
+            coupled_material_part(section, dd, &mut hess);
+        } else {
+            let cm: [Voigt; MEMBRANE_FREE] = std::array::from_fn(|r| section.membrane * dd[r].eps);
+            let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
+            for r in 0..NY {
+                for s in r..NY {
+                    let bending = dd[r].kap.dot(&cb[s]);
+                    hess[r * NY + s] = if s < MEMBRANE_FREE { dd[r].eps.dot(&cm[s]) + bending } else { bending };
+                }
             }
         }
         add_frame_stress(cur, dd, p, &mut hess);
@@ -684,6 +723,22 @@ impl FrameHessian {
             }
         }
         std::array::from_fn(|a| std::array::from_fn(|ij| t[ij % 3][3 * a + ij / 3]))
+    }
+}
+
+/// The material part `ε,r·(A ε,s + B κ,s) + κ,r·(B ε,s + D κ,s)` of the frame Hessian (upper
+/// triangle) for a section with coupling: B couples the membrane strain of the a_α-components
+/// with the bending strain of every component, so the x,αβ-components are no longer membrane
+/// free in the products.
+fn coupled_material_part(section: &Section, dd: &[DofDeriv; NY], hess: &mut [f64; NY * NY]) {
+    let (a, b, d) = (&section.membrane, &section.coupling, &section.bending);
+    let cm: [Voigt; NY] = std::array::from_fn(|s| a * dd[s].eps + b * dd[s].kap);
+    let cb: [Voigt; NY] = std::array::from_fn(|s| b * dd[s].eps + d * dd[s].kap);
+    for r in 0..NY {
+        for s in r..NY {
+            let membrane = if r < MEMBRANE_FREE { dd[r].eps.dot(&cm[s]) } else { 0.0 };
+            hess[r * NY + s] = membrane + dd[r].kap.dot(&cb[s]);
+        }
     }
 }
 

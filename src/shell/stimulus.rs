@@ -1,7 +1,8 @@
 //! Stimuli as natural fundamental forms `ā`, `b̄` and the stress amplification ρ/ρ₀
 //! (THEORY §2, §3). Everything here is evaluated once per quadrature point and parameter value.
 
-use crate::shell::material::SectionModel;
+use crate::shell::laminate::Laminate;
+use crate::shell::material::Multilayer;
 use crate::shell::{Forms, Natural, V3};
 use crate::study::expr::{Field, PointVars};
 
@@ -22,6 +23,14 @@ pub enum Stimulus {
         curvature: [Field; 2],
         /// ρ/ρ₀.
         density: Density,
+    },
+    /// The plies' own expansions (in their fibre frames) times `amount`, as the laminate's
+    /// natural strains ([`Laminate::natural`]).
+    Plies {
+        /// The laminate.
+        laminate: Laminate,
+        /// Stimulus amount (dimensionless).
+        amount: f64,
     },
 }
 
@@ -48,8 +57,10 @@ pub enum Density {
 impl Stimulus {
     /// Natural strains at a point with reference forms `reference` and position variables `at`.
     pub fn natural(&self, reference: &Forms, at: &PointVars) -> Result<Natural, String> {
-        let Stimulus::Principal { direction, stretch, curvature, density } = self else {
-            return Ok(Natural::none());
+        let (direction, stretch, curvature, density) = match self {
+            Stimulus::None => return Ok(Natural::none()),
+            Stimulus::Plies { laminate, amount } => return laminate.natural(reference, *amount),
+            Stimulus::Principal { direction, stretch, curvature, density } => (direction, stretch, curvature, density),
         };
         let lam = [stretch[0].eval(at)?, stretch[1].eval(at)?];
         let kap = [curvature[0].eval(at)?, curvature[1].eval(at)?];
@@ -113,7 +124,7 @@ pub fn natural_forms(reference: &Forms, c: &[[f64; 2]; 2], lam: [f64; 2], kap: [
 /// The minus sign makes the section bend away from its more-expanding side (THEORY's physical
 /// statement): with z along +a₃, a top layer that expands more gives k̄ < 0. THEORY's bilayer
 /// formula gives the magnitude.
-pub fn equivalent_monolayer(section: &SectionModel, amount: f64) -> ([f64; 2], [f64; 2]) {
+pub fn equivalent_monolayer(section: &Multilayer, amount: f64) -> ([f64; 2], [f64; 2]) {
     let (em, eb) = (section.membrane_modulus(), section.bending_modulus());
     let lam = [0, 1].map(|k| 1.0 + amount * section.expansion_force(k) / em);
     let kap = [0, 1].map(|k| -amount * section.expansion_moment(k) / eb);
@@ -124,7 +135,7 @@ pub fn equivalent_monolayer(section: &SectionModel, amount: f64) -> ([f64; 2], [
 /// permittivity ε (F/m): Maxwell stress `p = ε (V/t)²` squeezes the thickness and the in-plane
 /// strain of a free film is `e = ν p / E` (linear isotropic, incompressible limit e = p/(2E)),
 /// so that `ε̄ = e A`, i.e. `λ̄ = √(1 + 2e)`.
-pub fn dielectric_stretch(section: &SectionModel, voltage: f64, permittivity: f64) -> f64 {
+pub fn dielectric_stretch(section: &Multilayer, voltage: f64, permittivity: f64) -> f64 {
     let t = section.thickness;
     let young = section.layers[0].young;
     let p = permittivity * (voltage / t).powi(2);

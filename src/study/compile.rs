@@ -5,6 +5,7 @@
 use super::{DensitySpec, DirectionSpec, FieldError, FieldSpec, MaterialSpec, StimulusSpec, Study, SupportSpec};
 use crate::geometry::mesh::{Edge, Mesh};
 use crate::shell::dofs::{DofMap, Place, Support};
+use crate::shell::laminate::{Laminate, Ply};
 use crate::shell::material::SectionModel;
 use crate::shell::stimulus::{dielectric_stretch, equivalent_monolayer, Density, Direction, Stimulus};
 use crate::shell::V3;
@@ -41,14 +42,29 @@ pub fn dof_map(mesh: &Mesh, s: &Study, stepped_support: Option<usize>) -> Result
     })
 }
 
-/// The section model of a validated material spec: its layers bottom to top, or one layer of
-/// the given thickness and modulus.
+/// The section model of a validated material spec: its plies or layers bottom to top, or one
+/// layer of the given thickness and modulus.
 pub fn section_model(m: &MaterialSpec) -> SectionModel {
+    if let Some(plies) = &m.plies {
+        let plies = plies
+            .iter()
+            .map(|p| Ply {
+                thickness: p.thickness,
+                young: [p.young_1, p.young_2],
+                shear: p.shear_12,
+                poisson: p.poisson_12,
+                angle: p.angle_deg.to_radians(),
+                expansion: p.expansion,
+            })
+            .collect();
+        let direction = m.direction.as_ref().map_or(Direction::Parameter(0), direction);
+        return SectionModel::Plies(Laminate { plies, direction });
+    }
     let layers: Vec<(f64, f64, [f64; 2])> = match &m.layers {
         Some(l) => l.iter().map(|l| (l.thickness, l.young, l.expansion)).collect(),
         None => vec![(m.thickness.unwrap_or(0.0), m.young.unwrap_or(0.0), [0.0; 2])],
     };
-    SectionModel::stacked(m.poisson, &layers)
+    SectionModel::stacked(m.poisson.unwrap_or(0.0), &layers)
 }
 
 /// The study's stimulus, compiled for the section `section` (a validated study: errors here
@@ -79,7 +95,14 @@ pub fn stimulus(s: &Study, section: &SectionModel) -> Result<Stimulus, String> {
             } else {
                 return Err("a layers stimulus needs a constant `amount` (number or constants only)".into());
             };
-            let (lam, kap) = equivalent_monolayer(section, s_val);
+            let layers = match section {
+                SectionModel::Plies(laminate) => {
+                    return Ok(Stimulus::Plies { laminate: laminate.clone(), amount: s_val });
+                }
+                SectionModel::Layers(m) => m,
+            };
+            let d = d.as_ref().ok_or("a layers stimulus on `layers` needs a `direction` (d₁ of the expansions)")?;
+            let (lam, kap) = equivalent_monolayer(layers, s_val);
             Stimulus::Principal {
                 direction: Some(direction(d)),
                 stretch: lam.map(Field::Constant),
@@ -88,7 +111,8 @@ pub fn stimulus(s: &Study, section: &SectionModel) -> Result<Stimulus, String> {
             }
         }
         StimulusSpec::Dielectric { voltage, permittivity } => {
-            let lam = dielectric_stretch(section, *voltage, *permittivity);
+            let layers = section.layers().ok_or("a dielectric stimulus needs an isotropic section, not `plies`")?;
+            let lam = dielectric_stretch(layers, *voltage, *permittivity);
             Stimulus::Principal {
                 direction: None,
                 stretch: [Field::Constant(lam), Field::Constant(lam)],

@@ -160,12 +160,15 @@ fn default_degree() -> usize {
     3
 }
 
-/// Material: homogeneous (young, thickness) or layered (layers), plane-stress Saint-Venant–Kirchhoff.
+/// Material, plane-stress Saint-Venant–Kirchhoff: homogeneous (`young`, `thickness`,
+/// `poisson`), isotropic layers about their neutral plane (`layers`, `poisson`), or an
+/// orthotropic laminate about its mid-plane (`plies`, optional `direction`; THEORY §8).
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
-    /// Poisson's ratio (common to all layers), in (−1, 0.5].
-    pub poisson: f64,
+    /// Poisson's ratio (common to all layers), in (−1, 0.5]; not with `plies` (each ply has its own).
+    #[serde(default)]
+    pub poisson: Option<f64>,
     /// Young's modulus, Pa (homogeneous section).
     #[serde(default)]
     pub young: Option<f64>,
@@ -175,6 +178,37 @@ pub struct MaterialSpec {
     /// Layers from bottom (−a₃ side) to top (+a₃ side), THEORY §3.
     #[serde(default)]
     pub layers: Option<Vec<LayerSpec>>,
+    /// Orthotropic plies from bottom (−a₃ side) to top (+a₃ side), the reference surface at
+    /// their mid-plane (THEORY §8).
+    #[serde(default)]
+    pub plies: Option<Vec<PlySpec>>,
+    /// The material direction the ply angles are measured from (`"u"`, `"v"` or a vector
+    /// projected on the surface); default `"u"`. Only with `plies`.
+    #[serde(default)]
+    pub direction: Option<DirectionSpec>,
+}
+
+/// One orthotropic ply of a laminate.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlySpec {
+    /// Thickness, m.
+    pub thickness: f64,
+    /// Young's modulus along the fibre E₁, Pa.
+    pub young_1: f64,
+    /// Young's modulus across the fibre E₂, Pa.
+    pub young_2: f64,
+    /// In-plane shear modulus G₁₂, Pa.
+    pub shear_12: f64,
+    /// Major Poisson's ratio ν₁₂ (ν₂₁ = ν₁₂ E₂/E₁); ν₁₂ν₂₁ < 1.
+    pub poisson_12: f64,
+    /// Fibre angle from the material direction about +a₃, degrees; default 0.
+    #[serde(default)]
+    pub angle_deg: f64,
+    /// Expansion strains `[e₁, e₂]` along and across the fibre at full stimulus amount (Green–
+    /// Lagrange); used by the `layers` stimulus.
+    #[serde(default)]
+    pub expansion: [f64; 2],
 }
 
 /// One layer of a multilayer section.
@@ -288,8 +322,10 @@ tagged_enum! {
         },
         /// Layer expansions (`material.layers[*].expansion`) times `amount`, turned into an
         /// equivalent monolayer (THEORY §3).
+        /// With `plies`, each ply's expansion acts along its own fibre frame: no `direction`.
         Layers {
-            direction: DirectionSpec,
+            #[serde(default)]
+            direction: Option<DirectionSpec>,
             #[serde(default = "one")]
             amount: FieldSpec,
         },

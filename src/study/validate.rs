@@ -375,8 +375,19 @@ fn check_discretization(d: &DiscretizationSpec, closed: [bool; 2], e: &mut Error
 }
 
 fn check_material(m: &MaterialSpec, e: &mut Errors) {
-    if !(m.poisson > -1.0 && m.poisson <= 0.5) {
-        e.push(FieldError::new("/material/poisson", format!("must be in (-1, 0.5], got {}", m.poisson)));
+    if let Some(plies) = &m.plies {
+        return check_plies(m, plies, e);
+    }
+    match m.poisson {
+        Some(nu) if nu > -1.0 && nu <= 0.5 => {}
+        Some(nu) => e.push(FieldError::new("/material/poisson", format!("must be in (-1, 0.5], got {nu}"))),
+        None => e.push(FieldError::new("/material/poisson", "missing: Poisson's ratio in (-1, 0.5] (or give `plies`)")),
+    }
+    if m.direction.is_some() {
+        e.push(FieldError::new(
+            "/material/direction",
+            "only with `plies` (the direction their angles are measured from)",
+        ));
     }
     match (&m.layers, m.young, m.thickness) {
         (None, Some(y), Some(t)) => {
@@ -396,8 +407,48 @@ fn check_material(m: &MaterialSpec, e: &mut Errors) {
         }
         _ => e.push(FieldError::new(
             "/material",
-            "give either `young` and `thickness` (homogeneous section) or `layers` (multilayer), not both or neither",
+            "give either `young` and `thickness` (homogeneous section), `layers` (multilayer) or `plies` (laminate), one of them",
         )),
+    }
+}
+
+/// A laminate: nothing of the other section kinds beside it, every ply's moduli positive and
+/// its Poisson's ratio admissible (ν₁₂ν₂₁ < 1, i.e. ν₁₂² < E₁/E₂), angles and expansions finite.
+fn check_plies(m: &MaterialSpec, plies: &[crate::study::PlySpec], e: &mut Errors) {
+    for (name, given) in [("poisson", m.poisson.is_some()), ("young", m.young.is_some())]
+        .into_iter()
+        .chain([("thickness", m.thickness.is_some()), ("layers", m.layers.is_some())])
+    {
+        if given {
+            e.push(FieldError::new(
+                format!("/material/{name}"),
+                "not with `plies`: each ply gives its own thickness, moduli and Poisson's ratio",
+            ));
+        }
+    }
+    if plies.is_empty() {
+        e.push(FieldError::new("/material/plies", "must list at least one ply"));
+    }
+    if let Some(d) = &m.direction {
+        check_direction(d, "/material/direction", e);
+    }
+    for (i, p) in plies.iter().enumerate() {
+        let path = |f: &str| format!("/material/plies/{i}/{f}");
+        for (f, v) in
+            [("thickness", p.thickness), ("young_1", p.young_1), ("young_2", p.young_2), ("shear_12", p.shear_12)]
+        {
+            positive(v, &path(f), e);
+        }
+        let limit = (p.young_1 / p.young_2).sqrt();
+        if !(p.poisson_12.abs() < limit) {
+            e.push(FieldError::new(
+                path("poisson_12"),
+                format!("must satisfy |ν₁₂| < √(E₁/E₂) = {limit} (ν₁₂ν₂₁ < 1), got {}", p.poisson_12),
+            ));
+        }
+        finite(p.angle_deg, &path("angle_deg"), e);
+        finite(p.expansion[0], &path("expansion/0"), e);
+        finite(p.expansion[1], &path("expansion/1"), e);
     }
 }
 
@@ -484,7 +535,18 @@ fn check_stimulus(s: &Study, e: &mut Errors) {
             check_density(density_ratio, s, &p("density_ratio"), e);
         }
         Some(StimulusSpec::Layers { direction, amount }) => {
-            check_direction(direction, &p("direction"), e);
+            match (direction, s.material.plies.is_some()) {
+                (Some(d), false) => check_direction(d, &p("direction"), e),
+                (None, false) => e.push(FieldError::new(
+                    p("direction"),
+                    "missing: the direction d₁ of the layers' expansions (\"u\", \"v\" or a vector)",
+                )),
+                (Some(_), true) => e.push(FieldError::new(
+                    p("direction"),
+                    "not with `material.plies`: each ply's expansion is along its own fibre (material.direction + angle_deg)",
+                )),
+                (None, true) => {}
+            }
             if let Some(f) = check_field(amount, s, &p("amount"), e) {
                 if !f.is_constant() {
                     e.push(FieldError::new(
@@ -493,20 +555,20 @@ fn check_stimulus(s: &Study, e: &mut Errors) {
                     ));
                 }
             }
-            if s.material.layers.is_none() {
+            if s.material.layers.is_none() && s.material.plies.is_none() {
                 e.push(FieldError::new(
                     "/stimulus/type",
-                    "a `layers` stimulus needs `material.layers` with expansions",
+                    "a `layers` stimulus needs `material.layers` or `material.plies` with expansions",
                 ));
             }
         }
         Some(StimulusSpec::Dielectric { voltage, permittivity }) => {
             finite(*voltage, &p("voltage"), e);
             positive(*permittivity, &p("permittivity"), e);
-            if s.material.layers.is_some() {
+            if s.material.layers.is_some() || s.material.plies.is_some() {
                 e.push(FieldError::new(
                     "/stimulus/type",
-                    "a `dielectric` stimulus needs a homogeneous material (young, thickness), not layers",
+                    "a `dielectric` stimulus needs a homogeneous material (young, thickness), not layers or plies",
                 ));
             }
         }

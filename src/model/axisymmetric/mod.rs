@@ -206,7 +206,7 @@ impl RevolutionModel {
             load_stiffness: true,
             load_factor: 1.0,
         };
-        model.set_section(section);
+        model.set_section(section).map_err(RevolutionError::Invalid)?;
         Ok(model)
     }
 
@@ -228,8 +228,9 @@ impl RevolutionModel {
     }
 
     /// The section at every point from `section` (its thickness, layers and Poisson's ratio).
-    pub fn set_section(&mut self, section: &SectionModel) {
-        self.sections = self.points.iter().map(|p| section.section(&p.reference)).collect();
+    pub fn set_section(&mut self, section: &SectionModel) -> Result<(), String> {
+        self.sections = self.points.iter().map(|p| section.section(&p.reference)).collect::<Result<_, _>>()?;
+        Ok(())
     }
 
     /// The natural forms at every point from `stimulus`, evaluated at θ = 0: position

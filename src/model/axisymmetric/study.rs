@@ -121,7 +121,9 @@ fn ends(s: &Study, place: &Placement, warnings: &mut Vec<String>) -> Result<[End
             SupportSpec::Spring { at: a, stiffness, .. } => {
                 // Only springs too weak to matter stand for rigid-motion holders: a point spring
                 // is not axisymmetric.
-                let limit = 1e-6 * compile::section_model(&s.material).membrane_modulus();
+                let section = compile::section_model(&s.material);
+                let layers = section.layers().ok_or("/material/plies: laminates are not in the model of revolution")?;
+                let limit = 1e-6 * layers.membrane_modulus();
                 if *stiffness > limit {
                     return Err(format!(
                         "/supports/{k}/stiffness: {stiffness} N/m at `{a}` is not axisymmetric; the model of revolution takes only springs that hold rigid motions, at most 1e-6 of the membrane stiffness (E t = {:e} N/m): ≤ {limit:e}",
@@ -215,7 +217,7 @@ fn loads(s: &Study, place: &Placement, ends: &[End; 2]) -> Result<(f64, DeadLoad
 /// Sets the section, stimulus and pressure of study `s` on `m`.
 fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), String> {
     let section = compile::section_model(&s.material);
-    m.set_section(&section);
+    m.set_section(&section)?;
     let stimulus = compile::stimulus(s, &section)?;
     if let Stimulus::Principal { direction: Some(Direction::Vector(_)), .. } = stimulus {
         return Err("/stimulus/direction: a Cartesian direction is not axisymmetric (use \"u\" or \"v\")".into());
@@ -253,6 +255,10 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
     let mut warnings = Vec::new();
     let ends = ends(s, &place, &mut warnings)?;
     let section = compile::section_model(&s.material);
+    if section.layers().is_none() {
+        // Its side classes assume a section symmetric about the meridian (no A₁₆, D₁₆ terms).
+        return Err("/material/plies: laminates are not in the model of revolution (use the patch model)".into());
+    }
     let mut model = RevolutionModel::new(&place.curve, s.discretization.degree, per_span, &section, ends)
         .map_err(|e| e.to_string())?;
     apply(&mut model, s, &place)?;

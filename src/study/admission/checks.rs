@@ -179,13 +179,15 @@ pub fn stimulus(mesh: &Mesh, study: &Study, label: &str) -> Vec<FieldError> {
 
 /// The natural stretch of a dielectric or layers stimulus (uniform) must be a positive number.
 fn uniform_stretch(spec: &StimulusSpec, study: &Study, label: &str) -> Option<FieldError> {
-    let section = crate::study::compile::section_model(&study.material);
+    let model = crate::study::compile::section_model(&study.material);
+    // A laminate's natural strains are checked point by point (`naturals`).
+    let section = model.layers()?;
     let (path, lam) = match spec {
         StimulusSpec::Dielectric { voltage, permittivity } => {
-            ("/stimulus/voltage", vec![stimulus::dielectric_stretch(&section, *voltage, *permittivity)])
+            ("/stimulus/voltage", vec![stimulus::dielectric_stretch(section, *voltage, *permittivity)])
         }
         StimulusSpec::Layers { amount: FieldSpec::Number(a), .. } => {
-            ("/stimulus/amount", stimulus::equivalent_monolayer(&section, *a).0.to_vec())
+            ("/stimulus/amount", stimulus::equivalent_monolayer(section, *a).0.to_vec())
         }
         _ => return None,
     };
