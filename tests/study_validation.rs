@@ -301,3 +301,37 @@ fn with_value_validates_the_substituted_study() {
     let e = study::with_value(&l.json, "/material/nothing", 1.0).unwrap_err();
     assert_eq!(e.path, "/parameter/path");
 }
+
+#[test]
+fn plies_are_checked_ply_by_ply_and_exclude_the_other_section_kinds() {
+    let ply = serde_json::json!({"thickness": 0.01, "young_1": 25.0, "young_2": 1.0, "shear_12": 0.5, "poisson_12": 0.25});
+    let laminate = serde_json::json!({"plies": [ply.clone(), ply.clone()]});
+    let good = variant("/material", Some(laminate.clone()));
+    study::parse(&good, "t").expect("a laminate parses");
+    let mut with_poisson = laminate.clone();
+    with_poisson["poisson"] = 0.3.into();
+    expect_error(&variant("/material", Some(with_poisson)), "/material/poisson", "not with `plies`");
+    let mut bad = laminate.clone();
+    bad["plies"][1]["poisson_12"] = 5.5.into(); // √(E₁/E₂) = 5
+    expect_error(&variant("/material", Some(bad)), "/material/plies/1/poisson_12", "ν₁₂ν₂₁ < 1");
+    let mut bad = laminate.clone();
+    bad["plies"][0]["shear_12"] = (-1.0).into();
+    expect_error(&variant("/material", Some(bad)), "/material/plies/0/shear_12", "");
+    let mut bad = laminate.clone();
+    bad["plies"][0]["angle"] = 30.0.into();
+    expect_error(&variant("/material", Some(bad)), "/material/plies/0/angle", "unknown field `angle`");
+    let mut bad = laminate.clone();
+    bad["direction"] = serde_json::json!([0.0, 0.0, 1.0]);
+    // A direction normal to the flat plate parses, but admission (before any work) finds that
+    // it has no tangential part.
+    let loaded = study::parse(&variant("/material", Some(bad)), "t").unwrap();
+    let err = study::admission::admit(&loaded).expect_err("admission rejects it");
+    assert!(
+        err.errors.iter().any(|e| e.path == "/material/direction" && e.message.contains("no tangential part")),
+        "{err}"
+    );
+    let homogeneous = serde_json::json!({"young": 1.0, "poisson": 0.3, "thickness": 0.01, "direction": "u"});
+    expect_error(&variant("/material", Some(homogeneous)), "/material/direction", "only with `plies`");
+    let no_poisson = serde_json::json!({"young": 1.0, "thickness": 0.01});
+    expect_error(&variant("/material", Some(no_poisson)), "/material/poisson", "missing");
+}

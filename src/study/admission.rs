@@ -164,17 +164,21 @@ impl Start {
     }
 }
 
-/// Folds (control nets), stimulus fields at every parameter value, support conflicts.
+/// Folds (control nets), sections and stimulus fields at every parameter value, support conflicts.
 fn mesh_checks(mesh: &Mesh, loaded: &LoadedStudy, start: &Start) -> Vec<FieldError> {
     let mut errors = Vec::new();
     if matches!(start.study.geometry, GeometrySpec::ControlNet { .. }) {
         errors.extend(checks::fold(mesh));
     }
+    errors.extend(checks::sections(mesh, &start.study, ""));
     errors.extend(checks::stimulus(mesh, &start.study, ""));
     if errors.is_empty() {
         for (label, s) in parameter_studies(loaded) {
             match s {
-                Ok(s) => errors.extend(checks::stimulus(mesh, &s, &label)),
+                Ok(s) => {
+                    errors.extend(checks::sections(mesh, &s, &label));
+                    errors.extend(checks::stimulus(mesh, &s, &label));
+                }
                 Err(e) => errors.push(e),
             }
             if !errors.is_empty() {

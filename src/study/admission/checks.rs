@@ -140,6 +140,27 @@ fn stimulus_fields(s: &StimulusSpec) -> Vec<(String, FieldSpec, bool)> {
     }
 }
 
+/// A laminate's section at every Gauss point: its material direction has a tangential part
+/// there and its stiffness `[A B; B D]` is positive definite (plies of admissible moduli give
+/// that; a check of what the kernel will receive). Other sections are positive by validation.
+pub fn sections(mesh: &Mesh, study: &Study, label: &str) -> Vec<FieldError> {
+    let model = crate::study::compile::section_model(&study.material);
+    if model.layers().is_some() {
+        return Vec::new();
+    }
+    for qp in &mesh.points {
+        let (path, problem) = match model.section(&qp.reference) {
+            Err(m) => ("/material/direction", m),
+            Ok(s) if crate::shell::laminate::stiffness_6(&s).cholesky().is_none() => {
+                ("/material/plies", "the laminate's stiffness [A B; B D] is not positive definite".to_string())
+            }
+            Ok(_) => continue,
+        };
+        return vec![FieldError::new(path, format!("{problem} at (u, v) = {}{label}", uv_text(qp.uv)))];
+    }
+    Vec::new()
+}
+
 /// Every stimulus field finite at every Gauss point (stretches positive), and the natural
 /// strains computable there; `label` says at which parameter value (empty for the start).
 pub fn stimulus(mesh: &Mesh, study: &Study, label: &str) -> Vec<FieldError> {
