@@ -304,7 +304,8 @@ fn with_value_validates_the_substituted_study() {
 
 #[test]
 fn plies_are_checked_ply_by_ply_and_exclude_the_other_section_kinds() {
-    let ply = serde_json::json!({"thickness": 0.01, "young_1": 25.0, "young_2": 1.0, "shear_12": 0.5, "poisson_12": 0.25});
+    let ply =
+        serde_json::json!({"thickness": 0.01, "young_1": 25.0, "young_2": 1.0, "shear_12": 0.5, "poisson_12": 0.25});
     let laminate = serde_json::json!({"plies": [ply.clone(), ply.clone()]});
     let good = variant("/material", Some(laminate.clone()));
     study::parse(&good, "t").expect("a laminate parses");

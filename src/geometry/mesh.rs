@@ -246,6 +246,9 @@ pub struct Mesh {
     numbering: Vec<usize>,
     /// What each function is.
     kinds: Vec<FunctionKind>,
+    /// The imperfection's control-point shifts (`3 I + i`, m) when the reference surface was
+    /// moved ([`Mesh::perturb`]).
+    pub(crate) shift: Option<Vec<f64>>,
 }
 
 impl Mesh {
@@ -269,6 +272,7 @@ impl Mesh {
             poles: Vec::new(),
             numbering: Vec::new(),
             kinds: Vec::new(),
+            shift: None,
         };
         mesh.find_poles()?;
         mesh.build_elements()?;
@@ -540,10 +544,35 @@ impl Mesh {
         [self.bases[0].element_of(uv[0]), self.bases[1].element_of(uv[1])]
     }
 
-    /// Reference surface derivatives at `uv`.
+    /// Reference surface derivatives at `uv` (with the imperfection, if any).
     pub fn reference_frame(&self, uv: [f64; 2]) -> SurfaceFrame {
         let s = self.patch.eval_derivs(uv[0], uv[1]);
-        SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] }
+        let frame = SurfaceFrame { a: [s.xu, s.xv], da: [s.xuu, s.xvv, s.xuv] };
+        match &self.shift {
+            None => frame,
+            Some(shift) => {
+                let (functions, b) = self.basis_in(self.cell_of(uv), uv);
+                crate::shell::current_frame(&frame, &b.derivs(), &gather(&functions, shift))
+            }
+        }
+    }
+
+    /// Reference position at `uv` (with the imperfection, if any).
+    pub fn reference_point(&self, uv: [f64; 2]) -> V3 {
+        let x = self.patch.eval(uv[0], uv[1]);
+        match &self.shift {
+            None => x,
+            Some(shift) => {
+                let (functions, b) = self.basis_in(self.cell_of(uv), uv);
+                let local = gather(&functions, shift);
+                x + local.chunks_exact(3).zip(&b.n).map(|(s, n)| V3::new(s[0], s[1], s[2]) * *n).sum::<V3>()
+            }
+        }
+    }
+
+    /// The imperfection's control-point shifts (`3 I + i`, m), None for the perfect surface.
+    pub fn imperfection(&self) -> Option<&[f64]> {
+        self.shift.as_deref()
     }
 
     /// Control points of the reference surface in the field basis, `X = Σ R_J P_J`, when the

@@ -8,6 +8,7 @@
 
 pub mod arc_length;
 pub mod curve;
+pub mod imperfection;
 pub mod mesh;
 pub mod pole;
 pub mod quadrature;

@@ -43,7 +43,7 @@ impl ShellModel {
 
     /// Reference position (m) at parameters `uv`.
     pub fn reference_position(&self, uv: [f64; 2]) -> V3 {
-        self.mesh.patch.eval(uv[0], uv[1])
+        self.mesh.reference_point(uv)
     }
 
     /// The reference-area average of `f` of the current forms over the surface (Gauss
@@ -123,7 +123,7 @@ impl ShellModel {
         let cell = self.mesh.cell_of(uv);
         let (f, b) = self.mesh.basis_in(cell, uv);
         out.extend(fields.iter().map(|u| loads::displacement(&b.n, &gather(&f, u))));
-        self.mesh.patch.eval(uv[0], uv[1])
+        self.mesh.reference_point(uv)
     }
 
     /// Reference and current fundamental forms at parameters `uv` for full DOFs `u`: the

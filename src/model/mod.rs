@@ -364,14 +364,20 @@ pub fn build_patch(g: &GeometrySpec) -> Result<Patch, FieldError> {
     res.map_err(|e| FieldError::new("/geometry", e.to_string()))
 }
 
-/// The mesh of `study`'s geometry and discretization, with the field of a mismatch.
+/// The mesh of `study`'s geometry and discretization with its imperfection, with the field of a
+/// mismatch.
 pub fn build_mesh(study: &Study) -> Result<Mesh, FieldError> {
     let patch = build_patch(&study.geometry)?;
     let d = &study.discretization;
-    Mesh::new(patch, d.degree, d.elements, d.quadrature).map_err(|e| match e {
+    let mut mesh = Mesh::new(patch, d.degree, d.elements, d.quadrature).map_err(|e| match e {
         MeshError::Alignment { dir, .. } => FieldError::new(format!("/discretization/elements/{dir}"), e.to_string()),
         e => FieldError::new("/geometry", e.to_string()),
-    })
+    })?;
+    if let Some(shift) = crate::study::compile::imperfection(&mesh, study)? {
+        mesh.perturb(shift)
+            .map_err(|e| FieldError::new("/imperfection/amplitude", format!("the imperfect surface: {e}")))?;
+    }
+    Ok(mesh)
 }
 
 impl ShellModel {

@@ -2,7 +2,9 @@
 //! compiled stimulus. The physics modules (`material`, `stimulus`) know nothing of the schema;
 //! this is where a spec becomes their data.
 
-use super::{DensitySpec, DirectionSpec, FieldError, FieldSpec, MaterialSpec, StimulusSpec, Study, SupportSpec};
+use super::{
+    DensitySpec, DirectionSpec, FieldError, FieldSpec, ImperfectionSpec, MaterialSpec, StimulusSpec, Study, SupportSpec,
+};
 use crate::geometry::mesh::{Edge, Mesh};
 use crate::shell::dofs::{DofMap, Place, Support};
 use crate::shell::laminate::{Laminate, Ply};
@@ -137,4 +139,55 @@ fn density(d: &DensitySpec, s: &Study) -> Result<Density, String> {
         DensitySpec::Named(n) => Density::Field(Field::compile(&FieldSpec::Expr(n.clone()), &s.constants)?),
         DensitySpec::Field(f) => Density::Field(Field::compile(f, &s.constants)?),
     })
+}
+
+/// The control-point shifts (m) of the study's imperfection on `mesh` ([`Mesh::perturb`]),
+/// None without one: a mode file's displacements scaled to the largest control-point
+/// displacement `amplitude`, or `amplitude · f · A₃` projected on the field space.
+pub fn imperfection(mesh: &Mesh, s: &Study) -> Result<Option<Vec<V3>>, FieldError> {
+    let shift = match &s.imperfection {
+        None => return Ok(None),
+        Some(ImperfectionSpec::Mode { file, amplitude }) => {
+            let fail = |m: String| FieldError::new("/imperfection/file", m);
+            let mode = read_mode(file, mesh.n_functions()).map_err(fail)?;
+            let largest = mode.iter().map(|d| d.norm()).fold(0.0, f64::max);
+            if !(largest > 0.0 && largest.is_finite()) {
+                return Err(fail(format!("{file}: the mode is zero or not finite")));
+            }
+            mode.into_iter().map(|d| d * (amplitude / largest)).collect()
+        }
+        Some(ImperfectionSpec::Normal { shape, amplitude }) => {
+            let fail = |m: String| FieldError::new("/imperfection/shape", m);
+            let f = Field::compile(shape, &s.constants).map_err(fail)?;
+            let value = |p: &crate::geometry::mesh::QuadPoint| {
+                f.eval(&PointVars::new([p.x[0], p.x[1], p.x[2]], p.uv)).map(|v| p.reference.normal * v)
+            };
+            let values: Vec<V3> = mesh.points.iter().map(value).collect::<Result<_, _>>().map_err(fail)?;
+            let shifts = mesh.project(&values).map_err(fail)?;
+            shifts.into_iter().map(|c| c * *amplitude).collect()
+        }
+    };
+    Ok(Some(shift))
+}
+
+/// The control-point displacements of a mode file (`displacements`: one `[x, y, z]` per field
+/// function), which must have `n` of them.
+fn read_mode(file: &str, n: usize) -> Result<Vec<V3>, String> {
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{file}: {e}"))?;
+    let doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{file}: not JSON: {e}"))?;
+    let rows = doc["displacements"]
+        .as_array()
+        .ok_or_else(|| format!("{file}: no `displacements` (a mode file of the patch model, modes/event_K.json)"))?;
+    if rows.len() != n {
+        return Err(format!(
+            "{file}: {} control-point displacements, the discretization has {n} field functions (the mode must come from a run of the same geometry and discretization)",
+            rows.len()
+        ));
+    }
+    rows.iter()
+        .map(|r| match r.as_array().map(|a| a.iter().map(|x| x.as_f64()).collect::<Option<Vec<f64>>>()) {
+            Some(Some(v)) if v.len() == 3 => Ok(V3::new(v[0], v[1], v[2])),
+            _ => Err(format!("{file}: a displacement that is not [x, y, z] numbers")),
+        })
+        .collect()
 }

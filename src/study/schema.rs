@@ -33,6 +33,9 @@ pub struct Study {
     /// Non-mechanical stimulus as natural forms (none by default).
     #[serde(default)]
     pub stimulus: Option<StimulusSpec>,
+    /// A geometric imperfection of the reference surface (none by default).
+    #[serde(default)]
+    pub imperfection: Option<ImperfectionSpec>,
     /// Named constants usable in expressions; each can be the study parameter (`/constants/NAME`).
     #[serde(default)]
     pub constants: BTreeMap<String, f64>,
@@ -332,6 +335,21 @@ tagged_enum! {
         /// Dielectric film under voltage V (V) with permittivity ε = ε₀ε_r (F/m): Maxwell stress
         /// p = ε(V/t)², free in-plane expansion e = ν p / E (THEORY §3).
         Dielectric { voltage: f64, permittivity: f64 },
+    }
+}
+
+tagged_enum! {
+    "imperfection";
+    /// The reference surface moved by `amplitude` (m) times a shape in the displacement's
+    /// spline space: the imperfect surface is exactly the perfect one plus that field.
+    pub enum ImperfectionSpec {
+        /// A mode written by an earlier run (`modes/event_K.json`: a located critical mode,
+        /// control-point displacements of the same discretization), scaled so that its largest
+        /// control-point displacement is `amplitude`. `file` is relative to the working directory.
+        Mode { file: String, amplitude: f64 },
+        /// A displacement `amplitude · f · A₃` along the reference normal, f a field expression
+        /// (x, y, z, r, theta, u, v, constants), L²-projected on the field space.
+        Normal { shape: FieldSpec, amplitude: f64 },
     }
 }
 

@@ -27,6 +27,7 @@ pub(crate) fn validate_fields(s: &Study, json: &serde_json::Value) -> Vec<FieldE
     check_discretization(&s.discretization, closed_directions(&s.geometry), &mut e);
     check_material(&s.material, &mut e);
     check_stimulus(s, &mut e);
+    check_imperfection(s, &mut e);
     for (name, p) in &s.points {
         for (k, c) in p.uv.iter().enumerate() {
             if !(0.0..=1.0).contains(c) {
@@ -513,6 +514,24 @@ fn check_density(d: &DensitySpec, s: &Study, path: &str, e: &mut Errors) {
         }
         DensitySpec::Field(f) => {
             check_field(f, s, path, e);
+        }
+    }
+}
+
+/// An imperfection's amplitude is finite and its shape compiles (a mode file is read, and its
+/// size checked against the discretization, when the mesh is built: admission).
+fn check_imperfection(s: &Study, e: &mut Errors) {
+    match &s.imperfection {
+        None => {}
+        Some(crate::study::ImperfectionSpec::Mode { file, amplitude }) => {
+            finite(*amplitude, "/imperfection/amplitude", e);
+            if file.is_empty() {
+                e.push(FieldError::new("/imperfection/file", "must name a mode file (modes/event_K.json of a run)"));
+            }
+        }
+        Some(crate::study::ImperfectionSpec::Normal { shape, amplitude }) => {
+            finite(*amplitude, "/imperfection/amplitude", e);
+            check_field(shape, s, "/imperfection/shape", e);
         }
     }
 }
