@@ -109,3 +109,71 @@ fn a_rolled_strip_turns_its_chord_by_half_the_arc() {
     }
     assert_eq!(s.steps.iter().filter(|r| r.kind == "target").count(), 3);
 }
+
+/// Reactions are the residual at the held DOFs, so they balance the loads exactly (the
+/// internal forces of a discrete shell sum to zero along any translation, by the partition of
+/// unity): on the Scordelis–Lo roof each diaphragm carries half the self-weight, 90 N/m² on the
+/// area R·θ·L (the quadrature integrates it to 1e-13), and the axial corner nothing. Measured
+/// 2.9e-13 relative (the solve's round-off); asserted at 1e-11. The linear study's reaction is
+/// that of the linear residual R(0) + K₀u (the nonlinear one at the linear solution is 85 %
+/// larger here).
+#[test]
+fn reactions_balance_the_roofs_self_weight() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/scordelis_lo.json");
+    let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    doc["discretization"]["elements"] = serde_json::json!([8, 8]);
+    doc["outputs"] = serde_json::json!([
+        {"name": "rz0", "type": "reaction", "at": "u0", "component": "z"},
+        {"name": "rz1", "type": "reaction", "at": "u1", "direction": [0.0, 0.0, 1.0]},
+        {"name": "ry0", "type": "reaction", "at": "u0", "component": "y"},
+        {"name": "rx_corner", "type": "reaction", "at": "corner", "component": "x"}
+    ]);
+    let loaded = stimshell::study::parse(&doc.to_string(), "roof").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-reactions-{}", std::process::id()));
+    let s = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let v = &s.steps.last().unwrap().values;
+    let weight = 90.0 * 25.0 * 80f64.to_radians() * 50.0;
+    for name in ["rz0", "rz1"] {
+        let err = (v[name] - weight / 2.0).abs() / weight;
+        assert!(err < 1e-11, "{name} = {} vs {} ({err:e})", v[name], weight / 2.0);
+    }
+    // No horizontal load: the y reactions of one diaphragm cancel by symmetry; nothing axial.
+    assert!(v["ry0"].abs() < 1e-11 * weight && v["rx_corner"].abs() < 1e-11 * weight, "{v:?}");
+}
+
+/// A clamped strip bent far (tip rotation about 50°) by a dead tip force: the clamp's reaction
+/// is minus the applied force in every component along the whole nonlinear path, to the
+/// solver's tolerance (measured ≤ 4.1e-11 relative over the steps; asserted at 4e-10).
+#[test]
+fn a_clamps_reaction_balances_a_large_deflection_tip_force() {
+    let f = 2.0; // N/m on the 0.1 m tip edge: 0.2 N
+    let doc = serde_json::json!({
+        "name": "strip",
+        "geometry": {"type": "rectangle", "lx": 1.0, "ly": 0.1},
+        "discretization": {"degree": 3, "elements": [16, 1]},
+        "material": {"young": 1.0e7, "poisson": 0.0, "thickness": 0.01},
+        "supports": [{"type": "clamped", "at": "u0"}],
+        "loads": [{"type": "edge_force", "at": "u1", "force": [0.0, 0.3 * f, f]}],
+        "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 4},
+        "points": {"tip": {"uv": [1.0, 0.5]}},
+        "outputs": [
+            {"name": "rx", "type": "reaction", "at": "u0", "component": "x"},
+            {"name": "ry", "type": "reaction", "at": "u0", "component": "y"},
+            {"name": "rz", "type": "reaction", "at": "u0", "component": "z"},
+            {"name": "w", "type": "displacement", "at": "tip", "component": "z"}
+        ]
+    });
+    let loaded = stimshell::study::parse(&doc.to_string(), "strip").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-clamp-reaction-{}", std::process::id()));
+    let s = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let last = &s.steps.last().unwrap().values;
+    assert!(last["w"] > 0.5, "the tip deflects far: w = {}", last["w"]);
+    for st in &s.steps {
+        let lf = st.parameter;
+        let want = [0.0, -0.3 * f * 0.1 * lf, -f * 0.1 * lf];
+        for (k, name) in ["rx", "ry", "rz"].iter().enumerate() {
+            let err = (st.values[*name] - want[k]).abs() / (f * 0.1);
+            assert!(err < 4e-10, "λ {lf}: {name} = {} vs {}", st.values[*name], want[k]);
+        }
+    }
+}

@@ -25,6 +25,7 @@ pub fn evaluate(
 ) -> Result<BTreeMap<String, f64>, String> {
     let u = model.full(q);
     let mut curv = None;
+    let mut residual = None;
     let mut out = BTreeMap::new();
     let at = |name: &str| model.current_at(study.points[name].uv, &u);
     for o in &study.outputs {
@@ -51,6 +52,19 @@ pub fn evaluate(
             OutputKind::ExternalPotential {} => -energy.work,
             OutputKind::TotalEnergy {} => energy.total(),
             OutputKind::Volume { origin } => model.enclosed_volume(&u, origin.map_or(V3::zeros(), V3::from)),
+            OutputKind::Reaction { at: place, component, direction } => {
+                let r = match &mut residual {
+                    Some(r) => r,
+                    None => residual.insert(model.full_residual(q, study.solver.linear).map_err(|e| e.to_string())?),
+                };
+                let uv = study.points.get(place).map(|p| p.uv);
+                let f = model.reaction(r, place, uv);
+                match (component, direction) {
+                    (Some(c), _) => f[c.index()],
+                    (None, Some(d)) => f.dot(&V3::from(*d).normalize()),
+                    _ => f64::NAN,
+                }
+            }
             OutputKind::Expression { .. } => continue,
         };
         out.insert(o.name.clone(), v);

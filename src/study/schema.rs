@@ -750,6 +750,18 @@ tagged_enum! {
             #[serde(default)]
             origin: Option<[f64; 3]>,
         },
+        /// Sum of the reactions (N) at an edge (`u0`, `u1`, `v0`, `v1`: the field functions of its
+        /// first two rows, which every support of that edge holds) or at a named corner point,
+        /// along a `component` or a unit `direction`: the force the supports there exert on the
+        /// shell, i.e. the residual at the held DOFs (at the free ones of those rows it is the
+        /// out-of-balance force, zero to the solver's tolerance).
+        Reaction {
+            at: String,
+            #[serde(default)]
+            component: Option<Component>,
+            #[serde(default)]
+            direction: Option<[f64; 3]>,
+        },
         /// An expression of the other outputs (not of other expressions), their values at the
         /// run's first point (`NAME_0`), the parameter `p` and the constants, in their units:
         /// e.g. `"mean_curvature / mean_curvature_0"` (H/H₀), `"gap / d0"`.

@@ -913,6 +913,35 @@ fn check_outputs(s: &Study, e: &mut Errors) {
                 point(&between[1], "between/1");
                 direction_vector(axis, &format!("{base}/axis"), e);
             }
+            OutputKind::Reaction { at, component, direction } => {
+                let closed = crate::model::build_patch(&s.geometry).map(|p| p.closed).unwrap_or([false; 2]);
+                match edge_exists(at, closed) {
+                    Some(true) => {}
+                    Some(false) => e.push(FieldError::new(
+                        format!("{base}/at"),
+                        format!("the patch is closed there: `{at}` is not an edge"),
+                    )),
+                    None if !s.points.contains_key(at) => point(at, "at"),
+                    None => {
+                        let uv = s.points[at].uv;
+                        if !(0..2).all(|k| !closed[k] && (uv[k] == 0.0 || uv[k] == 1.0)) {
+                            e.push(FieldError::new(
+                                format!("{base}/at"),
+                                format!("a reaction at a point needs a patch corner (u, v in {{0, 1}} on open directions), `{at}` is at {uv:?}"),
+                            ));
+                        }
+                    }
+                }
+                if component.is_some() == direction.is_some() {
+                    e.push(FieldError::new(
+                        base.clone(),
+                        "give exactly one of `component` (\"x\", \"y\", \"z\") and `direction` ([x, y, z])",
+                    ));
+                }
+                if let Some(d) = direction {
+                    direction_vector(d, &format!("{base}/direction"), e);
+                }
+            }
             OutputKind::Expression { value } => {
                 let outputs = s.measured_outputs();
                 if let Err(msg) = OutputExpr::compile(value, &outputs, s.parameter_alias(), &s.constants) {

@@ -254,6 +254,9 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
     let per_span = (s.discretization.elements[0] / spans).max(1);
     let mut warnings = Vec::new();
     let ends = ends(s, &place, &mut warnings)?;
+    if s.outputs.iter().any(|o| matches!(o.kind, crate::study::OutputKind::Reaction { .. })) {
+        return Err("/outputs: reactions are outputs of the patch model only".into());
+    }
     if s.imperfection.is_some() {
         return Err("/imperfection: an imperfection is not axisymmetric in general (the patch model takes it)".into());
     }
