@@ -416,7 +416,7 @@ fn critical_thickness(
     let discrete: Vec<Discrete> = families.iter().map(|f| m.discrete(*f).unwrap()).collect();
     let mut q = vec![0.0; d0.n_equations];
     let mut unstable = |m: &mut RevolutionModel, t: f64| -> Option<Family> {
-        m.set_section(&section(poisson, t));
+        m.set_section(&section(poisson, t)).unwrap();
         q = solve(m, &d0, q.clone());
         let state = d0.expand(&q);
         discrete.iter().find_map(|d| {
@@ -547,7 +547,7 @@ fn annulus_problem(k_gauss: f64) -> RevolutionProblem {
         if !(t > 0.0) {
             return Err(format!("thickness must be > 0, got {t}"));
         }
-        m.set_section(&section(0.3, t));
+        m.set_section(&section(0.3, t)).unwrap();
         Ok(())
     });
     RevolutionProblem::new(m, bind, 8, 0.03).unwrap()
