@@ -336,3 +336,24 @@ fn plies_are_checked_ply_by_ply_and_exclude_the_other_section_kinds() {
     let no_poisson = serde_json::json!({"young": 1.0, "thickness": 0.01});
     expect_error(&variant("/material", Some(no_poisson)), "/material/poisson", "missing");
 }
+
+#[test]
+fn reactions_need_an_edge_or_a_corner_and_one_direction() {
+    let out = |v: serde_json::Value| variant("/outputs/0", Some(v));
+    study::parse(&out(serde_json::json!({"name": "r", "type": "reaction", "at": "u0", "component": "z"})), "t")
+        .expect("an edge's reaction");
+    study::parse(&out(serde_json::json!({"name": "r", "type": "reaction", "at": "c", "direction": [0, 0, 1]})), "t")
+        .expect("a corner's reaction");
+    let mut doc: serde_json::Value = serde_json::from_str(GOOD).unwrap();
+    doc["points"]["m"] = serde_json::json!({"uv": [0.5, 0.5]});
+    doc["outputs"][0] = serde_json::json!({"name": "r", "type": "reaction", "at": "m", "component": "z"});
+    expect_error(&doc.to_string(), "/outputs/0/at", "needs a patch corner");
+    let both =
+        out(serde_json::json!({"name": "r", "type": "reaction", "at": "u1", "component": "z", "direction": [0, 0, 1]}));
+    expect_error(&both, "/outputs/0", "exactly one of");
+    expect_error(
+        &out(serde_json::json!({"name": "r", "type": "reaction", "at": "nowhere", "component": "z"})),
+        "/outputs/0/at",
+        "unknown point",
+    );
+}

@@ -893,15 +893,7 @@ fn check_outputs(s: &Study, e: &mut Errors) {
         match &o.kind {
             OutputKind::Displacement { at, component, direction } => {
                 point(at, "at");
-                if component.is_some() == direction.is_some() {
-                    e.push(FieldError::new(
-                        base.clone(),
-                        "give exactly one of `component` (\"x\", \"y\", \"z\") and `direction` ([x, y, z])",
-                    ));
-                }
-                if let Some(d) = direction {
-                    direction_vector(d, &format!("{base}/direction"), e);
-                }
+                component_or_direction(component.is_some(), direction.as_ref(), &base, e);
             }
             OutputKind::Position { at, .. } => point(at, "at"),
             OutputKind::Distance { between } => {
@@ -914,33 +906,11 @@ fn check_outputs(s: &Study, e: &mut Errors) {
                 direction_vector(axis, &format!("{base}/axis"), e);
             }
             OutputKind::Reaction { at, component, direction } => {
-                let closed = crate::model::build_patch(&s.geometry).map(|p| p.closed).unwrap_or([false; 2]);
-                match edge_exists(at, closed) {
-                    Some(true) => {}
-                    Some(false) => e.push(FieldError::new(
-                        format!("{base}/at"),
-                        format!("the patch is closed there: `{at}` is not an edge"),
-                    )),
-                    None if !s.points.contains_key(at) => point(at, "at"),
-                    None => {
-                        let uv = s.points[at].uv;
-                        if !(0..2).all(|k| !closed[k] && (uv[k] == 0.0 || uv[k] == 1.0)) {
-                            e.push(FieldError::new(
-                                format!("{base}/at"),
-                                format!("a reaction at a point needs a patch corner (u, v in {{0, 1}} on open directions), `{at}` is at {uv:?}"),
-                            ));
-                        }
-                    }
+                if edge_exists(at, [false; 2]).is_none() {
+                    point(at, "at");
                 }
-                if component.is_some() == direction.is_some() {
-                    e.push(FieldError::new(
-                        base.clone(),
-                        "give exactly one of `component` (\"x\", \"y\", \"z\") and `direction` ([x, y, z])",
-                    ));
-                }
-                if let Some(d) = direction {
-                    direction_vector(d, &format!("{base}/direction"), e);
-                }
+                reaction_place(s, at, &base, e);
+                component_or_direction(component.is_some(), direction.as_ref(), &base, e);
             }
             OutputKind::Expression { value } => {
                 let outputs = s.measured_outputs();
@@ -950,6 +920,36 @@ fn check_outputs(s: &Study, e: &mut Errors) {
             }
             _ => {}
         }
+    }
+}
+
+/// Exactly one of a `component` and a (non-zero) `direction`.
+fn component_or_direction(component: bool, direction: Option<&[f64; 3]>, base: &str, e: &mut Errors) {
+    if component == direction.is_some() {
+        e.push(FieldError::new(
+            base,
+            "give exactly one of `component` (\"x\", \"y\", \"z\") and `direction` ([x, y, z])",
+        ));
+    }
+    if let Some(d) = direction {
+        direction_vector(d, &format!("{base}/direction"), e);
+    }
+}
+
+/// A reaction's place: an edge the patch has, or a named point at a patch corner (an unknown
+/// point is reported by the caller).
+fn reaction_place(s: &Study, at: &str, base: &str, e: &mut Errors) {
+    let closed = crate::model::build_patch(&s.geometry).map(|p| p.closed).unwrap_or([false; 2]);
+    let problem = match (edge_exists(at, closed), s.points.get(at)) {
+        (Some(false), _) => Some(format!("the patch is closed there: `{at}` is not an edge")),
+        (None, Some(p)) if !(0..2).all(|k| !closed[k] && (p.uv[k] == 0.0 || p.uv[k] == 1.0)) => Some(format!(
+            "a reaction at a point needs a patch corner (u, v in {{0, 1}} on open directions), `{at}` is at {:?}",
+            p.uv
+        )),
+        _ => None,
+    };
+    if let Some(m) = problem {
+        e.push(FieldError::new(format!("{base}/at"), m));
     }
 }
 
