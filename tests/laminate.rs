@@ -9,7 +9,13 @@ use std::f64::consts::PI;
 use stimshell::shell::laminate::{Laminate, Ply};
 use stimshell::shell::stimulus::Direction;
 use stimshell::shell::{Forms, SurfaceFrame, V3};
+use stimshell::study::expr::PointVars;
 use stimshell::study::{self, runner};
+
+/// Position variables of a point (the laminates here read none).
+fn here() -> PointVars {
+    PointVars::new([0.0; 3], [0.0; 2])
+}
 
 fn flat_frame(a1: V3, a2: V3) -> Forms {
     Forms::new(SurfaceFrame { a: [a1, a2], da: [V3::zeros(); 3] }).unwrap()
@@ -79,7 +85,7 @@ fn abd_of_cross_and_angle_plies_match_classical_lamination_theory() {
     for lay in lay_ups {
         let plies: Vec<Ply> = lay.iter().map(|&(t, a)| ply(t, a)).collect();
         let lam = Laminate { plies: plies.clone(), direction: Direction::Parameter(0) };
-        let s = lam.section(&forms).unwrap();
+        let s = lam.section(&forms, &here()).unwrap();
         let (a, b, d) = abd(&plies);
         let scale = a.abs().max();
         assert!(rel(&s.membrane, &a, scale) < 1e-14, "{lay:?}: A {} vs {a}", s.membrane);
@@ -88,7 +94,7 @@ fn abd_of_cross_and_angle_plies_match_classical_lamination_theory() {
     }
     // The lay-ups' signatures, so that a transposed angle or a flipped stack would show.
     let s = Laminate { plies: vec![ply(0.5, 0.0), ply(0.5, 90.0)], direction: Direction::Parameter(0) }
-        .section(&forms)
+        .section(&forms, &here())
         .unwrap();
     let b11 = (q_bar(&ply(1.0, 90.0))[(0, 0)] - q_bar(&ply(1.0, 0.0))[(0, 0)]) / 8.0;
     assert!((s.coupling[(0, 0)] - b11).abs() < 1e-14 * b11.abs() && b11 < 0.0);
@@ -105,7 +111,7 @@ fn section_on_a_skew_parametrization_gives_the_physical_stress() {
     let dir = V3::new(1.0, 1.0, 0.0).normalize();
     let plies = vec![ply(0.3, 15.0), ply(0.2, -60.0), ply(0.5, 90.0)];
     let lam = Laminate { plies: plies.clone(), direction: Direction::Vector(dir) };
-    let s = lam.section(&forms).unwrap();
+    let s = lam.section(&forms, &here()).unwrap();
     // Closed form in the orthonormal laminate axes (dir, e_z × dir).
     let (a, _, _) = abd(&plies);
     let e2 = V3::z().cross(&dir);
@@ -142,7 +148,7 @@ fn bilayer_of_plies_has_timoshenkos_curvature() {
             expansion: [x, x],
         };
         let lam = Laminate { plies: vec![iso(t1, e1, x1), iso(t2, e2, x2)], direction: Direction::Parameter(0) };
-        let nat = lam.natural(&forms, 1.0).unwrap();
+        let nat = lam.natural(&forms, &here(), 1.0).unwrap();
         let t = t1 + t2;
         let de = x2 - x1;
         let k =

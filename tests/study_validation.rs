@@ -357,3 +357,27 @@ fn reactions_need_an_edge_or_a_corner_and_one_direction() {
         "unknown point",
     );
 }
+
+#[test]
+fn fibre_and_tensor_stimuli_are_checked_at_their_fields() {
+    let stim = |v: serde_json::Value| variant("/stimulus", Some(v));
+    let fam = serde_json::json!({"direction": {"from": "u", "angle_deg": "30 + 10*v"}, "stretch": 1.01});
+    study::parse(&stim(serde_json::json!({"type": "fibres", "families": [fam]})), "t").expect("a helix family");
+    expect_error(&stim(serde_json::json!({"type": "fibres", "families": []})), "/stimulus/families", "at least one");
+    let bad_from = serde_json::json!({"direction": {"from": "w", "angle_deg": 30}, "stretch": 1.01});
+    expect_error(
+        &stim(serde_json::json!({"type": "fibres", "families": [bad_from]})),
+        "/stimulus/families/0/direction",
+        "from",
+    );
+    let bad_angle = serde_json::json!({"direction": {"from": "u", "angle_deg": "nope*2"}, "stretch": 1.01});
+    expect_error(
+        &stim(serde_json::json!({"type": "fibres", "families": [bad_angle]})),
+        "/stimulus/families/0/direction/angle_deg",
+        "unknown variable",
+    );
+    // A metric that is not positive definite is found at admission, before any work.
+    let loaded = study::parse(&stim(serde_json::json!({"type": "tensor", "metric": [1.0, 1.0, 1.5]})), "t").unwrap();
+    let err = study::admission::admit(&loaded).expect_err("an indefinite natural metric");
+    assert!(err.errors.iter().any(|e| e.path == "/stimulus" && e.message.contains("not positive definite")), "{err}");
+}

@@ -1003,8 +1003,10 @@ impl Configuration {
     fn update_sections(&mut self, mesh: &Mesh) -> Result<(), ModelError> {
         self.sections.clear();
         for qp in &mesh.points {
-            let section =
-                self.section_model.section(&qp.reference).map_err(|m| FieldError::new("/material/direction", m))?;
+            let section = self
+                .section_model
+                .section(&qp.reference, &at_point(qp))
+                .map_err(|m| FieldError::new("/material/direction", m))?;
             self.sections.push(section);
         }
         Ok(())
@@ -1016,7 +1018,7 @@ impl Configuration {
             crate::study::compile::stimulus(study, &self.section_model).map_err(|m| FieldError::new("/stimulus", m))?;
         self.naturals.clear();
         for qp in &mesh.points {
-            let at = PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv);
+            let at = at_point(qp);
             self.naturals.push(stimulus.natural(&qp.reference, &at).map_err(|m| FieldError::new("/stimulus", m))?);
         }
         Ok(())
@@ -1036,6 +1038,11 @@ impl Configuration {
         }
         Ok(())
     }
+}
+
+/// The position variables (x, y, z, u, v, …) of a Gauss point for the study's fields.
+pub fn at_point(qp: &crate::geometry::mesh::QuadPoint) -> PointVars {
+    PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv)
 }
 
 /// Springs of the study's supports, attached to the element containing their point.

@@ -11,6 +11,7 @@ use nalgebra::{Matrix2, Matrix3, Matrix6, Vector6};
 
 use crate::shell::stimulus::{principal_frame, Direction};
 use crate::shell::{Forms, Natural, Section, Voigt};
+use crate::study::expr::PointVars;
 
 /// One orthotropic ply.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,8 +71,9 @@ impl Laminate {
     }
 
     /// The section `A = Σ C_k Δz`, `B = ½ Σ C_k Δ(z²)`, `D = ⅓ Σ C_k Δ(z³)` on the reference forms.
-    pub fn section(&self, reference: &Forms) -> Result<Section, String> {
-        let frames = self.ply_frames(reference)?;
+    /// `at`: the point's position variables (a material direction given as an angle field).
+    pub fn section(&self, reference: &Forms, at: &PointVars) -> Result<Section, String> {
+        let frames = self.ply_frames(reference, at)?;
         let mut s = Section { membrane: Matrix3::zeros(), bending: Matrix3::zeros(), coupling: Matrix3::zeros() };
         for ((ply, (z0, z1)), frame) in self.plies.iter().zip(self.heights()).zip(&frames) {
             let c = ply_moduli_voigt(reference, frame, ply.moduli());
@@ -86,9 +88,9 @@ impl Laminate {
     /// `½ Σ ∫ (ε + zκ − e_k) : C_k : (ε + zκ − e_k) dz`, i.e. `[A B; B D] [ε̄; κ̄] = [N_e; M_e]` with
     /// `N_e = Σ C_k e_k Δz`, `M_e = Σ C_k e_k ½Δ(z²)` (ρ_r = 1). A more-expanding top ply gives
     /// κ̄ > 0 (Kiendl's κ = B − b), i.e. a natural curvature away from its side.
-    pub fn natural(&self, reference: &Forms, amount: f64) -> Result<Natural, String> {
-        let section = self.section(reference)?;
-        let frames = self.ply_frames(reference)?;
+    pub fn natural(&self, reference: &Forms, at: &PointVars, amount: f64) -> Result<Natural, String> {
+        let section = self.section(reference, at)?;
+        let frames = self.ply_frames(reference, at)?;
         let (mut ne, mut me) = (Voigt::zeros(), Voigt::zeros());
         for ((ply, (z0, z1)), frame) in self.plies.iter().zip(self.heights()).zip(&frames) {
             let c = ply_moduli_voigt(reference, frame, ply.moduli());
@@ -103,8 +105,8 @@ impl Laminate {
     }
 
     /// Each ply's fibre and transverse directions as covariant components `[f_α, g_α]`.
-    fn ply_frames(&self, reference: &Forms) -> Result<Vec<[[f64; 2]; 2]>, String> {
-        let c = principal_frame(reference, Some(&self.direction))?;
+    fn ply_frames(&self, reference: &Forms, at: &PointVars) -> Result<Vec<[[f64; 2]; 2]>, String> {
+        let c = principal_frame(reference, Some(&self.direction), at)?;
         Ok(self
             .plies
             .iter()

@@ -5,6 +5,7 @@
 
 use crate::shell::laminate::Laminate;
 use crate::shell::{lame_plane_stress, Forms, Section};
+use crate::study::expr::PointVars;
 
 /// Through-thickness description of a section.
 #[derive(Clone, Debug, PartialEq)]
@@ -21,12 +22,12 @@ impl SectionModel {
         SectionModel::Layers(Multilayer::stacked(poisson, layers))
     }
 
-    /// Section stiffness on the reference forms at a point. Errors: a laminate whose material
-    /// direction has no tangential part there.
-    pub fn section(&self, reference: &Forms) -> Result<Section, String> {
+    /// Section stiffness on the reference forms at a point with position variables `at`.
+    /// Errors: a laminate whose material direction has no tangential part there.
+    pub fn section(&self, reference: &Forms, at: &PointVars) -> Result<Section, String> {
         match self {
             SectionModel::Layers(m) => Ok(m.section(reference)),
-            SectionModel::Plies(l) => l.section(reference),
+            SectionModel::Plies(l) => l.section(reference, at),
         }
     }
 

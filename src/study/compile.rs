@@ -12,6 +12,7 @@ use crate::shell::material::SectionModel;
 use crate::shell::stimulus::{dielectric_stretch, equivalent_monolayer, Density, Direction, Stimulus};
 use crate::shell::V3;
 use crate::study::expr::{Field, PointVars};
+use std::collections::BTreeMap;
 
 /// The study's supports for the DOF map, in study order (springs and free edges as
 /// [`Support::None`], so that indices stay the study's).
@@ -59,7 +60,11 @@ pub fn section_model(m: &MaterialSpec) -> SectionModel {
                 expansion: p.expansion,
             })
             .collect();
-        let direction = m.direction.as_ref().map_or(Direction::Parameter(0), direction);
+        let direction = m
+            .direction
+            .as_ref()
+            .map_or(Ok(Direction::Parameter(0)), |d| direction(d, &BTreeMap::new()))
+            .expect("validation compiles the material direction");
         return SectionModel::Plies(Laminate { plies, direction });
     }
     let layers: Vec<(f64, f64, [f64; 2])> = match &m.layers {
@@ -85,7 +90,7 @@ pub fn stimulus(s: &Study, section: &SectionModel) -> Result<Stimulus, String> {
             density: density(density_ratio, s)?,
         },
         StimulusSpec::Orthotropic { direction: d, stretch, curvature, density_ratio } => Stimulus::Principal {
-            direction: Some(direction(d)),
+            direction: Some(direction(d, &s.constants)?),
             stretch: [c(&stretch[0])?, c(&stretch[1])?],
             curvature: [c(&curvature[0])?, c(&curvature[1])?],
             density: density(density_ratio, s)?,
@@ -106,12 +111,25 @@ pub fn stimulus(s: &Study, section: &SectionModel) -> Result<Stimulus, String> {
             let d = d.as_ref().ok_or("a layers stimulus on `layers` needs a `direction` (d₁ of the expansions)")?;
             let (lam, kap) = equivalent_monolayer(layers, s_val);
             Stimulus::Principal {
-                direction: Some(direction(d)),
+                direction: Some(direction(d, &s.constants)?),
                 stretch: lam.map(Field::Constant),
                 curvature: kap.map(Field::Constant),
                 density: Density::One,
             }
         }
+        StimulusSpec::Fibres { families, density_ratio } => Stimulus::Fibres {
+            families: families
+                .iter()
+                .map(|f| Ok((direction(&f.direction, &s.constants)?, c(&f.stretch)?)))
+                .collect::<Result<_, String>>()?,
+            density: density(density_ratio, s)?,
+        },
+        StimulusSpec::Tensor { direction: d, metric, curvature, density_ratio } => Stimulus::Tensor {
+            direction: d.as_ref().map_or(Ok(Direction::Parameter(0)), |d| direction(d, &s.constants))?,
+            metric: [c(&metric[0])?, c(&metric[1])?, c(&metric[2])?],
+            curvature: [c(&curvature[0])?, c(&curvature[1])?, c(&curvature[2])?],
+            density: density(density_ratio, s)?,
+        },
         StimulusSpec::Dielectric { voltage, permittivity } => {
             let layers = section.layers().ok_or("a dielectric stimulus needs an isotropic section, not `plies`")?;
             let lam = dielectric_stretch(layers, *voltage, *permittivity);
@@ -125,11 +143,16 @@ pub fn stimulus(s: &Study, section: &SectionModel) -> Result<Stimulus, String> {
     })
 }
 
-fn direction(d: &DirectionSpec) -> Direction {
-    match d {
-        DirectionSpec::Parameter(p) => Direction::Parameter(if p == "u" { 0 } else { 1 }),
+/// A direction spec compiled (an angle's field with the study's `constants`).
+fn direction(d: &DirectionSpec, constants: &BTreeMap<String, f64>) -> Result<Direction, String> {
+    let line = |p: &str| if p == "u" { 0 } else { 1 };
+    Ok(match d {
+        DirectionSpec::Parameter(p) => Direction::Parameter(line(p)),
         DirectionSpec::Vector(v) => Direction::Vector(V3::new(v[0], v[1], v[2])),
-    }
+        DirectionSpec::Angle { from, angle_deg } => {
+            Direction::Angle { from: line(from), degrees: Field::compile(angle_deg, constants)? }
+        }
+    })
 }
 
 fn density(d: &DensitySpec, s: &Study) -> Result<Density, String> {

@@ -249,7 +249,7 @@ impl<'de> Deserialize<'de> for FieldSpec {
     }
 }
 
-/// In-plane direction `d₁` of an anisotropic stimulus (`d₂ = a₃ × d₁`).
+/// In-plane direction `d₁` of an anisotropic stimulus (`d₂ = a₃ × d₁`) or of a laminate.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 #[serde(untagged)]
 pub enum DirectionSpec {
@@ -257,6 +257,15 @@ pub enum DirectionSpec {
     Parameter(String),
     /// A Cartesian vector, projected on the tangent plane.
     Vector([f64; 3]),
+    /// `{"from": "u" | "v", "angle_deg": field}`: at an angle (degrees, a number or an
+    /// expression of position) from the parameter line, right-handed about +a₃ (a helix angle
+    /// on a cylinder).
+    Angle {
+        /// `"u"` or `"v"`.
+        from: String,
+        /// Degrees.
+        angle_deg: FieldSpec,
+    },
 }
 
 impl<'de> Deserialize<'de> for DirectionSpec {
@@ -269,10 +278,30 @@ impl<'de> Deserialize<'de> for DirectionSpec {
                     return Ok(DirectionSpec::Vector([x, y, z]));
                 }
             }
+            Value::Object(m) if m.len() == 2 && m.contains_key("from") && m.contains_key("angle_deg") => {
+                let from = m["from"].as_str().filter(|s| *s == "u" || *s == "v");
+                let angle = FieldSpec::deserialize(m["angle_deg"].clone()).ok();
+                if let (Some(from), Some(angle_deg)) = (from, angle) {
+                    return Ok(DirectionSpec::Angle { from: from.to_string(), angle_deg });
+                }
+            }
             _ => {}
         }
-        Err(D::Error::custom(format!("must be \"u\", \"v\" or a vector [x, y, z] of numbers, got {}", describe(&v))))
+        Err(D::Error::custom(format!(
+            "must be \"u\", \"v\", a vector [x, y, z] of numbers or {{\"from\": \"u\" | \"v\", \"angle_deg\": number or expression}}, got {}",
+            describe(&v)
+        )))
     }
+}
+
+/// One fibre family of a `fibres` stimulus.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FibreSpec {
+    /// The fibre direction.
+    pub direction: DirectionSpec,
+    /// Natural stretch along the fibre (> 0; 1 is none).
+    pub stretch: FieldSpec,
 }
 
 /// Stress amplification ρ/ρ₀ (THEORY §2).
@@ -325,6 +354,27 @@ tagged_enum! {
         },
         /// Layer expansions (`material.layers[*].expansion`) times `amount`, turned into an
         /// equivalent monolayer (THEORY §3).
+        /// Fibre families whose natural strains add into one natural metric,
+        /// `ā = A + Σ_k (λ̄_k² − 1) d_k ⊗ d_k`, `b̄ = B` (e.g. ±φ helices of a growing cell wall).
+        Fibres {
+            families: Vec<FibreSpec>,
+            #[serde(default = "density_one")]
+            density_ratio: DensitySpec,
+        },
+        /// Full natural forms in the material frame `d₁ = direction` (default `"u"`),
+        /// `d₂ = a₃ × d₁`: `metric` `[ā₁₁, ā₂₂, ā₁₂]` (default the identity: no stretch) and
+        /// `curvature` `[k̄₁₁, k̄₂₂, k̄₁₂]` (1/m, default 0) with `b̄ = B + Σ k̄_ij d_i ⊗ d_j`; a
+        /// shear ā₁₂ or a twist k̄₁₂ states twist-producing growth directly.
+        Tensor {
+            #[serde(default)]
+            direction: Option<DirectionSpec>,
+            #[serde(default = "identity")]
+            metric: [FieldSpec; 3],
+            #[serde(default = "zeros3")]
+            curvature: [FieldSpec; 3],
+            #[serde(default = "density_one")]
+            density_ratio: DensitySpec,
+        },
         /// With `plies`, each ply's expansion acts along its own fibre frame: no `direction`.
         Layers {
             #[serde(default)]
@@ -364,6 +414,12 @@ fn ones() -> [FieldSpec; 2] {
 }
 fn zeros() -> [FieldSpec; 2] {
     [zero(), zero()]
+}
+fn identity() -> [FieldSpec; 3] {
+    [one(), one(), zero()]
+}
+fn zeros3() -> [FieldSpec; 3] {
+    [zero(), zero(), zero()]
 }
 fn density_one() -> DensitySpec {
     DensitySpec::Named("one".into())

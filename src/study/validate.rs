@@ -431,7 +431,8 @@ fn check_plies(m: &MaterialSpec, plies: &[crate::study::PlySpec], e: &mut Errors
         e.push(FieldError::new("/material/plies", "must list at least one ply"));
     }
     if let Some(d) = &m.direction {
-        check_direction(d, "/material/direction", e);
+        // The material's fields know no study constants (the section is built from the material alone).
+        check_direction(d, &Default::default(), "/material/direction", e);
     }
     for (i, p) in plies.iter().enumerate() {
         let path = |f: &str| format!("/material/plies/{i}/{f}");
@@ -489,13 +490,25 @@ fn constant_value(field: &crate::study::expr::Field) -> Result<Option<f64>, Stri
     }
 }
 
-fn check_direction(d: &DirectionSpec, path: &str, e: &mut Errors) {
+/// A direction; an angle's field compiles with `constants` and is finite where it is constant.
+fn check_direction(d: &DirectionSpec, constants: &std::collections::BTreeMap<String, f64>, path: &str, e: &mut Errors) {
     match d {
         DirectionSpec::Parameter(p) if p == "u" || p == "v" => {}
         DirectionSpec::Parameter(p) => {
             e.push(FieldError::new(path, format!("must be \"u\", \"v\" or a vector [x, y, z], got \"{p}\"")))
         }
         DirectionSpec::Vector(v) => direction_vector(v, path, e),
+        DirectionSpec::Angle { angle_deg, .. } => {
+            let path = format!("{path}/angle_deg");
+            match crate::study::expr::Field::compile(angle_deg, constants) {
+                Err(msg) => e.push(FieldError::new(path, msg)),
+                Ok(f) => {
+                    if let Err(msg) = constant_value(&f) {
+                        e.push(FieldError::new(path, msg));
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -546,7 +559,7 @@ fn check_stimulus(s: &Study, e: &mut Errors) {
             check_density(density_ratio, s, &p("density_ratio"), e);
         }
         Some(StimulusSpec::Orthotropic { direction, stretch, curvature, density_ratio }) => {
-            check_direction(direction, &p("direction"), e);
+            check_direction(direction, &s.constants, &p("direction"), e);
             for k in 0..2 {
                 check_field(&stretch[k], s, &p(&format!("stretch/{k}")), e);
                 check_field(&curvature[k], s, &p(&format!("curvature/{k}")), e);
@@ -555,7 +568,7 @@ fn check_stimulus(s: &Study, e: &mut Errors) {
         }
         Some(StimulusSpec::Layers { direction, amount }) => {
             match (direction, s.material.plies.is_some()) {
-                (Some(d), false) => check_direction(d, &p("direction"), e),
+                (Some(d), false) => check_direction(d, &s.constants, &p("direction"), e),
                 (None, false) => e.push(FieldError::new(
                     p("direction"),
                     "missing: the direction d₁ of the layers' expansions (\"u\", \"v\" or a vector)",
@@ -580,6 +593,26 @@ fn check_stimulus(s: &Study, e: &mut Errors) {
                     "a `layers` stimulus needs `material.layers` or `material.plies` with expansions",
                 ));
             }
+        }
+        Some(StimulusSpec::Fibres { families, density_ratio }) => {
+            if families.is_empty() {
+                e.push(FieldError::new(p("families"), "must list at least one family {\"direction\", \"stretch\"}"));
+            }
+            for (k, f) in families.iter().enumerate() {
+                check_direction(&f.direction, &s.constants, &p(&format!("families/{k}/direction")), e);
+                check_field(&f.stretch, s, &p(&format!("families/{k}/stretch")), e);
+            }
+            check_density(density_ratio, s, &p("density_ratio"), e);
+        }
+        Some(StimulusSpec::Tensor { direction, metric, curvature, density_ratio }) => {
+            if let Some(d) = direction {
+                check_direction(d, &s.constants, &p("direction"), e);
+            }
+            for k in 0..3 {
+                check_field(&metric[k], s, &p(&format!("metric/{k}")), e);
+                check_field(&curvature[k], s, &p(&format!("curvature/{k}")), e);
+            }
+            check_density(density_ratio, s, &p("density_ratio"), e);
         }
         Some(StimulusSpec::Dielectric { voltage, permittivity }) => {
             finite(*voltage, &p("voltage"), e);

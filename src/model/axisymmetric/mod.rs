@@ -229,7 +229,9 @@ impl RevolutionModel {
 
     /// The section at every point from `section` (its thickness, layers and Poisson's ratio).
     pub fn set_section(&mut self, section: &SectionModel) -> Result<(), String> {
-        self.sections = self.points.iter().map(|p| section.section(&p.reference)).collect::<Result<_, _>>()?;
+        // Its sections are isotropic layers (laminates are refused), which read no position.
+        let at = PointVars::new([0.0; 3], [0.0; 2]);
+        self.sections = self.points.iter().map(|p| section.section(&p.reference, &at)).collect::<Result<_, _>>()?;
         Ok(())
     }
 

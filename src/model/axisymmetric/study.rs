@@ -239,6 +239,15 @@ fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), St
             ));
         }
     }
+    // A natural shear or twist needs the twist displacement, which the axisymmetric state
+    // does not have: it would be ignored, not followed.
+    let twisting = |n: &Natural| {
+        let scale = 1e-12 * (1.0 + n.strain.abs().max() + n.bending.abs().max());
+        n.strain[2].abs() > scale || n.bending[2].abs() > scale
+    };
+    if naturals.iter().any(twisting) {
+        return Err("/stimulus: a natural shear or twist (meridian–hoop) is not in the axisymmetric state (use the patch model)".into());
+    }
     m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
     (m.pressure, m.dead) = loads(s, place, &m.ends)?;
     Ok(())

@@ -136,6 +136,24 @@ fn stimulus_fields(s: &StimulusSpec) -> Vec<(String, FieldSpec, bool)> {
             v
         }
         StimulusSpec::Layers { amount, .. } => vec![(p("amount"), amount.clone(), false)],
+        StimulusSpec::Fibres { families, density_ratio } => {
+            let mut v: Vec<_> = families
+                .iter()
+                .enumerate()
+                .map(|(k, f)| (p(&format!("families/{k}/stretch")), f.stretch.clone(), true))
+                .collect();
+            v.extend(density(density_ratio));
+            v
+        }
+        StimulusSpec::Tensor { metric, curvature, density_ratio, .. } => {
+            let mut v = Vec::new();
+            for k in 0..3 {
+                v.push((p(&format!("metric/{k}")), metric[k].clone(), false));
+                v.push((p(&format!("curvature/{k}")), curvature[k].clone(), false));
+            }
+            v.extend(density(density_ratio));
+            v
+        }
         StimulusSpec::Dielectric { .. } => Vec::new(),
     }
 }
@@ -149,7 +167,7 @@ pub fn sections(mesh: &Mesh, study: &Study, label: &str) -> Vec<FieldError> {
         return Vec::new();
     }
     for qp in &mesh.points {
-        let (path, problem) = match model.section(&qp.reference) {
+        let (path, problem) = match model.section(&qp.reference, &crate::model::at_point(qp)) {
             Err(m) => ("/material/direction", m),
             Ok(s) if crate::shell::laminate::stiffness_6(&s).cholesky().is_none() => {
                 ("/material/plies", "the laminate's stiffness [A B; B D] is not positive definite".to_string())
