@@ -1040,6 +1040,52 @@ impl Configuration {
     }
 }
 
+/// Where a follower pressure's load stiffness in the tangent is not exact: None when the
+/// study has no pressure, is linear, or every edge of its patch is closed, a point, or held.
+///
+/// The tangent carries the symmetric part of the pressure's load stiffness (element by
+/// element, ½(K + Kᵀ)). The exact derivative differs from it by a boundary integral of
+/// `p (δu × Δu)·τ` along the edges (τ the edge tangent), which vanishes on a closed surface, at
+/// an edge of zero length (a pole), where the displacement is held (clamped, pinned, fixed in
+/// all components) and on a symmetry plane (both displacements lie in the plane, which holds
+/// τ). Elsewhere — a free or partly held edge — the pressure is not conservative: the tangent is
+/// then not its Jacobian (Newton converges linearly) and the stability counts are those of its
+/// symmetric part, which the note says. (Discretely, the identity holds up to the quadrature's
+/// error: the integrands are of higher degree than p + 1 Gauss points integrate.)
+/// `tests/follower_pressure.rs` checks both statements against finite differences.
+pub fn pressure_stiffness_note(mesh: &Mesh, study: &Study) -> Option<String> {
+    let pressure = study.loads.iter().position(|l| matches!(l, LoadSpec::Pressure { .. }))?;
+    if study.solver.linear {
+        return None;
+    }
+    let held = |edge: Edge| {
+        study.supports.iter().any(|s| {
+            s.at() == edge.name()
+                && match s {
+                    crate::study::SupportSpec::Clamped { .. }
+                    | crate::study::SupportSpec::Pinned { .. }
+                    | crate::study::SupportSpec::Symmetry { .. } => true,
+                    crate::study::SupportSpec::Fixed { components, .. } => components.len() == 3,
+                    _ => false,
+                }
+        })
+    };
+    let size = mesh.points.iter().map(|p| p.area).sum::<f64>().sqrt();
+    let open: Vec<&str> = [Edge::U0, Edge::U1, Edge::V0, Edge::V1]
+        .into_iter()
+        .filter(|e| !mesh.patch.closed[if matches!(e, Edge::U0 | Edge::U1) { 0 } else { 1 }])
+        .filter(|e| mesh.edge_points(*e).iter().map(|p| p.length).sum::<f64>() > 1e-9 * size)
+        .filter(|e| !held(*e))
+        .map(|e| e.name())
+        .collect();
+    (!open.is_empty()).then(|| {
+        format!(
+            "/loads/{pressure}: the follower pressure is not conservative on this shell (edges {} are not held): the tangent carries the symmetric part of its load stiffness, exact only on closed surfaces and at held or symmetry edges, so Newton converges more slowly and the stability counts are those of that symmetric part",
+            open.join(", ")
+        )
+    })
+}
+
 /// The position variables (x, y, z, u, v, …) of a Gauss point for the study's fields.
 pub fn at_point(qp: &crate::geometry::mesh::QuadPoint) -> PointVars {
     PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv)

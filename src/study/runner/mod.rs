@@ -189,6 +189,7 @@ fn run_problem(
     let s = &loaded.study;
     let _lock = DirLock::acquire(out).map_err(RunError::Input)?;
     let mut warnings = notes;
+    warnings.extend(crate::model::pressure_stiffness_note(&problem.model.mesh, s));
     let (writer, prefix) = open_run(loaded, out, opts, problem.dim(), &mut warnings)?;
     for w in &warnings {
         log(&Progress {
