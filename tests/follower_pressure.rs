@@ -97,3 +97,71 @@ fn with_free_edges_the_tangent_is_the_jacobians_symmetric_part() {
     let note = pressure_stiffness_note(&m.mesh, &s).expect("a note on the free edges");
     assert!(note.contains("v0, v1") && note.starts_with("/loads/0"), "{note}");
 }
+
+/// Closed by the cones from a point (`closed_by`), the pressure on the free-edged panel is the
+/// derivative of p times that enclosed volume: conservative, its tangent the Jacobian (measured
+/// 3e-11; asserted at 4e-10), and no note.
+#[test]
+fn closed_by_cones_the_pressure_is_conservative_on_an_open_shell() {
+    let geometry = json!({"type": "cylindrical_panel", "radius": 1.0, "length": 1.0, "angle_deg": 60.0});
+    let mut doc = study(geometry, json!([{"type": "pinned", "at": "u0"}, {"type": "pinned", "at": "u1"}]));
+    doc["loads"][0]["closed_by"] = json!([0.5, 0.0, 0.0]);
+    let (m, s) = model(&doc);
+    let (full, _, skew) = tangent_against_jacobian(&m, 3);
+    assert!(full < 4e-10 && skew < 4e-10, "K − J {full:e}, J − Jᵀ {skew:e}");
+    assert!(pressure_stiffness_note(&m.mesh, &s).is_none());
+}
+
+/// A hemisphere on rollers (its rim held in z only, normal to the rim's plane) under internal
+/// pressure: the rim's free displacements lie in its plane, so the surface pressure alone is
+/// conservative there (its tangent the Jacobian, no note) and so is the pressure closed by the
+/// cone from the base circle's centre — the flat base disc, whose pull the rollers take
+/// (measured |K − J| 3.6e-11 of |J| with 7 Gauss points; asserted at 1e-10). Both give the
+/// linear shell the state of a pressurized sphere away from the rim (rollers let the rim expand
+/// and turn; the sphere's uniform bending strain w/R² leaves a boundary layer of width √(Rt) at
+/// the free rim): the pole and the 45° parallel move radially by Koiter's
+/// w = pR²(1 − ν)/(2Et) / (1 + t²/(12R²)) (the membrane value less the bending term).
+/// Measured 2.9e-6 at the pole and 2.4e-5 on the parallel (8 × 16 cubic elements, both with and
+/// without the closure); asserted at 3e-5 and 2.5e-4.
+#[test]
+fn a_hemisphere_on_rollers_takes_the_spheres_membrane_state() {
+    let (r, t, e, nu, p) = (1.0, 0.01, 1.0e6, 0.3, 10.0);
+    let doc = |closed_by: Value, quadrature: usize, linear: bool| {
+        json!({
+            "name": "dome",
+            "geometry": {"type": "hemisphere", "radius": r},
+            "discretization": {"degree": 3, "elements": [8, 16], "quadrature": quadrature},
+            "material": {"young": e, "poisson": nu, "thickness": t},
+            "points": {"a": {"uv": [1.0, 0.0]}, "c": {"uv": [0.5, 0.25]}, "d": {"uv": [0.5, 0.75]},
+                       "pole": {"uv": [0.0, 0.0]}},
+            "supports": [
+                {"type": "fixed", "at": "u0", "components": ["x", "y"]},
+                {"type": "fixed", "at": "u1", "components": ["z"]},
+                {"type": "spring", "at": "a", "stiffness": 100.0, "components": ["y"]}
+            ],
+            "loads": [{"type": "pressure", "value": p, "closed_by": closed_by}],
+            "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+            "solver": {"linear": linear},
+            "outputs": [
+                {"name": "w_pole", "type": "displacement", "at": "pole", "component": "z"},
+                {"name": "chord", "type": "distance", "between": ["c", "d"]}
+            ]
+        })
+    };
+    let w = p * r * r * (1.0 - nu) / (2.0 * e * t) / (1.0 + t * t / (12.0 * r * r));
+    let half = std::f64::consts::FRAC_1_SQRT_2; // the 45° parallel's chord is 2R sin 45°
+    for closed_by in [json!([0.0, 0.0, 0.0]), Value::Null] {
+        // The nonlinear tangent (a linear study's leaves the load stiffness out by design).
+        let (m, s) = model(&doc(closed_by.clone(), 7, false));
+        let (full, _, skew) = tangent_against_jacobian(&m, 4);
+        assert!(full < 1e-10 && skew < 1e-10, "{closed_by}: K − J {full:e}, J − Jᵀ {skew:e}");
+        assert!(pressure_stiffness_note(&m.mesh, &s).is_none());
+        let loaded = study::parse(&doc(closed_by.clone(), 4, true).to_string(), "dome").unwrap();
+        let dir = std::env::temp_dir().join(format!("stimshell-dome-{}", std::process::id()));
+        let run = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+        assert_eq!(run.status, "completed");
+        let v = &run.steps.last().unwrap().values;
+        let (dp, dd) = ((v["w_pole"] - w).abs() / w, (v["chord"] - 2.0 * (r + w) * half).abs() / (2.0 * w * half));
+        assert!(dp < 3e-5 && dd < 2.5e-4, "{closed_by}: pole {dp:e}, chord {dd:e}");
+    }
+}

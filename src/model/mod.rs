@@ -116,6 +116,7 @@ pub struct PointRates {
 pub fn point_rates(minus: &Configuration, plus: &Configuration, h: f64) -> Option<PointRates> {
     let same_rest = minus.traction == plus.traction
         && minus.pressure == plus.pressure
+        && minus.closure == plus.closure
         && minus.load_factor == plus.load_factor
         && minus.load_stiffness == plus.load_stiffness
         && minus.points == plus.points
@@ -293,6 +294,8 @@ pub struct Configuration {
     pub traction: V3,
     /// Sum of follower pressures, Pa.
     pub pressure: f64,
+    /// The point x₀ of the cones that close the shell for the pressure (`closed_by`), m.
+    pub closure: Option<V3>,
     /// Load factor.
     pub load_factor: f64,
     /// The section model.
@@ -775,7 +778,7 @@ impl ShellModel {
             if c.pressure != 0.0 {
                 let x = qp.x + loads::displacement(&basis.n, ul);
                 let tk = (order == Order::Tangent && c.load_stiffness).then_some(&mut *k);
-                energy.work += loads::add_pressure(&frame, &x, basis, lf * c.pressure, qp.param_weight, r, tk);
+                energy.work += c.add_pressure(&frame, &x, basis, lf * qp.param_weight, r, tk);
             }
         }
         batch.add_to(k);
@@ -948,6 +951,7 @@ pub fn configure(
         naturals: Vec::new(),
         traction: V3::zeros(),
         pressure: 0.0,
+        closure: None,
         load_factor,
         section_model: crate::study::compile::section_model(&study.material),
         points: Vec::new(),
@@ -965,6 +969,25 @@ pub fn configure(
 }
 
 impl Configuration {
+    /// The pressure's residual and tangent at a point of parameter weight `w` (times the load
+    /// factor): on the surface alone ([`loads::add_pressure`]) or on the body closed by the cones
+    /// from its `closure` ([`loads::add_closed_pressure`]). Returns the work.
+    #[allow(clippy::too_many_arguments)]
+    fn add_pressure(
+        &self,
+        frame: &shell::SurfaceFrame,
+        x: &V3,
+        basis: &LocalBasis,
+        w: f64,
+        r: &mut [f64],
+        tk: Option<&mut [f64]>,
+    ) -> f64 {
+        match &self.closure {
+            None => loads::add_pressure(frame, x, basis, self.pressure, w, r, tk),
+            Some(x0) => loads::add_closed_pressure(frame, x, x0, basis, self.pressure, w, r, tk),
+        }
+    }
+
     /// Rebuilds `parts` from `study` on `mesh`, keeping everything else (the load factor and the
     /// stepped support too). With [`Parts::ALL`] the result equals [`configure`]'s; a part left
     /// out keeps its data even where `study` changed the fields it depends on (see [`Parts`]).
@@ -1029,6 +1052,7 @@ impl Configuration {
     fn update_loads(&mut self, mesh: &Mesh, study: &Study) -> Result<(), ModelError> {
         self.traction = V3::zeros();
         self.pressure = 0.0;
+        self.closure = None;
         self.points.clear();
         self.edges = vec![Vec::new(); mesh.elements.len()];
         self.moments.clear();
@@ -1041,46 +1065,59 @@ impl Configuration {
 }
 
 /// Where a follower pressure's load stiffness in the tangent is not exact: None when the
-/// study has no pressure, is linear, or every edge of its patch is closed, a point, or held.
+/// study has no pressure on the surface alone (a `closed_by` pressure is conservative), is
+/// linear, or every edge of its patch is exact.
 ///
 /// The tangent carries the symmetric part of the pressure's load stiffness (element by
 /// element, ½(K + Kᵀ)). The exact derivative differs from it by a boundary integral of
 /// `p (δu × Δu)·τ` along the edges (τ the edge tangent), which vanishes on a closed surface, at
-/// an edge of zero length (a pole), where the displacement is held (clamped, pinned, fixed in
-/// all components) and on a symmetry plane (both displacements lie in the plane, which holds
-/// τ). Elsewhere — a free or partly held edge — the pressure is not conservative: the tangent is
-/// then not its Jacobian (Newton converges linearly) and the stability counts are those of its
-/// symmetric part, which the note says. (Discretely, the identity holds up to the quadrature's
-/// error: the integrands are of higher degree than p + 1 Gauss points integrate.)
-/// `tests/follower_pressure.rs` checks both statements against finite differences.
+/// an edge of zero length (a pole), and wherever the edge's free displacements δu, Δu lie on
+/// one line or in one plane that holds τ: an edge clamped, pinned, a symmetry plane, or fixed
+/// in two or three components, or in one component c with the edge normal to c (a rim on
+/// rollers). Elsewhere — a free edge, or one fixed in a component along it — the pressure is
+/// not conservative: the tangent is then not its Jacobian (Newton converges linearly) and the
+/// stability counts are those of its symmetric part, which the note says. (Discretely, the
+/// identity holds up to the quadrature's error: the integrands are of higher degree than
+/// p + 1 Gauss points integrate.) `tests/follower_pressure.rs` checks these statements against
+/// finite differences.
 pub fn pressure_stiffness_note(mesh: &Mesh, study: &Study) -> Option<String> {
-    let pressure = study.loads.iter().position(|l| matches!(l, LoadSpec::Pressure { .. }))?;
+    use crate::study::SupportSpec;
+    let pressure = study.loads.iter().position(|l| matches!(l, LoadSpec::Pressure { closed_by: None, .. }))?;
     if study.solver.linear {
         return None;
     }
-    let held = |edge: Edge| {
-        study.supports.iter().any(|s| {
-            s.at() == edge.name()
-                && match s {
-                    crate::study::SupportSpec::Clamped { .. }
-                    | crate::study::SupportSpec::Pinned { .. }
-                    | crate::study::SupportSpec::Symmetry { .. } => true,
-                    crate::study::SupportSpec::Fixed { components, .. } => components.len() == 3,
-                    _ => false,
-                }
-        })
+    let exact = |edge: Edge, points: &[crate::geometry::mesh::EdgePoint]| {
+        let mut held = [false; 3];
+        for s in study.supports.iter().filter(|s| s.at() == edge.name()) {
+            match s {
+                SupportSpec::Clamped { .. } | SupportSpec::Pinned { .. } | SupportSpec::Symmetry { .. } => return true,
+                SupportSpec::Fixed { components, .. } => components.iter().for_each(|c| held[c.index()] = true),
+                _ => {}
+            }
+        }
+        let along = if matches!(edge, Edge::U0 | Edge::U1) { 1 } else { 0 };
+        match held.iter().filter(|h| **h).count() {
+            0 => false,
+            1 => {
+                let c = held.iter().position(|h| *h).expect("one held component");
+                points.iter().all(|p| p.frame.a[along][c].abs() <= 1e-9 * p.frame.a[along].norm())
+            }
+            _ => true,
+        }
     };
     let size = mesh.points.iter().map(|p| p.area).sum::<f64>().sqrt();
     let open: Vec<&str> = [Edge::U0, Edge::U1, Edge::V0, Edge::V1]
         .into_iter()
         .filter(|e| !mesh.patch.closed[if matches!(e, Edge::U0 | Edge::U1) { 0 } else { 1 }])
-        .filter(|e| mesh.edge_points(*e).iter().map(|p| p.length).sum::<f64>() > 1e-9 * size)
-        .filter(|e| !held(*e))
-        .map(|e| e.name())
+        .filter_map(|e| {
+            let points = mesh.edge_points(e);
+            let length: f64 = points.iter().map(|p| p.length).sum();
+            (length > 1e-9 * size && !exact(e, &points)).then(|| e.name())
+        })
         .collect();
     (!open.is_empty()).then(|| {
         format!(
-            "/loads/{pressure}: the follower pressure is not conservative on this shell (edges {} are not held): the tangent carries the symmetric part of its load stiffness, exact only on closed surfaces and at held or symmetry edges, so Newton converges more slowly and the stability counts are those of that symmetric part",
+            "/loads/{pressure}: the follower pressure is not conservative on this shell (edges {} are free or held along themselves): the tangent carries the symmetric part of its load stiffness, exact only on closed surfaces and where the free displacements of every edge lie in a plane that holds the edge (clamped, pinned, symmetry, fixed in two components or in the one normal to the edge), so Newton converges more slowly and the stability counts are those of that symmetric part; a `closed_by` point makes it conservative",
             open.join(", ")
         )
     })
@@ -1117,7 +1154,18 @@ fn add_load(mesh: &Mesh, study: &Study, l: &LoadSpec, path: &str, c: &mut Config
     let v3 = |a: &[f64; 3]| V3::new(a[0], a[1], a[2]);
     match l {
         LoadSpec::SurfaceLoad { traction } => c.traction += v3(traction),
-        LoadSpec::Pressure { value } => c.pressure += value,
+        LoadSpec::Pressure { value, closed_by } => {
+            let closure = closed_by.map(V3::from);
+            if c.pressure != 0.0 && c.closure != closure {
+                return Err(FieldError::new(
+                    format!("{path}/closed_by"),
+                    "all pressures of a study must be closed by the same point (or none)",
+                )
+                .into());
+            }
+            c.pressure += value;
+            c.closure = closure;
+        }
         LoadSpec::PointForce { at, force } => {
             let uv = study.points[at].uv;
             let (functions, b) = mesh.basis_in(mesh.cell_of(uv), uv);
@@ -1203,7 +1251,7 @@ impl ShellModel {
                 if c.pressure != 0.0 {
                     let frame = shell::current_frame(&qp.reference.frame, &basis.derivs(), &ul);
                     let x = qp.x + loads::displacement(&basis.n, &ul);
-                    loads::add_pressure(&frame, &x, &basis, c.pressure, qp.param_weight, &mut r, None);
+                    c.add_pressure(&frame, &x, &basis, qp.param_weight, &mut r, None);
                 }
             }
             for item in &c.edges[e] {

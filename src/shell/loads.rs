@@ -128,6 +128,78 @@ pub fn add_pressure(
     p * w * x.dot(&nt) / 3.0
 }
 
+/// A pressure `p` (Pa) on the body that the shell encloses together with the cones from `x0` to
+/// its edges, at a point of parameter weight `w`: the potential `−p V` with the point's share
+/// `V = ⅓ w (x − x0)·(a₁ × a₂)` of the enclosed volume (the cones add nothing: x − x0 lies in
+/// them). Its residual and load stiffness are the gradient and Hessian of that potential —
+/// exactly symmetric, conservative on an open shell (the cones carry the pressure on its
+/// edges: on a tube's free ends the caps' axial force pπR²) and on a closed surface the same
+/// as [`add_pressure`] once assembled. Adds the residual and (given) the tangent; returns the
+/// work `p V` (J).
+#[allow(clippy::too_many_arguments)]
+pub fn add_closed_pressure(
+    cur: &SurfaceFrame,
+    x: &V3,
+    x0: &V3,
+    b: &LocalBasis,
+    p: f64,
+    w: f64,
+    residual: &mut [f64],
+    tangent: Option<&mut [f64]>,
+) -> f64 {
+    let [a1, a2] = cur.a;
+    let y = x - x0;
+    let s = -p * w / 3.0;
+    // Gradient of the triple product [y, a₁, a₂] in (y, a₁, a₂).
+    let grad = [a1.cross(&a2), a2.cross(&y), y.cross(&a1)];
+    let coeffs = |k: usize| [b.n[k], b.d[0][k], b.d[1][k]];
+    let nloc = b.n.len();
+    for k in 0..nloc {
+        let c = coeffs(k);
+        for i in 0..3 {
+            residual[3 * k + i] += s * (c[0] * grad[0][i] + c[1] * grad[1][i] + c[2] * grad[2][i]);
+        }
+    }
+    if let Some(t) = tangent {
+        // Hessian blocks: ∂²/∂yᵢ∂a₁ⱼ = ε_ijk a₂ₖ, ∂²/∂yᵢ∂a₂ₖ = ε_ijk a₁ⱼ, ∂²/∂a₁ⱼ∂a₂ₖ = ε_ijk yᵢ.
+        let vecs = [[V3::zeros(), a2, -a1], [-a2, V3::zeros(), y], [a1, -y, V3::zeros()]];
+        // H[(a,i)(b,j)] = Σ_k ε_ijk v_ab[k] with v_ab the vector of the pair (a, b) above.
+        let h = |a: usize, i: usize, bb: usize, j: usize| cross_entry(&vecs[a][bb], i, j);
+        let nd = 3 * nloc;
+        for kk in 0..nloc {
+            let ck = coeffs(kk);
+            for ll in 0..nloc {
+                let cl = coeffs(ll);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let mut v = 0.0;
+                        for a in 0..3 {
+                            for bb in 0..3 {
+                                v += ck[a] * cl[bb] * h(a, i, bb, j);
+                            }
+                        }
+                        t[(3 * kk + i) * nd + 3 * ll + j] += s * v;
+                    }
+                }
+            }
+        }
+    }
+    p * w * y.dot(&a1.cross(&a2)) / 3.0
+}
+
+/// `Σ_k ε_ijk v_k`.
+fn cross_entry(v: &V3, i: usize, j: usize) -> f64 {
+    (0..3).map(|k| levi_civita(i, j, k) * v[k]).sum()
+}
+
+fn levi_civita(i: usize, j: usize, k: usize) -> f64 {
+    match (i, j, k) {
+        (0, 1, 2) | (1, 2, 0) | (2, 0, 1) => 1.0,
+        (0, 2, 1) | (2, 1, 0) | (1, 0, 2) => -1.0,
+        _ => 0.0,
+    }
+}
+
 /// [`add_pressure`] as a function of the position and base vectors `z = (x, a₁, a₂)` (index
 /// `3b + i`), for a model that contracts it with its own unknowns: the residual's gradient
 /// `−p w ã₃` on x, and the symmetric part of the load stiffness `−p w δx·(δa₁×a₂ + a₁×δa₂)`

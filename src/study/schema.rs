@@ -501,8 +501,15 @@ tagged_enum! {
         PointForce { at: String, force: [f64; 3] },
         /// Dead load per reference area (self-weight), N/m².
         SurfaceLoad { traction: [f64; 3] },
-        /// Follower pressure along +a₃ on the current surface, N/m² (Pa).
-        Pressure { value: f64 },
+        /// Follower pressure along +a₃ on the current surface, N/m² (Pa). `closed_by` (m): the
+        /// point x₀ of cones that close an open shell; the pressure then also acts on them (on a
+        /// tube's free ends the caps' force), and is conservative: the derivative of p times the
+        /// enclosed volume (the `volume` output with that origin).
+        Pressure {
+            value: f64,
+            #[serde(default)]
+            closed_by: Option<[f64; 3]>,
+        },
         /// Dead force per reference length along an edge, N/m.
         EdgeForce { at: String, force: [f64; 3] },
         /// Moment per reference length along an edge about the fixed unit `axis`, N·m/m; its work is

@@ -741,7 +741,12 @@ fn check_load(s: &Study, l: &LoadSpec, closed: [bool; 2], base: &str, e: &mut Er
             finite3(force, "force", e);
         }
         LoadSpec::SurfaceLoad { traction } => finite3(traction, "traction", e),
-        LoadSpec::Pressure { value } => finite(*value, &format!("{base}/value"), e),
+        LoadSpec::Pressure { value, closed_by } => {
+            finite(*value, &format!("{base}/value"), e);
+            if let Some(x0) = closed_by {
+                x0.iter().enumerate().for_each(|(k, x)| finite(*x, &format!("{base}/closed_by/{k}"), e));
+            }
+        }
         LoadSpec::EdgeForce { at: name, force } => {
             edge_only(check_at(s, name, closed, &at, e), "an edge force", e);
             finite3(force, "force", e);

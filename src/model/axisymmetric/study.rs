@@ -182,7 +182,7 @@ fn loads(s: &Study, place: &Placement, ends: &[End; 2]) -> Result<(f64, DeadLoad
     for (k, load) in s.loads.iter().enumerate() {
         let path = |f: &str| format!("/loads/{k}/{f}");
         match load {
-            LoadSpec::Pressure { value } => p += value,
+            LoadSpec::Pressure { value, closed_by: None } => p += value,
             LoadSpec::SurfaceLoad { traction } => dead.traction += along(traction, path("traction"))?,
             LoadSpec::EdgeForce { at, force } => {
                 let end = match at.as_str() {
