@@ -70,7 +70,7 @@ fn cases() -> Vec<Case> {
         },
         Case {
             name: "annulus 270°",
-            patch: geometry::annulus(0.4, 1.3, 1.5 * PI).unwrap(),
+            patch: geometry::annulus(0.4, 1.3, 1.5 * PI, false).unwrap(),
             scale: 1.3,
             residual: Box::new(flat_res),
             curvature: Box::new(flat_curv),
@@ -78,7 +78,7 @@ fn cases() -> Vec<Case> {
         },
         Case {
             name: "disc",
-            patch: geometry::annulus(0.0, 1.3, TAU).unwrap(),
+            patch: geometry::annulus(0.0, 1.3, TAU, false).unwrap(),
             scale: 1.3,
             residual: Box::new(flat_res),
             curvature: Box::new(flat_curv),
@@ -95,6 +95,38 @@ fn cases() -> Vec<Case> {
         Case {
             name: "cap 150°",
             patch: geometry::spherical_cap(r_sph, 150f64.to_radians()).unwrap(),
+            scale: r_sph,
+            residual: Box::new(sph_res),
+            curvature: Box::new(sph_curv),
+            u_min: 1e-3,
+        },
+        Case {
+            name: "panel off crown",
+            patch: geometry::cylindrical_panel_from(r_cyl, len, 0.3, 2.0).unwrap(),
+            scale: r_cyl,
+            residual: Box::new(cyl_res),
+            curvature: Box::new(cyl_curv),
+            u_min: 0.0,
+        },
+        Case {
+            name: "slit annulus",
+            patch: geometry::annulus(0.4, 1.3, TAU, true).unwrap(),
+            scale: 1.3,
+            residual: Box::new(flat_res),
+            curvature: Box::new(flat_curv),
+            u_min: 0.0,
+        },
+        Case {
+            name: "sphere patch",
+            patch: geometry::spherical_patch(r_sph, [0.4, 2.1], [-0.7, 1.9]).unwrap(),
+            scale: r_sph,
+            residual: Box::new(sph_res),
+            curvature: Box::new(sph_curv),
+            u_min: 0.0,
+        },
+        Case {
+            name: "cap sector",
+            patch: geometry::spherical_patch(r_sph, [0.0, 1.2], [0.0, 2.5]).unwrap(),
             scale: r_sph,
             residual: Box::new(sph_res),
             curvature: Box::new(sph_curv),
@@ -222,7 +254,7 @@ fn documented_parameterizations() {
     assert!((c.eval(1.0, 0.0) - Vector3::new(1f64.sin(), 0.0, 1f64.cos())).norm() < 1e-15);
     let d = c.eval_derivs(0.5, 0.2);
     assert!(d.xu.cross(&d.xv).normalize().dot(&d.x) > 1.0 - 1e-13, "outward sphere normal");
-    let ann = geometry::annulus(0.5, 1.0, FRAC_PI_2).unwrap();
+    let ann = geometry::annulus(0.5, 1.0, FRAC_PI_2, false).unwrap();
     assert!(!ann.closed[1]);
     assert!((ann.surface.eval(1.0, 1.0) - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-15);
     let d = ann.surface.eval_derivs(0.5, 0.5);
@@ -233,13 +265,31 @@ fn documented_parameterizations() {
     for p in [
         geometry::cylinder(1.0, 1.0).unwrap(),
         geometry::hemisphere(1.0).unwrap(),
-        geometry::annulus(0.0, 1.0, TAU).unwrap(),
+        geometry::annulus(0.0, 1.0, TAU, false).unwrap(),
     ] {
         assert_eq!(p.closed, [false, true]);
         assert_eq!(p.breakpoints(1), vec![0.0, 0.25, 0.5, 0.75, 1.0]);
         assert_eq!((p.surface.domain(0), p.surface.domain(1)), ((0.0, 1.0), (0.0, 1.0)));
     }
     assert_eq!(geometry::spherical_cap(1.0, 2.0).unwrap().breakpoints(0), vec![0.0, 0.5, 1.0]);
+    // A panel from θ0 over an angle: its edges at θ0 and θ0 + angle ((y, z) = R(sin θ, cos θ)).
+    let s = geometry::cylindrical_panel_from(2.0, 3.0, 0.3, 1.0).unwrap().surface;
+    assert!((s.eval(0.0, 0.0) - Vector3::new(0.0, 2.0 * 0.3f64.sin(), 2.0 * 0.3f64.cos())).norm() < 1e-14);
+    assert!((s.eval(1.0, 1.0) - Vector3::new(3.0, 2.0 * 1.3f64.sin(), 2.0 * 1.3f64.cos())).norm() < 1e-14);
+    // A slit annulus: open in v, its two lips at the same points.
+    let slit = geometry::annulus(0.5, 1.0, TAU, true).unwrap();
+    assert_eq!(slit.closed, [false, false]);
+    for u in [0.0, 0.37, 1.0] {
+        assert!((slit.surface.eval(u, 0.0) - slit.surface.eval(u, 1.0)).norm() < 1e-15);
+    }
+    // A sphere patch by its angles: corners at R (sin φ cos λ, sin φ sin λ, cos φ), outward normal.
+    let sp = geometry::spherical_patch(2.0, [0.4, 2.1], [-0.7, 1.9]).unwrap();
+    assert_eq!(sp.closed, [false, false]);
+    let at = |phi: f64, lam: f64| 2.0 * Vector3::new(phi.sin() * lam.cos(), phi.sin() * lam.sin(), phi.cos());
+    assert!((sp.surface.eval(0.0, 0.0) - at(0.4, -0.7)).norm() < 1e-14);
+    assert!((sp.surface.eval(1.0, 1.0) - at(2.1, 1.9)).norm() < 1e-14);
+    let d = sp.surface.eval_derivs(0.5, 0.5);
+    assert!(d.xu.cross(&d.xv).normalize().dot(&d.x.normalize()) > 1.0 - 1e-13, "outward sphere normal");
 }
 
 /// Closed directions: x(u,0) == x(u,1) and x_v matches across the seam; x_v is also continuous
@@ -303,9 +353,9 @@ fn bad_arguments_are_named() {
     assert!(msg(geometry::cylindrical_panel(1.0, 1.0, TAU)).starts_with("angle must be in (0, 2π)"));
     assert!(msg(geometry::rectangle(1.0, f64::NAN)).starts_with("ly must be"));
     assert!(msg(geometry::cylinder(1.0, 0.0)).starts_with("length must be"));
-    assert!(msg(geometry::annulus(1.0, 0.5, 1.0)).starts_with("outer must be finite and > inner"));
-    assert!(msg(geometry::annulus(-0.1, 0.5, 1.0)).starts_with("inner must be"));
-    assert!(msg(geometry::annulus(0.1, 0.5, 7.0)).starts_with("angle must be in (0, 2π]"));
+    assert!(msg(geometry::annulus(1.0, 0.5, 1.0, false)).starts_with("outer must be finite and > inner"));
+    assert!(msg(geometry::annulus(-0.1, 0.5, 1.0, false)).starts_with("inner must be"));
+    assert!(msg(geometry::annulus(0.1, 0.5, 7.0, false)).starts_with("angle must be in (0, 2π]"));
     assert!(msg(geometry::spherical_cap(1.0, 4.0)).starts_with("polar_angle must be in (0, π]"));
     assert!(msg(geometry::hemisphere(0.0)).starts_with("radius must be"));
     assert!(msg(geometry::spherical_zone(1.0, 0.0, 1.0)).starts_with("polar_min must be"));
@@ -327,7 +377,7 @@ fn closed_directions_are_parameterized_by_the_azimuth() {
     let cases = [
         ("cylinder", geometry::cylinder(1.3, 2.0).unwrap(), 0),
         ("closed sphere", geometry::spherical_cap(0.7, PI).unwrap(), 2),
-        ("disc", geometry::annulus(0.0, 1.0, TAU).unwrap(), 2),
+        ("disc", geometry::annulus(0.0, 1.0, TAU, false).unwrap(), 2),
         ("capsule", geometry::capsule(1.0, 3.0).unwrap(), 2),
     ];
     let (mut angle, mut first, mut second) = (0.0f64, 0.0f64, 0.0f64);

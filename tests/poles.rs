@@ -56,7 +56,7 @@ fn random_field(mesh: &Mesh, seed: u64) -> Vec<f64> {
 fn cases() -> Vec<(&'static str, Patch, Vec<f64>)> {
     vec![
         ("spherical cap 60°", geometry::spherical_cap(1.3, 60f64.to_radians()).unwrap(), vec![0.0]),
-        ("disc", geometry::annulus(0.0, 0.8, TAU).unwrap(), vec![0.0]),
+        ("disc", geometry::annulus(0.0, 0.8, TAU, false).unwrap(), vec![0.0]),
         ("closed sphere", geometry::spherical_cap(1.0, 180f64.to_radians()).unwrap(), vec![0.0, 1.0]),
         ("capsule", geometry::capsule(1.0, 2.0).unwrap(), vec![0.0, 1.0]),
     ]

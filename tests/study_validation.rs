@@ -381,3 +381,34 @@ fn fibre_and_tensor_stimuli_are_checked_at_their_fields() {
     let err = study::admission::admit(&loaded).expect_err("an indefinite natural metric");
     assert!(err.errors.iter().any(|e| e.path == "/stimulus" && e.message.contains("not positive definite")), "{err}");
 }
+
+#[test]
+fn slit_annuli_off_crown_panels_and_sphere_patches_parse_and_are_checked() {
+    let geo = |v: serde_json::Value| variant("/geometry", Some(v));
+    for g in [
+        serde_json::json!({"type": "annulus", "inner": 0.2, "outer": 1.0, "angle_deg": 360.0, "slit": true}),
+        serde_json::json!({"type": "cylindrical_panel", "radius": 1.0, "length": 2.0, "angle_deg": 60.0, "from_deg": 10.0}),
+        serde_json::json!({"type": "spherical_patch", "radius": 1.0, "polar_deg": [20.0, 80.0], "azimuth_deg": [0.0, 90.0]}),
+    ] {
+        study::parse(&geo(g.clone()), "t").unwrap_or_else(|e| panic!("{g}: {e}"));
+    }
+    expect_error(
+        &geo(serde_json::json!({"type": "annulus", "inner": 0.2, "outer": 1.0, "angle_deg": 270.0, "slit": true})),
+        "/geometry/slit",
+        "only at angle_deg = 360",
+    );
+    expect_error(
+        &geo(
+            serde_json::json!({"type": "spherical_patch", "radius": 1.0, "polar_deg": [80.0, 20.0], "azimuth_deg": [0.0, 90.0]}),
+        ),
+        "/geometry/polar_deg",
+        "polar_deg[0] < polar_deg[1]",
+    );
+    expect_error(
+        &geo(
+            serde_json::json!({"type": "spherical_patch", "radius": 1.0, "polar_deg": [0.0, 20.0], "azimuth_deg": [0.0, 400.0]}),
+        ),
+        "/geometry/azimuth_deg",
+        "azimuth_deg[0] + 360",
+    );
+}

@@ -177,10 +177,17 @@ pub fn rectangle(lx: f64, ly: f64) -> Result<Patch, GeometryError> {
 /// (y, z) = (R sin θ, R cos θ), crown on +z. Normal A_u × A_v = (0, sin θ, cos θ): outward
 /// (away from the axis), so B_θθ = −1/R in arc length and H = −1/(2R), K = 0.
 pub fn cylindrical_panel(radius: f64, length: f64, angle: f64) -> Result<Patch, GeometryError> {
+    cylindrical_panel_from(radius, length, -0.5 * angle, angle)
+}
+
+/// [`cylindrical_panel`] over θ ∈ [from, from + angle] (rad): a panel that need not be centred
+/// on its crown (θ = 0 on +z).
+pub fn cylindrical_panel_from(radius: f64, length: f64, from: f64, angle: f64) -> Result<Patch, GeometryError> {
     positive("radius", radius)?;
     positive("length", length)?;
     check("angle", angle, "in (0, 2π) (use cylinder() for a closed tube)", angle > 0.0 && angle < TAU)?;
-    Ok(Patch::new(revolve_line_x(radius, length, -0.5 * angle, 0.5 * angle), [false, false]))
+    check("from", from, "finite", from.is_finite())?;
+    Ok(Patch::new(revolve_line_x(radius, length, from, from + angle), [false, false]))
 }
 
 /// Straight generator at radius r revolved about x from θ0 to θ1, (y, z) = (r sin θ, r cos θ).
@@ -201,14 +208,30 @@ pub fn cylinder(radius: f64, length: f64) -> Result<Patch, GeometryError> {
 /// Flat annulus sector in the plane z = 0: u → r ∈ [inner, outer] (linear), v → θ ∈ [0, angle],
 /// point (r cos θ, r sin θ, 0). `inner` may be 0 (disc sector; the row u = 0 collapses to the
 /// centre, where the parameterization is degenerate). Closed in v iff angle == TAU exactly.
-/// Normal A_u × A_v = +z.
-pub fn annulus(inner: f64, outer: f64, angle: f64) -> Result<Patch, GeometryError> {
+/// Normal A_u × A_v = +z. `slit`: at 2π the patch stays open in v, its edges v0 and v1 the two
+/// lips of a cut along θ = 0 (a C-ring or a slit disc).
+pub fn annulus(inner: f64, outer: f64, angle: f64, slit: bool) -> Result<Patch, GeometryError> {
     check("inner", inner, "finite and >= 0", inner >= 0.0)?;
     check("outer", outer, "finite and > inner", outer > inner)?;
     check("angle", angle, "in (0, 2π]", angle > 0.0 && angle <= TAU)?;
     let radial = PlaneCurve::line([inner, 0.0], [outer, 0.0]);
     let s = tensor(&radial, &PlaneCurve::unit_arc(0.0, angle), |m, c| [m[0] * c[0], m[0] * c[1], 0.0]);
-    Ok(Patch::new(s, [false, angle == TAU]))
+    Ok(Patch::new(s, [false, angle == TAU && !slit]))
+}
+
+/// A patch of the sphere of radius R about the origin: u → polar angle φ ∈ [φ0, φ1] from +z
+/// (φ0 = 0: a degenerate row at the pole, a cap sector), v → azimuth λ ∈ [λ0, λ1] (at most 2π;
+/// open, so 2π is a cap slit along λ0); point R (sin φ cos λ, sin φ sin λ, cos φ). Normal
+/// outward, as in [`spherical_cap`].
+pub fn spherical_patch(radius: f64, polar: [f64; 2], azimuth: [f64; 2]) -> Result<Patch, GeometryError> {
+    positive("radius", radius)?;
+    check("polar_min", polar[0], "in [0, π)", polar[0] >= 0.0 && polar[0] < PI)?;
+    check("polar_max", polar[1], "in (polar_min, π]", polar[1] > polar[0] && polar[1] <= PI)?;
+    let span = azimuth[1] - azimuth[0];
+    check("azimuth", span, "azimuth_max − azimuth_min in (0, 2π]", span > 0.0 && span <= TAU + 1e-12)?;
+    let meridian = PlaneCurve::unit_arc(polar[0], polar[1]).affine(|q| [radius * q[1], radius * q[0]]);
+    let s = tensor(&meridian, &PlaneCurve::unit_arc(azimuth[0], azimuth[1]), |m, c| [m[0] * c[0], m[0] * c[1], m[1]]);
+    Ok(Patch::new(s, [false, false]))
 }
 
 /// Sphere of radius R about the origin between polar angles φ0 < φ1 (from +z):

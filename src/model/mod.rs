@@ -346,11 +346,19 @@ pub fn build_patch(g: &GeometrySpec) -> Result<Patch, FieldError> {
     let full = |d: f64| if (d - 360.0).abs() < 1e-12 { std::f64::consts::TAU } else { r(d) };
     let res = match g {
         GeometrySpec::Rectangle { lx, ly } => geometry::rectangle(*lx, *ly),
-        GeometrySpec::CylindricalPanel { radius, length, angle_deg } => {
-            geometry::cylindrical_panel(*radius, *length, r(*angle_deg))
+        GeometrySpec::CylindricalPanel { radius, length, angle_deg, from_deg } => {
+            let from = from_deg.map_or(-0.5 * r(*angle_deg), r);
+            geometry::cylindrical_panel_from(*radius, *length, from, r(*angle_deg))
         }
         GeometrySpec::Cylinder { radius, length } => geometry::cylinder(*radius, *length),
-        GeometrySpec::Annulus { inner, outer, angle_deg } => geometry::annulus(*inner, *outer, full(*angle_deg)),
+        GeometrySpec::Annulus { inner, outer, angle_deg, slit } => {
+            geometry::annulus(*inner, *outer, full(*angle_deg), *slit)
+        }
+        GeometrySpec::SphericalPatch { radius, polar_deg, azimuth_deg } => geometry::spherical_patch(
+            *radius,
+            polar_deg.map(r),
+            [r(azimuth_deg[0]), r(azimuth_deg[0]) + full(azimuth_deg[1] - azimuth_deg[0])],
+        ),
         GeometrySpec::SphericalCap { radius, polar_angle_deg } => geometry::spherical_cap(*radius, r(*polar_angle_deg)),
         GeometrySpec::Hemisphere { radius } => geometry::hemisphere(*radius),
         GeometrySpec::SphericalZone { radius, polar_min_deg, polar_max_deg } => {

@@ -113,12 +113,30 @@ tagged_enum! {
         /// Flat rectangle `[0,lx]×[0,ly]` in z = 0; u along x, v along y, normal +z.
         Rectangle { lx: f64, ly: f64 },
         /// Open cylindrical panel, axis x, u along the axis, v along the arc from −angle/2 to angle/2
-        /// about the crown on +z; normal points away from the axis.
-        CylindricalPanel { radius: f64, length: f64, angle_deg: f64 },
+        /// about the crown on +z (or from `from_deg` to `from_deg + angle_deg`, θ = 0 on +z,
+        /// positive toward +y); normal points away from the axis.
+        CylindricalPanel {
+            radius: f64,
+            length: f64,
+            angle_deg: f64,
+            #[serde(default)]
+            from_deg: Option<f64>,
+        },
         /// Closed cylinder, axis x; closed in v.
         Cylinder { radius: f64, length: f64 },
-        /// Annulus or sector in z = 0, u radial, v azimuthal (closed when angle_deg = 360), normal +z.
-        Annulus { inner: f64, outer: f64, angle_deg: f64 },
+        /// Annulus or sector in z = 0, u radial, v azimuthal (closed when angle_deg = 360 unless
+        /// `slit`: then open along θ = 0, its edges v0 and v1 the cut's two lips), normal +z.
+        Annulus {
+            inner: f64,
+            outer: f64,
+            angle_deg: f64,
+            #[serde(default)]
+            slit: bool,
+        },
+        /// Patch of a sphere about the origin between polar angles `polar_deg` (from +z; 0 is
+        /// the pole, a degenerate row) and azimuths `azimuth_deg` (from +x toward +y), open in
+        /// both directions; u polar, v azimuthal, normal outward.
+        SphericalPatch { radius: f64, polar_deg: [f64; 2], azimuth_deg: [f64; 2] },
         /// Spherical cap about +z (pole at u = 0), closed in v.
         SphericalCap { radius: f64, polar_angle_deg: f64 },
         /// Hemisphere about +z.

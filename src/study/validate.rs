@@ -187,7 +187,8 @@ pub fn closed_directions(g: &GeometrySpec) -> [bool; 2] {
     match g {
         GeometrySpec::Rectangle { .. } | GeometrySpec::CylindricalPanel { .. } => [false, false],
         GeometrySpec::Cylinder { .. } => [false, true],
-        GeometrySpec::Annulus { angle_deg, .. } => [false, full(*angle_deg)],
+        GeometrySpec::Annulus { angle_deg, slit, .. } => [false, full(*angle_deg) && !slit],
+        GeometrySpec::SphericalPatch { .. } => [false, false],
         GeometrySpec::SphericalCap { .. }
         | GeometrySpec::Hemisphere { .. }
         | GeometrySpec::SphericalZone { .. }
@@ -235,9 +236,12 @@ fn check_geometry(g: &GeometrySpec, e: &mut Errors) {
             positive(*lx, &p("lx"), e);
             positive(*ly, &p("ly"), e);
         }
-        GeometrySpec::CylindricalPanel { radius, length, angle_deg } => {
+        GeometrySpec::CylindricalPanel { radius, length, angle_deg, from_deg } => {
             positive(*radius, &p("radius"), e);
             positive(*length, &p("length"), e);
+            if let Some(f) = from_deg {
+                finite(*f, &p("from_deg"), e);
+            }
             if !(*angle_deg > 0.0 && *angle_deg < 360.0) {
                 e.push(FieldError::new(
                     p("angle_deg"),
@@ -249,12 +253,36 @@ fn check_geometry(g: &GeometrySpec, e: &mut Errors) {
             positive(*radius, &p("radius"), e);
             positive(*length, &p("length"), e);
         }
-        GeometrySpec::Annulus { inner, outer, angle_deg } => {
+        GeometrySpec::Annulus { inner, outer, angle_deg, slit } => {
             positive(*outer, &p("outer"), e);
             if !(*inner >= 0.0 && inner < outer) {
                 e.push(FieldError::new(p("inner"), format!("must be in [0, outer) = [0, {outer}), got {inner}")));
             }
             angle(*angle_deg, 360.0, &p("angle_deg"), e);
+            if *slit && (*angle_deg - 360.0).abs() >= 1e-12 {
+                e.push(FieldError::new(
+                    p("slit"),
+                    format!("only at angle_deg = 360 (a sector of {angle_deg}° is open already)"),
+                ));
+            }
+        }
+        GeometrySpec::SphericalPatch { radius, polar_deg, azimuth_deg } => {
+            positive(*radius, &p("radius"), e);
+            if !(polar_deg[0] >= 0.0 && polar_deg[0] < polar_deg[1] && polar_deg[1] <= 180.0) {
+                e.push(FieldError::new(
+                    p("polar_deg"),
+                    format!("need 0 <= polar_deg[0] < polar_deg[1] <= 180 degrees, got {polar_deg:?}"),
+                ));
+            }
+            let span = azimuth_deg[1] - azimuth_deg[0];
+            if !(azimuth_deg.iter().all(|a| a.is_finite()) && span > 0.0 && span <= 360.0) {
+                e.push(FieldError::new(
+                    p("azimuth_deg"),
+                    format!(
+                        "need azimuth_deg[0] < azimuth_deg[1] <= azimuth_deg[0] + 360 degrees, got {azimuth_deg:?}"
+                    ),
+                ));
+            }
         }
         GeometrySpec::SphericalCap { radius, polar_angle_deg } => {
             positive(*radius, &p("radius"), e);

@@ -38,7 +38,7 @@ impl Placement {
         let sphere = |r: f64, p0: f64, p1: f64| PlaneCurve::unit_arc(p0, p1).affine(|q| [r * q[1], r * q[0]]);
         let about_z = |curve| Placement { curve, reversed: false, theta0: 0.0, axis_x: false };
         match *g {
-            GeometrySpec::Annulus { inner, outer, angle_deg: 360.0 } => Ok(about_z(PlaneCurve::line([inner, 0.0], [outer, 0.0]))),
+            GeometrySpec::Annulus { inner, outer, angle_deg: 360.0, slit: false } => Ok(about_z(PlaneCurve::line([inner, 0.0], [outer, 0.0]))),
             GeometrySpec::SphericalCap { radius, polar_angle_deg } => Ok(about_z(sphere(radius, 0.0, polar_angle_deg.to_radians()))),
             GeometrySpec::Hemisphere { radius } => Ok(about_z(sphere(radius, 0.0, 0.5 * PI))),
             GeometrySpec::SphericalZone { radius, polar_min_deg, polar_max_deg } => {
