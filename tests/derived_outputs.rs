@@ -7,6 +7,7 @@ mod shipped;
 
 use serde_json::json;
 use shipped::shipped;
+use stimshell::shell::V3;
 use stimshell::study::{self, runner};
 
 fn run(d: &serde_json::Value, tag: &str) -> runner::RunSummary {
@@ -143,7 +144,10 @@ fn reactions_balance_the_roofs_self_weight() {
 
 /// A clamped strip bent far (tip rotation about 50°) by a dead tip force: the clamp's reaction
 /// is minus the applied force in every component along the whole nonlinear path, to the
-/// solver's tolerance (measured ≤ 4.1e-11 relative over the steps; asserted at 4e-10).
+/// solver's tolerance (measured ≤ 4.1e-11 relative over the steps; asserted at 4e-10). Its
+/// moment about the clamp's centre balances the force at the tip edge's current centre (ν = 0
+/// and a uniform edge load keep the tip edge straight, so its mean point is its midpoint):
+/// M = −(x_tip − x₀) × F, measured ≤ 6.1e-10 relative; asserted at 6e-9.
 #[test]
 fn a_clamps_reaction_balances_a_large_deflection_tip_force() {
     let f = 2.0; // N/m on the 0.1 m tip edge: 0.2 N
@@ -157,6 +161,11 @@ fn a_clamps_reaction_balances_a_large_deflection_tip_force() {
         "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 4},
         "points": {"tip": {"uv": [1.0, 0.5]}},
         "outputs": [
+            {"name": "my", "type": "reaction_moment", "at": "u0", "about": [0.0, 0.05, 0.0], "axis": [0.0, 1.0, 0.0]},
+            {"name": "mz", "type": "reaction_moment", "at": "u0", "about": [0.0, 0.05, 0.0], "axis": [0.0, 0.0, 1.0]},
+            {"name": "tx", "type": "position", "at": "tip", "component": "x"},
+            {"name": "ty", "type": "position", "at": "tip", "component": "y"},
+            {"name": "tz", "type": "position", "at": "tip", "component": "z"},
             {"name": "rx", "type": "reaction", "at": "u0", "component": "x"},
             {"name": "ry", "type": "reaction", "at": "u0", "component": "y"},
             {"name": "rz", "type": "reaction", "at": "u0", "component": "z"},
@@ -174,6 +183,14 @@ fn a_clamps_reaction_balances_a_large_deflection_tip_force() {
         for (k, name) in ["rx", "ry", "rz"].iter().enumerate() {
             let err = (st.values[*name] - want[k]).abs() / (f * 0.1);
             assert!(err < 4e-10, "λ {lf}: {name} = {} vs {}", st.values[*name], want[k]);
+        }
+        let arm = V3::new(st.values["tx"], st.values["ty"] - 0.05, st.values["tz"]);
+        let force = V3::new(0.0, 0.3 * f * 0.1 * lf, f * 0.1 * lf);
+        let want = -arm.cross(&force);
+        let scale = 0.1 * f; // N·m: the tip force times the strip's length
+        for (name, k) in [("my", 1), ("mz", 2)] {
+            let err = (st.values[name] - want[k]).abs() / scale;
+            assert!(err < 6e-9, "λ {lf}: {name} = {} vs {}", st.values[name], want[k]);
         }
     }
 }

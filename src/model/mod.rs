@@ -594,12 +594,31 @@ impl ShellModel {
     /// The sum over the field functions at `place` of the full residual `r`
     /// ([`ShellModel::full_residual`]), N: an edge's first two rows (`u0` …), else the corner
     /// function at `uv`. At equilibrium the force the supports there exert on the shell.
-    pub fn reaction(&self, r: &[f64], place: &str, uv: Option<[f64; 2]>) -> V3 {
-        let functions = match crate::geometry::mesh::Edge::parse(place) {
+    /// Also returns the functions summed over.
+    pub fn reaction(&self, r: &[f64], place: &str, uv: Option<[f64; 2]>) -> (V3, Vec<usize>) {
+        let functions: Vec<usize> = match crate::geometry::mesh::Edge::parse(place) {
             Some(edge) => [0, 1].iter().flat_map(|&row| self.mesh.edge_row(edge, row)).collect(),
             None => vec![self.mesh.corner_function(uv.expect("a reaction's point is validated"))],
         };
-        functions.iter().map(|f| V3::new(r[3 * f], r[3 * f + 1], r[3 * f + 2])).sum()
+        (functions.iter().map(|f| V3::new(r[3 * f], r[3 * f + 1], r[3 * f + 2])).sum(), functions)
+    }
+
+    /// The moment (N·m) about `about` of the reactions at `place` ([`ShellModel::reaction`]),
+    /// `Σ_I (x_I − x₀) × R_I` with the current control points `x_I = X_I + u_I` (full DOFs `u`):
+    /// the virtual work of a rigid rotation, exact where the field's space holds the geometry
+    /// (None where it does not: [`Mesh::isoparametric_net`]).
+    pub fn reaction_moment(&self, r: &[f64], u: &[f64], place: &str, uv: Option<[f64; 2]>, about: V3) -> Option<V3> {
+        let net = self.mesh.isoparametric_net()?;
+        let (_, functions) = self.reaction(r, place, uv);
+        Some(
+            functions
+                .iter()
+                .map(|&f| {
+                    let x = net[f] + V3::new(u[3 * f], u[3 * f + 1], u[3 * f + 2]);
+                    (x - about).cross(&V3::new(r[3 * f], r[3 * f + 1], r[3 * f + 2]))
+                })
+                .sum(),
+        )
     }
 
     /// Hands every element's local terms at full DOFs `u` to `add`, in element order. They are

@@ -58,12 +58,23 @@ pub fn evaluate(
                     None => residual.insert(model.full_residual(q, study.solver.linear).map_err(|e| e.to_string())?),
                 };
                 let uv = study.points.get(place).map(|p| p.uv);
-                let f = model.reaction(r, place, uv);
+                let f = model.reaction(r, place, uv).0;
                 match (component, direction) {
                     (Some(c), _) => f[c.index()],
                     (None, Some(d)) => f.dot(&V3::from(*d).normalize()),
                     _ => f64::NAN,
                 }
+            }
+            OutputKind::ReactionMoment { at: place, about, axis } => {
+                let r = match &mut residual {
+                    Some(r) => r,
+                    None => residual.insert(model.full_residual(q, study.solver.linear).map_err(|e| e.to_string())?),
+                };
+                let uv = study.points.get(place).map(|p| p.uv);
+                let m = model.reaction_moment(r, &u, place, uv, V3::from(*about)).ok_or_else(|| {
+                    format!("output `{}`: the geometry is not in the displacement's spline space", o.name)
+                })?;
+                m.dot(&V3::from(*axis).normalize())
             }
             OutputKind::Expression { .. } => continue,
         };

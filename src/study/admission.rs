@@ -187,6 +187,7 @@ fn mesh_checks(mesh: &Mesh, loaded: &LoadedStudy, start: &Start) -> Vec<FieldErr
         }
     }
     errors.extend(checks::support_conflicts(mesh, &start.study, start.stepped_support));
+    errors.extend(checks::reaction_moments(mesh, &start.study));
     errors
 }
 

@@ -843,6 +843,11 @@ tagged_enum! {
             #[serde(default)]
             direction: Option<[f64; 3]>,
         },
+        /// Moment (N·m) about the point `about` (m) of the reactions at `at` (as `reaction`),
+        /// along the unit `axis`: `Σ_I (x_I − x₀) × R_I` over the field functions there, with x_I
+        /// the current control points — exact where the displacement's spline space holds the
+        /// geometry (a rectangle, panels, annuli; not across a pole), which admission checks.
+        ReactionMoment { at: String, about: [f64; 3], axis: [f64; 3] },
         /// An expression of the other outputs (not of other expressions), their values at the
         /// run's first point (`NAME_0`), the parameter `p` and the constants, in their units:
         /// e.g. `"mean_curvature / mean_curvature_0"` (H/H₀), `"gap / d0"`.

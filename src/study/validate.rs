@@ -978,6 +978,14 @@ fn check_outputs(s: &Study, e: &mut Errors) {
                 reaction_place(s, at, &base, e);
                 component_or_direction(component.is_some(), direction.as_ref(), &base, e);
             }
+            OutputKind::ReactionMoment { at, about, axis } => {
+                if edge_exists(at, [false; 2]).is_none() {
+                    point(at, "at");
+                }
+                reaction_place(s, at, &base, e);
+                about.iter().enumerate().for_each(|(k, x)| finite(*x, &format!("{base}/about/{k}"), e));
+                direction_vector(axis, &format!("{base}/axis"), e);
+            }
             OutputKind::Expression { value } => {
                 let outputs = s.measured_outputs();
                 if let Err(msg) = OutputExpr::compile(value, &outputs, s.parameter_alias(), &s.constants) {

@@ -263,7 +263,10 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
     let per_span = (s.discretization.elements[0] / spans).max(1);
     let mut warnings = Vec::new();
     let ends = ends(s, &place, &mut warnings)?;
-    if s.outputs.iter().any(|o| matches!(o.kind, crate::study::OutputKind::Reaction { .. })) {
+    let reaction = |k: &crate::study::OutputKind| {
+        matches!(k, crate::study::OutputKind::Reaction { .. } | crate::study::OutputKind::ReactionMoment { .. })
+    };
+    if s.outputs.iter().any(|o| reaction(&o.kind)) {
         return Err("/outputs: reactions are outputs of the patch model only".into());
     }
     if s.imperfection.is_some() {

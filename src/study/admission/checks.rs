@@ -158,6 +158,19 @@ fn stimulus_fields(s: &StimulusSpec) -> Vec<(String, FieldSpec, bool)> {
     }
 }
 
+/// A reaction moment needs the geometry in the displacement's spline space (its control points
+/// then carry a rigid rotation exactly).
+pub fn reaction_moments(mesh: &Mesh, study: &Study) -> Vec<FieldError> {
+    let wanted = study.outputs.iter().position(|o| matches!(o.kind, crate::study::OutputKind::ReactionMoment { .. }));
+    match wanted {
+        Some(k) if mesh.isoparametric_net().is_none() => vec![FieldError::new(
+            format!("/outputs/{k}"),
+            "a reaction moment needs a geometry that the displacement's spline space holds exactly (rectangle, cylindrical panel, annulus sector, spherical patch away from the pole, ...): this one's field is not isoparametric or has a pole",
+        )],
+        _ => Vec::new(),
+    }
+}
+
 /// A laminate's section at every Gauss point: its material direction has a tangential part
 /// there and its stiffness `[A B; B D]` is positive definite (plies of admissible moduli give
 /// that; a check of what the kernel will receive). Other sections are positive by validation.

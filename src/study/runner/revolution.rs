@@ -99,7 +99,9 @@ fn outputs(
                 let axis = place.to_patch(V3::new(0.0, 0.0, 1.0));
                 m.enclosed_volume(&state, origin.map_or(0.0, |o| V3::from(o).dot(&axis)))
             }
-            OutputKind::Reaction { .. } => unreachable!("the model of revolution refuses reaction outputs"),
+            OutputKind::Reaction { .. } | OutputKind::ReactionMoment { .. } => {
+                unreachable!("the model of revolution refuses reaction outputs")
+            }
             OutputKind::Expression { .. } => continue,
         };
         values.insert(o.name.clone(), v);
