@@ -313,3 +313,29 @@ fn simply_supported_cross_ply_plates_match_the_navier_series() {
         }
     }
 }
+
+/// The hinged roof (`panel_snap_through`) with its section given as three isotropic plies — the
+/// middle one at 37°, which an isotropic ply must not notice — is the homogeneous roof: its
+/// folds and bifurcations through the snap agree with the homogeneous study's. Measured ≤ 2.3e-13
+/// relative over the four events; asserted at 1e-12.
+#[test]
+fn isotropic_plies_snap_like_the_homogeneous_roof() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/panel_snap_through.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let homogeneous = run_inline("roof_homogeneous", &text);
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let (e, nu): (f64, f64) = (3102.75, 0.3);
+    let ply = |angle: f64| {
+        serde_json::json!({"thickness": 12.7 / 3.0, "young_1": e, "young_2": e, "shear_12": e / (2.0 * (1.0 + nu)),
+                            "poisson_12": nu, "angle_deg": angle})
+    };
+    doc["material"] = serde_json::json!({"plies": [ply(0.0), ply(37.0), ply(0.0)]});
+    let plies = run_inline("roof_plies", &doc.to_string());
+    let kinds = |s: &runner::RunSummary| s.events.iter().map(|e| e.kind.clone()).collect::<Vec<_>>();
+    assert_eq!(kinds(&plies), kinds(&homogeneous));
+    assert!(homogeneous.events.len() >= 4, "the roof's two folds and two bifurcations");
+    for (a, b) in plies.events.iter().zip(&homogeneous.events) {
+        let rel = (a.parameter - b.parameter).abs() / b.parameter.abs();
+        assert!(rel < 1e-12, "{}: {} vs {} ({rel:e})", a.kind, a.parameter, b.parameter);
+    }
+}
