@@ -768,10 +768,40 @@ fn hessian_rows(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) {
     hessian_rows_any(z, y, hess, n);
 }
 
+/// [`hessian_rows_any`] with its four-column sums written in AVX2 intrinsics: left to the
+/// autovectorizer, the same loop was compiled to 256-bit code in one build and to scalar code in
+/// the next (an unrelated change elsewhere in the crate: 1.3·10⁹ more instructions on the roof).
+/// Multiplies and adds stay separate (no FMA), so the bits equal the portable path's.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn hessian_rows_avx2(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) {
-    hessian_rows_any(z, y, hess, n);
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    const W: usize = 4;
+    let full = n - n % W;
+    let rows: [&[f64]; 5] = std::array::from_fn(|b| &y[b * n..(b + 1) * n]);
+    for (a, row) in z.chunks_exact_mut(6 * n).enumerate() {
+        for (zp, &(i, j)) in row.chunks_exact_mut(n).zip(&PAIRS) {
+            let h_row = &hess[(3 * a + i) * NY..(3 * a + i + 1) * NY];
+            let hb: [f64; 5] = std::array::from_fn(|b| h_row[3 * b + j]);
+            for k in (0..full).step_by(W) {
+                // SAFETY: AVX2 is enabled for this function; k + W <= full <= n bounds every
+                // row slice (length n) and zp (length n), so the unaligned loads and the
+                // store stay inside them.
+                unsafe {
+                    let mut acc = _mm256_setzero_pd();
+                    for (h, r) in hb.iter().zip(&rows) {
+                        acc = _mm256_add_pd(acc, _mm256_mul_pd(_mm256_set1_pd(*h), _mm256_loadu_pd(r.as_ptr().add(k))));
+                    }
+                    _mm256_storeu_pd(zp.as_mut_ptr().add(k), acc);
+                }
+            }
+            for k in full..n {
+                zp[k] = hb.iter().zip(&rows).fold(0.0, |acc, (h, r)| acc + h * r[k]);
+            }
+        }
+    }
 }
 
 #[inline(always)]
