@@ -30,6 +30,7 @@ fn ply(thickness: f64, angle_deg: f64) -> Ply {
         poisson: 0.25,
         angle: angle_deg.to_radians(),
         expansion: [0.0, 0.0],
+        curvature: [0.0, 0.0],
     }
 }
 
@@ -146,6 +147,7 @@ fn bilayer_of_plies_has_timoshenkos_curvature() {
             poisson: nu,
             angle: 0.0,
             expansion: [x, x],
+            curvature: [0.0, 0.0],
         };
         let lam = Laminate { plies: vec![iso(t1, e1, x1), iso(t2, e2, x2)], direction: Direction::Parameter(0) };
         let nat = lam.natural(&forms, &here(), 1.0).unwrap();
@@ -162,6 +164,27 @@ fn bilayer_of_plies_has_timoshenkos_curvature() {
         let mid = mean - zn * (-k);
         assert!((nat.strain[0] - mid).abs() < 1e-12 * mean.abs().max(1e-3), "ε̄ {} vs {mid}", nat.strain[0]);
         assert!(nat.bending[2].abs() < 1e-12 * k.abs() && nat.strain[2].abs() < 1e-15);
+    }
+}
+
+/// n identical plies, each with its own natural curvature k along the fibre (an orthotropic ply
+/// at 30°): the best linear fit of the saw-tooth eigenstrain −(z − z_k)k is the curvature k/n²
+/// (1 for one ply, ¼ for two), along the same fibre frame, with no mid-plane strain — against
+/// the closed form, to round-off (measured ≤ 2e-15 relative; asserted at 1e-13).
+#[test]
+fn plies_natural_curvatures_add_as_a_saw_tooth() {
+    let forms = flat_frame(V3::x(), V3::y());
+    let k = 2.0;
+    for n in 1..=4 {
+        let one = Ply { curvature: [k, 0.0], ..ply(0.01, 30.0) };
+        let lam = Laminate { plies: vec![one; n], direction: Direction::Parameter(0) };
+        let nat = lam.natural(&forms, &here(), 1.0).unwrap();
+        let want = k / (n * n) as f64;
+        // κ̄ = −k̄ d⊗d with d at 30°: [c², s², 2cs] in strain Voigt form.
+        let (s, c) = 30f64.to_radians().sin_cos();
+        let expect = Vector3::new(c * c, s * s, 2.0 * c * s) * (-want);
+        assert!((nat.bending - expect).abs().max() < 1e-13 * want, "n = {n}: κ̄ {} vs {expect}", nat.bending);
+        assert!(nat.strain.abs().max() < 1e-13 * want * 0.01, "n = {n}: ε̄ {}", nat.strain);
     }
 }
 

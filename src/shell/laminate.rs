@@ -29,6 +29,9 @@ pub struct Ply {
     /// Expansion (eigen-)strains along and across the fibre at unit stimulus amount (Green–
     /// Lagrange, so that the natural strains are linear in the amount).
     pub expansion: [f64; 2],
+    /// The ply's own natural curvatures along and across the fibre at unit amount (1/m, > 0
+    /// curling toward +a₃): an eigenstrain `−(z − z_mid) k` through the ply.
+    pub curvature: [f64; 2],
 }
 
 impl Ply {
@@ -84,10 +87,13 @@ impl Laminate {
         Ok(s)
     }
 
-    /// Natural strains of the plies' expansions times `amount`: `(ε̄, κ̄)` minimizing
-    /// `½ Σ ∫ (ε + zκ − e_k) : C_k : (ε + zκ − e_k) dz`, i.e. `[A B; B D] [ε̄; κ̄] = [N_e; M_e]` with
-    /// `N_e = Σ C_k e_k Δz`, `M_e = Σ C_k e_k ½Δ(z²)` (ρ_r = 1). A more-expanding top ply gives
-    /// κ̄ > 0 (Kiendl's κ = B − b), i.e. a natural curvature away from its side.
+    /// Natural strains of the plies' expansions and curvatures times `amount`: `(ε̄, κ̄)`
+    /// minimizing `½ Σ ∫ (ε + zκ − e_k(z)) : C_k : (ε + zκ − e_k(z)) dz` with the ply eigenstrain
+    /// `e_k(z) = e_k − (z − z_k) k_k` (z_k its mid-height), i.e. `[A B; B D] [ε̄; κ̄] = [N_e; M_e]`
+    /// with `N_e = Σ C_k e_k Δz`, `M_e = Σ C_k (e_k ½Δ(z²) − k_k Δz³/12)` (ρ_r = 1). A
+    /// more-expanding top ply gives κ̄ > 0 (Kiendl's κ = B − b), i.e. a natural curvature away
+    /// from its side; n identical plies of natural curvature k give the laminate k/n² (the
+    /// best linear fit of their saw-tooth eigenstrain).
     pub fn natural(&self, reference: &Forms, at: &PointVars, amount: f64) -> Result<Natural, String> {
         let section = self.section(reference, at)?;
         let frames = self.ply_frames(reference, at)?;
@@ -95,8 +101,10 @@ impl Laminate {
         for ((ply, (z0, z1)), frame) in self.plies.iter().zip(self.heights()).zip(&frames) {
             let c = ply_moduli_voigt(reference, frame, ply.moduli());
             let e = c * ply_strain(frame, ply.expansion) * amount;
+            // The ply's curvature k as a bending strain: κ = −k (strain Voigt, 2κ₁₂ shear).
+            let k = c * ply_strain(frame, ply.curvature) * amount;
             ne += e * (z1 - z0);
-            me += e * (0.5 * (z1 * z1 - z0 * z0));
+            me += e * (0.5 * (z1 * z1 - z0 * z0)) - k * ((z1 - z0).powi(3) / 12.0);
         }
         let s = stiffness_6(&section);
         let rhs = Vector6::new(ne[0], ne[1], ne[2], me[0], me[1], me[2]);

@@ -58,6 +58,7 @@ pub fn section_model(m: &MaterialSpec) -> SectionModel {
                 poisson: p.poisson_12,
                 angle: p.angle_deg.to_radians(),
                 expansion: p.expansion,
+                curvature: p.curvature,
             })
             .collect();
         let direction = m

@@ -230,6 +230,10 @@ pub struct PlySpec {
     /// Lagrange); used by the `layers` stimulus.
     #[serde(default)]
     pub expansion: [f64; 2],
+    /// The ply's own natural curvatures `[k₁, k₂]` along and across the fibre at full stimulus
+    /// amount, 1/m (> 0 curling toward +a₃); used by the `layers` stimulus.
+    #[serde(default)]
+    pub curvature: [f64; 2],
 }
 
 /// One layer of a multilayer section.

@@ -479,6 +479,8 @@ fn check_plies(m: &MaterialSpec, plies: &[crate::study::PlySpec], e: &mut Errors
         finite(p.angle_deg, &path("angle_deg"), e);
         finite(p.expansion[0], &path("expansion/0"), e);
         finite(p.expansion[1], &path("expansion/1"), e);
+        finite(p.curvature[0], &path("curvature/0"), e);
+        finite(p.curvature[1], &path("curvature/1"), e);
     }
 }
 
