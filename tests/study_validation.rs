@@ -412,3 +412,28 @@ fn slit_annuli_off_crown_panels_and_sphere_patches_parse_and_are_checked() {
         "azimuth_deg[0] + 360",
     );
 }
+
+/// Numbers with an exponent are literals in expressions (exmex's default pattern stopped at the
+/// `e`): each evaluates to the value Rust parses from the same text.
+#[test]
+fn expressions_take_numbers_with_exponents() {
+    use stimshell::study::expr::{Field, PointVars};
+    let at = PointVars::new([2.0, 0.0, 0.0], [0.0, 0.0]);
+    for (text, want) in [
+        ("1e-3*x", 2e-3),
+        ("2.5E6 + x", 2.5e6 + 2.0),
+        ("x*1.5e+2", 300.0),
+        (".5e1 - x", 3.0),
+        ("3. * x", 6.0),
+        ("sin(x) * 1e0", 2f64.sin()),
+    ] {
+        let f =
+            Field::compile(&study::FieldSpec::Expr(text.into()), &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(f.eval(&at).unwrap(), want, "{text}");
+    }
+    // The stimulus of the natural-shear test, as a user writes it.
+    let g = serde_json::json!({"type": "tensor", "metric": [1.0, 1.0, "1e-3*lf"]});
+    let mut doc: serde_json::Value = serde_json::from_str(&variant("/stimulus", Some(g))).unwrap();
+    doc["constants"] = serde_json::json!({"lf": 1.0});
+    study::parse(&doc.to_string(), "t").expect("1e-3 parses");
+}

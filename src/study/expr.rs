@@ -6,6 +6,19 @@
 //! and every name in the study's `constants` table.
 
 use exmex::prelude::*;
+use exmex::{literal_matcher_from_pattern, FloatOpsFactory, MatchLiteral};
+
+// Numbers with an exponent too (1e-3, 2.5E6): exmex's default literal pattern stops at the `e`,
+// and "1e-3*g" failed to parse.
+literal_matcher_from_pattern!(Number, r"^([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?");
+
+/// A parsed expression of f64 values with [`Number`] literals.
+type Parsed = FlatEx<f64, FloatOpsFactory<f64>, Number>;
+
+/// Parses `text`, with the error naming the expression.
+fn parse(text: &str) -> Result<Parsed, String> {
+    Parsed::parse(text).map_err(|e| format!("cannot parse expression \"{text}\": {e}"))
+}
 use std::collections::BTreeMap;
 
 /// A compiled scalar field.
@@ -15,7 +28,7 @@ pub enum Field {
     Constant(f64),
     /// A compiled expression and, for each of its variables (in exmex's order), where its value comes from.
     /// (Boxed: a compiled expression is ~1 kB, a constant 8 bytes, and most fields are constants.)
-    Expr { text: String, expr: Box<FlatEx<f64>>, slots: Vec<Slot> },
+    Expr { text: String, expr: Box<Parsed>, slots: Vec<Slot> },
 }
 
 /// Source of one expression variable.
@@ -56,7 +69,7 @@ impl Field {
             crate::study::FieldSpec::Number(v) => return Ok(Field::Constant(*v)),
             crate::study::FieldSpec::Expr(t) => t.clone(),
         };
-        let expr = exmex::parse::<f64>(&text).map_err(|e| format!("cannot parse expression \"{text}\": {e}"))?;
+        let expr = parse(&text)?;
         let mut slots = Vec::new();
         for name in expr.var_names() {
             if let Some(i) = POINT_VARS.iter().position(|v| v == name) {
@@ -107,7 +120,7 @@ impl Field {
 #[derive(Clone, Debug)]
 pub struct ParameterExpr {
     text: String,
-    expr: FlatEx<f64>,
+    expr: Parsed,
     /// For each exmex variable: `None` for the parameter, else a constant's value.
     slots: Vec<Option<f64>>,
 }
@@ -120,7 +133,7 @@ impl ParameterExpr {
     /// when the study parameter is `/constants/NAME`, so that it does not read its start value).
     /// Other variables must be study constants.
     pub fn compile(text: &str, alias: Option<&str>, constants: &BTreeMap<String, f64>) -> Result<Self, String> {
-        let expr = exmex::parse::<f64>(text).map_err(|e| format!("cannot parse expression \"{text}\": {e}"))?;
+        let expr = parse(text)?;
         let mut slots = Vec::new();
         for name in expr.var_names() {
             if name == PARAMETER_VAR || Some(name.as_str()) == alias {
@@ -151,7 +164,7 @@ impl ParameterExpr {
 /// study's constants, e.g. `"mean_curvature / mean_curvature_0"` or `"gap / d0"`.
 #[derive(Clone, Debug)]
 pub struct OutputExpr {
-    expr: FlatEx<f64>,
+    expr: Parsed,
     slots: Vec<OutputSlot>,
 }
 
@@ -177,7 +190,7 @@ impl OutputExpr {
         alias: Option<&str>,
         constants: &BTreeMap<String, f64>,
     ) -> Result<Self, String> {
-        let expr = exmex::parse::<f64>(text).map_err(|e| format!("cannot parse expression \"{text}\": {e}"))?;
+        let expr = parse(text)?;
         let slot = |name: &str| -> Option<OutputSlot> {
             if outputs.contains(&name) {
                 return Some(OutputSlot::Output(name.into()));
