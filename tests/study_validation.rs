@@ -187,12 +187,12 @@ fn every_bad_variant_names_its_path_and_what_is_accepted() {
         (
             variant("/stimulus", Some(json!({"type": "orthotropic", "direction": [1, 2]}))),
             "/stimulus/direction",
-            "must be \"u\", \"v\" or a vector [x, y, z]",
+            "must be \"u\", \"v\", a vector [x, y, z] of numbers or {\"from\"",
         ),
         (
             variant("/stimulus", Some(json!({"type": "orthotropic", "direction": "w"}))),
             "/stimulus/direction",
-            "must be \"u\", \"v\" or a vector [x, y, z]",
+            "must be \"u\", \"v\", a vector [x, y, z] of numbers or {\"from\"",
         ),
         (
             variant("/stimulus", Some(json!({"type": "orthotropic", "direction": [0, 0, 0]}))),

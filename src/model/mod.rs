@@ -28,8 +28,12 @@
 
 pub mod axisymmetric;
 pub mod fields;
+pub mod pressure;
 pub mod problem;
+pub mod reactions;
 pub mod symmetry;
+
+pub use pressure::pressure_stiffness_note;
 
 use crate::geometry::mesh::{gather, Edge, EdgePoint, LocalBasis, Mesh, MeshError};
 use crate::geometry::{self, Patch};
@@ -548,79 +552,6 @@ impl ShellModel {
         Ok(total)
     }
 
-    /// The residual at every DOF (`3 I + i`, N) at unknowns `q`, the held ones included: there
-    /// it is the force the supports exert on the shell (R = f_int − f_ext = f_support at
-    /// equilibrium), at the free ones the out-of-balance force. `linear`: the residual of the
-    /// linear analysis, `R(0) + K₀ u` (its solution balances that one, not the nonlinear R).
-    /// One residual pass (one tangent pass at u = 0 for `linear`).
-    pub fn full_residual(&self, q: &[f64], linear: bool) -> Result<Vec<f64>, ModelError> {
-        let u = self.full(q);
-        let mut out = vec![0.0; u.len()];
-        let add = |functions: &[usize], r: &[f64], out: &mut [f64]| {
-            for (f, rf) in functions.iter().zip(r.chunks_exact(3)) {
-                (0..3).for_each(|i| out[3 * f + i] += rf[i]);
-            }
-        };
-        let at = if linear { vec![0.0; u.len()] } else { u.clone() };
-        let order = if linear { Order::Tangent } else { Order::Residual };
-        let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        let Scratch { wave, serial } = &mut *scratch;
-        self.for_each_element(&at, order, None, wave, |e, l| {
-            let functions = &self.mesh.elements[e].functions;
-            let mut r = l.r.clone();
-            if linear {
-                let ul = crate::geometry::mesh::gather(functions, &u);
-                for (a, ra) in r.iter_mut().enumerate() {
-                    *ra += l.k[a * ul.len()..(a + 1) * ul.len()].iter().zip(&ul).map(|(k, x)| k * x).sum::<f64>();
-                }
-            }
-            add(functions, &r, &mut out)
-        })?;
-        let c = &self.config;
-        for p in &c.points {
-            gather_into(&p.functions, &at, &mut serial.ul);
-            let r = zeroed(&mut serial.r, serial.ul.len());
-            loads::add_dead(&p.n, &p.force, &serial.ul, c.load_factor, r);
-            add(&p.functions, r, &mut out);
-        }
-        for m in &c.moments {
-            // Linear: the moment's load vector at u = 0 (its stiffness is not in K₀).
-            self.edge_moment_terms(m, &at, Order::Residual, serial);
-            add(&m.functions, &serial.r, &mut out);
-        }
-        Ok(out)
-    }
-
-    /// The sum over the field functions at `place` of the full residual `r`
-    /// ([`ShellModel::full_residual`]), N: an edge's first two rows (`u0` …), else the corner
-    /// function at `uv`. At equilibrium the force the supports there exert on the shell.
-    /// Also returns the functions summed over.
-    pub fn reaction(&self, r: &[f64], place: &str, uv: Option<[f64; 2]>) -> (V3, Vec<usize>) {
-        let functions: Vec<usize> = match crate::geometry::mesh::Edge::parse(place) {
-            Some(edge) => [0, 1].iter().flat_map(|&row| self.mesh.edge_row(edge, row)).collect(),
-            None => vec![self.mesh.corner_function(uv.expect("a reaction's point is validated"))],
-        };
-        (functions.iter().map(|f| V3::new(r[3 * f], r[3 * f + 1], r[3 * f + 2])).sum(), functions)
-    }
-
-    /// The moment (N·m) about `about` of the reactions at `place` ([`ShellModel::reaction`]),
-    /// `Σ_I (x_I − x₀) × R_I` with the current control points `x_I = X_I + u_I` (full DOFs `u`):
-    /// the virtual work of a rigid rotation, exact where the field's space holds the geometry
-    /// (None where it does not: [`Mesh::isoparametric_net`]).
-    pub fn reaction_moment(&self, r: &[f64], u: &[f64], place: &str, uv: Option<[f64; 2]>, about: V3) -> Option<V3> {
-        let net = self.mesh.isoparametric_net()?;
-        let (_, functions) = self.reaction(r, place, uv);
-        Some(
-            functions
-                .iter()
-                .map(|&f| {
-                    let x = net[f] + V3::new(u[3 * f], u[3 * f + 1], u[3 * f + 2]);
-                    (x - about).cross(&V3::new(r[3 * f], r[3 * f + 1], r[3 * f + 2]))
-                })
-                .sum(),
-        )
-    }
-
     /// Hands every element's local terms at full DOFs `u` to `add`, in element order. They are
     /// computed in parallel in waves of [`WAVE`] elements into the buffers `locals` and added by
     /// one thread, so every sum has the same operands in the same order whatever the number of
@@ -1089,65 +1020,6 @@ impl Configuration {
         }
         Ok(())
     }
-}
-
-/// Where a follower pressure's load stiffness in the tangent is not exact: None when the
-/// study has no pressure on the surface alone (a `closed_by` pressure is conservative), is
-/// linear, or every edge of its patch is exact.
-///
-/// The tangent carries the symmetric part of the pressure's load stiffness (element by
-/// element, ½(K + Kᵀ)). The exact derivative differs from it by a boundary integral of
-/// `p (δu × Δu)·τ` along the edges (τ the edge tangent), which vanishes on a closed surface, at
-/// an edge of zero length (a pole), and wherever the edge's free displacements δu, Δu lie on
-/// one line or in one plane that holds τ: an edge clamped, pinned, a symmetry plane, or fixed
-/// in two or three components, or in one component c with the edge normal to c (a rim on
-/// rollers). Elsewhere — a free edge, or one fixed in a component along it — the pressure is
-/// not conservative: the tangent is then not its Jacobian (Newton converges linearly) and the
-/// stability counts are those of its symmetric part, which the note says. (Discretely, the
-/// identity holds up to the quadrature's error: the integrands are of higher degree than
-/// p + 1 Gauss points integrate.) `tests/follower_pressure.rs` checks these statements against
-/// finite differences.
-pub fn pressure_stiffness_note(mesh: &Mesh, study: &Study) -> Option<String> {
-    use crate::study::SupportSpec;
-    let pressure = study.loads.iter().position(|l| matches!(l, LoadSpec::Pressure { closed_by: None, .. }))?;
-    if study.solver.linear {
-        return None;
-    }
-    let exact = |edge: Edge, points: &[crate::geometry::mesh::EdgePoint]| {
-        let mut held = [false; 3];
-        for s in study.supports.iter().filter(|s| s.at() == edge.name()) {
-            match s {
-                SupportSpec::Clamped { .. } | SupportSpec::Pinned { .. } | SupportSpec::Symmetry { .. } => return true,
-                SupportSpec::Fixed { components, .. } => components.iter().for_each(|c| held[c.index()] = true),
-                _ => {}
-            }
-        }
-        let along = if matches!(edge, Edge::U0 | Edge::U1) { 1 } else { 0 };
-        match held.iter().filter(|h| **h).count() {
-            0 => false,
-            1 => {
-                let c = held.iter().position(|h| *h).expect("one held component");
-                points.iter().all(|p| p.frame.a[along][c].abs() <= 1e-9 * p.frame.a[along].norm())
-            }
-            _ => true,
-        }
-    };
-    let size = mesh.points.iter().map(|p| p.area).sum::<f64>().sqrt();
-    let open: Vec<&str> = [Edge::U0, Edge::U1, Edge::V0, Edge::V1]
-        .into_iter()
-        .filter(|e| !mesh.patch.closed[if matches!(e, Edge::U0 | Edge::U1) { 0 } else { 1 }])
-        .filter_map(|e| {
-            let points = mesh.edge_points(e);
-            let length: f64 = points.iter().map(|p| p.length).sum();
-            (length > 1e-9 * size && !exact(e, &points)).then(|| e.name())
-        })
-        .collect();
-    (!open.is_empty()).then(|| {
-        format!(
-            "/loads/{pressure}: the follower pressure is not conservative on this shell (edges {} are free or held along themselves): the tangent carries the symmetric part of its load stiffness, exact only on closed surfaces and where the free displacements of every edge lie in a plane that holds the edge (clamped, pinned, symmetry, fixed in two components or in the one normal to the edge), so Newton converges more slowly and the stability counts are those of that symmetric part; a `closed_by` point makes it conservative",
-            open.join(", ")
-        )
-    })
 }
 
 /// The position variables (x, y, z, u, v, …) of a Gauss point for the study's fields.

@@ -524,9 +524,10 @@ fn constant_value(field: &crate::study::expr::Field) -> Result<Option<f64>, Stri
 fn check_direction(d: &DirectionSpec, constants: &std::collections::BTreeMap<String, f64>, path: &str, e: &mut Errors) {
     match d {
         DirectionSpec::Parameter(p) if p == "u" || p == "v" => {}
-        DirectionSpec::Parameter(p) => {
-            e.push(FieldError::new(path, format!("must be \"u\", \"v\" or a vector [x, y, z], got \"{p}\"")))
-        }
+        DirectionSpec::Parameter(p) => e.push(FieldError::new(
+            path,
+            format!("must be \"u\", \"v\", a vector [x, y, z] or {{\"from\", \"angle_deg\"}}, got \"{p}\""),
+        )),
         DirectionSpec::Vector(v) => direction_vector(v, path, e),
         DirectionSpec::Angle { angle_deg, .. } => {
             let path = format!("{path}/angle_deg");
