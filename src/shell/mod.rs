@@ -778,27 +778,46 @@ fn hessian_rows_avx2(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) 
     use std::arch::x86_64::{
         _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
     };
-    const W: usize = 4;
-    let full = n - n % W;
+    for_each_row_block(z, y, hess, n, |head, rows, hb| {
+        for k in (0..head.len()).step_by(ROW_BLOCK) {
+            // SAFETY: AVX2 is enabled for this function; k + ROW_BLOCK <= head.len() <= n bounds
+            // every row slice (length n) and head, so the unaligned loads and the store stay
+            // inside them.
+            unsafe {
+                let mut acc = _mm256_setzero_pd();
+                for (h, r) in hb.iter().zip(rows) {
+                    acc = _mm256_add_pd(acc, _mm256_mul_pd(_mm256_set1_pd(*h), _mm256_loadu_pd(r.as_ptr().add(k))));
+                }
+                _mm256_storeu_pd(head.as_mut_ptr().add(k), acc);
+            }
+        }
+    });
+}
+
+/// Columns summed together in registers by the Hessian rows' kernels.
+const ROW_BLOCK: usize = 4;
+
+/// `z`'s rows `H^(a,ij) Y` for every frame block a and component pair (i, j): the head of each
+/// row (a multiple of [`ROW_BLOCK`] columns) by `head(z_row_head, y_rows, h)` with `h` the five
+/// weights `H_(a,i)(b,j)`, the remaining columns here.
+#[inline(always)]
+fn for_each_row_block(
+    z: &mut [f64],
+    y: &[f64],
+    hess: &[f64; NY * NY],
+    n: usize,
+    mut head: impl FnMut(&mut [f64], &[&[f64]; 5], &[f64; 5]),
+) {
+    let full = n - n % ROW_BLOCK;
     let rows: [&[f64]; 5] = std::array::from_fn(|b| &y[b * n..(b + 1) * n]);
     for (a, row) in z.chunks_exact_mut(6 * n).enumerate() {
         for (zp, &(i, j)) in row.chunks_exact_mut(n).zip(&PAIRS) {
             let h_row = &hess[(3 * a + i) * NY..(3 * a + i + 1) * NY];
             let hb: [f64; 5] = std::array::from_fn(|b| h_row[3 * b + j]);
-            for k in (0..full).step_by(W) {
-                // SAFETY: AVX2 is enabled for this function; k + W <= full <= n bounds every
-                // row slice (length n) and zp (length n), so the unaligned loads and the
-                // store stay inside them.
-                unsafe {
-                    let mut acc = _mm256_setzero_pd();
-                    for (h, r) in hb.iter().zip(&rows) {
-                        acc = _mm256_add_pd(acc, _mm256_mul_pd(_mm256_set1_pd(*h), _mm256_loadu_pd(r.as_ptr().add(k))));
-                    }
-                    _mm256_storeu_pd(zp.as_mut_ptr().add(k), acc);
-                }
-            }
-            for k in full..n {
-                zp[k] = hb.iter().zip(&rows).fold(0.0, |acc, (h, r)| acc + h * r[k]);
+            let (first, tail) = zp.split_at_mut(full);
+            head(first, &rows, &hb);
+            for (k, zc) in tail.iter_mut().enumerate() {
+                *zc = hb.iter().zip(&rows).fold(0.0, |acc, (h, r)| acc + h * r[full + k]);
             }
         }
     }
@@ -807,31 +826,21 @@ fn hessian_rows_avx2(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) 
 #[inline(always)]
 fn hessian_rows_any(z: &mut [f64], y: &[f64], hess: &[f64; NY * NY], n: usize) {
     // Four columns at a time, summed over b in registers (a row-at-a-time axpy reloads and
-    // stores z for every b: twice the memory traffic). The five rows of y are split once and
-    // walked in chunks, so the inner loop has no index arithmetic or bounds checks (they were
-    // half of this function's instructions).
-    const W: usize = 4;
-    let full = n - n % W;
-    let rows: [&[f64]; 5] = std::array::from_fn(|b| &y[b * n..(b + 1) * n]);
-    for (a, row) in z.chunks_exact_mut(6 * n).enumerate() {
-        for (zp, &(i, j)) in row.chunks_exact_mut(n).zip(&PAIRS) {
-            let h_row = &hess[(3 * a + i) * NY..(3 * a + i + 1) * NY];
-            let hb: [f64; 5] = std::array::from_fn(|b| h_row[3 * b + j]);
-            let (head, tail) = zp.split_at_mut(full);
-            let chunks = rows.map(|r| r[..full].chunks_exact(W));
-            let [c0, c1, c2, c3, c4] = chunks;
-            for (zc, ((((y0, y1), y2), y3), y4)) in head.chunks_exact_mut(W).zip(c0.zip(c1).zip(c2).zip(c3).zip(c4)) {
-                let mut acc = [0.0; W];
-                for (h, yb) in hb.iter().zip([y0, y1, y2, y3, y4]) {
-                    (0..W).for_each(|l| acc[l] += h * yb[l]);
-                }
-                zc.copy_from_slice(&acc);
+    // stores z for every b: twice the memory traffic). The five rows of y are walked in chunks,
+    // so the inner loop has no index arithmetic or bounds checks (they were half of this
+    // function's instructions).
+    for_each_row_block(z, y, hess, n, |head, rows, hb| {
+        let full = head.len();
+        let [c0, c1, c2, c3, c4] = rows.map(|r| r[..full].chunks_exact(ROW_BLOCK));
+        for (zc, ((((y0, y1), y2), y3), y4)) in head.chunks_exact_mut(ROW_BLOCK).zip(c0.zip(c1).zip(c2).zip(c3).zip(c4))
+        {
+            let mut acc = [0.0; ROW_BLOCK];
+            for (h, yb) in hb.iter().zip([y0, y1, y2, y3, y4]) {
+                (0..ROW_BLOCK).for_each(|l| acc[l] += h * yb[l]);
             }
-            for (k, zc) in tail.iter_mut().enumerate() {
-                *zc = hb.iter().zip(&rows).fold(0.0, |acc, (h, r)| acc + h * r[full + k]);
-            }
+            zc.copy_from_slice(&acc);
         }
-    }
+    });
 }
 
 /// An element's tangent `K = Σ_q B_qᵀ H_q B_q` from its points' [`FrameHessian`]s as one matrix
