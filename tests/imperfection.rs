@@ -4,7 +4,7 @@
 //! unity), and a sinusoidal imperfection of a compressed strip is amplified by the beam-column
 //! factor λ/(1 − λ), λ = P/P_cr.
 
-use serde_json::json;
+use serde_json::{json, Value};
 use stimshell::model::ShellModel;
 use stimshell::study::{self, runner};
 
@@ -124,5 +124,61 @@ fn a_sinusoidal_imperfection_is_amplified_by_the_beam_column_factor() {
         let dev = (got - want).abs() / want;
         let bound = 3.0 * eps_cr * target / (1.0 - target);
         assert!(dev < bound, "λ {target}: w {got} vs {want} (deviation {dev:e}, bound {bound:e})");
+    }
+}
+
+/// The strip's linear-buckling mode, written by a run (`modes/buckling_1.json`), as the
+/// imperfection of a second run: the first multiplier is Euler's load (P_cr = π²Et³/12 per
+/// width: measured 2.1e-6 above it on 16 elements, 3.2e-7 on 32; asserted at 2.1e-5),
+/// and its imperfection — the sine the mode is, of midspan amplitude a₀ read from the imperfect
+/// model — is amplified by λ/(1 − λ) with the same extensibility deviation as the projected
+/// sine's (asserted at 3 ε_cr λ/(1 − λ)).
+#[test]
+fn a_linear_buckling_mode_is_an_imperfection() {
+    let (e, t, a): (f64, f64, f64) = (1.0e6, 0.01, 1.0e-4);
+    let pcr = std::f64::consts::PI.powi(2) * e * t.powi(3) / 12.0;
+    let strip = |imperfection: Value, end: f64, buckling: usize| {
+        json!({
+            "name": "strip",
+            "geometry": {"type": "rectangle", "lx": 1.0, "ly": 0.1},
+            "discretization": {"degree": 3, "elements": [16, 1]},
+            "material": {"young": e, "poisson": 0.0, "thickness": t},
+            "imperfection": imperfection,
+            "points": {"mid": {"uv": [0.5, 0.5]}, "corner": {"uv": [0.0, 0.0]}},
+            "supports": [
+                {"type": "fixed", "at": "u0", "components": ["x", "z"]},
+                {"type": "fixed", "at": "u1", "components": ["z"]},
+                {"type": "fixed", "at": "corner", "components": ["y"]}
+            ],
+            "loads": [{"type": "edge_force", "at": "u1", "force": [-pcr, 0.0, 0.0]}],
+            "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": end, "steps": 3,
+                          "targets": [0.25, 0.5, 0.75]},
+            "stability": {"linear_buckling": buckling},
+            "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "z"}]
+        })
+    };
+    let run = |doc: &Value, tag: &str| {
+        let loaded = study::parse(&doc.to_string(), "strip").unwrap_or_else(|e| panic!("{e}"));
+        let dir = std::env::temp_dir().join(format!("stimshell-buckling-{tag}-{}", std::process::id()));
+        let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+        (s, dir)
+    };
+    let (_, dir) = run(&strip(Value::Null, 0.25, 1), "perfect");
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+    let lb = &result["linear_buckling"];
+    let lambda = lb["critical_parameters"][0].as_f64().unwrap();
+    assert!((lambda - 1.0).abs() < 2.1e-5, "first multiplier {lambda} vs Euler's 1");
+    let file = dir.join(lb["mode_files"][0].as_str().unwrap());
+    let imperfect = strip(json!({"type": "mode", "file": file.to_str().unwrap(), "amplitude": a}), 0.75, 0);
+    let a0 = model(&imperfect).reference_position([0.5, 0.5])[2];
+    assert!(a0.abs() > 0.9 * a && a0.abs() <= a * (1.0 + 1e-12), "midspan imperfection {a0} of the largest {a}");
+    let (s, _) = run(&imperfect, "imperfect");
+    let eps_cr = pcr / (e * t);
+    for target in [0.25, 0.5, 0.75] {
+        let step = s.steps.iter().find(|st| (st.parameter - target).abs() < 1e-12).expect("the target is hit");
+        let want = a0 * target / (1.0 - target);
+        let dev = (step.values["w_mid"] - want).abs() / want.abs();
+        let bound = 3.0 * eps_cr * target / (1.0 - target);
+        assert!(dev < bound, "λ {target}: w {} vs {want} (deviation {dev:e}, bound {bound:e})", step.values["w_mid"]);
     }
 }

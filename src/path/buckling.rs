@@ -10,8 +10,12 @@ use crate::shell::Order;
 /// solved here from u = 0): `(K₀ + λ K_G) φ = 0` with K₀ the tangent at u₀, and K_G = dK_T/dp
 /// along the linear prebuckling path `u = u₀ + λ z`, `K₀ z = −∂R/∂p` (central difference of two
 /// tangent assemblies). Returns the smallest positive λ values (parameter increments from the
-/// start) and the critical parameter values.
-pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json::Value, String> {
+/// start) and the critical parameter values, and the model's own modes `(λ, φ)` (φ in its
+/// unknowns), λ ascending.
+pub fn linear_buckling(
+    pr: &mut ShellProblem,
+    count: usize,
+) -> Result<(serde_json::Value, Vec<(f64, Vec<f64>)>), String> {
     let p0 = pr.study.parameter.start;
     let ns = crate::path::solver::NewtonSettings {
         tolerance: pr.study.solver.tolerance,
@@ -32,7 +36,8 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
         apply: &|a, x, y| model.apply(a, x, y),
         factorize: &|s, a| model.factorize(s, a),
     };
-    let own = multipliers(&own_op, &k0, kg, count, solver)?;
+    let own_modes = modes(&own_op, &k0, kg, count, solver)?;
+    let own: Vec<f64> = own_modes.iter().map(|m| m.0).collect();
     // A symmetry-reduced model's other classes: the same K₀ and K_G on their DOF maps.
     let mut classes = Vec::new();
     let labels = pr.side_classes();
@@ -74,7 +79,7 @@ pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<serde_json
             .collect::<serde_json::Map<_, _>>()
             .into();
     }
-    Ok(out)
+    Ok((out, own_modes))
 }
 
 /// The start state u₀ (Newton from u = 0 at p0) and the states u₀ ± h z along the linear
@@ -149,10 +154,21 @@ pub fn linear_buckling_revolution(
 fn multipliers(
     op: &Operator,
     k0: &SymmetricMatrix,
+    kg: SymmetricMatrix,
+    count: usize,
+    solver: LdltSolver,
+) -> Result<Vec<f64>, String> {
+    Ok(modes(op, k0, kg, count, solver)?.into_iter().map(|m| m.0).collect())
+}
+
+/// [`multipliers`] with their modes φ (in the operator's unknowns).
+fn modes(
+    op: &Operator,
+    k0: &SymmetricMatrix,
     mut kg: SymmetricMatrix,
     count: usize,
     mut solver: LdltSolver,
-) -> Result<Vec<f64>, String> {
+) -> Result<Vec<(f64, Vec<f64>)>, String> {
     let n = op.n;
     kg.scale(-1.0);
     solver.set_pivot_tolerance(f64::EPSILON);
@@ -174,9 +190,15 @@ fn multipliers(
         &mut |v, w| (op.apply)(k0, v, w),
     )
     .map_err(|e| e.to_string())?;
-    let mut lambdas: Vec<f64> = pairs.values.iter().filter(|m| **m > 0.0).map(|m| 1.0 / m).collect();
-    lambdas.sort_by(f64::total_cmp);
-    Ok(lambdas)
+    Ok(modes_of(pairs))
+}
+
+/// The positive pairs `(λ = 1/μ, φ)` of ARPACK's `(μ, φ)`, λ ascending.
+fn modes_of(pairs: stimshell_arpack::Eigenpairs) -> Vec<(f64, Vec<f64>)> {
+    let mut modes: Vec<(f64, Vec<f64>)> =
+        pairs.values.into_iter().zip(pairs.vectors).filter(|(m, _)| *m > 0.0).map(|(m, v)| (1.0 / m, v)).collect();
+    modes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    modes
 }
 
 /// y = A x for a matrix of an operator.

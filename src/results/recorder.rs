@@ -294,6 +294,35 @@ impl Recorder<'_> {
         Ok(removed)
     }
 
+    /// Writes the model's own linear-buckling modes `(λ, φ)` as `modes/buckling_K.json` (K from
+    /// 1, λ ascending), control-point displacements in the format of the event modes, so that
+    /// an `imperfection` of `type` `mode` can read them. Returns the files' names.
+    pub(crate) fn write_buckling_modes(
+        &self,
+        pr: &ShellProblem,
+        modes: &[(f64, Vec<f64>)],
+        p0: f64,
+    ) -> Result<Vec<String>, String> {
+        let [nu, nv] = pr.model.control_net();
+        let dir = self.writer.dir().join("modes");
+        std::fs::create_dir_all(&dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+        let mut names = Vec::new();
+        for (k, (lambda, mode)) in modes.iter().enumerate() {
+            let full = pr.model.direction_field(mode);
+            let doc = serde_json::json!({
+                "kind": "linear_buckling", "multiplier": lambda, "critical_parameter": p0 + lambda,
+                "control_net": [nu, nv],
+                "note": "displacement of each field control point (index i + n_u j; at a C1 pole its two rows are replaced by three functions at the end), the mode of (K0 + lambda KG) phi = 0 about the start, scaled as ARPACK returned it",
+                "displacements": full.chunks(3).collect::<Vec<_>>(),
+            });
+            let name = format!("modes/buckling_{}.json", k + 1);
+            let path = self.writer.dir().join(&name);
+            std::fs::write(&path, doc.to_string()).map_err(|e| format!("writing {}: {e}", path.display()))?;
+            names.push(name);
+        }
+        Ok(names)
+    }
+
     /// Energies and outputs at a state; the edge rotations are unwrapped from the path's last
     /// recorded state, so the energy of an edge moment is continuous through any number of turns.
     pub(crate) fn evaluate(

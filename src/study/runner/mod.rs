@@ -227,8 +227,20 @@ fn run_problem(
         extra.insert("model".to_string(), serde_json::json!({"choice": "patch", "reason": reason}));
     }
     if s.stability.linear_buckling > 0 {
-        let b = crate::path::buckling::linear_buckling(&mut problem, s.stability.linear_buckling);
-        extra.insert("linear_buckling".to_string(), b.unwrap_or_else(|e| serde_json::json!({"error": e})));
+        let b = match crate::path::buckling::linear_buckling(&mut problem, s.stability.linear_buckling) {
+            Ok((mut b, modes)) => {
+                match rec.write_buckling_modes(&problem, &modes, s.parameter.start) {
+                    Ok(files) => b["mode_files"] = files.into(),
+                    Err(e) => {
+                        rec.warnings.push(format!("the linear-buckling modes were not written: {e}"));
+                        b["mode_files_error"] = e.into();
+                    }
+                }
+                b
+            }
+            Err(e) => serde_json::json!({"error": e}),
+        };
+        extra.insert("linear_buckling".to_string(), b);
     }
     let stepping = s.solver.linear || s.solver.method == Method::Stepping;
     let result = match prefix {
