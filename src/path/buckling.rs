@@ -168,7 +168,7 @@ fn modes(
     mut kg: SymmetricMatrix,
     count: usize,
     mut solver: LdltSolver,
-) -> Result<Vec<(f64, Vec<f64>)>, String> {
+) -> Result<Vec<Mode>, String> {
     let n = op.n;
     kg.scale(-1.0);
     solver.set_pivot_tolerance(f64::EPSILON);
@@ -193,9 +193,12 @@ fn modes(
     Ok(modes_of(pairs))
 }
 
+/// A buckling multiplier λ and its mode φ (in the operator's unknowns).
+pub type Mode = (f64, Vec<f64>);
+
 /// The positive pairs `(λ = 1/μ, φ)` of ARPACK's `(μ, φ)`, λ ascending.
-fn modes_of(pairs: stimshell_arpack::Eigenpairs) -> Vec<(f64, Vec<f64>)> {
-    let mut modes: Vec<(f64, Vec<f64>)> =
+fn modes_of(pairs: stimshell_arpack::Eigenpairs) -> Vec<Mode> {
+    let mut modes: Vec<Mode> =
         pairs.values.into_iter().zip(pairs.vectors).filter(|(m, _)| *m > 0.0).map(|(m, v)| (1.0 / m, v)).collect();
     modes.sort_by(|a, b| a.0.total_cmp(&b.0));
     modes
