@@ -12,10 +12,7 @@ use crate::shell::Order;
 /// tangent assemblies). Returns the smallest positive λ values (parameter increments from the
 /// start) and the critical parameter values, and the model's own modes `(λ, φ)` (φ in its
 /// unknowns), λ ascending.
-pub fn linear_buckling(
-    pr: &mut ShellProblem,
-    count: usize,
-) -> Result<(serde_json::Value, Vec<(f64, Vec<f64>)>), String> {
+pub fn linear_buckling(pr: &mut ShellProblem, count: usize) -> Result<(serde_json::Value, Vec<Mode>), String> {
     let p0 = pr.study.parameter.start;
     let ns = crate::path::solver::NewtonSettings {
         tolerance: pr.study.solver.tolerance,
