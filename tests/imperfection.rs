@@ -84,6 +84,62 @@ fn a_mode_of_equal_displacements_translates_the_surface() {
     );
 }
 
+/// Young's modulus (Pa), thickness (m) and Euler's load P_cr = π²Et³/12 (N per unit width) of
+/// the pinned strips below (L = 1, width 0.1, ν = 0: a beam).
+const STRIP_E: f64 = 1.0e6;
+const STRIP_T: f64 = 0.01;
+
+fn strip_pcr() -> f64 {
+    std::f64::consts::PI.powi(2) * STRIP_E * STRIP_T.powi(3) / 12.0
+}
+
+/// The pinned strip with `imperfection`, compressed by the load factor times P_cr up to `end`
+/// (hitting λ = 0.25, 0.5, 0.75), with `buckling` linear-buckling multipliers reported.
+fn strip(imperfection: Value, end: f64, buckling: usize) -> Value {
+    json!({
+        "name": "strip",
+        "geometry": {"type": "rectangle", "lx": 1.0, "ly": 0.1},
+        "discretization": {"degree": 3, "elements": [16, 1]},
+        "material": {"young": STRIP_E, "poisson": 0.0, "thickness": STRIP_T},
+        "constants": {"pi": std::f64::consts::PI},
+        "imperfection": imperfection,
+        "points": {"mid": {"uv": [0.5, 0.5]}, "corner": {"uv": [0.0, 0.0]}},
+        "supports": [
+            {"type": "fixed", "at": "u0", "components": ["x", "z"]},
+            {"type": "fixed", "at": "u1", "components": ["z"]},
+            {"type": "fixed", "at": "corner", "components": ["y"]}
+        ],
+        "loads": [{"type": "edge_force", "at": "u1", "force": [-strip_pcr(), 0.0, 0.0]}],
+        "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": end, "steps": 3,
+                      "targets": [0.25, 0.5, 0.75]},
+        "stability": {"linear_buckling": buckling},
+        "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "z"}]
+    })
+}
+
+/// Runs a strip study into a directory tagged `tag`.
+fn run_strip(doc: &Value, tag: &str) -> (runner::RunSummary, std::path::PathBuf) {
+    let loaded = study::parse(&doc.to_string(), "strip").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-strip-{tag}-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert_eq!(s.status, "completed");
+    (s, dir)
+}
+
+/// At λ = 0.25, 0.5, 0.75 the midspan deflection added to the imperfection's `a0` is
+/// a0 λ/(1 − λ) up to 3 ε_cr λ/(1 − λ) (ε_cr = P_cr/(Et), the extensible column's deviation).
+fn assert_amplified(s: &runner::RunSummary, a0: f64) {
+    let eps_cr = strip_pcr() / (STRIP_E * STRIP_T);
+    for target in [0.25, 0.5, 0.75] {
+        let step = s.steps.iter().find(|st| (st.parameter - target).abs() < 1e-12).expect("the target is hit");
+        let want = a0 * target / (1.0 - target);
+        let got = step.values["w_mid"];
+        let dev = (got - want).abs() / want.abs();
+        let bound = 3.0 * eps_cr * target / (1.0 - target);
+        assert!(dev < bound, "λ {target}: w {got} vs {want} (deviation {dev:e}, bound {bound:e})");
+    }
+}
+
 /// A pinned strip (L = 1, t = 0.01, ν = 0: a beam, P_cr = π²Et³/12 per width) with the
 /// imperfection w₀ = a sin(πx), a = 1e-4, compressed by P: beam-column theory gives the added
 /// deflection a λ/(1 − λ) at mid-span, λ = P/P_cr. The relative deviation at λ = 0.25, 0.5,
@@ -92,39 +148,9 @@ fn a_mode_of_equal_displacements_translates_the_surface() {
 /// the projection of the sine); asserted at 3 ε_cr λ/(1 − λ).
 #[test]
 fn a_sinusoidal_imperfection_is_amplified_by_the_beam_column_factor() {
-    let (e, t, a): (f64, f64, f64) = (1.0e6, 0.01, 1.0e-4);
-    let pcr = std::f64::consts::PI.powi(2) * e * t.powi(3) / 12.0;
-    let doc = json!({
-        "name": "imperfect_strip",
-        "geometry": {"type": "rectangle", "lx": 1.0, "ly": 0.1},
-        "discretization": {"degree": 3, "elements": [16, 1]},
-        "material": {"young": e, "poisson": 0.0, "thickness": t},
-        "constants": {"pi": std::f64::consts::PI},
-        "imperfection": {"type": "normal", "shape": "sin(pi*x)", "amplitude": a},
-        "points": {"mid": {"uv": [0.5, 0.5]}, "corner": {"uv": [0.0, 0.0]}},
-        "supports": [
-            {"type": "fixed", "at": "u0", "components": ["x", "z"]},
-            {"type": "fixed", "at": "u1", "components": ["z"]},
-            {"type": "fixed", "at": "corner", "components": ["y"]}
-        ],
-        "loads": [{"type": "edge_force", "at": "u1", "force": [-pcr, 0.0, 0.0]}],
-        "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 0.75, "steps": 3,
-                      "targets": [0.25, 0.5, 0.75]},
-        "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "z"}]
-    });
-    let loaded = study::parse(&doc.to_string(), "strip").unwrap_or_else(|e| panic!("{e}"));
-    let dir = std::env::temp_dir().join(format!("stimshell-imperfect-strip-{}", std::process::id()));
-    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
-    assert_eq!(s.status, "completed");
-    let eps_cr = pcr / (e * t);
-    for target in [0.25, 0.5, 0.75] {
-        let step = s.steps.iter().find(|st| (st.parameter - target).abs() < 1e-12).expect("the target is hit");
-        let want = a * target / (1.0 - target);
-        let got = step.values["w_mid"];
-        let dev = (got - want).abs() / want;
-        let bound = 3.0 * eps_cr * target / (1.0 - target);
-        assert!(dev < bound, "λ {target}: w {got} vs {want} (deviation {dev:e}, bound {bound:e})");
-    }
+    let a = 1.0e-4;
+    let (s, _) = run_strip(&strip(json!({"type": "normal", "shape": "sin(pi*x)", "amplitude": a}), 0.75, 0), "sine");
+    assert_amplified(&s, a);
 }
 
 /// The strip's linear-buckling mode, written by a run (`modes/buckling_1.json`), as the
@@ -135,35 +161,8 @@ fn a_sinusoidal_imperfection_is_amplified_by_the_beam_column_factor() {
 /// sine's (asserted at 3 ε_cr λ/(1 − λ)).
 #[test]
 fn a_linear_buckling_mode_is_an_imperfection() {
-    let (e, t, a): (f64, f64, f64) = (1.0e6, 0.01, 1.0e-4);
-    let pcr = std::f64::consts::PI.powi(2) * e * t.powi(3) / 12.0;
-    let strip = |imperfection: Value, end: f64, buckling: usize| {
-        json!({
-            "name": "strip",
-            "geometry": {"type": "rectangle", "lx": 1.0, "ly": 0.1},
-            "discretization": {"degree": 3, "elements": [16, 1]},
-            "material": {"young": e, "poisson": 0.0, "thickness": t},
-            "imperfection": imperfection,
-            "points": {"mid": {"uv": [0.5, 0.5]}, "corner": {"uv": [0.0, 0.0]}},
-            "supports": [
-                {"type": "fixed", "at": "u0", "components": ["x", "z"]},
-                {"type": "fixed", "at": "u1", "components": ["z"]},
-                {"type": "fixed", "at": "corner", "components": ["y"]}
-            ],
-            "loads": [{"type": "edge_force", "at": "u1", "force": [-pcr, 0.0, 0.0]}],
-            "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": end, "steps": 3,
-                          "targets": [0.25, 0.5, 0.75]},
-            "stability": {"linear_buckling": buckling},
-            "outputs": [{"name": "w_mid", "type": "displacement", "at": "mid", "component": "z"}]
-        })
-    };
-    let run = |doc: &Value, tag: &str| {
-        let loaded = study::parse(&doc.to_string(), "strip").unwrap_or_else(|e| panic!("{e}"));
-        let dir = std::env::temp_dir().join(format!("stimshell-buckling-{tag}-{}", std::process::id()));
-        let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
-        (s, dir)
-    };
-    let (_, dir) = run(&strip(Value::Null, 0.25, 1), "perfect");
+    let a = 1.0e-4;
+    let (_, dir) = run_strip(&strip(Value::Null, 0.25, 1), "perfect");
     let result: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
     let lb = &result["linear_buckling"];
     let lambda = lb["critical_parameters"][0].as_f64().unwrap();
@@ -172,13 +171,6 @@ fn a_linear_buckling_mode_is_an_imperfection() {
     let imperfect = strip(json!({"type": "mode", "file": file.to_str().unwrap(), "amplitude": a}), 0.75, 0);
     let a0 = model(&imperfect).reference_position([0.5, 0.5])[2];
     assert!(a0.abs() > 0.9 * a && a0.abs() <= a * (1.0 + 1e-12), "midspan imperfection {a0} of the largest {a}");
-    let (s, _) = run(&imperfect, "imperfect");
-    let eps_cr = pcr / (e * t);
-    for target in [0.25, 0.5, 0.75] {
-        let step = s.steps.iter().find(|st| (st.parameter - target).abs() < 1e-12).expect("the target is hit");
-        let want = a0 * target / (1.0 - target);
-        let dev = (step.values["w_mid"] - want).abs() / want.abs();
-        let bound = 3.0 * eps_cr * target / (1.0 - target);
-        assert!(dev < bound, "λ {target}: w {} vs {want} (deviation {dev:e}, bound {bound:e})", step.values["w_mid"]);
-    }
+    let (s, _) = run_strip(&imperfect, "mode");
+    assert_amplified(&s, a0);
 }
