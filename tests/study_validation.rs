@@ -437,3 +437,17 @@ fn expressions_take_numbers_with_exponents() {
     doc["constants"] = serde_json::json!({"lf": 1.0});
     study::parse(&doc.to_string(), "t").expect("1e-3 parses");
 }
+
+#[test]
+fn pressures_closed_by_different_points_are_refused_before_any_work() {
+    let loads = serde_json::json!([
+        {"type": "pressure", "value": 1.0, "closed_by": [0.0, 0.0, 0.0]},
+        {"type": "pressure", "value": 2.0, "closed_by": [1.0, 0.0, 0.0]}
+    ]);
+    let loaded = study::parse(&variant("/loads", Some(loads)), "t").unwrap();
+    let err = study::admission::admit(&loaded).expect_err("two closures");
+    assert!(err.errors.iter().any(|e| e.path == "/loads/1/closed_by" && e.message.contains("same point")), "{err}");
+    let bad = serde_json::json!([{"type": "pressure", "value": 1.0, "closed_by": [0.0, "x", 0.0]}]);
+    let text = variant("/loads", Some(bad));
+    assert!(study::parse(&text, "t").is_err(), "a closure point of numbers");
+}
