@@ -165,3 +165,56 @@ fn a_hemisphere_on_rollers_takes_the_spheres_membrane_state() {
         assert!(dp < 3e-5 && dd < 2.5e-4, "{closed_by}: pole {dp:e}, chord {dd:e}");
     }
 }
+
+/// Closed by its edges (`closed_by: "edges"`: each edge's cone from its current centroid, which
+/// moves with it), the pressure on the free-edged panel is conservative too: its tangent is
+/// the Jacobian (measured 7.6e-11 of |J| with 7 Gauss points; asserted at 8e-10), no note.
+#[test]
+fn closed_by_its_edges_the_pressure_is_conservative_on_an_open_shell() {
+    let geometry = json!({"type": "cylindrical_panel", "radius": 1.0, "length": 1.0, "angle_deg": 60.0});
+    let mut doc = study(geometry, json!([{"type": "pinned", "at": "u0"}, {"type": "pinned", "at": "u1"}]));
+    doc["loads"][0]["closed_by"] = json!("edges");
+    let (m, s) = model(&doc);
+    let (full, _, skew) = tangent_against_jacobian(&m, 5);
+    assert!(full < 8e-10 && skew < 8e-10, "K − J {full:e}, J − Jᵀ {skew:e}");
+    assert!(pressure_stiffness_note(&m.mesh, &s).is_none());
+}
+
+/// Turgor in a tube with a free end, closed by its edges: half of a capped tube of length 4
+/// (a symmetry plane at x = 0, whose flat closing disc pushes only on the plane), its free end
+/// pulled by the cap's force pπR² through the cone from the end's centroid. The linear shell
+/// takes the closed-end membrane state N_x = pR/2, N_θ = pR away from the end: the diameter at
+/// the middle grows by 2R ε_θ, ε_θ = pR(1 − ν/2)/(Et), and the end moves by about L ε_x,
+/// ε_x = pR(½ − ν)/(Et). Springs hold the rigid motions where that state does not move (the end
+/// points at θ = −π in y and at −π/2 in z). Measured on 16 × 16 cubic elements: the end's axial
+/// motion 1.2e-5 and the diameter 2.5e-5 from the membrane values (the end's bending boundary
+/// layer and Koiter's bending term); asserted at 1.2e-4 and 2.5e-4. Without the closure the
+/// end would move by −L ν pR/(Et), the other way.
+#[test]
+fn turgor_in_a_free_tube_closed_by_its_edges_is_the_capped_membrane_state() {
+    let (r, l, t, e, nu, p) = (1.0, 2.0, 0.01, 1.0e6, 0.3, 10.0);
+    let spring = |at: &str, c: Value| json!({"type": "spring", "at": at, "stiffness": 1e-2 * e * t, "components": c});
+    let doc = json!({
+        "name": "tube",
+        "geometry": {"type": "cylinder", "radius": r, "length": l},
+        "discretization": {"degree": 3, "elements": [16, 16]},
+        "material": {"young": e, "poisson": nu, "thickness": t},
+        "points": {"a": {"uv": [1.0, 0.0]}, "c": {"uv": [1.0, 0.25]}, "m": {"uv": [0.5, 0.0]}, "n": {"uv": [0.5, 0.5]}},
+        "supports": [{"type": "symmetry", "at": "u0", "normal": "x"}, spring("a", json!(["y"])), spring("c", json!(["z"]))],
+        "loads": [{"type": "pressure", "value": p, "closed_by": "edges"}],
+        "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+        "solver": {"linear": true},
+        "outputs": [
+            {"name": "ux", "type": "displacement", "at": "a", "component": "x"},
+            {"name": "diameter", "type": "distance", "between": ["m", "n"]}
+        ]
+    });
+    let loaded = study::parse(&doc.to_string(), "tube").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-free-tube-{}", std::process::id()));
+    let s = stimshell::study::runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert_eq!(s.status, "completed");
+    let v = &s.steps.last().unwrap().values;
+    let (ex, eh) = (p * r * (0.5 - nu) / (e * t), p * r * (1.0 - nu / 2.0) / (e * t));
+    let (dx, dd) = ((v["ux"] - l * ex).abs() / (l * ex), (v["diameter"] - 2.0 * r * (1.0 + eh)).abs() / (2.0 * r * eh));
+    assert!(dx < 1.2e-4 && dd < 2.5e-4, "axial {dx:e}, diameter {dd:e}");
+}

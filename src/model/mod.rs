@@ -126,6 +126,7 @@ pub fn point_rates(minus: &Configuration, plus: &Configuration, h: f64) -> Optio
         && minus.points == plus.points
         && minus.edges == plus.edges
         && minus.moments == plus.moments
+        && minus.closures == plus.closures
         && minus.springs == plus.springs
         && minus.dofs == plus.dofs;
     let same_size = minus.sections.len() == plus.sections.len() && minus.naturals.len() == plus.naturals.len();
@@ -306,6 +307,9 @@ pub struct Configuration {
     pub section_model: SectionModel,
     points: Vec<PointLoad>,
     edges: Vec<Vec<EdgeItem>>,
+    /// The edges' closing cones of a pressure closed by its edges, each one pseudo-element
+    /// after the edge moments (index `mesh elements + moments + k`).
+    closures: Vec<loads::EdgeClosure>,
     /// Edge moments, each assembled as one pseudo-element (index `mesh elements + k` in the
     /// tangent's pattern) over the functions of its edge.
     moments: Vec<loads::EdgeMoment>,
@@ -339,9 +343,50 @@ pub struct ShellModel {
 
 /// The equations of every element's local DOFs on `dofs`, then of every edge moment's
 /// pseudo-element: what a tangent pattern on that DOF map is built from.
-fn element_equations(mesh: &Mesh, moments: &[loads::EdgeMoment], dofs: &DofMap) -> Vec<Vec<Option<usize>>> {
+fn element_equations(
+    mesh: &Mesh,
+    moments: &[loads::EdgeMoment],
+    closures: &[loads::EdgeClosure],
+    dofs: &DofMap,
+) -> Vec<Vec<Option<usize>>> {
     let elements = mesh.elements.iter().map(|e| dofs.equations_of(&e.functions));
-    elements.chain(moments.iter().map(|m| dofs.equations_of(&m.functions))).collect()
+    let moments = moments.iter().map(|m| dofs.equations_of(&m.functions));
+    elements.chain(moments).chain(closures.iter().map(|c| dofs.equations_of(&c.functions))).collect()
+}
+
+/// The closing cones of every open edge of positive length (a pressure closed by its edges).
+fn edge_closures(mesh: &Mesh) -> Vec<loads::EdgeClosure> {
+    let size = mesh.points.iter().map(|p| p.area).sum::<f64>().sqrt();
+    let mut out = Vec::new();
+    for (edge, sign) in [(Edge::U0, 1.0), (Edge::U1, -1.0), (Edge::V0, -1.0), (Edge::V1, 1.0)] {
+        let (across, _) = edge.across();
+        if mesh.patch.closed[across] {
+            continue;
+        }
+        let along = 1 - across;
+        let functions = mesh.edge_row(edge, 0);
+        let mut points = Vec::new();
+        for ep in mesh.edge_points(edge) {
+            let local = &mesh.elements[ep.element].functions;
+            let pick = |v: &[f64]| {
+                functions.iter().map(|f| local.iter().position(|g| g == f).map_or(0.0, |k| v[k])).collect::<Vec<_>>()
+            };
+            let speed = ep.frame.a[along].norm();
+            points.push(loads::ClosurePoint {
+                n: pick(&ep.basis.n),
+                t: pick(&ep.basis.d[along]),
+                x: mesh.reference_point(ep.uv),
+                xt: ep.frame.a[along],
+                wt: ep.length / speed,
+                ds: ep.length,
+            });
+        }
+        let length: f64 = points.iter().map(|p| p.ds).sum();
+        if length > 1e-9 * size {
+            out.push(loads::EdgeClosure { functions, points, length, sign });
+        }
+    }
+    out
 }
 
 /// Builds the reference patch of a study.
@@ -434,7 +479,7 @@ impl ShellModel {
         let mut config = configure(&mesh, study, load_factor, stepped_support)?;
         config.order = order.order(&mesh, &config.dofs).map(std::sync::Arc::new);
         config.number_equations();
-        let element_dofs = element_equations(&mesh, &config.moments, &config.dofs);
+        let element_dofs = element_equations(&mesh, &config.moments, &config.closures, &config.dofs);
         let pattern = SymmetricPattern::new(config.dofs.n_equations, &element_dofs)?;
         let scatter = ScatterMap::new(&element_dofs);
         Ok(ShellModel { mesh, pattern, config, scatter, scratch: Default::default() })
@@ -466,7 +511,8 @@ impl ShellModel {
     /// (the pattern and scatter map were built for them).
     fn replace_config(&mut self, c: Configuration) -> Result<Configuration, ModelError> {
         let same_moments = c.moments.len() == self.config.moments.len()
-            && c.moments.iter().zip(&self.config.moments).all(|(a, b)| a.functions == b.functions);
+            && c.moments.iter().zip(&self.config.moments).all(|(a, b)| a.functions == b.functions)
+            && c.closures.len() == self.config.closures.len();
         if c.dofs.equation != self.config.dofs.equation || !same_moments {
             return Err(FieldError::new("/parameter/path", "the parameter changes the supports' DOF structure").into());
         }
@@ -549,6 +595,7 @@ impl ShellModel {
         self.for_each_element(&u, order, rates, wave, |e, l| self.scatter(e, l, &mut total))?;
         self.add_point_loads(&u, serial, &mut total);
         self.add_edge_moments(&u, order, serial, &mut total);
+        self.add_closures(&u, order, serial, &mut total);
         Ok(total)
     }
 
@@ -589,7 +636,7 @@ impl ShellModel {
     /// The tangent pattern of another DOF map of this model (a stability class's), built like
     /// the model's own: the mesh's elements, then its edge-moment pseudo-elements.
     pub fn pattern_on(&self, dofs: &DofMap) -> Result<SymmetricPattern, ModelError> {
-        let element_dofs = element_equations(&self.mesh, &self.config.moments, dofs);
+        let element_dofs = element_equations(&self.mesh, &self.config.moments, &self.config.closures, dofs);
         Ok(SymmetricPattern::new(dofs.n_equations, &element_dofs)?)
     }
 
@@ -607,6 +654,12 @@ impl ShellModel {
         for (i, m) in self.config.moments.iter().enumerate() {
             if self.edge_moment_terms(m, u, Order::Tangent, serial).1 {
                 patterns.iter().zip(k.iter_mut()).for_each(|(p, mk)| p.add_element(mk, n_el + i, &serial.k));
+            }
+        }
+        let first = n_el + self.config.moments.len();
+        for (i, c) in self.config.closures.iter().enumerate() {
+            if self.closure_terms(c, u, Order::Tangent, serial).1 {
+                patterns.iter().zip(k.iter_mut()).for_each(|(p, mk)| p.add_element(mk, first + i, &serial.k));
             }
         }
         Ok(k)
@@ -628,6 +681,37 @@ impl ShellModel {
                 self.pattern.add_element(t, n_el + k, &l.k);
             }
         }
+    }
+
+    /// The edges' closing cones' residual, load stiffness and work (one pseudo-element each,
+    /// after the edge moments).
+    fn add_closures(&self, u: &[f64], order: Order, l: &mut Local, total: &mut Assembled) {
+        let first = self.mesh.elements.len() + self.config.moments.len();
+        for (k, c) in self.config.closures.iter().enumerate() {
+            let (work, with_k) = self.closure_terms(c, u, order, l);
+            total.energy.work += work;
+            add_vector(self.scatter.of(first + k), &l.r, &mut total.residual, Some(&mut total.magnitude));
+            if let (Some(t), true) = (total.tangent.as_mut(), with_k) {
+                self.pattern.add_element(t, first + k, &l.k);
+            }
+        }
+    }
+
+    /// One closing cone's residual and (for `Order::Tangent` with load stiffness; exactly
+    /// symmetric up to round-off, symmetrized) tangent into `l.r` and `l.k`; returns its work
+    /// and whether the tangent was made.
+    fn closure_terms(&self, cl: &loads::EdgeClosure, u: &[f64], order: Order, l: &mut Local) -> (f64, bool) {
+        let c = &self.config;
+        gather_into(&cl.functions, u, &mut l.ul);
+        let nd = l.ul.len();
+        let with_k = order == Order::Tangent && c.load_stiffness;
+        let r = zeroed(&mut l.r, nd);
+        let kl = zeroed(&mut l.k, if with_k { nd * nd } else { 0 });
+        let work = cl.add(&l.ul, c.load_factor * c.pressure, r, with_k.then_some(&mut *kl));
+        if with_k {
+            symmetrize(kl);
+        }
+        (work, with_k)
     }
 
     /// One edge moment's residual and (for `Order::Tangent` with load stiffness, symmetrized)
@@ -915,6 +999,7 @@ pub fn configure(
         points: Vec::new(),
         edges: Vec::new(),
         moments: Vec::new(),
+        closures: Vec::new(),
         springs: Vec::new(),
         dofs: crate::study::compile::dof_map(mesh, study, stepped_support)?,
         load_stiffness: !study.solver.linear,
@@ -1014,6 +1099,7 @@ impl Configuration {
         self.points.clear();
         self.edges = vec![Vec::new(); mesh.elements.len()];
         self.moments.clear();
+        self.closures.clear();
         self.load_stiffness = !study.solver.linear;
         for (i, l) in study.loads.iter().enumerate() {
             add_load(mesh, study, l, &format!("/loads/{i}"), self)?;
@@ -1054,16 +1140,23 @@ fn add_load(mesh: &Mesh, study: &Study, l: &LoadSpec, path: &str, c: &mut Config
     match l {
         LoadSpec::SurfaceLoad { traction } => c.traction += v3(traction),
         LoadSpec::Pressure { value, closed_by } => {
-            let closure = closed_by.map(V3::from);
-            if c.pressure != 0.0 && c.closure != closure {
+            let closure = closed_by.map(|b| match b {
+                crate::study::ClosureSpec::Point(x0) => V3::from(x0),
+                crate::study::ClosureSpec::Edges => V3::zeros(),
+            });
+            let edges = matches!(closed_by, Some(crate::study::ClosureSpec::Edges));
+            if c.pressure != 0.0 && (c.closure != closure || edges == c.closures.is_empty()) {
                 return Err(FieldError::new(
                     format!("{path}/closed_by"),
-                    "all pressures of a study must be closed by the same point (or none)",
+                    "all pressures of a study must be closed by the same point, or all by their edges (or none)",
                 )
                 .into());
             }
             c.pressure += value;
             c.closure = closure;
+            if edges && c.closures.is_empty() {
+                c.closures = edge_closures(mesh);
+            }
         }
         LoadSpec::PointForce { at, force } => {
             let uv = study.points[at].uv;
@@ -1167,6 +1260,11 @@ impl ShellModel {
             let mut r = vec![0.0; 3 * m.functions.len()];
             m.add(&gather(&m.functions, &u), 1.0, &mut r, None);
             add(&m.functions, &r);
+        }
+        for cl in &c.closures {
+            let mut r = vec![0.0; 3 * cl.functions.len()];
+            cl.add(&gather(&cl.functions, &u), c.pressure, &mut r, None);
+            add(&cl.functions, &r);
         }
         rate
     }

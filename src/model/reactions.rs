@@ -46,6 +46,10 @@ impl ShellModel {
             self.edge_moment_terms(m, &at, Order::Residual, serial);
             add(&m.functions, &serial.r, &mut out);
         }
+        for cl in &c.closures {
+            self.closure_terms(cl, &at, Order::Residual, serial);
+            add(&cl.functions, &serial.r, &mut out);
+        }
         Ok(out)
     }
 

@@ -187,6 +187,96 @@ pub fn add_closed_pressure(
     p * w * y.dot(&a1.cross(&a2)) / 3.0
 }
 
+/// The cone from the current centroid of an edge loop to the edge: the surface that closes an
+/// open shell there for a pressure (`closed_by: "edges"`), moving with the edge. Its share of
+/// the enclosed volume is `⅓ c·(s A)` with the centroid `c = (1/L)∫x ds`, the edge's vector area
+/// `A = ½∫ x × x_t dt` along increasing t and `s` the sign that makes `s A` the cap's outward
+/// area (the surface part's reference point is the origin). A cubic of the edge's
+/// displacements; its gradient and Hessian are exact.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EdgeClosure {
+    /// The field functions on the edge (its first row).
+    pub functions: Vec<usize>,
+    /// Per edge Gauss point: the functions' values and derivatives along t (same order as
+    /// `functions`), the reference position and tangent x_t, the Gauss weight in t and the
+    /// reference length element ds.
+    pub points: Vec<ClosurePoint>,
+    /// Reference length of the edge, m.
+    pub length: f64,
+    /// +1 or −1: `s A` is the cap's area vector pointing out of the body.
+    pub sign: f64,
+}
+
+/// One Gauss point of an [`EdgeClosure`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosurePoint {
+    /// N_I of the closure's functions.
+    pub n: Vec<f64>,
+    /// dN_I/dt.
+    pub t: Vec<f64>,
+    /// Reference position and its t-derivative.
+    pub x: V3,
+    pub xt: V3,
+    /// Gauss weight in t and reference length weight (ds).
+    pub wt: f64,
+    pub ds: f64,
+}
+
+impl EdgeClosure {
+    /// Adds `−p ∂V_e/∂u` to `residual` and (given) `−p ∂²V_e/∂u²` to `tangent` (3n × 3n,
+    /// row-major) at the local displacements `ul` (of `functions`, `3a + i`), `p` the pressure
+    /// times the load factor; returns the work `p V_e` (J).
+    pub fn add(&self, ul: &[f64], p: f64, residual: &mut [f64], tangent: Option<&mut [f64]>) -> f64 {
+        let n = self.functions.len();
+        let u = |a: usize| V3::new(ul[3 * a], ul[3 * a + 1], ul[3 * a + 2]);
+        let cur: Vec<(V3, V3)> = self
+            .points
+            .iter()
+            .map(|q| ((0..n).fold(q.x, |x, a| x + u(a) * q.n[a]), (0..n).fold(q.xt, |x, a| x + u(a) * q.t[a])))
+            .collect();
+        // ĉ_a = (1/L) ∫ N_a ds: the centroid's weight of function a.
+        let chat: Vec<f64> =
+            (0..n).map(|a| self.points.iter().map(|q| q.ds * q.n[a]).sum::<f64>() / self.length).collect();
+        let c = cur.iter().zip(&self.points).fold(V3::zeros(), |c, ((x, _), q)| c + x * (q.ds / self.length));
+        let area = cur.iter().zip(&self.points).fold(V3::zeros(), |a, ((x, xt), q)| a + x.cross(xt) * (0.5 * q.wt));
+        let s = -p * self.sign / 3.0;
+        for a in 0..n {
+            let mut g = area * chat[a];
+            for ((x, xt), q) in cur.iter().zip(&self.points) {
+                g += (xt.cross(&c) * q.n[a] + c.cross(x) * q.t[a]) * (0.5 * q.wt);
+            }
+            (0..3).for_each(|i| residual[3 * a + i] += s * g[i]);
+        }
+        if let Some(k) = tangent {
+            let nd = 3 * n;
+            // M_b = ∂A/∂u_b = ½ Σ wt (−N_b [x_t]× + T_b [x]×).
+            let m: Vec<Matrix3<f64>> = (0..n)
+                .map(|b| {
+                    cur.iter().zip(&self.points).fold(Matrix3::zeros(), |m, ((x, xt), q)| {
+                        m + (x.cross_matrix() * q.t[b] - xt.cross_matrix() * q.n[b]) * (0.5 * q.wt)
+                    })
+                })
+                .collect();
+            let yx = c.cross_matrix();
+            for a in 0..n {
+                for b in 0..n {
+                    // ĉ_a ∂A/∂u_b, Mₐᵀ ∂c/∂u_b, and Mₐᵀ's own dependence on x, x_t.
+                    let mut h = m[b] * chat[a] + m[a].transpose() * chat[b];
+                    for q in &self.points {
+                        h += yx * ((q.t[a] * q.n[b] - q.n[a] * q.t[b]) * 0.5 * q.wt);
+                    }
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            k[(3 * a + i) * nd + 3 * b + j] += s * h[(i, j)];
+                        }
+                    }
+                }
+            }
+        }
+        p * self.sign * c.dot(&area) / 3.0
+    }
+}
+
 /// `Σ_k ε_ijk v_k`.
 fn cross_entry(v: &V3, i: usize, j: usize) -> f64 {
     (0..3).map(|k| levi_civita(i, j, k) * v[k]).sum()

@@ -523,20 +523,46 @@ tagged_enum! {
         PointForce { at: String, force: [f64; 3] },
         /// Dead load per reference area (self-weight), N/m².
         SurfaceLoad { traction: [f64; 3] },
-        /// Follower pressure along +a₃ on the current surface, N/m² (Pa). `closed_by` (m): the
-        /// point x₀ of cones that close an open shell; the pressure then also acts on them (on a
-        /// tube's free ends the caps' force), and is conservative: the derivative of p times the
-        /// enclosed volume (the `volume` output with that origin).
+        /// Follower pressure along +a₃ on the current surface, N/m² (Pa). `closed_by`: what
+        /// closes an open shell, the pressure then acting on it too and conservative (the
+        /// derivative of p times the enclosed volume): `[x, y, z]` (m), cones anchored at that
+        /// point; `"edges"`, each edge's cone from its own current centroid (a flat cap on a
+        /// planar edge), which moves with the shell (a free tube's turgor).
         Pressure {
             value: f64,
             #[serde(default)]
-            closed_by: Option<[f64; 3]>,
+            closed_by: Option<ClosureSpec>,
         },
         /// Dead force per reference length along an edge, N/m.
         EdgeForce { at: String, force: [f64; 3] },
         /// Moment per reference length along an edge about the fixed unit `axis`, N·m/m; its work is
         /// the moment times the rotation of the edge's transverse tangent about the axis.
         EdgeMoment { at: String, moment: f64, axis: [f64; 3] },
+    }
+}
+
+/// What closes an open shell for a pressure.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum ClosureSpec {
+    /// Cones anchored at a point, m.
+    Point([f64; 3]),
+    /// `"edges"`: each edge's cone from its current centroid.
+    Edges,
+}
+
+impl<'de> Deserialize<'de> for ClosureSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Value::deserialize(d)?;
+        if v.as_str() == Some("edges") {
+            return Ok(ClosureSpec::Edges);
+        }
+        if let Some([Some(x), Some(y), Some(z)]) =
+            v.as_array().filter(|a| a.len() == 3).map(|a| [a[0].as_f64(), a[1].as_f64(), a[2].as_f64()])
+        {
+            return Ok(ClosureSpec::Point([x, y, z]));
+        }
+        Err(D::Error::custom(format!("must be \"edges\" or a point [x, y, z] of numbers, got {}", describe(&v))))
     }
 }
 

@@ -774,7 +774,7 @@ fn check_load(s: &Study, l: &LoadSpec, closed: [bool; 2], base: &str, e: &mut Er
         LoadSpec::SurfaceLoad { traction } => finite3(traction, "traction", e),
         LoadSpec::Pressure { value, closed_by } => {
             finite(*value, &format!("{base}/value"), e);
-            if let Some(x0) = closed_by {
+            if let Some(crate::study::ClosureSpec::Point(x0)) = closed_by {
                 x0.iter().enumerate().for_each(|(k, x)| finite(*x, &format!("{base}/closed_by/{k}"), e));
             }
         }
