@@ -697,35 +697,40 @@ impl ShellModel {
         }
     }
 
-    /// One closing cone's residual and (for `Order::Tangent` with load stiffness; exactly
-    /// symmetric up to round-off, symmetrized) tangent into `l.r` and `l.k`; returns its work
-    /// and whether the tangent was made.
+    /// One closing cone's residual and (for `Order::Tangent` with load stiffness) tangent into
+    /// `l.r` and `l.k` ([`ShellModel::pseudo_terms`]); returns its work and whether the tangent
+    /// was made.
     fn closure_terms(&self, cl: &loads::EdgeClosure, u: &[f64], order: Order, l: &mut Local) -> (f64, bool) {
-        let c = &self.config;
-        gather_into(&cl.functions, u, &mut l.ul);
-        let nd = l.ul.len();
-        let with_k = order == Order::Tangent && c.load_stiffness;
-        let r = zeroed(&mut l.r, nd);
-        let kl = zeroed(&mut l.k, if with_k { nd * nd } else { 0 });
-        let work = cl.add(&l.ul, c.load_factor * c.pressure, r, with_k.then_some(&mut *kl));
-        if with_k {
-            symmetrize(kl);
-        }
-        (work, with_k)
+        let p = self.config.load_factor * self.config.pressure;
+        self.pseudo_terms(&cl.functions, u, order, l, |ul, r, k| cl.add(ul, p, r, k))
     }
 
-    /// One edge moment's residual and (for `Order::Tangent` with load stiffness, symmetrized)
-    /// tangent into `l.r` and `l.k`; returns its work and whether the tangent was made.
+    /// One edge moment's residual and (for `Order::Tangent` with load stiffness) tangent into
+    /// `l.r` and `l.k`; returns its work and whether the tangent was made.
     fn edge_moment_terms(&self, m: &loads::EdgeMoment, u: &[f64], order: Order, l: &mut Local) -> (f64, bool) {
-        let c = &self.config;
-        gather_into(&m.functions, u, &mut l.ul);
+        let lf = self.config.load_factor;
+        self.pseudo_terms(&m.functions, u, order, l, |ul, r, k| m.add(ul, lf, r, k).0)
+    }
+
+    /// A pseudo-element's (edge moment's, closing cone's) local terms over `functions` at full
+    /// DOFs `u`: `add(ul, residual, tangent)` fills them and returns the work. The tangent is
+    /// asked for `Order::Tangent` with load stiffness and symmetrized (an edge rotation's
+    /// Hessian is not symmetric: the symmetric solver uses ½(K + Kᵀ); a cone's is, to round-off).
+    fn pseudo_terms(
+        &self,
+        functions: &[usize],
+        u: &[f64],
+        order: Order,
+        l: &mut Local,
+        add: impl FnOnce(&[f64], &mut [f64], Option<&mut [f64]>) -> f64,
+    ) -> (f64, bool) {
+        gather_into(functions, u, &mut l.ul);
         let nd = l.ul.len();
-        let with_k = order == Order::Tangent && c.load_stiffness;
+        let with_k = order == Order::Tangent && self.config.load_stiffness;
         let r = zeroed(&mut l.r, nd);
         let kl = zeroed(&mut l.k, if with_k { nd * nd } else { 0 });
-        let work = m.add(&l.ul, c.load_factor, r, with_k.then_some(&mut *kl)).0;
+        let work = add(&l.ul, r, with_k.then_some(&mut *kl));
         if with_k {
-            // The rotation's Hessian is not symmetric: the symmetric solver uses ½(K + Kᵀ).
             symmetrize(kl);
         }
         (work, with_k)
