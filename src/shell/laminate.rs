@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix2, Matrix3, Matrix6, Vector6};
 
-use crate::shell::stimulus::{principal_frame, Direction};
+use crate::shell::stimulus::{from_frame, principal_frame, Direction};
 use crate::shell::{Forms, Natural, Section, Voigt};
 use crate::study::expr::PointVars;
 
@@ -46,7 +46,7 @@ impl Ply {
 
 /// Plies stacked bottom (−a₃ side) to top (+a₃ side), symmetric about the reference surface:
 /// z runs from −t/2 to t/2.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Laminate {
     /// Plies, bottom to top.
     pub plies: Vec<Ply>,
@@ -140,9 +140,8 @@ pub fn stiffness_6(s: &Section) -> Matrix6<f64> {
 
 /// Covariant strain `[e₁₁, e₂₂, 2e₁₂]` of principal strains `e` along the frame `[f_α, g_α]`.
 fn ply_strain(frame: &[[f64; 2]; 2], e: [f64; 2]) -> Voigt {
-    let [f, g] = frame;
-    let c = |a: usize, b: usize| e[0] * f[a] * f[b] + e[1] * g[a] * g[b];
-    Voigt::new(c(0, 0), c(1, 1), 2.0 * c(0, 1))
+    let c = from_frame(frame, [e[0], e[1], 0.0]);
+    Voigt::new(c[0], c[1], 2.0 * c[2])
 }
 
 /// The ply's moduli `[Q₁₁, Q₂₂, Q₁₂, Q₆₆]` in its frame as the Voigt matrix of `C^αβγδ` on the

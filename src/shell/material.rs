@@ -8,7 +8,7 @@ use crate::shell::{lame_plane_stress, Forms, Section};
 use crate::study::expr::PointVars;
 
 /// Through-thickness description of a section.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum SectionModel {
     /// Isotropic layers with one Poisson's ratio (one layer: a homogeneous section).
     Layers(Multilayer),
@@ -28,14 +28,6 @@ impl SectionModel {
         match self {
             SectionModel::Layers(m) => Ok(m.section(reference)),
             SectionModel::Plies(l) => l.section(reference, at),
-        }
-    }
-
-    /// Total thickness, m.
-    pub fn thickness(&self) -> f64 {
-        match self {
-            SectionModel::Layers(m) => m.thickness,
-            SectionModel::Plies(l) => l.thickness(),
         }
     }
 

@@ -74,19 +74,6 @@ pub enum Direction {
     },
 }
 
-impl PartialEq for Direction {
-    fn eq(&self, other: &Self) -> bool {
-        match (self, other) {
-            (Direction::Parameter(a), Direction::Parameter(b)) => a == b,
-            (Direction::Vector(a), Direction::Vector(b)) => a == b,
-            (Direction::Angle { from: a, degrees: x }, Direction::Angle { from: b, degrees: y }) => {
-                a == b && format!("{x:?}") == format!("{y:?}")
-            }
-            _ => false,
-        }
-    }
-}
-
 /// Stress amplification rule.
 #[derive(Clone, Debug)]
 pub enum Density {
@@ -154,8 +141,9 @@ pub fn principal_frame(
 }
 
 /// The covariant components `[11, 22, 12]` of `Σ_ij t_ij d_i ⊗ d_j` for a symmetric tensor with
-/// frame components `t = [t₁₁, t₂₂, t₁₂]` and the frame's covariant components `c`.
-fn from_frame(c: &[[f64; 2]; 2], t: [f64; 3]) -> V3 {
+/// frame components `t = [t₁₁, t₂₂, t₁₂]` and the frame's covariant components `c`
+/// ([`principal_frame`]).
+pub fn from_frame(c: &[[f64; 2]; 2], t: [f64; 3]) -> V3 {
     let m = [[t[0], t[2]], [t[2], t[1]]];
     let f = |a: usize, b: usize| (0..2).map(|i| (0..2).map(|j| m[i][j] * c[i][a] * c[j][b]).sum::<f64>()).sum::<f64>();
     V3::new(f(0, 0), f(1, 1), f(0, 1))
@@ -225,10 +213,7 @@ fn tensor_natural(
 /// For λ̄₁ = λ̄₂ this is THEORY §2's isotropic form `b̄ = λ̄B + λ̄²k̄A` (a uniformly dilated curved
 /// shell stays stress-free); for λ̄ = 1 it is THEORY's anisotropic form `B + Σ k̄_i d_i⊗d_i`.
 pub fn natural_forms(reference: &Forms, c: &[[f64; 2]; 2], lam: [f64; 2], kap: [f64; 2]) -> (V3, V3) {
-    let sym = |w: [f64; 2]| {
-        let f = |a: usize, b: usize| w[0] * c[0][a] * c[0][b] + w[1] * c[1][a] * c[1][b];
-        V3::new(f(0, 0), f(1, 1), f(0, 1))
-    };
+    let sym = |w: [f64; 2]| from_frame(c, [w[0], w[1], 0.0]);
     // Equal principal values make the frame irrelevant: use the metric itself, so that an
     // inactive stimulus (λ̄ = 1, k̄ = 0) reproduces A and B exactly, not to round-off.
     let a2 = [lam[0] * lam[0], lam[1] * lam[1]];
