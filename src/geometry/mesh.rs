@@ -593,6 +593,18 @@ impl Mesh {
         (r.n == self.shape()).then(|| r.points.iter().map(|p| V3::new(p[0], p[1], p[2])).collect())
     }
 
+    /// The edges the patch really has — across an open direction and of positive length (not a
+    /// pole's point) — with their Gauss points ([`Mesh::edge_points`]).
+    pub fn boundary_edges(&self) -> Vec<(Edge, Vec<EdgePoint>)> {
+        let size = self.points.iter().map(|p| p.area).sum::<f64>().sqrt();
+        [Edge::U0, Edge::U1, Edge::V0, Edge::V1]
+            .into_iter()
+            .filter(|e| !self.patch.closed[e.across().0])
+            .map(|e| (e, self.edge_points(e)))
+            .filter(|(_, points)| points.iter().map(|p| p.length).sum::<f64>() > 1e-9 * size)
+            .collect()
+    }
+
     /// Gauss points along an edge, each attached to its adjacent element.
     pub fn edge_points(&self, edge: Edge) -> Vec<EdgePoint> {
         let (across, fixed) = edge.across();

@@ -354,39 +354,37 @@ fn element_equations(
     elements.chain(moments).chain(closures.iter().map(|c| dofs.equations_of(&c.functions))).collect()
 }
 
-/// The closing cones of every open edge of positive length (a pressure closed by its edges).
+/// The closing cones of every edge the patch has ([`Mesh::boundary_edges`]; a pressure closed by
+/// its edges).
 fn edge_closures(mesh: &Mesh) -> Vec<loads::EdgeClosure> {
-    let size = mesh.points.iter().map(|p| p.area).sum::<f64>().sqrt();
-    let mut out = Vec::new();
-    for (edge, sign) in [(Edge::U0, 1.0), (Edge::U1, -1.0), (Edge::V0, -1.0), (Edge::V1, 1.0)] {
-        let (across, _) = edge.across();
-        if mesh.patch.closed[across] {
-            continue;
-        }
-        let along = 1 - across;
-        let functions = mesh.edge_row(edge, 0);
-        let mut points = Vec::new();
-        for ep in mesh.edge_points(edge) {
-            let local = &mesh.elements[ep.element].functions;
-            let pick = |v: &[f64]| {
-                functions.iter().map(|f| local.iter().position(|g| g == f).map_or(0.0, |k| v[k])).collect::<Vec<_>>()
-            };
-            let speed = ep.frame.a[along].norm();
-            points.push(loads::ClosurePoint {
-                n: pick(&ep.basis.n),
-                t: pick(&ep.basis.d[along]),
-                x: mesh.reference_point(ep.uv),
-                xt: ep.frame.a[along],
-                wt: ep.length / speed,
-                ds: ep.length,
-            });
-        }
-        let length: f64 = points.iter().map(|p| p.ds).sum();
-        if length > 1e-9 * size {
-            out.push(loads::EdgeClosure { functions, points, length, sign });
-        }
-    }
-    out
+    let sign = |e: Edge| if matches!(e, Edge::U0 | Edge::V1) { 1.0 } else { -1.0 };
+    mesh.boundary_edges()
+        .into_iter()
+        .map(|(edge, edge_points)| {
+            let along = 1 - edge.across().0;
+            let functions = mesh.edge_row(edge, 0);
+            let points: Vec<loads::ClosurePoint> = edge_points
+                .iter()
+                .map(|ep| {
+                    let local = &mesh.elements[ep.element].functions;
+                    let pick = |v: &[f64]| {
+                        let at = |f: &usize| local.iter().position(|g| g == f).map_or(0.0, |k| v[k]);
+                        functions.iter().map(at).collect::<Vec<_>>()
+                    };
+                    loads::ClosurePoint {
+                        n: pick(&ep.basis.n),
+                        t: pick(&ep.basis.d[along]),
+                        x: mesh.reference_point(ep.uv),
+                        xt: ep.frame.a[along],
+                        wt: ep.length / ep.frame.a[along].norm(),
+                        ds: ep.length,
+                    }
+                })
+                .collect();
+            let length = points.iter().map(|p| p.ds).sum();
+            loads::EdgeClosure { functions, points, length, sign: sign(edge) }
+        })
+        .collect()
 }
 
 /// Builds the reference patch of a study.

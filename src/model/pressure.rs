@@ -35,7 +35,7 @@ pub fn pressure_stiffness_note(mesh: &Mesh, study: &Study) -> Option<String> {
                 _ => {}
             }
         }
-        let along = if matches!(edge, Edge::U0 | Edge::U1) { 1 } else { 0 };
+        let along = 1 - edge.across().0;
         match held.iter().filter(|h| **h).count() {
             0 => false,
             1 => {
@@ -45,19 +45,11 @@ pub fn pressure_stiffness_note(mesh: &Mesh, study: &Study) -> Option<String> {
             _ => true,
         }
     };
-    let size = mesh.points.iter().map(|p| p.area).sum::<f64>().sqrt();
-    let open: Vec<&str> = [Edge::U0, Edge::U1, Edge::V0, Edge::V1]
-        .into_iter()
-        .filter(|e| !mesh.patch.closed[if matches!(e, Edge::U0 | Edge::U1) { 0 } else { 1 }])
-        .filter_map(|e| {
-            let points = mesh.edge_points(e);
-            let length: f64 = points.iter().map(|p| p.length).sum();
-            (length > 1e-9 * size && !exact(e, &points)).then(|| e.name())
-        })
-        .collect();
+    let open: Vec<&str> =
+        mesh.boundary_edges().into_iter().filter(|(e, points)| !exact(*e, points)).map(|(e, _)| e.name()).collect();
     (!open.is_empty()).then(|| {
         format!(
-            "/loads/{pressure}: the follower pressure is not conservative on this shell (edges {} are free or held along themselves): the tangent carries the symmetric part of its load stiffness, exact only on closed surfaces and where the free displacements of every edge lie in a plane that holds the edge (clamped, pinned, symmetry, fixed in two components or in the one normal to the edge), so Newton converges more slowly and the stability counts are those of that symmetric part; a `closed_by` point makes it conservative",
+            "/loads/{pressure}: the follower pressure is not conservative on this shell (edges {} are free or held along themselves): the tangent carries the symmetric part of its load stiffness, exact only on closed surfaces and where the free displacements of every edge lie in a plane that holds the edge (clamped, pinned, symmetry, fixed in two components or in the one normal to the edge), so Newton converges more slowly and the stability counts are those of that symmetric part; `closed_by` (\"edges\" or a point) makes it conservative",
             open.join(", ")
         )
     })

@@ -184,7 +184,7 @@ pub fn imperfection(mesh: &Mesh, s: &Study) -> Result<Option<Vec<V3>>, FieldErro
             let fail = |m: String| FieldError::new("/imperfection/shape", m);
             let f = Field::compile(shape, &s.constants).map_err(fail)?;
             let value = |p: &crate::geometry::mesh::QuadPoint| {
-                f.eval(&PointVars::new([p.x[0], p.x[1], p.x[2]], p.uv)).map(|v| p.reference.normal * v)
+                f.eval(&crate::model::at_point(p)).map(|v| p.reference.normal * v)
             };
             let values: Vec<V3> = mesh.points.iter().map(value).collect::<Result<_, _>>().map_err(fail)?;
             let shifts = mesh.project(&values).map_err(fail)?;

@@ -6,7 +6,7 @@ use crate::geometry::mesh::{Edge, Mesh};
 use crate::shell::dofs::DofMap;
 use crate::shell::stimulus;
 use crate::shell::V3;
-use crate::study::expr::{Field, PointVars};
+use crate::study::expr::Field;
 use crate::study::{Component, DensitySpec, FieldError, FieldSpec, StimulusSpec, Study, SupportSpec};
 
 /// "(0.125, 0.5)".
@@ -206,7 +206,7 @@ pub fn stimulus(mesh: &Mesh, study: &Study, label: &str) -> Vec<FieldError> {
             }
         };
         for qp in &mesh.points {
-            let at = PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv);
+            let at = crate::model::at_point(qp);
             let problem = match field.eval(&at) {
                 Err(m) => Some(format!("not finite at (u, v) = {}: {m}", uv_text(qp.uv))),
                 Ok(v) if stretch && v <= 0.0 => {
@@ -256,7 +256,7 @@ fn naturals(mesh: &Mesh, study: &Study, label: &str) -> Option<FieldError> {
         Err(m) => return Some(FieldError::new("/stimulus", format!("{m}{label}"))),
     };
     for qp in &mesh.points {
-        let at = PointVars::new([qp.x[0], qp.x[1], qp.x[2]], qp.uv);
+        let at = crate::model::at_point(qp);
         let problem = match stim.natural(&qp.reference, &at) {
             Err(m) => Some(m),
             Ok(n)
