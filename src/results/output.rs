@@ -25,19 +25,18 @@ pub fn evaluate(
 ) -> Result<BTreeMap<String, f64>, String> {
     let u = model.full(q);
     let mut curv = None;
-    let mut residual = None;
+    let reactions =
+        study.outputs.iter().any(|o| matches!(o.kind, OutputKind::Reaction { .. } | OutputKind::ReactionMoment { .. }));
+    // One residual pass for all reaction outputs, and none without them.
+    let residual = match reactions {
+        true => model.full_residual(q, study.solver.linear).map_err(|e| e.to_string())?,
+        false => Vec::new(),
+    };
     let mut out = BTreeMap::new();
     let at = |name: &str| model.current_at(study.points[name].uv, &u);
     for o in &study.outputs {
         let v = match &o.kind {
-            OutputKind::Displacement { at: p, component, direction } => {
-                let w = at(p).1;
-                match (component, direction) {
-                    (Some(c), _) => w[c.index()],
-                    (None, Some(d)) => w.dot(&V3::new(d[0], d[1], d[2]).normalize()),
-                    _ => f64::NAN,
-                }
-            }
+            OutputKind::Displacement { at: p, component, direction } => along(at(p).1, component, direction),
             OutputKind::Position { at: p, component } => at(p).0[component.index()],
             OutputKind::Distance { between } => (at(&between[0]).0 - at(&between[1]).0).norm(),
             OutputKind::SectionRotation { between, axis } => {
@@ -53,25 +52,12 @@ pub fn evaluate(
             OutputKind::TotalEnergy {} => energy.total(),
             OutputKind::Volume { origin } => model.enclosed_volume(&u, origin.map_or(V3::zeros(), V3::from)),
             OutputKind::Reaction { at: place, component, direction } => {
-                let r = match &mut residual {
-                    Some(r) => r,
-                    None => residual.insert(model.full_residual(q, study.solver.linear).map_err(|e| e.to_string())?),
-                };
                 let uv = study.points.get(place).map(|p| p.uv);
-                let f = model.reaction(r, place, uv).0;
-                match (component, direction) {
-                    (Some(c), _) => f[c.index()],
-                    (None, Some(d)) => f.dot(&V3::from(*d).normalize()),
-                    _ => f64::NAN,
-                }
+                along(model.reaction(&residual, place, uv).0, component, direction)
             }
             OutputKind::ReactionMoment { at: place, about, axis } => {
-                let r = match &mut residual {
-                    Some(r) => r,
-                    None => residual.insert(model.full_residual(q, study.solver.linear).map_err(|e| e.to_string())?),
-                };
                 let uv = study.points.get(place).map(|p| p.uv);
-                let m = model.reaction_moment(r, &u, place, uv, V3::from(*about)).ok_or_else(|| {
+                let m = model.reaction_moment(&residual, &u, place, uv, V3::from(*about)).ok_or_else(|| {
                     format!("output `{}`: the geometry is not in the displacement's spline space", o.name)
                 })?;
                 m.dot(&V3::from(*axis).normalize())
@@ -82,6 +68,15 @@ pub fn evaluate(
     }
     add_expressions(study, &mut out, p, initial);
     Ok(out)
+}
+
+/// The part of `v` along a Cartesian `component` or a `direction` (validation gives exactly one).
+fn along(v: V3, component: &Option<crate::study::Component>, direction: &Option<[f64; 3]>) -> f64 {
+    match (component, direction) {
+        (Some(c), _) => v[c.index()],
+        (None, Some(d)) => v.dot(&V3::from(*d).normalize()),
+        _ => f64::NAN,
+    }
 }
 
 /// The rotation (rad, right-handed about `axis`, in (−π, π]) from chord `reference` to chord
