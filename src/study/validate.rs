@@ -444,10 +444,13 @@ fn check_material(m: &MaterialSpec, e: &mut Errors) {
 /// A laminate: nothing of the other section kinds beside it, every ply's moduli positive and
 /// its Poisson's ratio admissible (ν₁₂ν₂₁ < 1, i.e. ν₁₂² < E₁/E₂), angles and expansions finite.
 fn check_plies(m: &MaterialSpec, plies: &[crate::study::PlySpec], e: &mut Errors) {
-    for (name, given) in [("poisson", m.poisson.is_some()), ("young", m.young.is_some())]
-        .into_iter()
-        .chain([("thickness", m.thickness.is_some()), ("layers", m.layers.is_some())])
-    {
+    let others = [
+        ("poisson", m.poisson.is_some()),
+        ("young", m.young.is_some()),
+        ("thickness", m.thickness.is_some()),
+        ("layers", m.layers.is_some()),
+    ];
+    for (name, given) in others {
         if given {
             e.push(FieldError::new(
                 format!("/material/{name}"),
