@@ -17,6 +17,7 @@ fn bilayer(t1: f64, t2: f64, e1: f64, e2: f64, x1: f64, x2: f64) -> Multilayer {
         layers: Some(vec![layer(t1, e1, x1), layer(t2, e2, x2)]),
         plies: None,
         direction: None,
+        surface: None,
     };
     stimshell::study::compile::section_model(&spec).layers().unwrap().clone()
 }
@@ -66,6 +67,7 @@ fn incompressible_dielectric_film_carries_the_resultant_eps_v2_over_t() {
         layers: None,
         plies: None,
         direction: None,
+        surface: None,
     };
     let s = stimshell::study::compile::section_model(&spec).layers().unwrap().clone();
     let (eps, v) = (4.0 * 8.854e-12, 300.0);

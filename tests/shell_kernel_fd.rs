@@ -31,6 +31,27 @@ fn coupled_case(seed: u64, with_stimulus: bool) -> Case {
     c
 }
 
+/// Random Helfrich moduli (κ_G of both signs, c₀ of both signs), J-scale of the case's moduli.
+fn helfrich(rng: &mut StdRng) -> surface::Helfrich {
+    surface::Helfrich {
+        bending: rng.random_range(0.2..0.6),
+        gaussian: rng.random_range(-1.0..1.0),
+        spontaneous: rng.random_range(-1.0..1.0),
+    }
+}
+
+/// A surface material's section: [`case`]'s membrane with Helfrich bending; every other seed
+/// keeps the Koiter D too (the kernel adds both).
+fn surface_case(seed: u64, with_stimulus: bool) -> Case {
+    let mut c = case(seed, with_stimulus);
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x5eed);
+    c.section.surface = Some(helfrich(&mut rng));
+    if seed.is_multiple_of(2) {
+        c.section.bending = nalgebra::Matrix3::zeros();
+    }
+    c
+}
+
 fn case(seed: u64, with_stimulus: bool) -> Case {
     let mut rng = StdRng::seed_from_u64(seed);
     let a1 = Vector3::new(1.3, 0.1, 0.2) + rv(&mut rng, 0.2);
@@ -116,6 +137,44 @@ fn coupled_section_energy_residual_tangent_agree_with_finite_differences() {
     eprintln!("coupled kernel: worst relative error {worst:.1e}");
 }
 
+/// The Helfrich part of a surface material (energy a non-quadratic function of the current
+/// forms), with and without Koiter bending and stimulus, at the same central differences
+/// (h = 1e-5; measured worst 1.6e-9 over these seeds, bound 5e-9).
+#[test]
+fn surface_material_energy_residual_tangent_agree_with_finite_differences() {
+    let mut worst = 0.0f64;
+    for seed in 400..420 {
+        let (er, ek, asym) = check(&surface_case(seed, seed % 3 == 0));
+        worst = worst.max(er).max(ek);
+        assert!(er < 5e-9 && ek < 5e-9, "seed {seed}: residual err {er:e}, tangent err {ek:e}");
+        assert!(asym < 1e-13, "tangent not symmetric: {asym:e}");
+    }
+    eprintln!("surface kernel: worst relative error {worst:.1e}");
+}
+
+/// The Helfrich energy the kernel adds is `J [(κ/2)(2H − 2c₀)² + κ_G K]` per reference area
+/// (J = da/dA), with H and K from the current forms' own formulas (`Forms::mean_curvature`,
+/// `gaussian_curvature`): round-off agreement at random states.
+#[test]
+fn surface_material_energy_is_the_helfrich_density() {
+    for seed in 500..510 {
+        let mut c = surface_case(seed, false);
+        c.section.bending = nalgebra::Matrix3::zeros();
+        c.section.membrane = nalgebra::Matrix3::zeros();
+        let h = c.section.surface.unwrap();
+        let b = BasisDerivs { d: [&c.basis[0], &c.basis[1]], dd: [&c.basis[2], &c.basis[3], &c.basis[4]] };
+        let rf = Forms::new(c.reference).unwrap();
+        let cur = Forms::new(current_frame(&c.reference, &b, &c.u)).unwrap();
+        let j = cur.jacobian / rf.jacobian;
+        let hm = cur.mean_curvature();
+        let expected = 0.7
+            * j
+            * (0.5 * h.bending * (2.0 * hm - 2.0 * h.spontaneous).powi(2) + h.gaussian * cur.gaussian_curvature());
+        let (e, _, _) = eval(&c, &c.u, Order::Energy);
+        assert!((e - expected).abs() <= 1e-13 * expected.abs().max(1.0), "seed {seed}: {e} vs {expected}");
+    }
+}
+
 /// With `B = 0` written explicitly the general path is not taken; the coupled energy reduces to
 /// the uncoupled one plus `(ε−ε̄)·B(κ−κ̄)`, split equally between the stretching and bending parts.
 #[test]
@@ -157,29 +216,40 @@ fn natural_state_is_stress_free() {
 /// The point's parameter rate `∂R/∂p` for random rates of every point datum (membrane and
 /// bending section, natural strain and curvature, density ratio) against the central difference
 /// of the residual along the data line `data(p) = data + p·rate`, at random states. R is a
-/// polynomial of degree 2 in p on that line (ρ_r times the resultants), so the difference is
-/// exact up to round-off, O(ε/h) relative with h = 1e-5: measured ≤ 1.1e-10 over the 20
-/// seeds; bound 1e-9 (9×). The in-pass form must give the same rate and leave residual and tangent
+/// polynomial of degree 2 in p on that line (ρ_r times the resultants; degree 4 with a surface
+/// material's c₀), so the difference is exact up to round-off, O(ε/h) relative with h = 1e-5,
+/// plus O(h²) with c₀: measured ≤ 2.4e-10 over the 20 seeds; bound 1e-9 (4×). The in-pass form must give the same rate and leave residual and tangent
 /// unchanged.
 #[test]
 fn point_rate_agrees_with_residual_difference_along_the_data() {
     let mut worst = 0.0f64;
     for seed in 200..220 {
-        // Every other seed with a coupled section and a coupling rate.
-        let c = if seed % 2 == 0 { case(seed, true) } else { coupled_case(seed, true) };
+        // Seeds with a coupled section and a coupling rate, and with a surface material and
+        // rates of its moduli.
+        let c = match seed % 3 {
+            0 => case(seed, true),
+            1 => coupled_case(seed, true),
+            _ => surface_case(seed, true),
+        };
         let mut rng = StdRng::seed_from_u64(seed);
         let sym = |rng: &mut StdRng| {
             let m = nalgebra::Matrix3::from_fn(|_, _| rng.random_range(-0.3..0.3));
             m + m.transpose()
         };
         let coupling = if c.section.is_coupled() { sym(&mut rng) * 0.3 } else { nalgebra::Matrix3::zeros() };
-        let sr = SectionRate { membrane: sym(&mut rng), bending: sym(&mut rng), coupling };
+        let surface = if c.section.surface.is_some() { helfrich(&mut rng) } else { surface::Helfrich::zero() };
+        let sr = SectionRate { membrane: sym(&mut rng), bending: sym(&mut rng), coupling, surface };
         let nr = NaturalRate { strain: rv(&mut rng, 0.1), bending: rv(&mut rng, 0.4), density_ratio: 0.7 };
         let at = |p: f64| {
             let section = Section {
                 membrane: c.section.membrane + sr.membrane * p,
                 bending: c.section.bending + sr.bending * p,
                 coupling: c.section.coupling + sr.coupling * p,
+                surface: c.section.surface.map(|h| surface::Helfrich {
+                    bending: h.bending + sr.surface.bending * p,
+                    gaussian: h.gaussian + sr.surface.gaussian * p,
+                    spontaneous: h.spontaneous + sr.surface.spontaneous * p,
+                }),
             };
             let natural = Natural {
                 strain: c.natural.strain + nr.strain * p,

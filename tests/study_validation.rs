@@ -338,6 +338,33 @@ fn plies_are_checked_ply_by_ply_and_exclude_the_other_section_kinds() {
 }
 
 #[test]
+fn a_surface_material_takes_two_dimensional_moduli_only() {
+    let surface = serde_json::json!({"surface": {"bending": 1.0, "gaussian": 2.0, "area": 10.0, "shear": 3.0}});
+    study::parse(&variant("/material", Some(surface.clone())), "t").expect("a surface material parses");
+    let mut bad = surface.clone();
+    bad["thickness"] = 0.01.into();
+    expect_error(&variant("/material", Some(bad)), "/material/thickness", "not with `surface`");
+    let mut bad = surface.clone();
+    bad["surface"]["bending"] = 0.0.into();
+    expect_error(&variant("/material", Some(bad)), "/material/surface/bending", "positive");
+    let mut bad = surface.clone();
+    bad["surface"]["young"] = 5.0.into();
+    expect_error(&variant("/material", Some(bad)), "/material/surface/area", "one pair");
+    let young = serde_json::json!({"surface": {"bending": 1.0, "young": 10.0, "poisson": 1.0}});
+    expect_error(&variant("/material", Some(young)), "/material/surface/poisson", "(-1, 1)");
+    let mut bad = surface.clone();
+    bad["surface"]["spontaneous_curvature"] = 1.0.into();
+    bad["surface"]["sphere_curvature"] = 1.0.into();
+    expect_error(&variant("/material", Some(bad)), "/material/surface/sphere_curvature", "not both");
+    // A stimulus's natural curvature has no Koiter bending to act on.
+    let mut doc: serde_json::Value = serde_json::from_str(&variant("/material", Some(surface))).unwrap();
+    doc["stimulus"] = serde_json::json!({"type": "isotropic", "stretch": 1.1, "curvature": 0.5});
+    expect_error(&doc.to_string(), "/stimulus/curvature", "spontaneous_curvature");
+    doc["stimulus"]["curvature"] = 0.0.into();
+    study::parse(&doc.to_string(), "t").expect("growth of a surface material parses");
+}
+
+#[test]
 fn reactions_need_an_edge_or_a_corner_and_one_direction() {
     let out = |v: serde_json::Value| variant("/outputs/0", Some(v));
     study::parse(&out(serde_json::json!({"name": "r", "type": "reaction", "at": "u0", "component": "z"})), "t")

@@ -77,7 +77,12 @@ impl Laminate {
     /// `at`: the point's position variables (a material direction given as an angle field).
     pub fn section(&self, reference: &Forms, at: &PointVars) -> Result<Section, String> {
         let frames = self.ply_frames(reference, at)?;
-        let mut s = Section { membrane: Matrix3::zeros(), bending: Matrix3::zeros(), coupling: Matrix3::zeros() };
+        let mut s = Section {
+            membrane: Matrix3::zeros(),
+            bending: Matrix3::zeros(),
+            coupling: Matrix3::zeros(),
+            surface: None,
+        };
         for ((ply, (z0, z1)), frame) in self.plies.iter().zip(self.heights()).zip(&frames) {
             let c = ply_moduli_voigt(reference, frame, ply.moduli());
             s.membrane += c * (z1 - z0);
@@ -133,7 +138,7 @@ pub fn stiffness_6(s: &Section) -> Matrix6<f64> {
     let mut m = Matrix6::zeros();
     m.fixed_view_mut::<3, 3>(0, 0).copy_from(&s.membrane);
     m.fixed_view_mut::<3, 3>(0, 3).copy_from(&s.coupling);
-    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&s.coupling);
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&s.coupling.transpose());
     m.fixed_view_mut::<3, 3>(3, 3).copy_from(&s.bending);
     m
 }

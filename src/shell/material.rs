@@ -1,9 +1,11 @@
 //! Section stiffness from the material: homogeneous, a multilayer of isotropic layers reduced
 //! to an equivalent monolayer about its neutral plane (THEORY §3; the reference surface is the
 //! neutral surface, so there is no membrane–bending coupling), or a laminate of orthotropic
-//! plies about its mid-plane ([`Laminate`], THEORY §8).
+//! plies about its mid-plane ([`Laminate`], THEORY §8), or a surface material of
+//! two-dimensional moduli with Helfrich bending ([`SurfaceMaterial`]).
 
 use crate::shell::laminate::Laminate;
+use crate::shell::surface::SurfaceMaterial;
 use crate::shell::{lame_plane_stress, Forms, Section};
 use crate::study::expr::PointVars;
 
@@ -14,6 +16,8 @@ pub enum SectionModel {
     Layers(Multilayer),
     /// Orthotropic plies.
     Plies(Laminate),
+    /// Two-dimensional moduli, Helfrich bending.
+    Surface(SurfaceMaterial),
 }
 
 impl SectionModel {
@@ -28,13 +32,29 @@ impl SectionModel {
         match self {
             SectionModel::Layers(m) => Ok(m.section(reference)),
             SectionModel::Plies(l) => l.section(reference, at),
+            SectionModel::Surface(m) => Ok(m.section(reference)),
         }
     }
 
-    /// The multilayer, None for a laminate.
+    /// The multilayer, None for a laminate or a surface material.
     pub fn layers(&self) -> Option<&Multilayer> {
         match self {
             SectionModel::Layers(m) => Some(m),
+            SectionModel::Plies(_) | SectionModel::Surface(_) => None,
+        }
+    }
+
+    /// Whether the section is isotropic in the surface (layers or a surface material, not plies).
+    pub fn is_isotropic(&self) -> bool {
+        !matches!(self, SectionModel::Plies(_))
+    }
+
+    /// Membrane (two-dimensional Young's) modulus, N/m: `E t` of layers, `Y` of a surface
+    /// material; None for a laminate (anisotropic).
+    pub fn membrane_modulus(&self) -> Option<f64> {
+        match self {
+            SectionModel::Layers(m) => Some(m.membrane_modulus()),
+            SectionModel::Surface(m) => Some(m.young()),
             SectionModel::Plies(_) => None,
         }
     }

@@ -18,8 +18,9 @@ pub mod laminate;
 pub mod loads;
 pub mod material;
 pub mod stimulus;
+pub mod surface;
 
-use nalgebra::{Matrix2, Matrix3, Vector3};
+use nalgebra::{Matrix2, Matrix3, Matrix6, Vector3};
 
 /// A 3-vector (m or dimensionless, by context).
 pub type V3 = Vector3<f64>;
@@ -125,6 +126,9 @@ pub struct Section {
     pub bending: Matrix3<f64>,
     /// `B`, N; zero for a section without membrane–bending coupling.
     pub coupling: Matrix3<f64>,
+    /// Helfrich bending on the current surface ([`surface`]), added to the quadratic energy of
+    /// `A`, `B`, `D`; None for a shell section.
+    pub surface: Option<surface::Helfrich>,
 }
 
 impl Section {
@@ -141,13 +145,19 @@ impl Section {
             membrane: elasticity_voigt(&g, membrane.0, membrane.1) * t,
             bending: elasticity_voigt(&g, bending.0, bending.1) * (t * t * t / 12.0),
             coupling: Matrix3::zeros(),
+            surface: None,
         }
     }
 
-    /// Whether the section couples membrane and bending (`B ≠ 0`): the kernel then takes the
-    /// general path, which costs about a third more per point.
+    /// Whether the section couples membrane and bending (`B ≠ 0`).
     pub fn is_coupled(&self) -> bool {
         self.coupling.iter().any(|b| *b != 0.0)
+    }
+
+    /// Whether the kernel takes its general path (coupling or a surface material's bending),
+    /// which costs about a third more per point.
+    fn is_general(&self) -> bool {
+        self.is_coupled() || self.surface.is_some()
     }
 
     /// Resultants `(n, m) = (A de + B dk, B de + D dk)` of the strain differences
@@ -201,12 +211,19 @@ pub struct SectionRate {
     pub bending: Matrix3<f64>,
     /// `∂B/∂p`.
     pub coupling: Matrix3<f64>,
+    /// The rates of the Helfrich moduli (zero without a surface material).
+    pub surface: surface::Helfrich,
 }
 
 impl SectionRate {
     /// A section that does not depend on p.
     pub fn zero() -> Self {
-        SectionRate { membrane: Matrix3::zeros(), bending: Matrix3::zeros(), coupling: Matrix3::zeros() }
+        SectionRate {
+            membrane: Matrix3::zeros(),
+            bending: Matrix3::zeros(),
+            coupling: Matrix3::zeros(),
+            surface: surface::Helfrich::zero(),
+        }
     }
 
     /// Central difference `(plus − minus) / (2h)` of the sections at p − h and p + h.
@@ -216,6 +233,14 @@ impl SectionRate {
             membrane: (plus.membrane - minus.membrane) * s,
             bending: (plus.bending - minus.bending) * s,
             coupling: (plus.coupling - minus.coupling) * s,
+            surface: match (minus.surface, plus.surface) {
+                (Some(a), Some(b)) => surface::Helfrich {
+                    bending: (b.bending - a.bending) * s,
+                    gaussian: (b.gaussian - a.gaussian) * s,
+                    spontaneous: (b.spontaneous - a.spontaneous) * s,
+                },
+                _ => surface::Helfrich::zero(),
+            },
         }
     }
 }
@@ -479,9 +504,9 @@ pub fn add_point_terms(
     frame_dof_derivs(current, &mut dd);
     add_frame_residual(&frame_gradient(&dd, &point.n_res, &point.m_res, point.w), basis, residual);
     if let Some(req) = rate {
-        point.add_rate(&dd, section, req.section, req.natural, weight, basis, req.out);
+        point.add_rate(&dd, (reference, current), section, req.section, req.natural, weight, basis, req.out);
     }
-    (order == Order::Tangent).then(|| FrameHessian::new(current, section, &point, &dd))
+    (order == Order::Tangent).then(|| FrameHessian::new((reference, current), section, &point, &dd))
 }
 
 /// The kernel at one point as a function of the frame components alone, for a model whose
@@ -504,7 +529,7 @@ pub fn frame_terms(
     let mut dd = [DofDeriv::default(); NY];
     frame_dof_derivs(current, &mut dd);
     let gradient = frame_gradient(&dd, &point.n_res, &point.m_res, point.w);
-    let hessian = (order == Order::Tangent).then(|| FrameHessian::new(current, section, &point, &dd));
+    let hessian = (order == Order::Tangent).then(|| FrameHessian::new((reference, current), section, &point, &dd));
     Some(FrameTerms { gradient, hessian })
 }
 
@@ -540,7 +565,7 @@ pub fn add_point_rate(
         .expect("residual order yields the resultants");
     let mut dd = [DofDeriv::default(); NY];
     frame_dof_derivs(current, &mut dd);
-    point.add_rate(&dd, section, section_rate, natural_rate, weight, basis, rate);
+    point.add_rate(&dd, (reference, current), section, section_rate, natural_rate, weight, basis, rate);
 }
 
 /// Effective resultants, the strains they come from and the stress weight `weight·ρ_r` at a point.
@@ -560,6 +585,7 @@ impl PointStress {
     fn add_rate(
         &self,
         dd: &[DofDeriv; NY],
+        forms: (&Forms, &Forms),
         section: &Section,
         sr: &SectionRate,
         nr: &NaturalRate,
@@ -573,6 +599,11 @@ impl PointStress {
         // B enters n through κ − κ̄ and m through ε − ε̄.
         n_p += (sr.coupling * self.dk - section.coupling * nr.bending) * self.w;
         m_p += (sr.coupling * self.de - section.coupling * nr.strain) * self.w;
+        if let Some(h) = &section.surface {
+            let (nh, mh) = surface::rate_terms(h, &sr.surface, forms.0, forms.1);
+            n_p += nh * self.w;
+            m_p += mh * self.w;
+        }
         add_frame_residual(&frame_gradient(dd, &n_p, &m_p, 1.0), basis, out);
     }
 }
@@ -594,6 +625,14 @@ fn point_energy(
     // With coupling each part carries half of the coupling energy (ε − ε̄)·B(κ − κ̄).
     energy.stretching += 0.5 * w * de.dot(&n_res);
     energy.bending += 0.5 * w * dk.dot(&m_res);
+    let (n_res, m_res) = match &section.surface {
+        None => (n_res, m_res),
+        Some(h) => {
+            let (wh, nh, mh) = surface::terms(h, reference, current);
+            energy.bending += w * wh;
+            (n_res + nh, m_res + mh)
+        }
+    };
     (order != Order::Energy).then_some(PointStress { n_res, m_res, de, dk, w })
 }
 
@@ -636,14 +675,15 @@ pub struct FrameHessian {
 }
 
 impl FrameHessian {
-    fn new(cur: &Forms, section: &Section, p: &PointStress, dd: &[DofDeriv; NY]) -> Self {
+    fn new(forms: (&Forms, &Forms), section: &Section, p: &PointStress, dd: &[DofDeriv; NY]) -> Self {
+        let cur = forms.1;
         let mut hess = [0.0; NY * NY];
         // The pseudo-DOFs from MEMBRANE_FREE on (x,αβ) have no membrane strain (see
         // `frame_dof_derivs`): their membrane products are exact zeros and are skipped.
         debug_assert!(dd[MEMBRANE_FREE..].iter().all(|d| d.eps == Voigt::zeros()));
         // Indexing instead of `map` avoids copying the (large) derivative array.
-        if section.is_coupled() {
-            coupled_material_part(section, dd, &mut hess);
+        if section.is_general() {
+            general_material_part(&material_matrix(forms, section), dd, &mut hess);
         } else {
             let cm: [Voigt; MEMBRANE_FREE] = std::array::from_fn(|r| section.membrane * dd[r].eps);
             let cb: [Voigt; NY] = std::array::from_fn(|r| section.bending * dd[r].kap);
@@ -726,14 +766,25 @@ impl FrameHessian {
     }
 }
 
-/// The material part `ε,r·(A ε,s + B κ,s) + κ,r·(B ε,s + D κ,s)` of the frame Hessian (upper
-/// triangle) for a section with coupling: B couples the membrane strain of the a_α-components
-/// with the bending strain of every component, so the x,αβ-components are no longer membrane
+/// The point's material matrix `∂²W/∂e∂e` for `e = (ε, κ)` (6×6): `[A B; Bᵀ D]` plus a surface
+/// material's Helfrich part.
+fn material_matrix(forms: (&Forms, &Forms), section: &Section) -> Matrix6<f64> {
+    let mut c = laminate::stiffness_6(section);
+    if let Some(h) = &section.surface {
+        c += surface::hessian(h, forms.0, forms.1);
+    }
+    c
+}
+
+/// The material part `e,r·C e,s` of the frame Hessian (upper triangle) for a general material
+/// matrix `C` (6×6 in `e = (ε, κ)`): with coupling the membrane strain of the a_α-components
+/// meets the bending strain of every component, so the x,αβ-components are no longer membrane
 /// free in the products.
-fn coupled_material_part(section: &Section, dd: &[DofDeriv; NY], hess: &mut [f64; NY * NY]) {
-    let (a, b, d) = (&section.membrane, &section.coupling, &section.bending);
+fn general_material_part(c: &Matrix6<f64>, dd: &[DofDeriv; NY], hess: &mut [f64; NY * NY]) {
+    let (a, b, d) = (c.fixed_view::<3, 3>(0, 0), c.fixed_view::<3, 3>(0, 3), c.fixed_view::<3, 3>(3, 3));
+    let bt = c.fixed_view::<3, 3>(3, 0);
     let cm: [Voigt; NY] = std::array::from_fn(|s| a * dd[s].eps + b * dd[s].kap);
-    let cb: [Voigt; NY] = std::array::from_fn(|s| b * dd[s].eps + d * dd[s].kap);
+    let cb: [Voigt; NY] = std::array::from_fn(|s| bt * dd[s].eps + d * dd[s].kap);
     for r in 0..NY {
         for s in r..NY {
             let membrane = if r < MEMBRANE_FREE { dd[r].eps.dot(&cm[s]) } else { 0.0 };

@@ -3,13 +3,15 @@
 //! this is where a spec becomes their data.
 
 use super::{
-    DensitySpec, DirectionSpec, FieldError, FieldSpec, ImperfectionSpec, MaterialSpec, StimulusSpec, Study, SupportSpec,
+    DensitySpec, DirectionSpec, FieldError, FieldSpec, ImperfectionSpec, MaterialSpec, StimulusSpec, Study,
+    SupportSpec, SurfaceSpec,
 };
 use crate::geometry::mesh::{Edge, Mesh};
 use crate::shell::dofs::{DofMap, Place, Support};
 use crate::shell::laminate::{Laminate, Ply};
 use crate::shell::material::SectionModel;
 use crate::shell::stimulus::{dielectric_stretch, equivalent_monolayer, Density, Direction, Stimulus};
+use crate::shell::surface::{spontaneous_of_sphere, Helfrich, SurfaceMaterial};
 use crate::shell::V3;
 use crate::study::expr::{Field, PointVars};
 use std::collections::BTreeMap;
@@ -48,6 +50,9 @@ pub fn dof_map(mesh: &Mesh, s: &Study, stepped_support: Option<usize>) -> Result
 /// The section model of a validated material spec: its plies or layers bottom to top, or one
 /// layer of the given thickness and modulus.
 pub fn section_model(m: &MaterialSpec) -> SectionModel {
+    if let Some(surface) = &m.surface {
+        return SectionModel::Surface(surface_material(surface));
+    }
     if let Some(plies) = &m.plies {
         let plies = plies
             .iter()
@@ -73,6 +78,22 @@ pub fn section_model(m: &MaterialSpec) -> SectionModel {
         None => vec![(m.thickness.unwrap_or(0.0), m.young.unwrap_or(0.0), [0.0; 2])],
     };
     SectionModel::stacked(m.poisson.unwrap_or(0.0), &layers)
+}
+
+/// The surface material of a validated spec: its stretching moduli `(χ, μ)` from `area` and
+/// `shear` or from `young` and `poisson`, its c₀ given or converted from `sphere_curvature`.
+pub fn surface_material(s: &SurfaceSpec) -> SurfaceMaterial {
+    let (area, shear) = match (s.area, s.shear) {
+        (Some(a), Some(m)) => (a, m),
+        _ => SurfaceMaterial::moduli_of_young(s.young.unwrap_or(0.0), s.poisson.unwrap_or(0.0)),
+    };
+    let mut helfrich = Helfrich { bending: s.bending, gaussian: s.gaussian, spontaneous: 0.0 };
+    helfrich.spontaneous = match (s.spontaneous_curvature, s.sphere_curvature) {
+        (Some(c), _) => c,
+        (None, Some(c)) => spontaneous_of_sphere(&helfrich, c),
+        (None, None) => 0.0,
+    };
+    SurfaceMaterial { helfrich, area, shear }
 }
 
 /// The study's stimulus, compiled for the section `section` (a validated study: errors here
@@ -108,6 +129,7 @@ pub fn stimulus(s: &Study, section: &SectionModel) -> Result<Stimulus, String> {
                     return Ok(Stimulus::Plies { laminate: laminate.clone(), amount: s_val });
                 }
                 SectionModel::Layers(m) => m,
+                SectionModel::Surface(_) => return Err("a layers stimulus needs `layers` or `plies`".into()),
             };
             let d = d.as_ref().ok_or("a layers stimulus on `layers` needs a `direction` (d₁ of the expansions)")?;
             let (lam, kap) = equivalent_monolayer(layers, s_val);

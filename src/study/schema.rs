@@ -207,6 +207,44 @@ pub struct MaterialSpec {
     /// projected on the surface); default `"u"`. Only with `plies`.
     #[serde(default)]
     pub direction: Option<DirectionSpec>,
+    /// A surface material of two-dimensional moduli with Helfrich bending, instead of a
+    /// thickness and three-dimensional moduli.
+    #[serde(default)]
+    pub surface: Option<SurfaceSpec>,
+}
+
+/// A surface material: bending energy `(κ/2)(2H − 2c₀)² + κ_G K` per current area (Helfrich,
+/// H the mean and K the Gaussian curvature of the current surface), stretching by an area
+/// modulus and a shear modulus (`area`, `shear`) or by a two-dimensional Young's modulus and
+/// Poisson's ratio (`young`, `poisson`).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceSpec {
+    /// Bending modulus κ, N·m (J).
+    pub bending: f64,
+    /// Gaussian modulus κ_G, N·m (J); any sign (a flat or open surface is stable for
+    /// −2κ < κ_G < 0). A thin isotropic plate has κ_G = (ν − 1)κ.
+    #[serde(default)]
+    pub gaussian: f64,
+    /// Spontaneous mean curvature c₀, 1/m (> 0 bending toward +a₃); default 0.
+    #[serde(default)]
+    pub spontaneous_curvature: Option<f64>,
+    /// Instead of c₀: the curvature c_S (1/m) of the sphere that is the stress-free shape, which
+    /// sets `c₀ = c_S (1 + κ_G/(2κ))` (THEORY §7).
+    #[serde(default)]
+    pub sphere_curvature: Option<f64>,
+    /// Area (two-dimensional bulk) modulus χ, N/m.
+    #[serde(default)]
+    pub area: Option<f64>,
+    /// Shear modulus μ, N/m.
+    #[serde(default)]
+    pub shear: Option<f64>,
+    /// Two-dimensional Young's modulus Y, N/m (with `poisson`).
+    #[serde(default)]
+    pub young: Option<f64>,
+    /// Two-dimensional Poisson's ratio, in (−1, 1) (with `young`).
+    #[serde(default)]
+    pub poisson: Option<f64>,
 }
 
 /// One orthotropic ply of a laminate.

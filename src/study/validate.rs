@@ -404,6 +404,9 @@ fn check_discretization(d: &DiscretizationSpec, closed: [bool; 2], e: &mut Error
 }
 
 fn check_material(m: &MaterialSpec, e: &mut Errors) {
+    if let Some(surface) = &m.surface {
+        return check_surface(m, surface, e);
+    }
     if let Some(plies) = &m.plies {
         return check_plies(m, plies, e);
     }
@@ -437,6 +440,55 @@ fn check_material(m: &MaterialSpec, e: &mut Errors) {
         _ => e.push(FieldError::new(
             "/material",
             "give either `young` and `thickness` (homogeneous section), `layers` (multilayer) or `plies` (laminate), one of them",
+        )),
+    }
+}
+
+/// A surface material: nothing of the other section kinds beside it, κ > 0, κ_G finite, at most
+/// one of c₀ and c_S, and one pair of stretching moduli that is positive definite.
+fn check_surface(m: &MaterialSpec, f: &crate::study::SurfaceSpec, e: &mut Errors) {
+    let others = [
+        ("poisson", m.poisson.is_some()),
+        ("young", m.young.is_some()),
+        ("thickness", m.thickness.is_some()),
+        ("layers", m.layers.is_some()),
+        ("plies", m.plies.is_some()),
+        ("direction", m.direction.is_some()),
+    ];
+    for (name, given) in others {
+        if given {
+            e.push(FieldError::new(
+                format!("/material/{name}"),
+                "not with `surface`: a surface material gives two-dimensional moduli (bending, gaussian, area and shear or young and poisson)",
+            ));
+        }
+    }
+    let path = |f: &str| format!("/material/surface/{f}");
+    positive(f.bending, &path("bending"), e);
+    finite(f.gaussian, &path("gaussian"), e);
+    match (f.spontaneous_curvature, f.sphere_curvature) {
+        (Some(_), Some(_)) => e.push(FieldError::new(
+            path("sphere_curvature"),
+            "give either `spontaneous_curvature` (c₀) or `sphere_curvature` (c_S, converted to c₀ = c_S(1 + κ_G/2κ)), not both",
+        )),
+        (Some(c), None) => finite(c, &path("spontaneous_curvature"), e),
+        (None, Some(c)) => finite(c, &path("sphere_curvature"), e),
+        (None, None) => {}
+    }
+    match (f.area, f.shear, f.young, f.poisson) {
+        (Some(a), Some(s), None, None) => {
+            positive(a, &path("area"), e);
+            positive(s, &path("shear"), e);
+        }
+        (None, None, Some(y), Some(nu)) => {
+            positive(y, &path("young"), e);
+            if !(nu > -1.0 && nu < 1.0) {
+                e.push(FieldError::new(path("poisson"), format!("must be in (-1, 1) (two-dimensional), got {nu}")));
+            }
+        }
+        _ => e.push(FieldError::new(
+            path("area"),
+            "give the stretching moduli as `area` and `shear` (N/m) or as `young` (N/m) and `poisson`, one pair",
         )),
     }
 }
@@ -651,12 +703,38 @@ fn check_stimulus(s: &Study, e: &mut Errors) {
         Some(StimulusSpec::Dielectric { voltage, permittivity }) => {
             finite(*voltage, &p("voltage"), e);
             positive(*permittivity, &p("permittivity"), e);
-            if s.material.layers.is_some() || s.material.plies.is_some() {
+            if s.material.layers.is_some() || s.material.plies.is_some() || s.material.surface.is_some() {
                 e.push(FieldError::new(
                     "/stimulus/type",
-                    "a `dielectric` stimulus needs a homogeneous material (young, thickness), not layers or plies",
+                    "a `dielectric` stimulus needs a homogeneous material (young, thickness), not layers, plies or a surface material",
                 ));
             }
+        }
+    }
+    if s.material.surface.is_some() {
+        check_no_natural_curvature(s, e);
+    }
+}
+
+/// A surface material bends toward its spontaneous curvature: a stimulus's natural curvature
+/// would have no stiffness to act on (its Koiter bending D is zero), so it must be zero.
+fn check_no_natural_curvature(s: &Study, e: &mut Errors) {
+    let fields: Vec<(String, &FieldSpec)> = match &s.stimulus {
+        Some(StimulusSpec::Isotropic { curvature, .. }) => vec![("curvature".into(), curvature)],
+        Some(StimulusSpec::Orthotropic { curvature, .. }) => {
+            curvature.iter().enumerate().map(|(k, c)| (format!("curvature/{k}"), c)).collect()
+        }
+        Some(StimulusSpec::Tensor { curvature, .. }) => {
+            curvature.iter().enumerate().map(|(k, c)| (format!("curvature/{k}"), c)).collect()
+        }
+        _ => Vec::new(),
+    };
+    for (name, f) in fields {
+        if *f != FieldSpec::Number(0.0) {
+            e.push(FieldError::new(
+                format!("/stimulus/{name}"),
+                "must be 0 with `material.surface`: a surface material bends toward its `spontaneous_curvature` (Helfrich), which takes the natural curvature",
+            ));
         }
     }
 }

@@ -122,11 +122,12 @@ fn ends(s: &Study, place: &Placement, warnings: &mut Vec<String>) -> Result<[End
                 // Only springs too weak to matter stand for rigid-motion holders: a point spring
                 // is not axisymmetric.
                 let section = compile::section_model(&s.material);
-                let layers = section.layers().ok_or("/material/plies: laminates are not in the model of revolution")?;
-                let limit = 1e-6 * layers.membrane_modulus();
+                let modulus =
+                    section.membrane_modulus().ok_or("/material/plies: laminates are not in the model of revolution")?;
+                let limit = 1e-6 * modulus;
                 if *stiffness > limit {
                     return Err(format!(
-                        "/supports/{k}/stiffness: {stiffness} N/m at `{a}` is not axisymmetric; the model of revolution takes only springs that hold rigid motions, at most 1e-6 of the membrane stiffness (E t = {:e} N/m): ≤ {limit:e}",
+                        "/supports/{k}/stiffness: {stiffness} N/m at `{a}` is not axisymmetric; the model of revolution takes only springs that hold rigid motions, at most 1e-6 of the membrane stiffness (E t or Y = {:e} N/m): ≤ {limit:e}",
                         limit / 1e-6
                     ));
                 }
@@ -273,7 +274,7 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
         return Err("/imperfection: an imperfection is not axisymmetric in general (the patch model takes it)".into());
     }
     let section = compile::section_model(&s.material);
-    if section.layers().is_none() {
+    if !section.is_isotropic() {
         // Its side classes assume a section symmetric about the meridian (no A₁₆, D₁₆ terms).
         return Err("/material/plies: laminates are not in the model of revolution (use the patch model)".into());
     }

@@ -176,7 +176,7 @@ pub fn reaction_moments(mesh: &Mesh, study: &Study) -> Vec<FieldError> {
 /// that; a check of what the kernel will receive). Other sections are positive by validation.
 pub fn sections(mesh: &Mesh, study: &Study, label: &str) -> Vec<FieldError> {
     let model = crate::study::compile::section_model(&study.material);
-    if model.layers().is_some() {
+    if model.is_isotropic() {
         return Vec::new();
     }
     for qp in &mesh.points {
