@@ -1175,6 +1175,13 @@ fn add_load(mesh: &Mesh, study: &Study, l: &LoadSpec, path: &str, c: &mut Config
             let edge = Edge::parse(at).expect("validated edge");
             c.moments.push(edge_moment(mesh, edge, *moment, v3(axis).normalize(), path)?);
         }
+        LoadSpec::Volume { .. } => {
+            return Err(FieldError::new(
+                format!("{path}/type"),
+                "volume control is in the model of revolution only (\"model\": \"axisymmetric\" on a geometry of revolution)",
+            )
+            .into())
+        }
     }
     Ok(())
 }

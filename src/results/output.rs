@@ -51,6 +51,7 @@ pub fn evaluate(
             OutputKind::ExternalPotential {} => -energy.work,
             OutputKind::TotalEnergy {} => energy.total(),
             OutputKind::Volume { origin } => model.enclosed_volume(&u, origin.map_or(V3::zeros(), V3::from)),
+            OutputKind::Pressure {} => model.config.load_factor * model.config.pressure,
             OutputKind::Reaction { at: place, component, direction } => {
                 let uv = study.points.get(place).map(|p| p.uv);
                 along(model.reaction(&residual, place, uv).0, component, direction)

@@ -576,6 +576,15 @@ tagged_enum! {
         /// Moment per reference length along an edge about the fixed unit `axis`, N·m/m; its work is
         /// the moment times the rotation of the edge's transverse tangent about the axis.
         EdgeMoment { at: String, moment: f64, axis: [f64; 3] },
+        /// Volume control: the enclosed volume held at `ratio` times its reference value (about
+        /// `origin`, m, default the coordinate origin, as the `volume` output), the pressure its
+        /// Lagrange multiplier (the `pressure` output). A closed surface, or ends that do not
+        /// move; in the model of revolution.
+        Volume {
+            ratio: f64,
+            #[serde(default)]
+            origin: Option<[f64; 3]>,
+        },
     }
 }
 
@@ -891,6 +900,9 @@ tagged_enum! {
         /// plane normal to `axis`: a section's rotation about a strip's axis (twist per length:
         /// an expression of two of them).
         SectionRotation { between: [String; 2], axis: [f64; 3] },
+        /// The pressure on the surface along +a₃, Pa: under volume control its Lagrange
+        /// multiplier, otherwise the follower pressure applied (load factor times the values).
+        Pressure {},
         /// Volume enclosed by the current surface and the cones from `origin` (m; default the
         /// coordinate origin) to its edges, ⅓∮(x − x₀)·a₃ dA, m³, positive where the normal
         /// points away from x₀: a closed surface's volume (any origin), an open one's closed by

@@ -868,6 +868,23 @@ fn check_load(s: &Study, l: &LoadSpec, closed: [bool; 2], base: &str, e: &mut Er
             finite(*moment, &format!("{base}/moment"), e);
             direction_vector(axis, &format!("{base}/axis"), e);
         }
+        LoadSpec::Volume { ratio, origin } => {
+            finite(*ratio, &format!("{base}/ratio"), e);
+            if let Some(x0) = origin {
+                finite3(x0, "origin", e);
+            }
+            let (volumes, pressures) = s.loads.iter().fold((0, 0), |(v, p), l| match l {
+                LoadSpec::Volume { .. } => (v + 1, p),
+                LoadSpec::Pressure { .. } => (v, p + 1),
+                _ => (v, p),
+            });
+            if volumes > 1 || pressures > 0 {
+                e.push(FieldError::new(
+                    format!("{base}/type"),
+                    "one volume control and no pressure load beside it: the pressure is the volume's Lagrange multiplier (the `pressure` output)",
+                ));
+            }
+        }
     }
 }
 

@@ -106,6 +106,23 @@ pub struct Assembled {
     pub magnitude: Vec<f64>,
     /// The operator (for `Order::Tangent`).
     pub operator: Option<SymmetricMatrix>,
+    /// Under volume control ([`RevolutionModel::volume`]) the volume's gradient `∂V/∂q` in the
+    /// equations of [`Family::Axisymmetric`] (m² per unit of the unknowns): the residual of a
+    /// unit pressure with its sign reversed. Empty otherwise.
+    pub volume_gradient: Vec<f64>,
+}
+
+/// A prescribed enclosed volume, the pressure its Lagrange multiplier.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VolumeTarget {
+    /// The volume to hold, m³ (about the axis point at height `z0`, as
+    /// [`RevolutionModel::enclosed_volume`]).
+    pub volume: f64,
+    /// The height of the cones' apex on the axis, m.
+    pub z0: f64,
+    /// The stiffness per volume (N/m³) that scales the constraint's row and the multiplier's
+    /// unknown `μ = p/scale` (m) to the units of the other equations and unknowns.
+    pub scale: f64,
 }
 
 /// A sampled 3-D surface of a shell of revolution ([`RevolutionModel::surface`]).
@@ -141,6 +158,11 @@ pub struct RevolutionModel {
     pub load_stiffness: bool,
     /// Load factor.
     pub load_factor: f64,
+    /// A prescribed enclosed volume (volume control) instead of a given pressure.
+    pub volume: Option<VolumeTarget>,
+    /// The volume's Lagrange multiplier, Pa along +a₃: a pressure added to the given one, set
+    /// from the state by the problem.
+    pub multiplier: f64,
 }
 
 /// What a parameter binding sets in a [`RevolutionModel`]: its sections, natural forms, loads and
@@ -152,6 +174,7 @@ pub struct BoundData {
     pressure: f64,
     dead: DeadLoads,
     load_factor: f64,
+    volume: Option<VolumeTarget>,
 }
 
 /// Dead loads of a shell of revolution along its axis (+z), at load factor 1: the axisymmetric
@@ -205,6 +228,8 @@ impl RevolutionModel {
             dead: DeadLoads::default(),
             load_stiffness: true,
             load_factor: 1.0,
+            volume: None,
+            multiplier: 0.0,
         };
         model.set_section(section).map_err(RevolutionError::Invalid)?;
         Ok(model)
@@ -213,7 +238,14 @@ impl RevolutionModel {
     /// Its parameter-dependent data ([`BoundData`]).
     pub fn bound_data(&self) -> BoundData {
         let (sections, naturals) = (self.sections.clone(), self.naturals.clone());
-        BoundData { sections, naturals, pressure: self.pressure, dead: self.dead, load_factor: self.load_factor }
+        BoundData {
+            sections,
+            naturals,
+            pressure: self.pressure,
+            dead: self.dead,
+            load_factor: self.load_factor,
+            volume: self.volume,
+        }
     }
 
     /// Sets its parameter-dependent data to `data` (of this model), returning the previous.
@@ -224,6 +256,7 @@ impl RevolutionModel {
             pressure: std::mem::replace(&mut self.pressure, data.pressure),
             dead: std::mem::replace(&mut self.dead, data.dead),
             load_factor: std::mem::replace(&mut self.load_factor, data.load_factor),
+            volume: std::mem::replace(&mut self.volume, data.volume),
         }
     }
 
@@ -371,18 +404,21 @@ impl RevolutionModel {
         let entries = fourier::table(d.family);
         let (wc, ws) = d.family.theta_weights();
         let axisymmetric = d.family == Family::Axisymmetric;
+        let volume_controlled = axisymmetric && self.volume.is_some() && order != Order::Energy;
         let mut out = Assembled {
             strain: Energy::default(),
             work: 0.0,
             residual: vec![0.0; if axisymmetric { d.n_equations } else { 0 }],
             magnitude: vec![0.0; if axisymmetric { d.n_equations } else { 0 }],
             operator: (order == Order::Tangent).then(|| d.pattern.zeros()),
+            volume_gradient: vec![0.0; if volume_controlled { d.n_equations } else { 0 }],
         };
         let p = self.basis.degree();
         let ncl = nf * (p + 1);
         for (e, (eqs, t)) in d.elements.iter().enumerate() {
             let mut k_local = vec![0.0; ncl * ncl];
             let mut r_local = vec![0.0; ncl];
+            let mut v_local = vec![0.0; if volume_controlled { ncl } else { 0 }];
             for (qi, pt) in self.points.iter().enumerate().filter(|(_, pt)| pt.element == e) {
                 let (frame, x) = self.current_frame(pt, state);
                 let cur = Forms::new(frame).map_err(|err| RevolutionError::Degenerate { s: pt.s, err })?;
@@ -398,7 +434,7 @@ impl RevolutionModel {
                 );
                 out.strain.stretching += 2.0 * PI * energy.stretching;
                 out.strain.bending += 2.0 * PI * energy.bending;
-                let pressure = self.load_factor * self.pressure;
+                let pressure = self.load_factor * self.pressure + self.multiplier;
                 let (pg, ph, work) = loads::pressure_terms(&frame, &x, pressure, pt.weight);
                 out.work += 2.0 * PI * work;
                 let Some(terms) = terms else { continue };
@@ -409,6 +445,13 @@ impl RevolutionModel {
                 if axisymmetric {
                     for (c, rl) in r_local.iter_mut().enumerate() {
                         *rl += 2.0 * PI * (0..COMPONENTS).map(|k| b[k * ncl + c] * g[k]).sum::<f64>();
+                    }
+                }
+                if volume_controlled {
+                    // ∂V/∂x = w ã₃ (the unit pressure's gradient reversed), on x only.
+                    let nt = frame.a[0].cross(&frame.a[1]);
+                    for (c, vl) in v_local.iter_mut().enumerate() {
+                        *vl += 2.0 * PI * pt.weight * (0..3).map(|k| b[k * ncl + c] * nt[k]).sum::<f64>();
                     }
                 }
                 if let Some(h) = &terms.hessian {
@@ -426,6 +469,11 @@ impl RevolutionModel {
                     let v: f64 = (0..ncl).map(|a| t[a * ne + j] * r_local[a]).sum();
                     out.residual[eq] += v;
                     out.magnitude[eq] += v.abs();
+                }
+                if volume_controlled {
+                    for (j, &eq) in eqs.iter().enumerate() {
+                        out.volume_gradient[eq] += (0..ncl).map(|a| t[a * ne + j] * v_local[a]).sum::<f64>();
+                    }
                 }
             }
             if let Some(op) = out.operator.as_mut() {

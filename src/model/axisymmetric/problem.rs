@@ -7,7 +7,7 @@ use nalgebra::DMatrix;
 
 use super::fourier::Family;
 use super::{Discrete, RevolutionError, RevolutionModel};
-use crate::linalg::{LdltSolver, SymmetricMatrix, SymmetricPattern};
+use crate::linalg::{Border, LdltSolver, SymmetricMatrix, SymmetricPattern};
 use crate::path::problem::{dot, norm, Factorization, Problem, ProblemError};
 use crate::shell::Order;
 
@@ -20,6 +20,8 @@ struct Held {
     p: f64,
     outcome: Result<Factorization, String>,
     tangent: SymmetricMatrix,
+    /// Under volume control, the constraint's border of the tangent.
+    border: Option<Border>,
 }
 
 /// A [`RevolutionModel`] with a bound parameter, as a path problem.
@@ -57,6 +59,9 @@ pub struct RevolutionProblem {
     step_scale: f64,
     factorizations: usize,
     residuals: usize,
+    /// Volume control: the unknowns end with the multiplier's `μ = p/scale` (see
+    /// [`super::VolumeTarget`]), fixed when the problem is made.
+    bordered: bool,
 }
 
 fn recoverable(e: impl std::fmt::Display) -> ProblemError {
@@ -104,22 +109,42 @@ impl RevolutionProblem {
             step_scale: step_scale.abs().max(f64::MIN_POSITIVE),
             factorizations: 0,
             residuals: 0,
-        })
+            bordered: false,
+        }
+        .with_volume_control())
+    }
+
+    /// Volume control when the model has a volume target: one unknown more.
+    fn with_volume_control(mut self) -> Self {
+        self.bordered = self.model.volume.is_some();
+        self
+    }
+
+    /// The pressure multiplier (Pa) of the path's `u`: zero without volume control.
+    pub fn multiplier(&self, u: &[f64]) -> f64 {
+        match (self.bordered, self.model.volume) {
+            (true, Some(v)) => v.scale * u[self.axisymmetric.n_equations],
+            _ => 0.0,
+        }
+    }
+
+    /// The coefficients of the axisymmetric state of `u`, the model's multiplier set from it.
+    fn state(&mut self, u: &[f64]) -> Vec<f64> {
+        self.model.multiplier = self.multiplier(u);
+        self.axisymmetric.expand(&u[..self.axisymmetric.n_equations])
     }
 
     /// The unknowns of the axisymmetric state (r, z per meridian function) of the path's `u`.
     pub fn coefficients(&self, u: &[f64]) -> Vec<f64> {
-        self.axisymmetric.expand(u)
+        self.axisymmetric.expand(&u[..self.axisymmetric.n_equations])
     }
 
     /// Stretching and bending energy and the pressure's work at (u, p), J.
     pub fn energy_parts(&mut self, u: &[f64], p: f64) -> Result<(f64, f64, f64), String> {
         self.set(p).map_err(|e| e.to_string())?;
-        let a = self
-            .model
-            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Energy)
-            .map_err(|e| e.to_string())?;
-        Ok((a.strain.stretching, a.strain.bending, a.work))
+        let state = self.state(u);
+        let a = self.model.assemble(&self.axisymmetric, &state, Order::Energy).map_err(|e| e.to_string())?;
+        Ok((a.strain.stretching, a.strain.bending, a.work - self.multiplier_work(&state)))
     }
 
     /// The coefficients (per function the family's fields) of a mode of side class `class`
@@ -135,19 +160,31 @@ impl RevolutionProblem {
     pub fn spectrum(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, Option<usize>, f64)>, ProblemError> {
         let mut out = Vec::with_capacity(self.sides.len() + 1);
         self.set(p)?;
-        let a = self
-            .model
-            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Tangent)
-            .map_err(recoverable)?;
-        let k = a.operator.expect("tangent order");
+        let state = self.state(u);
+        let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
+        let k = a.operator.as_ref().expect("tangent order");
         let (d, solver) = (&self.axisymmetric, &mut self.spectrum_solver);
-        out.push(match solver.factorize(&d.pattern, &k) {
-            Ok(i) => (
-                Family::Axisymmetric,
-                Some(i.negative),
-                nearest_by_inverse_iteration(d, &self.axisymmetric_gram, solver),
-            ),
-            Err(_) => (Family::Axisymmetric, None, 0.0),
+        let entry = match solver.factorize(&d.pattern, k) {
+            Ok(i) => match self.bordered.then(|| border(&a, &*solver, self.model.volume)) {
+                None => {
+                    Some((i, nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b))))
+                }
+                Some(None) => None,
+                Some(Some(b)) => {
+                    let constrained = |x: &mut [f64]| {
+                        let mut full = x.to_vec();
+                        full.push(0.0);
+                        b.solve(&mut full, |y| solver.solve_in_place(y));
+                        x.copy_from_slice(&full[..x.len()]);
+                    };
+                    Some((b.constrained(i), nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &constrained)))
+                }
+            },
+            Err(_) => None,
+        };
+        out.push(match entry {
+            Some((i, nearest)) => (Family::Axisymmetric, Some(i.negative), nearest),
+            None => (Family::Axisymmetric, None, 0.0),
         });
         for class in 0..self.sides.len() {
             out.push(match self.side_count(u, p, class) {
@@ -166,7 +203,8 @@ impl RevolutionProblem {
     }
 
     fn inverse_iteration(&self, class: usize) -> f64 {
-        nearest_by_inverse_iteration(&self.sides[class], &self.grams[class], &self.side_solvers[class])
+        let solver = &self.side_solvers[class];
+        nearest_by_inverse_iteration(&self.sides[class], &self.grams[class], &|b| solver.solve_in_place(b))
     }
 
     /// Every family's operator at (u, p) with its family: the axisymmetric family first, then
@@ -174,7 +212,7 @@ impl RevolutionProblem {
     /// estimate of every family).
     pub fn family_operators(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, SymmetricMatrix)>, String> {
         self.set(p).map_err(|e| e.to_string())?;
-        let state = self.axisymmetric.expand(u);
+        let state = self.state(u);
         std::iter::once(&self.axisymmetric)
             .chain(&self.sides)
             .map(|d| {
@@ -233,9 +271,15 @@ impl RevolutionProblem {
         Ok(())
     }
 
+    /// The multiplier's work `p V` (about the origin, as the pressure's in
+    /// [`RevolutionModel::assemble`]) at the coefficients `state`, J.
+    fn multiplier_work(&self, state: &[f64]) -> f64 {
+        self.model.multiplier * self.model.enclosed_volume(state, 0.0)
+    }
+
     fn side_operator(&mut self, u: &[f64], p: f64, class: usize) -> Result<SymmetricMatrix, ProblemError> {
         self.set(p)?;
-        let state = self.axisymmetric.expand(u);
+        let state = self.state(u);
         let a = self.model.assemble(&self.sides[class], &state, Order::Tangent).map_err(recoverable)?;
         Ok(a.operator.expect("tangent order"))
     }
@@ -243,18 +287,21 @@ impl RevolutionProblem {
 
 impl Problem for RevolutionProblem {
     fn dim(&self) -> usize {
-        self.axisymmetric.n_equations
+        self.axisymmetric.n_equations + self.bordered as usize
     }
 
+    /// Under volume control the last equation is the constraint `−scale (V − V̄)`.
     fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
         self.set(p)?;
-        let a = self
-            .model
-            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Residual)
-            .map_err(recoverable)?;
+        let state = self.state(u);
+        let a = self.model.assemble(&self.axisymmetric, &state, Order::Residual).map_err(recoverable)?;
         self.residuals += 1;
         self.internal = norm(&a.magnitude);
-        Ok(a.residual)
+        let mut r = a.residual;
+        if let (true, Some(v)) = (self.bordered, self.model.volume) {
+            r.push(-v.scale * (self.model.enclosed_volume(&state, v.z0) - v.volume));
+        }
+        Ok(r)
     }
 
     /// In a linear analysis ([`RevolutionProblem::linear`]) the operator is the reference
@@ -271,26 +318,35 @@ impl Problem for RevolutionProblem {
             return h.outcome.clone().map_err(ProblemError::Recoverable);
         }
         self.set(p)?;
-        let a = self
-            .model
-            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Tangent)
-            .map_err(recoverable)?;
+        let state = self.state(u);
+        let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
         self.internal = norm(&a.magnitude);
-        let tangent = a.operator.expect("tangent order");
         self.factorizations += 1;
-        let outcome = self
-            .solver
-            .factorize(&self.axisymmetric.pattern, &tangent)
-            .map(|i| Factorization::new(i, self.factorizations as u64))
-            .map_err(|e| e.to_string());
-        self.held = Some(Held { u: u.to_vec(), p, outcome: outcome.clone(), tangent });
+        let solver = &mut self.solver;
+        let mut border_of = None;
+        let outcome = solver
+            .factorize(&self.axisymmetric.pattern, a.operator.as_ref().expect("tangent order"))
+            .map_err(|e| e.to_string())
+            .and_then(|i| match self.bordered.then(|| border(&a, &*solver, self.model.volume)) {
+                None => Ok(i),
+                Some(None) => Err("the volume constraint's bordered tangent is singular".to_string()),
+                Some(Some(b)) => Ok(b.constrained(i)).inspect(|_| border_of = Some(b)),
+            })
+            .map(|i| Factorization::new(i, self.factorizations as u64));
+        let tangent = a.operator.expect("tangent order");
+        self.held = Some(Held { u: u.to_vec(), p, outcome: outcome.clone(), tangent, border: border_of });
         outcome.map_err(ProblemError::Recoverable)
     }
 
+    /// Under volume control by block elimination on A's factorization ([`Border`]).
     fn solve(&self, f: &Factorization, b: &mut [f64]) {
-        let held = self.held.as_ref().and_then(|h| h.outcome.as_ref().ok());
-        assert!(held == Some(f), "solve with factorization {} while the problem holds {held:?}", f.serial());
-        self.solver.solve_in_place(b);
+        let held = self.held.as_ref().filter(|h| h.outcome.as_ref().ok() == Some(f));
+        let held =
+            held.unwrap_or_else(|| panic!("solve with factorization {} while the problem holds another", f.serial()));
+        match &held.border {
+            None => self.solver.solve_in_place(b),
+            Some(border) => border.solve(b, |x| self.solver.solve_in_place(x)),
+        }
     }
 
     fn factorization_at(&self, u: &[f64], p: f64) -> Option<Factorization> {
@@ -307,7 +363,12 @@ impl Problem for RevolutionProblem {
 
     fn apply_tangent(&self, x: &[f64], y: &mut [f64]) -> bool {
         let Some(h) = &self.held else { return false };
-        self.axisymmetric.pattern.mul_vec(&h.tangent, x, y);
+        let pattern = &self.axisymmetric.pattern;
+        match &h.border {
+            None if self.bordered => return false,
+            None => pattern.mul_vec(&h.tangent, x, y),
+            Some(b) => b.apply(x, y, |x, y| pattern.mul_vec(&h.tangent, x, y)),
+        }
         true
     }
 
@@ -344,13 +405,22 @@ impl Problem for RevolutionProblem {
         self.internal
     }
 
+    /// The identity on the shell's unknowns; under volume control no mass on the multiplier,
+    /// so that the drivers' eigenproblems with the bordered tangent are those of the second
+    /// variation on the constraint's tangent space.
+    fn apply_mass(&self, x: &[f64], y: &mut [f64]) {
+        y.copy_from_slice(x);
+        if self.bordered {
+            y[self.axisymmetric.n_equations] = 0.0;
+        }
+    }
+
+    /// Under volume control without the multiplier's work: the strain energy at the held volume.
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
         self.set(p)?;
-        let a = self
-            .model
-            .assemble(&self.axisymmetric, &self.axisymmetric.expand(u), Order::Energy)
-            .map_err(recoverable)?;
-        Ok(a.strain.total() - a.work)
+        let state = self.state(u);
+        let a = self.model.assemble(&self.axisymmetric, &state, Order::Energy).map_err(recoverable)?;
+        Ok(a.strain.total() - a.work + self.multiplier_work(&state))
     }
 
     fn side_classes(&self) -> Vec<String> {
@@ -390,10 +460,18 @@ impl Problem for RevolutionProblem {
     }
 }
 
-/// ω nearest zero of K φ = ω M φ for a family `d` with Gram matrix `m` and K factorized in
-/// `solver`: six steps of x ← K⁻¹Mx from a start with all components, ω ≈ xᵀMx / xᵀMK⁻¹Mx at
-/// the last (the Rayleigh quotient of the inverse iteration).
-fn nearest_by_inverse_iteration(d: &Discrete, m: &SymmetricMatrix, solver: &LdltSolver) -> f64 {
+/// The border `scale·∂V/∂q` of the tangent `a` factorized in `solver` under volume control.
+fn border(a: &super::Assembled, solver: &LdltSolver, volume: Option<super::VolumeTarget>) -> Option<Border> {
+    let scale = volume.expect("a volume-controlled model").scale;
+    let c = a.volume_gradient.iter().map(|g| scale * g).collect();
+    Border::new(c, |x| solver.solve_in_place(x))
+}
+
+/// ω nearest zero of K φ = ω M φ for a family `d` with Gram matrix `m` and `solve` applying
+/// K⁻¹ in place: six steps of x ← K⁻¹Mx from a start with all components, ω ≈ xᵀMx / xᵀMK⁻¹Mx
+/// at the last (the Rayleigh quotient of the inverse iteration). Under a constraint `solve`
+/// applies the inverse on its tangent space, and ω is the constrained operator's.
+fn nearest_by_inverse_iteration(d: &Discrete, m: &SymmetricMatrix, solve: &dyn Fn(&mut [f64])) -> f64 {
     let n = d.n_equations;
     let mut x: Vec<f64> = (0..n).map(|i| 1.0 + 0.37 * ((i * 7919) % 13) as f64).collect();
     let (mut mx, mut my) = (vec![0.0; n], vec![0.0; n]);
@@ -401,7 +479,7 @@ fn nearest_by_inverse_iteration(d: &Discrete, m: &SymmetricMatrix, solver: &Ldlt
     for _ in 0..6 {
         d.pattern.mul_vec(m, &x, &mut mx);
         let mut y = mx.clone();
-        solver.solve_in_place(&mut y);
+        solve(&mut y);
         d.pattern.mul_vec(m, &y, &mut my);
         quotient = dot(&x, &mx) / dot(&x, &my);
         let scale = dot(&y, &my).sqrt();

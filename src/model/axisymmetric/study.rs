@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 
 use super::ends::End;
 use super::problem::{Binding, RevolutionProblem};
-use super::{DeadLoads, RevolutionModel};
+use super::{DeadLoads, RevolutionModel, VolumeTarget};
 use crate::geometry::curve::PlaneCurve;
 use crate::shell::stimulus::{Direction, Stimulus};
 use crate::shell::{Natural, V3};
@@ -209,6 +209,7 @@ fn loads(s: &Study, place: &Placement, ends: &[End; 2]) -> Result<(f64, DeadLoad
                     }
                 }
             }
+            LoadSpec::Volume { .. } => {} // the volume target (`volume_target`)
             other => return Err(format!("/loads/{k}: {other:?} is not axisymmetric in the model of revolution")),
         }
     }
@@ -251,7 +252,42 @@ fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), St
     }
     m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
     (m.pressure, m.dead) = loads(s, place, &m.ends)?;
+    m.volume = volume_target(m, s, place, &section)?;
     Ok(())
+}
+
+/// The volume to hold under the study's volume control: its ratio times the reference volume
+/// about the origin's height on the axis. The multiplier's pressure is conservative (the
+/// tangent symmetric and exact) only where the ends do not move: a closed meridian (poles) or
+/// held ends.
+fn volume_target(
+    m: &RevolutionModel,
+    s: &Study,
+    place: &Placement,
+    section: &crate::shell::material::SectionModel,
+) -> Result<Option<VolumeTarget>, String> {
+    let Some((k, ratio, origin)) = s.loads.iter().enumerate().find_map(|(k, l)| match l {
+        LoadSpec::Volume { ratio, origin } => Some((k, *ratio, *origin)),
+        _ => None,
+    }) else {
+        return Ok(None);
+    };
+    if let Some(end) = m.ends.iter().find(|e| !matches!(e, End::Pole | End::Clamped | End::Pinned)) {
+        return Err(format!(
+            "/loads/{k}: volume control needs a closed surface or ends that do not move (pole, clamped, pinned); an end is {end:?}"
+        ));
+    }
+    let axis = place.to_patch(V3::new(0.0, 0.0, 1.0));
+    let z0 = origin.map_or(0.0, |o| V3::from(o).dot(&axis));
+    let reference = m.enclosed_volume(&vec![0.0; 2 * m.n_functions()], z0);
+    let size = m.curve.pts.iter().fold(0.0f64, |a, p| a.max(p[0].abs()).max(p[1].abs()));
+    if !(reference.abs() > 1e-9 * size.powi(3)) {
+        return Err(format!(
+            "/loads/{k}: the reference volume about the origin is {reference:e} m³: a ratio of it holds nothing (move the origin)"
+        ));
+    }
+    let modulus = section.membrane_modulus().ok_or("/material/plies: laminates are not in the model of revolution")?;
+    Ok(Some(VolumeTarget { volume: ratio * reference, z0, scale: modulus / (size * size) }))
 }
 
 /// The study as a shell of revolution with side classes twist and n = 1..=`waves`, and the

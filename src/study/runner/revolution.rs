@@ -53,6 +53,7 @@ fn outputs(
 ) -> Result<results::Values, String> {
     let energy = pr.energy_parts(u, p)?;
     let state = pr.coefficients(u);
+    let pressure = pr.model.load_factor * pr.model.pressure + pr.multiplier(u);
     let m = &pr.model;
     let at = |name: &str| -> Result<(V3, V3), String> {
         let pt = s.points.get(name).ok_or_else(|| format!("point `{name}` is not defined"))?;
@@ -95,6 +96,7 @@ fn outputs(
                 let ((xa, da), (xb, db)) = (at(&between[0])?, at(&between[1])?);
                 crate::results::output::chord_rotation(xb - xa, (xb + db) - (xa + da), V3::from(*axis))
             }
+            OutputKind::Pressure {} => pressure,
             OutputKind::Volume { origin } => {
                 let axis = place.to_patch(V3::new(0.0, 0.0, 1.0));
                 m.enclosed_volume(&state, origin.map_or(0.0, |o| V3::from(o).dot(&axis)))
