@@ -119,6 +119,39 @@ fn a_free_disc_curls_to_its_converted_curvature() {
     assert!((h / 3e-4 - 1.0).abs() < 3e-7, "c_S = 3e-4: H = {h:e}");
 }
 
+/// The same on the patch model: a free square plate (a quarter, symmetric about both mid-lines)
+/// of surface material curls into a cap of curvature `c₀/(1 + κ_G/(2κ))` whatever its outline:
+/// measured −7.8e-10 (κ_G = 0) and −6.2e-9 (κ_G = −κ) relative on 8² cubic elements (smaller
+/// than the disc's: the plate's corners are nearer its centre than a disc of its area's edge);
+/// bounds 10×.
+#[test]
+fn a_free_square_plate_curls_to_its_converted_curvature() {
+    for (kg, bound) in [(0.0, 8e-9), (-1.0, 6e-8)] {
+        let d = json!({
+            "name": "free_plate",
+            "geometry": {"type": "rectangle", "lx": 0.5, "ly": 0.5},
+            "discretization": {"degree": 3, "elements": [8, 8]},
+            "material": {"surface": {"bending": 1.0, "gaussian": kg, "spontaneous_curvature": 2e-4, "young": 100.0, "poisson": 0.3}},
+            "points": {"centre": {"uv": [0.0, 0.0]}},
+            "supports": [
+                {"type": "symmetry", "at": "u0", "normal": "x"},
+                {"type": "symmetry", "at": "v0", "normal": "y"},
+                {"type": "fixed", "at": "centre", "components": ["z"]}
+            ],
+            "parameter": {"name": "p", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+            "solver": {"method": "stepping"},
+            "stability": {"eigenvalues": 0},
+            "outputs": [{"name": "H", "type": "mean_curvature"}]
+        });
+        let loaded = study::parse(&d.to_string(), "free_plate").unwrap_or_else(|e| panic!("{e}"));
+        let dir = std::env::temp_dir().join(format!("stimshell-surface-plate-{kg}-{}", std::process::id()));
+        let h = runner::run(&loaded, &dir, &mut |_| {}).unwrap().steps.last().unwrap().values["H"];
+        let expected = 2e-4 / (1.0 + 0.5 * kg);
+        eprintln!("plate κ_G = {kg}κ: H/expected − 1 = {:e}", h / expected - 1.0);
+        assert!((h / expected - 1.0).abs() < bound, "κ_G = {kg}κ: H = {h:e}, expected {expected:e}");
+    }
+}
+
 /// The area-averaged mean curvature of the free disc of surface material `surface` (κ = 1 N·m,
 /// Y = 100 N/m, ν = 0.3 and the given fields) on `elements` meridian elements.
 fn disc(surface: Value, elements: usize) -> f64 {

@@ -1,9 +1,6 @@
 //! A surface material given by two-dimensional moduli: stretching by an area modulus χ and a
 //! shear modulus μ (N/m), bending in the Helfrich form on the current surface,
-//!
-//!     W da = [ (κ/2)(2H − 2c₀)² + κ_G K ] da,
-//!
-//! with bending modulus κ and Gaussian modulus κ_G (N·m) and the spontaneous mean curvature c₀
+//! `W da = [(κ/2)(2H − 2c₀)² + κ_G K] da`, with bending modulus κ and Gaussian modulus κ_G (N·m) and the spontaneous mean curvature c₀
 //! (1/m, > 0 bending toward +a₃ like `b_αβ`). Unlike the Koiter bending of a thin plate, whose
 //! Gaussian modulus is tied to Poisson's ratio (κ_G = (ν − 1)D), κ_G is free here, and because
 //! `∫ K da` is a boundary term (Gauss–Bonnet) it acts only through free edges. A stress-free
