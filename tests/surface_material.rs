@@ -122,8 +122,8 @@ fn a_free_disc_curls_to_its_converted_curvature() {
 /// The same on the patch model: a free square plate (a quarter, symmetric about both mid-lines)
 /// of surface material curls into a cap of curvature `c₀/(1 + κ_G/(2κ))` whatever its outline:
 /// measured −7.8e-10 (κ_G = 0) and −6.2e-9 (κ_G = −κ) relative on 8² cubic elements (smaller
-/// than the disc's: the plate's corners are nearer its centre than a disc of its area's edge);
-/// bounds 10×.
+/// than the disc's: this plate, of half-width 0.5, is smaller than the disc of radius 1, and
+/// the stretching a cap needs grows as the fourth power of the size); bounds 10×.
 #[test]
 fn a_free_square_plate_curls_to_its_converted_curvature() {
     for (kg, bound) in [(0.0, 8e-9), (-1.0, 6e-8)] {
