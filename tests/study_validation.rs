@@ -82,7 +82,10 @@ fn references_between_sections_are_checked() {
     let interior: serde_json::Value =
         serde_json::from_str(&variant("/points/c", Some(serde_json::json!({"uv": [0.5, 0.5]})))).unwrap();
     let mut doc = interior;
+    // Zero held anywhere (tests/point_supports.rs); a prescribed value needs a corner.
     doc["supports"][0] = serde_json::json!({"type": "fixed", "at": "c", "components": ["z"]});
+    study::parse(&doc.to_string(), "t").expect("fixed at an interior point");
+    doc["supports"][0] = serde_json::json!({"type": "displacement", "at": "c", "component": "z", "value": 0.1});
     expect_error(&doc.to_string(), "/supports/0/at", "corners");
     expect_error(&variant("/outputs/0/at", Some("nowhere".into())), "/outputs/0/at", "unknown point");
     let mut cyl: serde_json::Value = serde_json::from_str(&variant(

@@ -337,6 +337,9 @@ pub struct ShellModel {
     pub config: Configuration,
     /// Element-local to equation indices.
     scatter: ScatterMap,
+    /// Per element and pseudo-element (the scatter map's order), how its local arrays extend
+    /// to its slots where point supports link DOFs (empty for all others).
+    extensions: Vec<crate::shell::dofs::Extension>,
     /// Buffers of one assembly, reused across assemblies.
     scratch: Mutex<Scratch>,
 }
@@ -349,9 +352,19 @@ fn element_equations(
     closures: &[loads::EdgeClosure],
     dofs: &DofMap,
 ) -> Vec<Vec<Option<usize>>> {
-    let elements = mesh.elements.iter().map(|e| dofs.equations_of(&e.functions));
-    let moments = moments.iter().map(|m| dofs.equations_of(&m.functions));
-    elements.chain(moments).chain(closures.iter().map(|c| dofs.equations_of(&c.functions))).collect()
+    element_functions(mesh, moments, closures).map(|f| dofs.element_slots(f)).collect()
+}
+
+/// The functions of every element, then of every edge moment's and closing cone's
+/// pseudo-element, in the tangent pattern's element order.
+fn element_functions<'a>(
+    mesh: &'a Mesh,
+    moments: &'a [loads::EdgeMoment],
+    closures: &'a [loads::EdgeClosure],
+) -> impl Iterator<Item = &'a [usize]> {
+    let elements = mesh.elements.iter().map(|e| &e.functions[..]);
+    let moments = moments.iter().map(|m| &m.functions[..]);
+    elements.chain(moments).chain(closures.iter().map(|c| &c.functions[..]))
 }
 
 /// The closing cones of every edge the patch has ([`Mesh::boundary_edges`]; a pressure closed by
@@ -480,7 +493,9 @@ impl ShellModel {
         let element_dofs = element_equations(&mesh, &config.moments, &config.closures, &config.dofs);
         let pattern = SymmetricPattern::new(config.dofs.n_equations, &element_dofs)?;
         let scatter = ScatterMap::new(&element_dofs);
-        Ok(ShellModel { mesh, pattern, config, scatter, scratch: Default::default() })
+        let extensions =
+            element_functions(&mesh, &config.moments, &config.closures).map(|f| config.dofs.extension(f)).collect();
+        Ok(ShellModel { mesh, pattern, config, scatter, extensions, scratch: Default::default() })
     }
 
     /// Replaces the parameter-dependent data (same discretization and supports); returns the
@@ -511,7 +526,7 @@ impl ShellModel {
         let same_moments = c.moments.len() == self.config.moments.len()
             && c.moments.iter().zip(&self.config.moments).all(|(a, b)| a.functions == b.functions)
             && c.closures.len() == self.config.closures.len();
-        if c.dofs.equation != self.config.dofs.equation || !same_moments {
+        if c.dofs.equation != self.config.dofs.equation || c.dofs.links != self.config.dofs.links || !same_moments {
             return Err(FieldError::new("/parameter/path", "the parameter changes the supports' DOF structure").into());
         }
         Ok(std::mem::replace(&mut self.config, c))
@@ -638,26 +653,39 @@ impl ShellModel {
         Ok(SymmetricPattern::new(dofs.n_equations, &element_dofs)?)
     }
 
-    /// The tangent at full DOFs `u` on other DOF maps' `patterns` ([`ShellModel::pattern_on`]), in one pass over the
-    /// elements: the operators of the stability classes of a symmetry-reduced model
-    /// (`model::symmetry`).
-    pub fn tangents_on(&self, u: &[f64], patterns: &[&SymmetricPattern]) -> Result<Vec<SymmetricMatrix>, ModelError> {
-        let mut k: Vec<SymmetricMatrix> = patterns.iter().map(|p| p.zeros()).collect();
+    /// The tangent at full DOFs `u` on other DOF maps' patterns ([`ShellModel::pattern_on`]),
+    /// each given with its map, in one pass over the elements: the operators of the stability
+    /// classes of a symmetry-reduced model (`model::symmetry`).
+    pub fn tangents_on(
+        &self,
+        u: &[f64],
+        maps: &[(&SymmetricPattern, &DofMap)],
+    ) -> Result<Vec<SymmetricMatrix>, ModelError> {
+        let mut k: Vec<SymmetricMatrix> = maps.iter().map(|(p, _)| p.zeros()).collect();
+        let functions: Vec<&[usize]> =
+            element_functions(&self.mesh, &self.config.moments, &self.config.closures).collect();
+        let add = |k: &mut Vec<SymmetricMatrix>, e: usize, local: &[f64]| {
+            for ((p, dofs), m) in maps.iter().zip(k.iter_mut()) {
+                let ext = dofs.extension(functions[e]);
+                match ext.is_empty() {
+                    true => p.add_element(m, e, local),
+                    false => p.add_element(m, e, &ext.matrix(local)),
+                }
+            }
+        };
         let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         let Scratch { wave, serial } = &mut *scratch;
-        self.for_each_element(u, Order::Tangent, None, wave, |e, l| {
-            patterns.iter().zip(k.iter_mut()).for_each(|(p, m)| p.add_element(m, e, &l.k))
-        })?;
+        self.for_each_element(u, Order::Tangent, None, wave, |e, l| add(&mut k, e, &l.k))?;
         let n_el = self.mesh.elements.len();
         for (i, m) in self.config.moments.iter().enumerate() {
             if self.edge_moment_terms(m, u, Order::Tangent, serial).1 {
-                patterns.iter().zip(k.iter_mut()).for_each(|(p, mk)| p.add_element(mk, n_el + i, &serial.k));
+                add(&mut k, n_el + i, &serial.k);
             }
         }
         let first = n_el + self.config.moments.len();
         for (i, c) in self.config.closures.iter().enumerate() {
             if self.closure_terms(c, u, Order::Tangent, serial).1 {
-                patterns.iter().zip(k.iter_mut()).for_each(|(p, mk)| p.add_element(mk, first + i, &serial.k));
+                add(&mut k, first + i, &serial.k);
             }
         }
         Ok(k)
@@ -674,10 +702,7 @@ impl ShellModel {
         for (k, m) in self.config.moments.iter().enumerate() {
             let (work, with_k) = self.edge_moment_terms(m, u, order, l);
             total.energy.work += work;
-            add_vector(self.scatter.of(n_el + k), &l.r, &mut total.residual, Some(&mut total.magnitude));
-            if let (Some(t), true) = (total.tangent.as_mut(), with_k) {
-                self.pattern.add_element(t, n_el + k, &l.k);
-            }
+            self.add_local(n_el + k, &l.r, None, if with_k { &l.k } else { &[] }, total);
         }
     }
 
@@ -688,10 +713,7 @@ impl ShellModel {
         for (k, c) in self.config.closures.iter().enumerate() {
             let (work, with_k) = self.closure_terms(c, u, order, l);
             total.energy.work += work;
-            add_vector(self.scatter.of(first + k), &l.r, &mut total.residual, Some(&mut total.magnitude));
-            if let (Some(t), true) = (total.tangent.as_mut(), with_k) {
-                self.pattern.add_element(t, first + k, &l.k);
-            }
+            self.add_local(first + k, &l.r, None, if with_k { &l.k } else { &[] }, total);
         }
     }
 
@@ -738,13 +760,32 @@ impl ShellModel {
     fn scatter(&self, e: usize, l: &Local, total: &mut Assembled) {
         total.energy.strain += l.energy.strain;
         total.energy.work += l.energy.work;
+        let with_rate = total.rate.is_some() && !l.rate.is_empty();
+        self.add_local(e, &l.r, with_rate.then_some(&l.rate[..]), &l.k, total);
+    }
+
+    /// Adds the local residual `r`, rate and tangent `k` (when the assembly makes one) of
+    /// element or pseudo-element `e` to `total`, extended to its slots where point supports
+    /// link its DOFs.
+    fn add_local<'a>(&self, e: usize, r: &'a [f64], rate: Option<&'a [f64]>, k: &[f64], total: &mut Assembled) {
         let eqs = self.scatter.of(e);
-        add_vector(eqs, &l.r, &mut total.residual, Some(&mut total.magnitude));
-        if let Some(rate) = total.rate.as_mut() {
-            add_vector(eqs, &l.rate, rate, None);
+        let ext = &self.extensions[e];
+        let extended = |v: &'a [f64]| -> std::borrow::Cow<'a, [f64]> {
+            if ext.is_empty() {
+                v.into()
+            } else {
+                ext.vector(v).into()
+            }
+        };
+        add_vector(eqs, &extended(r), &mut total.residual, Some(&mut total.magnitude));
+        if let (Some(out), Some(rate)) = (total.rate.as_mut(), rate) {
+            add_vector(eqs, &extended(rate), out, None);
         }
-        if let Some(t) = total.tangent.as_mut() {
-            self.pattern.add_element(t, e, &l.k);
+        if let Some(t) = total.tangent.as_mut().filter(|_| !k.is_empty()) {
+            match ext.is_empty() {
+                true => self.pattern.add_element(t, e, k),
+                false => self.pattern.add_element(t, e, &ext.matrix(k)),
+            }
         }
     }
 
@@ -859,13 +900,9 @@ impl ShellModel {
             gather_into(&p.functions, u, &mut l.ul);
             let r = zeroed(&mut l.r, l.ul.len());
             total.energy.work += loads::add_dead(&p.n, &p.force, &l.ul, c.load_factor, r);
-            let eqs = p.functions.iter().flat_map(|f| &c.dofs.equation[3 * f..3 * f + 3]);
-            for (eq, ra) in eqs.zip(r.iter()) {
-                if let Some(q) = eq {
-                    total.residual[*q] += ra;
-                    total.magnitude[*q] += ra.abs();
-                }
-            }
+            c.dofs.add_local(&p.functions, r, &mut total.residual);
+            let magnitudes: Vec<f64> = r.iter().map(|x| x.abs()).collect();
+            c.dofs.add_local(&p.functions, &magnitudes, &mut total.magnitude);
         }
     }
 
@@ -896,11 +933,11 @@ impl ShellModel {
     /// The L² Gram ("mass") matrix of the displacement basis on the equations,
     /// `M_(I,i)(J,j) = δ_ij ∫ N_I N_J dA` (reference area, m²), in the tangent's pattern.
     pub fn mass_matrix(&self) -> SymmetricMatrix {
-        self.mass_matrix_on(&self.pattern)
+        self.mass_matrix_on(&self.pattern, &self.config.dofs)
     }
 
     /// [`ShellModel::mass_matrix`] on another DOF map's `pattern` (see [`ShellModel::tangents_on`]).
-    pub fn mass_matrix_on(&self, pattern: &SymmetricPattern) -> SymmetricMatrix {
+    pub fn mass_matrix_on(&self, pattern: &SymmetricPattern, dofs: &DofMap) -> SymmetricMatrix {
         let mut m = pattern.zeros();
         let (mut basis, mut scalar, mut local) = (LocalBasis::default(), Vec::new(), Vec::new());
         for e in 0..self.mesh.elements.len() {
@@ -913,13 +950,17 @@ impl ShellModel {
                 let (a, b) = (ab / nf, ab % nf);
                 (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
             }
-            pattern.add_element(&mut m, e, &local);
+            let ext = dofs.extension(&self.mesh.elements[e].functions);
+            match ext.is_empty() {
+                true => pattern.add_element(&mut m, e, &local),
+                false => pattern.add_element(&mut m, e, &ext.matrix(&local)),
+            }
         }
         m
     }
 
     /// The diagonal of [`ShellModel::mass_matrix`] (one value per equation, m²) without the
-    /// matrix.
+    /// matrix; without the share of DOFs linked by point supports (a scale, not an operator).
     pub fn mass_diagonal(&self) -> Vec<f64> {
         let mut diag = vec![0.0; self.n_equations()];
         let (mut basis, mut scalar) = (LocalBasis::default(), Vec::new());
@@ -1229,13 +1270,7 @@ impl ShellModel {
         let u = self.full(q);
         let c = &self.config;
         let mut rate = vec![0.0; self.n_equations()];
-        let mut add = |functions: &[usize], r: &[f64]| {
-            for (a, eq) in c.dofs.equations_of(functions).iter().enumerate() {
-                if let Some(e) = eq {
-                    rate[*e] += r[a];
-                }
-            }
-        };
+        let mut add = |functions: &[usize], r: &[f64]| c.dofs.add_local(functions, r, &mut rate);
         let (mut r, mut basis) = (Vec::new(), LocalBasis::default());
         for (e, el) in self.mesh.elements.iter().enumerate() {
             if c.traction == V3::zeros() && c.pressure == 0.0 && c.edges[e].is_empty() {

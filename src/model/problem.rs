@@ -229,9 +229,9 @@ impl ShellProblem {
         p: f64,
     ) -> Result<Vec<crate::linalg::SymmetricMatrix>, ProblemError> {
         self.set_parameter(p).map_err(at_parameter(p))?;
-        let patterns: Vec<&crate::linalg::SymmetricPattern> = self.classes.iter().map(|x| &x.class.pattern).collect();
+        let maps: Vec<_> = self.classes.iter().map(|x| (&x.class.pattern, &x.class.dofs)).collect();
         let t = Instant::now();
-        let k = self.model.tangents_on(u, &patterns).map_err(fatal)?;
+        let k = self.model.tangents_on(u, &maps).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.tangent_assemblies += 1;
         Ok(k)
@@ -240,7 +240,7 @@ impl ShellProblem {
     /// Side class `c`'s Gram matrix, built on first use.
     fn class_mass(&self, c: usize) -> &crate::linalg::SymmetricMatrix {
         let class = &self.classes[c];
-        class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern))
+        class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern, &class.class.dofs))
     }
 
     /// Side class `class`'s number of unknowns.

@@ -7,6 +7,11 @@
 //! whose reference normal is a Cartesian axis all along it holds only that component of row 1
 //! (rotation held, in-plane stretch free); on other edges all of row 1 is held, which also
 //! holds the in-plane stretch across the edge within the first element.
+//!
+//! A point support elsewhere than at a corner (where no control point interpolates) holds a
+//! combination `Σ_I N_I(u, v) d_I,c = 0` of the DOFs of the functions there: one of them, the
+//! one of largest N_I, is eliminated as the combination of the others' equations (a
+//! [`Link`]), so that the model's unknowns still satisfy every support exactly.
 
 use crate::geometry::mesh::{Edge, Mesh};
 
@@ -17,6 +22,9 @@ pub enum Place {
     Edge(Edge),
     /// A corner of the patch at parameters (u, v), each 0 or 1.
     Corner([f64; 2]),
+    /// Any other point of the patch at parameters (u, v): its supports hold combinations of
+    /// the DOFs of the functions there.
+    Point([f64; 2]),
 }
 
 /// A support as the DOF map sees it (the study's supports become these in
@@ -68,6 +76,22 @@ pub struct DofMap {
     pub prescribed: Vec<f64>,
     /// Whether a prescribed value is scaled by the load factor (false when the support's value is the stepped parameter).
     pub scale_prescribed: bool,
+    /// DOFs that are combinations of equations (point supports off the control points),
+    /// in DOF order; their `equation` is None and their `prescribed` value 0.
+    pub links: Vec<Link>,
+}
+
+/// No DOF of a point support's combination can be eliminated: other supports hold them all.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Unlinkable;
+
+/// A DOF eliminated by a point support: `d = Σ factor · q[equation]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Link {
+    /// The DOF (`3 I + i`).
+    pub dof: usize,
+    /// `(equation, factor)` terms.
+    pub terms: Vec<(usize, f64)>,
 }
 
 /// Union–find over DOFs with "fixed" roots.
@@ -108,16 +132,19 @@ impl DofMap {
         let mut ties = Ties { parent: (0..n).collect(), fixed: vec![false; n] };
         let mut prescribed = vec![0.0; n];
         const ALL: [usize; 3] = [0, 1, 2];
+        let mut points = Vec::new();
         for (k, s) in supports.iter().enumerate() {
             let rows = |at: &Place, row| targets(mesh, at, row);
             match s {
+                Support::Pinned(Place::Point(uv)) => points.push((k, *uv, ALL.to_vec())),
+                Support::Fixed(Place::Point(uv), components) => points.push((k, *uv, components.clone())),
                 Support::Clamped(at) => {
                     fix(&mut ties, &rows(at, 0), &ALL);
                     // Holding the normal displacement of row 1 holds the rotation and leaves
                     // the in-plane stretch free; that needs a Cartesian normal along the edge.
                     let normal = match at {
                         Place::Edge(e) => cartesian_normal(mesh, *e),
-                        Place::Corner(_) => None,
+                        Place::Corner(_) | Place::Point(_) => None,
                     };
                     fix(&mut ties, &rows(at, 1), normal.as_ref().map_or(&ALL[..], std::slice::from_ref));
                 }
@@ -154,7 +181,62 @@ impl DofMap {
             }
         }
         tie_poles(mesh, &mut ties);
-        Ok(number(ties, prescribed, stepped_support.is_none()))
+        let mut map = number(ties, prescribed, stepped_support.is_none());
+        for (k, uv, components) in points {
+            let (functions, basis) = mesh.basis_in(mesh.cell_of(uv), uv);
+            for c in components {
+                let weights: Vec<(usize, f64)> = functions.iter().zip(&basis.n).map(|(f, n)| (3 * f + c, *n)).collect();
+                map.link(&weights).map_err(|Unlinkable| SupportConflict { index: k })?;
+            }
+        }
+        Ok(map)
+    }
+
+    /// Holds `Σ w_k d_k = 0` over the DOFs and weights `weights`: the free DOF of largest |w|
+    /// whose equation is its own (not tied to another DOF) becomes a [`Link`] of the others'
+    /// equations (prescribed DOFs add nothing: they are zero in a combination a point support
+    /// holds; linked ones add their terms), and its equation is removed. Err when no DOF of
+    /// the combination can be eliminated (already held by other supports).
+    pub fn link(&mut self, weights: &[(usize, f64)]) -> Result<(), Unlinkable> {
+        let uses = |e: usize| self.equation.iter().filter(|x| **x == Some(e)).count();
+        let pivot = weights
+            .iter()
+            .filter(|(d, w)| *w != 0.0 && self.equation[*d].is_some_and(|e| uses(e) == 1))
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .copied()
+            .ok_or(Unlinkable)?;
+        let mut terms: Vec<(usize, f64)> = Vec::new();
+        let mut add = |e: usize, f: f64| match terms.iter_mut().find(|t| t.0 == e) {
+            Some(t) => t.1 += f,
+            None => terms.push((e, f)),
+        };
+        for &(d, w) in weights.iter().filter(|(d, _)| *d != pivot.0) {
+            let f = -w / pivot.1;
+            match self.equation[d] {
+                Some(e) => add(e, f),
+                None => {
+                    if let Some(l) = self.links.iter().find(|l| l.dof == d) {
+                        l.terms.iter().for_each(|&(e, g)| add(e, f * g));
+                    }
+                }
+            }
+        }
+        let removed = self.equation[pivot.0].take().expect("a free pivot");
+        self.links.push(Link { dof: pivot.0, terms });
+        self.remove_equation(removed);
+        Ok(())
+    }
+
+    /// Numbers the equations after `removed` one lower (it no longer exists), in the DOFs'
+    /// equations and the links' terms.
+    fn remove_equation(&mut self, removed: usize) {
+        let shift = |e: usize| if e > removed { e - 1 } else { e };
+        self.equation.iter_mut().flatten().for_each(|e| *e = shift(*e));
+        for l in &mut self.links {
+            l.terms.retain(|t| t.0 != removed);
+            l.terms.iter_mut().for_each(|t| t.0 = shift(t.0));
+        }
+        self.n_equations -= 1;
     }
 
     /// Numbers the equations anew: the equation `order[k]` becomes equation k (ties and
@@ -170,6 +252,7 @@ impl DofMap {
             new_of_old[e] = k;
         }
         self.equation.iter_mut().flatten().for_each(|e| *e = new_of_old[*e]);
+        self.links.iter_mut().flat_map(|l| l.terms.iter_mut()).for_each(|t| t.0 = new_of_old[t.0]);
     }
 
     /// Holds the DOFs `dofs` (and every DOF tied to one of them) at zero and numbers the
@@ -185,6 +268,10 @@ impl DofMap {
             }
         }
         self.equation.iter_mut().for_each(|e| *e = e.and_then(|k| new_of_old[k]));
+        for l in &mut self.links {
+            l.terms.retain(|t| new_of_old[t.0].is_some());
+            l.terms.iter_mut().for_each(|t| t.0 = new_of_old[t.0].expect("kept"));
+        }
         self.n_equations = next;
     }
 
@@ -196,19 +283,115 @@ impl DofMap {
     /// Full DOF vector (length 3·functions) from the equation unknowns `q` and the load factor.
     pub fn expand(&self, q: &[f64], load_factor: f64) -> Vec<f64> {
         let scale = if self.scale_prescribed { load_factor } else { 1.0 };
-        self.equation
+        let mut u: Vec<f64> = self
+            .equation
             .iter()
             .zip(&self.prescribed)
             .map(|(e, p)| match e {
                 Some(k) => q[*k],
                 None => scale * p,
             })
-            .collect()
+            .collect();
+        for l in &self.links {
+            u[l.dof] = l.terms.iter().map(|(e, f)| f * q[*e]).sum();
+        }
+        u
     }
 
     /// Equation numbers of a list of functions' DOFs (local order `3 a + i`).
     pub fn equations_of(&self, functions: &[usize]) -> Vec<Option<usize>> {
         functions.iter().flat_map(|f| (0..3).map(move |i| self.equation[3 * f + i])).collect()
+    }
+
+    /// The linked DOFs among the local DOFs of `functions` (local index `3 a + i`) with their
+    /// terms: empty for an element no point support reaches.
+    pub fn links_of(&self, functions: &[usize]) -> Vec<(usize, &Link)> {
+        if self.links.is_empty() {
+            return Vec::new();
+        }
+        let local = |d: usize| functions.iter().position(|f| *f == d / 3).map(|a| 3 * a + d % 3);
+        self.links.iter().filter_map(|l| local(l.dof).map(|i| (i, l))).collect()
+    }
+
+    /// The equations of the local DOFs of `functions` (as [`DofMap::equations_of`]) followed by
+    /// one slot per term of their links: the element's row of a tangent pattern.
+    pub fn element_slots(&self, functions: &[usize]) -> Vec<Option<usize>> {
+        let mut slots = self.equations_of(functions);
+        slots.extend(self.links_of(functions).iter().flat_map(|(_, l)| l.terms.iter().map(|t| Some(t.0))));
+        slots
+    }
+
+    /// The extension of the local arrays of `functions` to their [`DofMap::element_slots`]:
+    /// `(local DOF, slot, factor)` per link term, slots numbered from `3·functions.len()` on.
+    pub fn extension(&self, functions: &[usize]) -> Extension {
+        let n = 3 * functions.len();
+        let mut terms = Vec::new();
+        for (i, l) in self.links_of(functions) {
+            for &(_, f) in &l.terms {
+                terms.push((i, n + terms.len(), f));
+            }
+        }
+        Extension { n, terms }
+    }
+
+    /// Adds the local array `r` of `functions`' DOFs to `global` (per equation), a linked DOF's
+    /// value to its terms' equations times their factors.
+    pub fn add_local(&self, functions: &[usize], r: &[f64], global: &mut [f64]) {
+        for (eq, v) in self.equations_of(functions).iter().zip(r) {
+            if let Some(e) = eq {
+                global[*e] += v;
+            }
+        }
+        for (i, l) in self.links_of(functions) {
+            l.terms.iter().for_each(|&(e, f)| global[e] += f * r[i]);
+        }
+    }
+}
+
+/// How an element's local arrays (its DOFs, `n`) extend to its slots in a pattern when point
+/// supports link some of them: `x_local = T x_slots` with T the identity on the first n slots
+/// plus `factor` at (local DOF, slot) for each term, so a residual extends as `Tᵀ r` and a
+/// tangent as `Tᵀ K T` (the linked DOFs' own slots have no equation and drop out).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Extension {
+    /// Local DOFs.
+    pub n: usize,
+    /// `(local DOF, slot, factor)`.
+    pub terms: Vec<(usize, usize, f64)>,
+}
+
+impl Extension {
+    /// Whether the element has no linked DOF (its arrays are used as they are).
+    pub fn is_empty(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    /// `Tᵀ r` (length n + terms).
+    pub fn vector(&self, r: &[f64]) -> Vec<f64> {
+        let mut out = r.to_vec();
+        out.extend(self.terms.iter().map(|&(i, _, f)| f * r[i]));
+        out
+    }
+
+    /// `Tᵀ K T` of the row-major n×n `k` (row-major, (n + terms)²).
+    pub fn matrix(&self, k: &[f64]) -> Vec<f64> {
+        let (n, m) = (self.n, self.n + self.terms.len());
+        // Columns first: K T (n × m), then the rows: Tᵀ (K T).
+        let mut kt = vec![0.0; n * m];
+        for a in 0..n {
+            kt[a * m..a * m + n].copy_from_slice(&k[a * n..(a + 1) * n]);
+            for &(i, slot, f) in &self.terms {
+                kt[a * m + slot] = f * k[a * n + i];
+            }
+        }
+        let mut out = vec![0.0; m * m];
+        out[..n * m].copy_from_slice(&kt);
+        for &(i, slot, f) in &self.terms {
+            for b in 0..m {
+                out[slot * m + b] = f * kt[i * m + b];
+            }
+        }
+        out
     }
 }
 
@@ -265,6 +448,7 @@ fn targets(mesh: &Mesh, at: &Place, row: usize) -> Vec<usize> {
     match at {
         Place::Edge(edge) => mesh.edge_row(*edge, row),
         Place::Corner(uv) => vec![mesh.corner_function(*uv)],
+        Place::Point(_) => Vec::new(),
     }
 }
 
@@ -293,7 +477,7 @@ fn number(mut ties: Ties, prescribed: Vec<f64>, scale_prescribed: bool) -> DofMa
         });
         equation[d] = Some(e);
     }
-    DofMap { equation, n_equations: next, prescribed, scale_prescribed }
+    DofMap { equation, n_equations: next, prescribed, scale_prescribed, links: Vec::new() }
 }
 
 /// How a model numbers its equations. The factorization eliminates them in this order when

@@ -224,7 +224,7 @@ fn unconstrained(r: &RigidModes) -> FieldError {
     FieldError::new(
         "/supports",
         format!(
-            "the supports leave {} rigid-body motion(s) free{approx}: {}; hold them with supports (`clamped`, `pinned` or `fixed` edges, `fixed` corners, `symmetry` planes) or with weak `spring` supports at named points (a free shell under a stimulus needs only those)",
+            "the supports leave {} rigid-body motion(s) free{approx}: {}; hold them with supports (`clamped`, `pinned` or `fixed` edges, `fixed` points, `symmetry` planes) or with weak `spring` supports at named points (a free shell under a stimulus needs only those)",
             r.count,
             r.free.join(", ")
         ),

@@ -19,9 +19,11 @@ use std::collections::BTreeMap;
 /// The study's supports for the DOF map, in study order (springs and free edges as
 /// [`Support::None`], so that indices stay the study's).
 pub fn supports(s: &Study) -> Vec<Support> {
-    let place = |at: &str| match Edge::parse(at) {
-        Some(e) => Place::Edge(e),
-        None => Place::Corner(s.points[at].uv),
+    let closed = super::closed_directions(&s.geometry);
+    let place = |at: &str| match (Edge::parse(at), s.points.get(at).map(|p| p.uv)) {
+        (Some(e), _) => Place::Edge(e),
+        (None, Some(uv)) if super::validate::is_corner(uv, closed) => Place::Corner(uv),
+        (None, uv) => Place::Point(uv.expect("validated point")),
     };
     let indices = |c: &[super::Component]| c.iter().map(|c| c.index()).collect();
     s.supports

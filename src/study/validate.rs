@@ -811,26 +811,34 @@ fn check_support(s: &Study, sup: &SupportSpec, closed: [bool; 2], base: &str, e:
     }
 }
 
-/// A support at a named point: only fixed, displacement and free ones, at a patch corner.
+/// A support at a named point: fixed anywhere (at a corner a control point interpolates; elsewhere
+/// the held combination of the DOFs there eliminates one of them), a prescribed displacement at
+/// a corner only, and free.
 fn check_point_support(s: &Study, sup: &SupportSpec, closed: [bool; 2], base: &str, e: &mut Errors) {
     match sup {
-        SupportSpec::Fixed { .. } | SupportSpec::Displacement { .. } | SupportSpec::Free { .. } => {
+        SupportSpec::Fixed { .. } | SupportSpec::Free { .. } => {}
+        SupportSpec::Displacement { .. } => {
             let uv = s.points[sup.at()].uv;
-            let corner = (0..2).all(|k| !closed[k] && (uv[k] == 0.0 || uv[k] == 1.0));
-            if !corner {
+            if !is_corner(uv, closed) {
                 e.push(FieldError::new(format!("{base}/at"), format!(
-                    "point supports need a control point at the point; only patch corners (u, v in {{0, 1}} on open directions) qualify, `{}` is at {:?} (use a `spring` elsewhere)",
+                    "a prescribed displacement at a point needs a control point there: only patch corners (u, v in {{0, 1}} on open directions) qualify, `{}` is at {:?} (`fixed` holds zero anywhere)",
                     sup.at(), uv)));
             }
         }
         _ => e.push(FieldError::new(
             format!("{base}/at"),
             format!(
-                "must be an edge ({}): clamped, pinned and symmetry supports act on edges, not points",
+                "must be an edge ({}): clamped, pinned and symmetry supports act on edges, not points (`fixed` holds a point)",
                 open_edges(closed)
             ),
         )),
     }
+}
+
+/// Whether parameters `uv` are a patch corner (each 0 or 1 on an open direction), where a
+/// control point interpolates.
+pub fn is_corner(uv: [f64; 2], closed: [bool; 2]) -> bool {
+    (0..2).all(|k| !closed[k] && (uv[k] == 0.0 || uv[k] == 1.0))
 }
 
 fn check_load(s: &Study, l: &LoadSpec, closed: [bool; 2], base: &str, e: &mut Errors) {

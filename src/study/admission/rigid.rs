@@ -132,14 +132,21 @@ fn gram(model: &ShellModel, study: &Study, dofs: &DofMap, net: &[(V3, f64)], fra
     let mut g = Matrix6::zeros();
     let mut add = |c: Vector6<f64>| g += c * c.transpose();
     let mut first_of_equation: Vec<Option<usize>> = vec![None; dofs.n_equations];
+    let linked = |d: usize| dofs.links.iter().any(|l| l.dof == d);
     for (d, eq) in dofs.equation.iter().enumerate() {
         match eq {
+            None if linked(d) => {}
             None => add(value(d)),
             Some(e) => match first_of_equation[*e] {
                 None => first_of_equation[*e] = Some(d),
                 Some(d0) => add(value(d) - value(d0)),
             },
         }
+    }
+    // A point support's linked DOF equals the combination of its terms' equations.
+    for l in &dofs.links {
+        let terms = l.terms.iter().map(|&(e, f)| value(first_of_equation[e].expect("an equation has a DOF")) * f);
+        add(value(l.dof) - terms.sum::<Vector6<f64>>());
     }
     for s in &study.supports {
         if let SupportSpec::Spring { at, components, .. } = s {

@@ -1,0 +1,120 @@
+//! Point supports anywhere (`fixed` at a named point off the control points): the held
+//! combination `Σ N_I(u, v) d_I,c = 0` eliminates one DOF (`shell::dofs::Link`). Checked
+//! against the second model a study could use before, stiff springs at the same points, and
+//! against the exact relation between the two.
+
+use serde_json::{json, Value};
+use stimshell::study::{self, runner};
+
+/// A square plate (1 m, t = 1 cm, E = 1 MPa, ν = 0.3) under a uniform load of 1 N/m² (−z),
+/// resting on four interior points (0.3/0.7, 0.3/0.7) that `held` holds, linear or not; the
+/// values of its outputs at the end.
+fn plate(held: Value, linear: bool, tag: &str) -> std::collections::BTreeMap<String, f64> {
+    let d = plate_study(held, linear);
+    let loaded = study::parse(&d.to_string(), "points").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-points-{tag}-{}", std::process::id()));
+    runner::run(&loaded, &dir, &mut |_| {}).unwrap().steps.last().unwrap().values.clone()
+}
+
+/// The study of [`plate`].
+fn plate_study(held: Value, linear: bool) -> Value {
+    json!({
+        "name": "plate_on_points",
+        "geometry": {"type": "rectangle", "lx": 1.0, "ly": 1.0},
+        "discretization": {"degree": 3, "elements": [8, 8]},
+        "material": {"young": 1e6, "poisson": 0.3, "thickness": 0.01},
+        "points": {"a": {"uv": [0.3, 0.3]}, "b": {"uv": [0.7, 0.3]}, "c": {"uv": [0.7, 0.7]},
+                   "d": {"uv": [0.3, 0.7]}, "m": {"uv": [0.5, 0.5]}},
+        "supports": held,
+        "loads": [{"type": "surface_load", "traction": [0.0, 0.0, -1.0]}],
+        "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": if linear { 1.0 } else { 300.0 }, "steps": if linear { 1 } else { 6 }},
+        "solver": {"method": "stepping", "linear": linear},
+        "stability": {"eigenvalues": 0},
+        "outputs": [
+            {"name": "w_m", "type": "displacement", "at": "m", "component": "z"},
+            {"name": "w_a", "type": "displacement", "at": "a", "component": "z"},
+            {"name": "w_c", "type": "displacement", "at": "c", "component": "z"},
+            {"name": "u_a", "type": "displacement", "at": "a", "component": "x"},
+            {"name": "v_b", "type": "displacement", "at": "b", "component": "y"}
+        ]
+    })
+}
+
+/// Which components each of the four points holds (statically determinate in the plane).
+const HOLDS: [(&str, &[&str]); 4] = [("a", &["x", "y", "z"]), ("b", &["y", "z"]), ("c", &["z"]), ("d", &["z"])];
+
+fn fixed() -> Value {
+    HOLDS.iter().map(|(at, c)| json!({"type": "fixed", "at": at, "components": c})).collect()
+}
+
+fn springs(k: f64) -> Value {
+    HOLDS.iter().map(|(at, c)| json!({"type": "spring", "at": at, "stiffness": k, "components": c})).collect()
+}
+
+/// The held components are zero at the points (measured ≤ 1e-19 m against a deflection of
+/// 1e-2 m; bound 1e-15). By symmetry each point carries a quarter of the 1 N load whatever its
+/// stiffness, so springs of stiffness k (N/m) let the plate sink rigidly by 0.25/k and
+/// `w(k) + 0.25/k` is the point-supported deflection exactly in the linear analysis: measured
+/// 6.7e-13 and 3.5e-11 relative apart for k = 1e6 and 1e8 (the springs' solve loses digits in
+/// proportion to k); bounds 10×.
+#[test]
+fn a_linear_plate_on_points_is_the_limit_of_stiff_springs() {
+    let held = plate(fixed(), true, "fixed");
+    for name in ["w_a", "w_c", "u_a", "v_b"] {
+        assert!(held[name].abs() < 1e-15, "{name} = {:e}", held[name]);
+    }
+    assert!(held["w_m"].abs() > 1e-3, "the plate deflects: {:e}", held["w_m"]);
+    for (k, bound) in [(1e6, 7e-12), (1e8, 4e-10)] {
+        let sprung = plate(springs(k), true, &format!("spring{k}"));
+        let shifted = sprung["w_m"] + 0.25 / k;
+        let gap = (shifted / held["w_m"] - 1.0).abs();
+        eprintln!("k = {k:e}: w_m {:e} + 0.25/k vs {:e}: {gap:.1e}", sprung["w_m"], held["w_m"]);
+        assert!(gap < bound, "k = {k:e}: {shifted:e} vs {:e}", held["w_m"]);
+    }
+}
+
+/// Nonlinear (300 N/m², a deflection of five thicknesses): the point supports still hold
+/// exactly, and since a rigid translation changes nothing in the shell's response, the springs'
+/// plate (each carrying 75 N by symmetry) is the point-supported one sunk by 75/k: measured
+/// `w(k) + 75/k` 1.1e-16 and 5.6e-16 relative apart for k = 1e6 and 1e8 (Newton ends both at
+/// round-off); bounds 2e-15, 6e-15. Without the shift the gaps are 1.5e-3 and 1.5e-5.
+#[test]
+fn a_nonlinear_plate_on_points_is_the_limit_of_stiff_springs() {
+    let held = plate(fixed(), false, "fixed-nl");
+    for name in ["w_a", "w_c"] {
+        assert!(held[name].abs() < 1e-14, "{name} = {:e}", held[name]);
+    }
+    assert!(held["w_m"].abs() > 0.04, "a nonlinear deflection: {:e}", held["w_m"]);
+    for (k, bound) in [(1e6, 2e-15), (1e8, 6e-15)] {
+        let sprung = plate(springs(k), false, &format!("spring-nl{k}"));
+        let gap = ((sprung["w_m"] + 75.0 / k) / held["w_m"] - 1.0).abs();
+        eprintln!("nonlinear k = {k:e}: gap {gap:.1e}");
+        assert!(gap < bound, "k = {k:e}: {gap:e}");
+    }
+}
+
+/// A prescribed displacement still needs a control point at the point; clamped, pinned and
+/// symmetry supports act on edges; admission counts the rigid motions point supports leave
+/// with their combinations (three z-points and one point held in x, y leave the rotation
+/// about z through it).
+#[test]
+fn point_supports_off_the_control_points_hold_zero_only() {
+    let mut d: Value =
+        serde_json::from_str(&std::fs::read_to_string("studies/plate_natural_curvature.json").unwrap()).unwrap();
+    d["points"]["inner"] = json!({"uv": [0.4, 0.6]});
+    d["supports"][2] = json!({"type": "displacement", "at": "inner", "component": "z", "value": 0.01});
+    let e = study::parse(&d.to_string(), "t").expect_err("a prescribed displacement off a corner");
+    assert!(e.errors.iter().any(|e| e.path == "/supports/2/at" && e.message.contains("fixed")), "{e}");
+    d["supports"][2] = json!({"type": "pinned", "at": "inner"});
+    let e = study::parse(&d.to_string(), "t").expect_err("pinned at a point");
+    assert!(e.errors.iter().any(|e| e.path == "/supports/2/at" && e.message.contains("edge")), "{e}");
+    d["supports"][2] = json!({"type": "fixed", "at": "inner", "components": ["z"]});
+    study::parse(&d.to_string(), "t").expect("fixed at an interior point");
+    let mut free = HOLDS.map(|(at, c)| json!({"type": "fixed", "at": at, "components": c}));
+    free[1] = json!({"type": "fixed", "at": "b", "components": ["z"]});
+    let mut p = plate_study(json!(free), true);
+    p["supports"].as_array_mut().unwrap().truncate(3);
+    let loaded = study::parse(&p.to_string(), "t").unwrap();
+    let err = study::admission::admit(&loaded).expect_err("the rotation about z is free");
+    assert!(err.errors.iter().any(|e| e.path == "/supports" && e.message.contains("rotation about z")), "{err}");
+}
