@@ -5,8 +5,9 @@
 //! basis interpolates there) and rows 0–1 its slope across the edge, so fixing row 1 too holds
 //! the rotation (clamped) and tying row 1 to row 0 gives zero slope (symmetry). A clamped edge
 //! whose reference normal is a Cartesian axis all along it holds only that component of row 1
-//! (rotation held, in-plane stretch free); on other edges all of row 1 is held, which also
-//! holds the in-plane stretch across the edge within the first element.
+//! (rotation held, in-plane stretch free); on other edges each row-1 function's displacement
+//! along the reference normal at its Greville point is held (a [`Link`]), which holds the
+//! rotation at those points and leaves the in-plane stretch free.
 //!
 //! A point support elsewhere than at a corner (where no control point interpolates) holds a
 //! combination `Σ_I N_I(u, v) d_I,c = 0` of the DOFs of the functions there: one of them, the
@@ -132,7 +133,7 @@ impl DofMap {
         let mut ties = Ties { parent: (0..n).collect(), fixed: vec![false; n] };
         let mut prescribed = vec![0.0; n];
         const ALL: [usize; 3] = [0, 1, 2];
-        let mut points = Vec::new();
+        let (mut points, mut normals) = (Vec::new(), Vec::new());
         for (k, s) in supports.iter().enumerate() {
             let rows = |at: &Place, row| targets(mesh, at, row);
             match s {
@@ -141,12 +142,16 @@ impl DofMap {
                 Support::Clamped(at) => {
                     fix(&mut ties, &rows(at, 0), &ALL);
                     // Holding the normal displacement of row 1 holds the rotation and leaves
-                    // the in-plane stretch free; that needs a Cartesian normal along the edge.
-                    let normal = match at {
-                        Place::Edge(e) => cartesian_normal(mesh, *e),
-                        Place::Corner(_) | Place::Point(_) => None,
-                    };
-                    fix(&mut ties, &rows(at, 1), normal.as_ref().map_or(&ALL[..], std::slice::from_ref));
+                    // the in-plane stretch free: one component where the normal is a Cartesian
+                    // axis along the edge, else each function's normal combination (linked
+                    // below); a pole's slopes and a corner's function are held whole.
+                    match at {
+                        Place::Edge(e) if mesh.pole_at(*e).is_none() => match cartesian_normal(mesh, *e) {
+                            Some(c) => fix(&mut ties, &rows(at, 1), &[c]),
+                            None => normals.extend(normal_holds(mesh, *e).into_iter().map(|w| (k, w))),
+                        },
+                        _ => fix(&mut ties, &rows(at, 1), &ALL),
+                    }
                 }
                 Support::Pinned(at) => fix(&mut ties, &rows(at, 0), &ALL),
                 Support::Fixed(at, components) => fix(&mut ties, &rows(at, 0), components),
@@ -182,6 +187,9 @@ impl DofMap {
         }
         tie_poles(mesh, &mut ties);
         let mut map = number(ties, prescribed, stepped_support.is_none());
+        for (k, weights) in normals {
+            map.link(&weights).map_err(|Unlinkable| SupportConflict { index: k })?;
+        }
         for (k, uv, components) in points {
             let (functions, basis) = mesh.basis_in(mesh.cell_of(uv), uv);
             for c in components {
@@ -422,6 +430,25 @@ fn tie_poles(mesh: &Mesh, ties: &mut Ties) {
             }
         }
     }
+}
+
+/// The normal displacement `d_f · A₃ = 0` of each function f of an edge's second row, A₃ the
+/// reference normal at the edge point of f's Greville abscissa along it: a clamp's rotation on
+/// an edge whose normal turns (the rim of a cylinder), as DOF weights for [`DofMap::link`].
+fn normal_holds(mesh: &Mesh, edge: Edge) -> Vec<Vec<(usize, f64)>> {
+    let (across, fixed) = edge.across();
+    let greville = mesh.bases[1 - across].greville();
+    mesh.edge_row(edge, 1)
+        .iter()
+        .zip(&greville)
+        .filter_map(|(f, g)| {
+            let mut uv = [0.0; 2];
+            uv[across] = fixed;
+            uv[1 - across] = *g;
+            let n = crate::shell::Forms::new(mesh.reference_frame(uv)).ok()?.normal;
+            Some((0..3).map(|c| (3 * f + c, n[c])).collect())
+        })
+        .collect()
 }
 
 /// The Cartesian axis the reference normal follows all along an edge, if any (flat plates,

@@ -1,7 +1,9 @@
-//! Point supports anywhere (`fixed` at a named point off the control points): the held
-//! combination `Σ N_I(u, v) d_I,c = 0` eliminates one DOF (`shell::dofs::Link`). Checked
-//! against the second model a study could use before, stiff springs at the same points, and
-//! against the exact relation between the two.
+//! Supports that hold exactly what they say. Point supports anywhere (`fixed` at a named point
+//! off the control points): the held combination `Σ N_I(u, v) d_I,c = 0` eliminates one DOF
+//! (`shell::dofs::Link`), checked against the second model a study could use before, stiff
+//! springs at the same points, and the exact relation between the two. A clamp on an edge whose
+//! normal turns (a cylinder's rim) holds the rotation only, checked against the model of
+//! revolution's exact clamp.
 
 use serde_json::{json, Value};
 use stimshell::study::{self, runner};
@@ -117,4 +119,52 @@ fn point_supports_off_the_control_points_hold_zero_only() {
     let loaded = study::parse(&p.to_string(), "t").unwrap();
     let err = study::admission::admit(&loaded).expect_err("the rotation about z is free");
     assert!(err.errors.iter().any(|e| e.path == "/supports" && e.message.contains("rotation about z")), "{err}");
+}
+
+/// A cylinder (R = 1, L = 2, t = 0.01, E = 1, ν = 0.3) clamped at both rims under a pressure of
+/// 1e-5 Pa, linear, on `model` with `[axial, circumferential]` elements: the radial
+/// displacement near the rim (2 % and 5 % of the length in) and at mid-length, and the axial
+/// displacement at 5 %.
+fn clamped_cylinder(model: &str, elements: [usize; 2]) -> [f64; 4] {
+    let mut outputs: Vec<Value> = ["near", "b", "mid"]
+        .iter()
+        .map(|p| json!({"name": p, "type": "displacement", "at": p, "component": "z"}))
+        .collect();
+    outputs.push(json!({"name": "axial", "type": "displacement", "at": "b", "component": "x"}));
+    let d = json!({
+        "name": "clamped_cylinder", "model": model,
+        "geometry": {"type": "cylinder", "radius": 1.0, "length": 2.0},
+        "discretization": {"degree": 3, "elements": elements},
+        "material": {"young": 1.0, "poisson": 0.3, "thickness": 0.01},
+        "points": {"near": {"uv": [0.02, 0.0]}, "b": {"uv": [0.05, 0.0]}, "mid": {"uv": [0.5, 0.0]}},
+        "supports": [{"type": "clamped", "at": "u0"}, {"type": "clamped", "at": "u1"}],
+        "loads": [{"type": "pressure", "value": 1e-5}],
+        "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+        "solver": {"method": "stepping", "linear": true},
+        "stability": {"eigenvalues": 0},
+        "outputs": outputs
+    });
+    let loaded = study::parse(&d.to_string(), "cylinder").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-clamp-{model}-{}-{}", elements[1], std::process::id()));
+    let v = runner::run(&loaded, &dir, &mut |_| {}).unwrap().steps.last().unwrap().values.clone();
+    ["near", "b", "mid", "axial"].map(|p| v[p])
+}
+
+/// The patch model's clamped rim (each second-row function's normal displacement held at its
+/// Greville point, the hoop and axial stretch free) against the model of revolution's exact
+/// clamp, on the same 32 axial elements: the radial displacements differ by the patch's
+/// circumferential discretization alone, the same 2.1e-6 relative at the rim's boundary layer
+/// (2 % and 5 % in) as at mid-length with 32 circumferential elements (3.4e-5 with 16, rate 4),
+/// and the axial displacement by 3.7e-11; bounds 10×, and a rim error within 10 % of the
+/// mid-length one. (Holding the whole second row, as before on such rims, was 11 % off in the
+/// axial displacement and 8e-4 at mid-length on this mesh, 3.1 % and 2e-4 on 128 elements.)
+#[test]
+fn a_clamped_cylinder_rim_holds_the_rotation_only() {
+    let exact = clamped_cylinder("axisymmetric", [32, 16]);
+    let patch = clamped_cylinder("patch", [32, 32]);
+    let gaps: Vec<f64> = patch.iter().zip(&exact).map(|(a, b)| (a / b - 1.0).abs()).collect();
+    eprintln!("clamped cylinder, patch 32×32 against revolution: {gaps:?}");
+    assert!(gaps[..3].iter().all(|g| *g < 2.1e-5), "{gaps:?}");
+    assert!(gaps[0] < 1.1 * gaps[2] && gaps[1] < 1.1 * gaps[2], "the rim adds its own error: {gaps:?}");
+    assert!(gaps[3] < 4e-10, "axial {gaps:?}");
 }
