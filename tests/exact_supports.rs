@@ -12,7 +12,15 @@ use stimshell::study::{self, runner};
 /// resting on four interior points (0.3/0.7, 0.3/0.7) that `held` holds, linear or not; the
 /// values of its outputs at the end.
 fn plate(held: Value, linear: bool, tag: &str) -> std::collections::BTreeMap<String, f64> {
-    let d = plate_study(held, linear);
+    let fixed = held[0]["type"] == "fixed";
+    let mut d = plate_study(held, linear);
+    if fixed {
+        // The reactions of the point supports (springs have none).
+        let outputs = d["outputs"].as_array_mut().unwrap();
+        outputs.push(json!({"name": "R_a", "type": "reaction", "at": "a", "component": "z"}));
+        outputs.push(json!({"name": "R_c", "type": "reaction", "at": "c", "component": "z"}));
+        outputs.push(json!({"name": "Rx_a", "type": "reaction", "at": "a", "component": "x"}));
+    }
     let loaded = study::parse(&d.to_string(), "points").unwrap_or_else(|e| panic!("{e}"));
     let dir = std::env::temp_dir().join(format!("stimshell-points-{tag}-{}", std::process::id()));
     runner::run(&loaded, &dir, &mut |_| {}).unwrap().steps.last().unwrap().values.clone()
@@ -66,6 +74,13 @@ fn a_linear_plate_on_points_is_the_limit_of_stiff_springs() {
         assert!(held[name].abs() < 1e-15, "{name} = {:e}", held[name]);
     }
     assert!(held["w_m"].abs() > 1e-3, "the plate deflects: {:e}", held["w_m"]);
+    // Each point carries a quarter of the 1 N load (symmetry and equilibrium; the points'
+    // functions overlap, so the forces come from one least-squares solve): measured 1.8e-14 and
+    // 5.0e-14 relative; bound 1e-13 (2×: round-off of the residual's sums).
+    for name in ["R_a", "R_c"] {
+        assert!((held[name] / 0.25 - 1.0).abs() < 1e-13, "{name} = {}", held[name]);
+    }
+    assert!(held["Rx_a"].abs() < 1e-13, "Rx_a = {:e}", held["Rx_a"]);
     for (k, bound) in [(1e6, 7e-12), (1e8, 4e-10)] {
         let sprung = plate(springs(k), true, &format!("spring{k}"));
         let shifted = sprung["w_m"] + 0.25 / k;
@@ -87,6 +102,10 @@ fn a_nonlinear_plate_on_points_is_the_limit_of_stiff_springs() {
         assert!(held[name].abs() < 1e-14, "{name} = {:e}", held[name]);
     }
     assert!(held["w_m"].abs() > 0.04, "a nonlinear deflection: {:e}", held["w_m"]);
+    // A quarter of the 300 N each, to Newton's tolerance (measured 7.4e-12 relative; bound 7e-11).
+    for name in ["R_a", "R_c"] {
+        assert!((held[name] / 75.0 - 1.0).abs() < 7e-11, "{name} = {}", held[name]);
+    }
     for (k, bound) in [(1e6, 2e-15), (1e8, 6e-15)] {
         let sprung = plate(springs(k), false, &format!("spring-nl{k}"));
         let gap = ((sprung["w_m"] + 75.0 / k) / held["w_m"] - 1.0).abs();

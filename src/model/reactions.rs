@@ -58,11 +58,46 @@ impl ShellModel {
     /// function at `uv`. At equilibrium the force the supports there exert on the shell.
     /// Also returns the functions summed over.
     pub fn reaction(&self, r: &[f64], place: &str, uv: Option<[f64; 2]>) -> (V3, Vec<usize>) {
-        let functions: Vec<usize> = match crate::geometry::mesh::Edge::parse(place) {
-            Some(edge) => [0, 1].iter().flat_map(|&row| self.mesh.edge_row(edge, row)).collect(),
-            None => vec![self.mesh.corner_function(uv.expect("a reaction's point is validated"))],
+        let functions: Vec<usize> = match (crate::geometry::mesh::Edge::parse(place), uv) {
+            (Some(edge), _) => [0, 1].iter().flat_map(|&row| self.mesh.edge_row(edge, row)).collect(),
+            (None, Some(uv)) if !self.is_corner(uv) => return self.point_reaction(r, uv),
+            (None, uv) => vec![self.mesh.corner_function(uv.expect("a reaction's point is validated"))],
         };
         (functions.iter().map(|f| V3::new(r[3 * f], r[3 * f + 1], r[3 * f + 2])).sum(), functions)
+    }
+
+    /// Whether `uv` is a patch corner (where a control point interpolates).
+    fn is_corner(&self, uv: [f64; 2]) -> bool {
+        crate::study::validate_is_corner(uv, self.mesh.patch.closed)
+    }
+
+    /// The force (N) of the point supports off the control points at `uv`, with the functions
+    /// there. Each held combination `Σ N_I d_I,c = 0` acts on the shell as `λ N_I` at its
+    /// functions, so at every DOF no other support holds the full residual is `Σ_k λ_k N^k_I`
+    /// (point supports whose functions overlap share DOFs): the λ of every point support of a
+    /// component solve those equations in least squares (exactly: the residual lies in the
+    /// rows' span at equilibrium). A component the point does not hold has no force.
+    fn point_reaction(&self, r: &[f64], uv: [f64; 2]) -> (V3, Vec<usize>) {
+        let dofs = &self.config.dofs;
+        let functions = self.mesh.basis_in(self.mesh.cell_of(uv), uv).0;
+        let mut force = V3::zeros();
+        for c in 0..3 {
+            let rows: Vec<&crate::shell::dofs::Link> =
+                dofs.links.iter().filter(|l| l.at.is_some() && l.dof % 3 == c).collect();
+            let Some(target) = rows.iter().position(|l| l.at == Some(uv)) else { continue };
+            // The DOFs of the rows that no other support holds (free, or linked by these).
+            let mut columns: Vec<usize> = rows.iter().flat_map(|l| l.row.iter().map(|t| t.0)).collect();
+            columns.sort_unstable();
+            columns.dedup();
+            columns.retain(|&d| dofs.equation[d].is_some() || dofs.links.iter().any(|l| l.dof == d));
+            let a = nalgebra::DMatrix::from_fn(columns.len(), rows.len(), |i, k| {
+                rows[k].row.iter().find(|t| t.0 == columns[i]).map_or(0.0, |t| t.1)
+            });
+            let b = nalgebra::DVector::from_iterator(columns.len(), columns.iter().map(|&d| r[d]));
+            let lambda = (a.transpose() * &a).cholesky().map(|g| g.solve(&(a.transpose() * b)));
+            force[c] = lambda.map_or(f64::NAN, |l| l[target]);
+        }
+        (force, functions)
     }
 
     /// The moment (N·m) about `about` of the reactions at `place` ([`ShellModel::reaction`]),

@@ -93,6 +93,10 @@ pub struct Link {
     pub dof: usize,
     /// `(equation, factor)` terms.
     pub terms: Vec<(usize, f64)>,
+    /// The combination `Σ w d = 0` held, `(DOF, weight)`.
+    pub row: Vec<(usize, f64)>,
+    /// The point (parameters) of a point support; None for a clamp's normal hold.
+    pub at: Option<[f64; 2]>,
 }
 
 /// Union–find over DOFs with "fixed" roots.
@@ -188,13 +192,13 @@ impl DofMap {
         tie_poles(mesh, &mut ties);
         let mut map = number(ties, prescribed, stepped_support.is_none());
         for (k, weights) in normals {
-            map.link(&weights).map_err(|Unlinkable| SupportConflict { index: k })?;
+            map.link(&weights, None).map_err(|Unlinkable| SupportConflict { index: k })?;
         }
         for (k, uv, components) in points {
             let (functions, basis) = mesh.basis_in(mesh.cell_of(uv), uv);
             for c in components {
                 let weights: Vec<(usize, f64)> = functions.iter().zip(&basis.n).map(|(f, n)| (3 * f + c, *n)).collect();
-                map.link(&weights).map_err(|Unlinkable| SupportConflict { index: k })?;
+                map.link(&weights, Some(uv)).map_err(|Unlinkable| SupportConflict { index: k })?;
             }
         }
         Ok(map)
@@ -205,7 +209,7 @@ impl DofMap {
     /// equations (prescribed DOFs add nothing: they are zero in a combination a point support
     /// holds; linked ones add their terms), and its equation is removed. Err when no DOF of
     /// the combination can be eliminated (already held by other supports).
-    pub fn link(&mut self, weights: &[(usize, f64)]) -> Result<(), Unlinkable> {
+    pub fn link(&mut self, weights: &[(usize, f64)], at: Option<[f64; 2]>) -> Result<(), Unlinkable> {
         let uses = |e: usize| self.equation.iter().filter(|x| **x == Some(e)).count();
         let pivot = weights
             .iter()
@@ -230,7 +234,7 @@ impl DofMap {
             }
         }
         let removed = self.equation[pivot.0].take().expect("a free pivot");
-        self.links.push(Link { dof: pivot.0, terms });
+        self.links.push(Link { dof: pivot.0, terms, row: weights.to_vec(), at });
         self.remove_equation(removed);
         Ok(())
     }

@@ -1125,8 +1125,8 @@ fn reaction_place(s: &Study, at: &str, base: &str, e: &mut Errors) {
     let closed = crate::model::build_patch(&s.geometry).map(|p| p.closed).unwrap_or([false; 2]);
     let problem = match (edge_exists(at, closed), s.points.get(at)) {
         (Some(false), _) => Some(format!("the patch is closed there: `{at}` is not an edge")),
-        (None, Some(p)) if !(0..2).all(|k| !closed[k] && (p.uv[k] == 0.0 || p.uv[k] == 1.0)) => Some(format!(
-            "a reaction at a point needs a patch corner (u, v in {{0, 1}} on open directions), `{at}` is at {:?}",
+        (None, Some(p)) if !is_corner(p.uv, closed) && !fixed_at(s, at) => Some(format!(
+            "a reaction at a point needs a patch corner (u, v in {{0, 1}} on open directions) or a `fixed` support at the point, `{at}` is at {:?}",
             p.uv
         )),
         _ => None,
@@ -1134,6 +1134,11 @@ fn reaction_place(s: &Study, at: &str, base: &str, e: &mut Errors) {
     if let Some(m) = problem {
         e.push(FieldError::new(format!("{base}/at"), m));
     }
+}
+
+/// Whether a `fixed` support holds the named point `at`.
+fn fixed_at(s: &Study, at: &str) -> bool {
+    s.supports.iter().any(|sup| matches!(sup, SupportSpec::Fixed { at: a, .. } if a == at))
 }
 
 fn list_or_none(names: &[&str]) -> String {
