@@ -126,15 +126,21 @@ fn stimulus_and_density_ratio_terms_agree_with_finite_differences() {
 /// central differences as the uncoupled path (h = 1e-5; measured worst 1.2e-9, bound 1e-8).
 #[test]
 fn coupled_section_energy_residual_tangent_agree_with_finite_differences() {
+    let worst = worst_fd((300..320).map(|seed| (seed, coupled_case(seed, seed % 2 == 0))), 1e-8);
+    eprintln!("coupled kernel: worst relative error {worst:.1e}");
+}
+
+/// The worst residual and tangent error of `cases` (by seed) against central differences,
+/// each asserted below `bound`, with an exactly symmetric tangent.
+fn worst_fd(cases: impl Iterator<Item = (u64, Case)>, bound: f64) -> f64 {
     let mut worst = 0.0f64;
-    for seed in 300..320 {
-        let (er, ek, asym) = check(&coupled_case(seed, seed % 2 == 0));
+    for (seed, c) in cases {
+        let (er, ek, asym) = check(&c);
         worst = worst.max(er).max(ek);
-        // Measured worst 1.2e-9 over these seeds.
-        assert!(er < 1e-8 && ek < 1e-8, "seed {seed}: residual err {er:e}, tangent err {ek:e}");
+        assert!(er < bound && ek < bound, "seed {seed}: residual err {er:e}, tangent err {ek:e}");
         assert!(asym < 1e-13, "tangent not symmetric: {asym:e}");
     }
-    eprintln!("coupled kernel: worst relative error {worst:.1e}");
+    worst
 }
 
 /// The Helfrich part of a surface material (energy a non-quadratic function of the current
@@ -142,13 +148,7 @@ fn coupled_section_energy_residual_tangent_agree_with_finite_differences() {
 /// (h = 1e-5; measured worst 1.6e-9 over these seeds, bound 5e-9).
 #[test]
 fn surface_material_energy_residual_tangent_agree_with_finite_differences() {
-    let mut worst = 0.0f64;
-    for seed in 400..420 {
-        let (er, ek, asym) = check(&surface_case(seed, seed % 3 == 0));
-        worst = worst.max(er).max(ek);
-        assert!(er < 5e-9 && ek < 5e-9, "seed {seed}: residual err {er:e}, tangent err {ek:e}");
-        assert!(asym < 1e-13, "tangent not symmetric: {asym:e}");
-    }
+    let worst = worst_fd((400..420).map(|seed| (seed, surface_case(seed, seed % 3 == 0))), 5e-9);
     eprintln!("surface kernel: worst relative error {worst:.1e}");
 }
 

@@ -274,7 +274,8 @@ fn a_deflated_sphere_bifurcates_where_the_pressure_controlled_one_does() {
 }
 
 /// Volume control is refused where it cannot be exact: on the patch model, beside a pressure
-/// load, with an end that moves.
+/// load, with an end that moves, with a linear-buckling estimate (about the unconstrained
+/// tangent).
 #[test]
 fn volume_control_is_refused_where_it_is_not_exact() {
     let mut d = shipped("sphere_external_pressure.json");
@@ -295,7 +296,13 @@ fn volume_control_is_refused_where_it_is_not_exact() {
     cap["geometry"]["polar_angle_deg"] = json!(90.0);
     cap["loads"] = json!([{"type": "volume", "ratio": 0.9}]);
     cap["supports"] = json!([{"type": "free", "at": "u1"}]);
+    cap["stability"] = json!({"eigenvalues": 0});
     let loaded = study::parse(&cap.to_string(), "t").unwrap();
     let err = runner::run(&loaded, &dir, &mut |_| {}).expect_err("a free end moves");
     assert!(err.to_string().contains("ends that do not move"), "{err}");
+    let mut d = shipped("sphere_external_pressure.json");
+    d["loads"] = json!([{"type": "volume", "ratio": 0.9}]);
+    let loaded = study::parse(&d.to_string(), "t").unwrap();
+    let err = runner::run(&loaded, &dir, &mut |_| {}).expect_err("linear buckling about the unconstrained tangent");
+    assert!(err.to_string().contains("/stability/linear_buckling"), "{err}");
 }

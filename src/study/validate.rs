@@ -444,25 +444,28 @@ fn check_material(m: &MaterialSpec, e: &mut Errors) {
     }
 }
 
+/// An error `why` at each of the material's `fields` that is given (the fields of the other
+/// section kinds, beside plies or a surface material).
+fn exclusive(m: &MaterialSpec, fields: &[&str], why: &str, e: &mut Errors) {
+    let given = |name: &str| match name {
+        "poisson" => m.poisson.is_some(),
+        "young" => m.young.is_some(),
+        "thickness" => m.thickness.is_some(),
+        "layers" => m.layers.is_some(),
+        "plies" => m.plies.is_some(),
+        "direction" => m.direction.is_some(),
+        other => unreachable!("no material field `{other}`"),
+    };
+    for name in fields.iter().filter(|n| given(n)) {
+        e.push(FieldError::new(format!("/material/{name}"), why));
+    }
+}
+
 /// A surface material: nothing of the other section kinds beside it, κ > 0, κ_G finite, at most
 /// one of c₀ and c_S, and one pair of stretching moduli that is positive definite.
 fn check_surface(m: &MaterialSpec, f: &crate::study::SurfaceSpec, e: &mut Errors) {
-    let others = [
-        ("poisson", m.poisson.is_some()),
-        ("young", m.young.is_some()),
-        ("thickness", m.thickness.is_some()),
-        ("layers", m.layers.is_some()),
-        ("plies", m.plies.is_some()),
-        ("direction", m.direction.is_some()),
-    ];
-    for (name, given) in others {
-        if given {
-            e.push(FieldError::new(
-                format!("/material/{name}"),
-                "not with `surface`: a surface material gives two-dimensional moduli (bending, gaussian, area and shear or young and poisson)",
-            ));
-        }
-    }
+    let why = "not with `surface`: a surface material gives two-dimensional moduli (bending, gaussian, area and shear or young and poisson)";
+    exclusive(m, &["poisson", "young", "thickness", "layers", "plies", "direction"], why, e);
     let path = |f: &str| format!("/material/surface/{f}");
     positive(f.bending, &path("bending"), e);
     finite(f.gaussian, &path("gaussian"), e);
@@ -496,20 +499,8 @@ fn check_surface(m: &MaterialSpec, f: &crate::study::SurfaceSpec, e: &mut Errors
 /// A laminate: nothing of the other section kinds beside it, every ply's moduli positive and
 /// its Poisson's ratio admissible (ν₁₂ν₂₁ < 1, i.e. ν₁₂² < E₁/E₂), angles and expansions finite.
 fn check_plies(m: &MaterialSpec, plies: &[crate::study::PlySpec], e: &mut Errors) {
-    let others = [
-        ("poisson", m.poisson.is_some()),
-        ("young", m.young.is_some()),
-        ("thickness", m.thickness.is_some()),
-        ("layers", m.layers.is_some()),
-    ];
-    for (name, given) in others {
-        if given {
-            e.push(FieldError::new(
-                format!("/material/{name}"),
-                "not with `plies`: each ply gives its own thickness, moduli and Poisson's ratio",
-            ));
-        }
-    }
+    let why = "not with `plies`: each ply gives its own thickness, moduli and Poisson's ratio";
+    exclusive(m, &["poisson", "young", "thickness", "layers"], why, e);
     if plies.is_empty() {
         e.push(FieldError::new("/material/plies", "must list at least one ply"));
     }

@@ -72,6 +72,7 @@ impl RevolutionProblem {
     /// The problem of `model` with the parameter bound by `bind`, the side classes twist and
     /// n = 1..=`waves`, and the parameter range's size `step_scale`.
     pub fn new(model: RevolutionModel, bind: Binding, waves: usize, step_scale: f64) -> Result<Self, RevolutionError> {
+        let bordered = model.volume.is_some();
         let axisymmetric = model.discrete(Family::Axisymmetric)?;
         let sides: Vec<Discrete> = std::iter::once(Family::Twist)
             .chain((1..=waves).map(Family::Wave))
@@ -109,15 +110,8 @@ impl RevolutionProblem {
             step_scale: step_scale.abs().max(f64::MIN_POSITIVE),
             factorizations: 0,
             residuals: 0,
-            bordered: false,
-        }
-        .with_volume_control())
-    }
-
-    /// Volume control when the model has a volume target: one unknown more.
-    fn with_volume_control(mut self) -> Self {
-        self.bordered = self.model.volume.is_some();
-        self
+            bordered,
+        })
     }
 
     /// The pressure multiplier (Pa) of the path's `u`: zero without volume control.
@@ -162,27 +156,7 @@ impl RevolutionProblem {
         self.set(p)?;
         let state = self.state(u);
         let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
-        let k = a.operator.as_ref().expect("tangent order");
-        let (d, solver) = (&self.axisymmetric, &mut self.spectrum_solver);
-        let entry = match solver.factorize(&d.pattern, k) {
-            Ok(i) => match self.bordered.then(|| border(&a, &*solver, self.model.volume)) {
-                None => {
-                    Some((i, nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b))))
-                }
-                Some(None) => None,
-                Some(Some(b)) => {
-                    let constrained = |x: &mut [f64]| {
-                        let mut full = x.to_vec();
-                        full.push(0.0);
-                        b.solve(&mut full, |y| solver.solve_in_place(y));
-                        x.copy_from_slice(&full[..x.len()]);
-                    };
-                    Some((b.constrained(i), nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &constrained)))
-                }
-            },
-            Err(_) => None,
-        };
-        out.push(match entry {
+        out.push(match self.own_spectrum(&a) {
             Some((i, nearest)) => (Family::Axisymmetric, Some(i.negative), nearest),
             None => (Family::Axisymmetric, None, 0.0),
         });
@@ -194,6 +168,26 @@ impl RevolutionProblem {
             });
         }
         Ok(out)
+    }
+
+    /// The axisymmetric family's inertia and eigenvalue nearest zero from its assembled tangent
+    /// `a`, factorized in the spectrum's own solver: under volume control those of the second
+    /// variation on the constraint's tangent space. None where the operator is singular.
+    fn own_spectrum(&mut self, a: &super::Assembled) -> Option<(crate::linalg::Inertia, f64)> {
+        let (d, solver) = (&self.axisymmetric, &mut self.spectrum_solver);
+        let i = solver.factorize(&d.pattern, a.operator.as_ref().expect("tangent order")).ok()?;
+        let solver = &*solver;
+        if !self.bordered {
+            return Some((i, nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b))));
+        }
+        let b = border(a, solver, self.model.volume)?;
+        let constrained = |x: &mut [f64]| {
+            let mut full = x.to_vec();
+            full.push(0.0);
+            b.solve(&mut full, |y| solver.solve_in_place(y));
+            x.copy_from_slice(&full[..x.len()]);
+        };
+        Some((b.constrained(i), nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &constrained)))
     }
 
     /// The eigenvalue nearest zero of every side family at the last count of each (N/m³, of

@@ -272,6 +272,11 @@ fn volume_target(
     }) else {
         return Ok(None);
     };
+    if s.stability.linear_buckling > 0 {
+        return Err(format!(
+            "/stability/linear_buckling: not under volume control (/loads/{k}): its estimate about the unconstrained tangent would ignore the constraint; the path's located events are exact"
+        ));
+    }
     if let Some(end) = m.ends.iter().find(|e| !matches!(e, End::Pole | End::Clamped | End::Pinned)) {
         return Err(format!(
             "/loads/{k}: volume control needs a closed surface or ends that do not move (pole, clamped, pinned); an end is {end:?}"
