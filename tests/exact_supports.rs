@@ -114,6 +114,33 @@ fn a_nonlinear_plate_on_points_is_the_limit_of_stiff_springs() {
     }
 }
 
+/// Two point supports whose functions are the same ones (2 cm apart on a 12.5 cm mesh): the
+/// second's combination, written in the equations, contains the first's eliminated DOF through
+/// its link, and the first's link takes the second's eliminated equation (back substitution).
+/// Every point stays held (measured ≤ 4e-19 m against a deflection of 8e-3 m; bound 1e-15) and
+/// the five reactions, from one least-squares solve over their overlapping functions, balance
+/// the 1 N load (measured 9.5e-15; bound 1e-13).
+#[test]
+fn neighbouring_point_supports_both_hold() {
+    let mut d = plate_study(fixed(), true);
+    d["points"]["e"] = json!({"uv": [0.32, 0.3]});
+    d["supports"].as_array_mut().unwrap().push(json!({"type": "fixed", "at": "e", "components": ["z"]}));
+    let outputs = d["outputs"].as_array_mut().unwrap();
+    outputs.push(json!({"name": "w_e", "type": "displacement", "at": "e", "component": "z"}));
+    for p in ["a", "b", "c", "d", "e"] {
+        outputs.push(json!({"name": format!("R_{p}"), "type": "reaction", "at": p, "component": "z"}));
+    }
+    let loaded = study::parse(&d.to_string(), "points").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-points-pair-{}", std::process::id()));
+    let v = runner::run(&loaded, &dir, &mut |_| {}).unwrap().steps.last().unwrap().values.clone();
+    for name in ["w_a", "w_e", "w_c"] {
+        assert!(v[name].abs() < 1e-15, "{name} = {:e}", v[name]);
+    }
+    assert!(v["w_m"].abs() > 1e-3, "{:e}", v["w_m"]);
+    let total: f64 = ["a", "b", "c", "d", "e"].iter().map(|p| v[&format!("R_{p}")]).sum();
+    assert!((total - 1.0).abs() < 1e-13, "Σ R = {total}");
+}
+
 /// A prescribed displacement still needs a control point at the point; clamped, pinned and
 /// symmetry supports act on edges; admission counts the rigid motions point supports leave
 /// with their combinations (three z-points and one point held in x, y leave the rotation

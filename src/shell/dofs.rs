@@ -204,50 +204,53 @@ impl DofMap {
         Ok(map)
     }
 
-    /// Holds `Σ w_k d_k = 0` over the DOFs and weights `weights`: the free DOF of largest |w|
-    /// whose equation is its own (not tied to another DOF) becomes a [`Link`] of the others'
-    /// equations (prescribed DOFs add nothing: they are zero in a combination a point support
-    /// holds; linked ones add their terms), and its equation is removed. Err when no DOF of
-    /// the combination can be eliminated (already held by other supports).
+    /// Holds `Σ w_k d_k = 0` over the DOFs and weights `weights` (`at`: the point of a point
+    /// support): the combination written in the equations (a linked DOF by its terms,
+    /// prescribed DOFs adding nothing: a held combination is zero), the equation of largest
+    /// coefficient that belongs to one DOF alone (not tied to another) is eliminated, its DOF
+    /// becoming a [`Link`] of the others (partial pivoting), and earlier links on it take its
+    /// combination. Err when no equation can be eliminated (other supports hold them all).
     pub fn link(&mut self, weights: &[(usize, f64)], at: Option<[f64; 2]>) -> Result<(), Unlinkable> {
+        let mut row: Vec<(usize, f64)> = Vec::new();
+        let add = |row: &mut Vec<(usize, f64)>, e: usize, c: f64| match row.iter_mut().find(|t| t.0 == e) {
+            Some(t) => t.1 += c,
+            None => row.push((e, c)),
+        };
+        for &(d, w) in weights {
+            match (self.equation[d], self.links.iter().find(|l| l.dof == d)) {
+                (Some(e), _) => add(&mut row, e, w),
+                (None, Some(l)) => l.terms.iter().for_each(|&(e, g)| add(&mut row, e, w * g)),
+                (None, None) => {}
+            }
+        }
         let uses = |e: usize| self.equation.iter().filter(|x| **x == Some(e)).count();
-        let pivot = weights
+        let (removed, pivot) = row
             .iter()
-            .filter(|(d, w)| *w != 0.0 && self.equation[*d].is_some_and(|e| uses(e) == 1))
+            .filter(|(e, c)| *c != 0.0 && uses(*e) == 1)
             .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
             .copied()
             .ok_or(Unlinkable)?;
-        let mut terms: Vec<(usize, f64)> = Vec::new();
-        let mut add = |e: usize, f: f64| match terms.iter_mut().find(|t| t.0 == e) {
-            Some(t) => t.1 += f,
-            None => terms.push((e, f)),
-        };
-        for &(d, w) in weights.iter().filter(|(d, _)| *d != pivot.0) {
-            let f = -w / pivot.1;
-            match self.equation[d] {
-                Some(e) => add(e, f),
-                None => {
-                    if let Some(l) = self.links.iter().find(|l| l.dof == d) {
-                        l.terms.iter().for_each(|&(e, g)| add(e, f * g));
-                    }
-                }
+        let terms: Vec<(usize, f64)> = row.iter().filter(|t| t.0 != removed).map(|&(e, c)| (e, -c / pivot)).collect();
+        let dof = self.equation.iter().position(|x| *x == Some(removed)).expect("the equation's DOF");
+        self.equation[dof] = None;
+        // Earlier links on the eliminated equation take its combination (back substitution).
+        for l in &mut self.links {
+            if let Some(k) = l.terms.iter().position(|t| t.0 == removed) {
+                let (_, f) = l.terms.swap_remove(k);
+                terms.iter().for_each(|&(e, g)| add(&mut l.terms, e, f * g));
             }
         }
-        let removed = self.equation[pivot.0].take().expect("a free pivot");
-        self.links.push(Link { dof: pivot.0, terms, row: weights.to_vec(), at });
+        self.links.push(Link { dof, terms, row: weights.to_vec(), at });
         self.remove_equation(removed);
         Ok(())
     }
 
-    /// Numbers the equations after `removed` one lower (it no longer exists), in the DOFs'
-    /// equations and the links' terms.
+    /// Numbers the equations after `removed` one lower (it no longer exists, nor any term on
+    /// it), in the DOFs' equations and the links' terms.
     fn remove_equation(&mut self, removed: usize) {
         let shift = |e: usize| if e > removed { e - 1 } else { e };
         self.equation.iter_mut().flatten().for_each(|e| *e = shift(*e));
-        for l in &mut self.links {
-            l.terms.retain(|t| t.0 != removed);
-            l.terms.iter_mut().for_each(|t| t.0 = shift(t.0));
-        }
+        self.links.iter_mut().flat_map(|l| l.terms.iter_mut()).for_each(|t| t.0 = shift(t.0));
         self.n_equations -= 1;
     }
 
