@@ -214,3 +214,39 @@ fn a_clamped_cylinder_rim_holds_the_rotation_only() {
     assert!(gaps[0] < 1.1 * gaps[2] && gaps[1] < 1.1 * gaps[2], "the rim adds its own error: {gaps:?}");
     assert!(gaps[3] < 4e-10, "axial {gaps:?}");
 }
+
+/// A point support in a symmetry-reduced model (a quarter plate on symmetry planes, held at one
+/// interior point, nonlinear under 100 N/m²): the stability classes' DOF maps carry the link
+/// too (their patterns, tangents and Gram matrices), the point stays held, and it carries the
+/// quarter's whole load, 25 N (measured 1.1e-14 relative; bound 1e-12).
+#[test]
+fn a_point_support_holds_in_every_symmetry_class() {
+    let d = json!({
+        "name": "quarter_on_a_point",
+        "geometry": {"type": "rectangle", "lx": 0.5, "ly": 0.5},
+        "discretization": {"degree": 3, "elements": [8, 8]},
+        "material": {"young": 1e6, "poisson": 0.3, "thickness": 0.01},
+        "points": {"p": {"uv": [0.6, 0.6]}},
+        "supports": [
+            {"type": "symmetry", "at": "u0", "normal": "x"},
+            {"type": "symmetry", "at": "v0", "normal": "y"},
+            {"type": "fixed", "at": "p", "components": ["z"]}
+        ],
+        "loads": [{"type": "surface_load", "traction": [0.0, 0.0, -1.0]}],
+        "parameter": {"name": "lambda", "path": "load_factor", "start": 0.0, "end": 100.0, "steps": 4},
+        "stability": {"eigenvalues": 2},
+        "outputs": [
+            {"name": "w_p", "type": "displacement", "at": "p", "component": "z"},
+            {"name": "R_p", "type": "reaction", "at": "p", "component": "z"}
+        ]
+    });
+    let loaded = study::parse(&d.to_string(), "quarter").unwrap_or_else(|e| panic!("{e}"));
+    let dir = std::env::temp_dir().join(format!("stimshell-points-quarter-{}", std::process::id()));
+    let run = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let last = run.steps.last().unwrap();
+    assert!(last.values["w_p"].abs() < 1e-15, "{:e}", last.values["w_p"]);
+    assert!((last.values["R_p"] / 25.0 - 1.0).abs() < 1e-12, "{}", last.values["R_p"]);
+    let families = last.families.as_ref().expect("the symmetry classes are counted");
+    assert_eq!(families.len(), 4, "{families:?}");
+    assert!(families.values().all(|n| *n == 0), "{families:?}");
+}
