@@ -198,4 +198,22 @@ fn mass_diagonal_equals_the_assembled_diagonal() {
         assert!(full.iter().all(|x| *x > 0.0), "{name}: a Gram matrix has a positive diagonal");
         assert_eq!(full, alone, "{name}");
     }
+    // Point supports off the control points (two on the same functions): the linked elements'
+    // share is the diagonal of TᵀMT; the same sums in another order (measured 6.8e-17 of the
+    // largest entry; bound 1e-14).
+    let text = r#"{"name": "mass", "geometry": {"type": "rectangle", "lx": 1.0, "ly": 1.0},
+        "discretization": {"degree": 3, "elements": [6, 6]},
+        "material": {"young": 1000.0, "poisson": 0.3, "thickness": 0.05},
+        "points": {"a": {"uv": [0.3, 0.4]}, "b": {"uv": [0.33, 0.4]}},
+        "supports": [{"type": "fixed", "at": "a", "components": ["x", "y", "z"]},
+                     {"type": "fixed", "at": "b", "components": ["z"]}, {"type": "pinned", "at": "u1"}],
+        "parameter": {"name": "lf", "path": "load_factor", "start": 0.0, "end": 1.0, "steps": 1},
+        "outputs": [] }"#;
+    let m = ShellModel::new(&study::parse(text, "test").unwrap_or_else(|e| panic!("{e}")).study, 1.0, None).unwrap();
+    assert_eq!(m.config.dofs.links.len(), 4);
+    let (full, alone) = (m.pattern.diagonal(&m.mass_matrix()), m.mass_diagonal());
+    let scale = full.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let worst = full.iter().zip(&alone).fold(0.0f64, |w, (a, b)| w.max((a - b).abs())) / scale;
+    eprintln!("linked mass diagonal: {worst:e}");
+    assert!(worst < 1e-14, "linked: {worst:e}");
 }

@@ -960,13 +960,17 @@ impl ShellModel {
     }
 
     /// The diagonal of [`ShellModel::mass_matrix`] (one value per equation, m²) without the
-    /// matrix; without the share of DOFs linked by point supports (a scale, not an operator).
+    /// matrix.
     pub fn mass_diagonal(&self) -> Vec<f64> {
         let mut diag = vec![0.0; self.n_equations()];
         let (mut basis, mut scalar) = (LocalBasis::default(), Vec::new());
         for e in 0..self.mesh.elements.len() {
             let nf = self.element_mass(e, &mut basis, &mut scalar);
             let eqs = self.scatter.of(e);
+            if !self.extensions[e].is_empty() {
+                self.add_linked_mass_diagonal(e, nf, &scalar, &mut diag);
+                continue;
+            }
             // A pair of functions adds to a diagonal entry where both carry the same equation
             // (a = b, or a periodic seam's duplicate).
             for (ab, v) in scalar.iter().enumerate() {
@@ -979,6 +983,28 @@ impl ShellModel {
             }
         }
         diag
+    }
+
+    /// [`ShellModel::mass_diagonal`]'s share of element `e` (scalar Gram matrix `scalar`, nf
+    /// functions) whose DOFs point supports link: the diagonal of its extended matrix `TᵀMT`,
+    /// each pair of slots on the same equation.
+    fn add_linked_mass_diagonal(&self, e: usize, nf: usize, scalar: &[f64], diag: &mut [f64]) {
+        let nd = 3 * nf;
+        let mut local = vec![0.0; nd * nd];
+        for (ab, v) in scalar.iter().enumerate() {
+            let (a, b) = (ab / nf, ab % nf);
+            (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
+        }
+        let (ext, eqs) = (&self.extensions[e], self.scatter.of(e));
+        let m = ext.matrix(&local);
+        let n = eqs.len();
+        for a in 0..n {
+            for b in 0..n {
+                if let (Some(q), true) = (eqs[a], eqs[a] == eqs[b]) {
+                    diag[q] += m[a * n + b];
+                }
+            }
+        }
     }
 
     /// Element `e`'s scalar Gram matrix `∫ N_a N_b dA` (nf × nf, row-major) into `scalar`;
