@@ -43,6 +43,12 @@ pub struct CurvePoint {
 }
 
 impl PlaneCurve {
+    /// The largest coordinate magnitude of the control points, m: the curve's size, the scale
+    /// of its tolerances.
+    pub fn size(&self) -> f64 {
+        self.pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()))
+    }
+
     /// Straight segment from a to b, degree 1.
     pub fn line(a: [f64; 2], b: [f64; 2]) -> Self {
         Self { degree: 1, knots: vec![0.0, 0.0, 1.0, 1.0], pts: vec![a, b], weights: vec![1.0, 1.0] }
@@ -88,7 +94,7 @@ impl PlaneCurve {
     pub fn join(parts: &[PlaneCurve]) -> Result<Self, SplineError> {
         let q = parts.iter().map(|c| c.degree).max().ok_or_else(|| SplineError::Degree("no curve to join".into()))?;
         let parts: Vec<PlaneCurve> = parts.iter().map(|c| c.refined(q, 1)).collect::<Result<_, _>>()?;
-        let size = parts.iter().flat_map(|c| &c.pts).fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()));
+        let size = parts.iter().map(PlaneCurve::size).fold(0.0f64, f64::max);
         let n = parts.len() as f64;
         let (mut pts, mut weights, mut knots) = (Vec::new(), Vec::new(), vec![0.0; q + 1]);
         for (k, c) in parts.iter().enumerate() {

@@ -205,7 +205,7 @@ impl RevolutionModel {
         }
         let curve = curve.refined(degree, per_span)?;
         let basis = curve.basis()?;
-        let size = curve.pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()));
+        let size = curve.size();
         for (k, (end, p)) in ends.iter().zip([curve.pts[0], curve.pts[curve.pts.len() - 1]]).enumerate() {
             let on_axis = p[0].abs() <= 1e-12 * size;
             if on_axis != (*end == End::Pole) {

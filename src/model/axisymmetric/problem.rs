@@ -392,7 +392,7 @@ impl Problem for RevolutionProblem {
     }
 
     fn length_scale(&self) -> f64 {
-        self.model.curve.pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()))
+        self.model.curve.size()
     }
 
     fn internal_force_norm(&self) -> f64 {

@@ -98,7 +98,7 @@ impl Placement {
 /// reported in the warnings.
 fn ends(s: &Study, place: &Placement, warnings: &mut Vec<String>) -> Result<[End; 2], String> {
     let curve = &place.curve;
-    let size = curve.pts.iter().fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()));
+    let size = curve.size();
     let pole = |p: [f64; 2]| p[0].abs() <= 1e-12 * size;
     let mut ends = [curve.pts[0], curve.pts[curve.pts.len() - 1]].map(|p| if pole(p) { End::Pole } else { End::Free });
     let mut springs = Vec::new();
@@ -285,7 +285,7 @@ fn volume_target(
     let axis = place.to_patch(V3::new(0.0, 0.0, 1.0));
     let z0 = origin.map_or(0.0, |o| V3::from(o).dot(&axis));
     let reference = m.enclosed_volume(&vec![0.0; 2 * m.n_functions()], z0);
-    let size = m.curve.pts.iter().fold(0.0f64, |a, p| a.max(p[0].abs()).max(p[1].abs()));
+    let size = m.curve.size();
     if !(reference.abs() > 1e-9 * size.powi(3)) {
         return Err(format!(
             "/loads/{k}: the reference volume about the origin is {reference:e} m³: a ratio of it holds nothing (move the origin)"
