@@ -98,7 +98,8 @@ impl Discrete {
 pub struct Assembled {
     /// Strain energy, J.
     pub strain: Energy,
-    /// Work of the pressure (volume type, exact on closed surfaces), J.
+    /// Work of the given loads (the pressure's volume type, exact on closed surfaces), J;
+    /// without a volume control's multiplier, whose work is not the potential's.
     pub work: f64,
     /// Residual in the equations of [`Family::Axisymmetric`] (empty for other families), N.
     pub residual: Vec<f64>,
@@ -110,6 +111,9 @@ pub struct Assembled {
     /// equations of [`Family::Axisymmetric`] (m² per unit of the unknowns): the residual of a
     /// unit pressure with its sign reversed. Empty otherwise.
     pub volume_gradient: Vec<f64>,
+    /// Under volume control (residual and tangent orders) the enclosed volume about the
+    /// target's apex ([`RevolutionModel::enclosed_volume`]), m³; zero otherwise.
+    pub volume: f64,
 }
 
 /// A prescribed enclosed volume, the pressure its Lagrange multiplier.
@@ -412,7 +416,9 @@ impl RevolutionModel {
             magnitude: vec![0.0; if axisymmetric { d.n_equations } else { 0 }],
             operator: (order == Order::Tangent).then(|| d.pattern.zeros()),
             volume_gradient: vec![0.0; if volume_controlled { d.n_equations } else { 0 }],
+            volume: 0.0,
         };
+        let apex = V3::new(0.0, 0.0, self.volume.map_or(0.0, |v| v.z0));
         let p = self.basis.degree();
         let ncl = nf * (p + 1);
         for (e, (eqs, t)) in d.elements.iter().enumerate() {
@@ -434,9 +440,13 @@ impl RevolutionModel {
                 );
                 out.strain.stretching += 2.0 * PI * energy.stretching;
                 out.strain.bending += 2.0 * PI * energy.bending;
-                let pressure = self.load_factor * self.pressure + self.multiplier;
-                let (pg, ph, work) = loads::pressure_terms(&frame, &x, pressure, pt.weight);
-                out.work += 2.0 * PI * work;
+                let given = self.load_factor * self.pressure;
+                let (pg, ph, _) = loads::pressure_terms(&frame, &x, given + self.multiplier, pt.weight);
+                let nt = frame.a[0].cross(&frame.a[1]);
+                out.work += 2.0 * PI * given * pt.weight * x.dot(&nt) / 3.0;
+                if volume_controlled {
+                    out.volume += 2.0 * PI * pt.weight * (x - apex).dot(&nt) / 3.0;
+                }
                 let Some(terms) = terms else { continue };
                 let mut g = [0.0; COMPONENTS];
                 g[..9].copy_from_slice(&pg);
@@ -449,7 +459,6 @@ impl RevolutionModel {
                 }
                 if volume_controlled {
                     // ∂V/∂x = w ã₃ (the unit pressure's gradient reversed), on x only.
-                    let nt = frame.a[0].cross(&frame.a[1]);
                     for (c, vl) in v_local.iter_mut().enumerate() {
                         *vl += 2.0 * PI * pt.weight * (0..3).map(|k| b[k * ncl + c] * nt[k]).sum::<f64>();
                     }

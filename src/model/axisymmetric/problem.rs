@@ -59,9 +59,6 @@ pub struct RevolutionProblem {
     step_scale: f64,
     factorizations: usize,
     residuals: usize,
-    /// Volume control: the unknowns end with the multiplier's `μ = p/scale` (see
-    /// [`super::VolumeTarget`]), fixed when the problem is made.
-    bordered: bool,
 }
 
 fn recoverable(e: impl std::fmt::Display) -> ProblemError {
@@ -72,7 +69,6 @@ impl RevolutionProblem {
     /// The problem of `model` with the parameter bound by `bind`, the side classes twist and
     /// n = 1..=`waves`, and the parameter range's size `step_scale`.
     pub fn new(model: RevolutionModel, bind: Binding, waves: usize, step_scale: f64) -> Result<Self, RevolutionError> {
-        let bordered = model.volume.is_some();
         let axisymmetric = model.discrete(Family::Axisymmetric)?;
         let sides: Vec<Discrete> = std::iter::once(Family::Twist)
             .chain((1..=waves).map(Family::Wave))
@@ -110,16 +106,18 @@ impl RevolutionProblem {
             step_scale: step_scale.abs().max(f64::MIN_POSITIVE),
             factorizations: 0,
             residuals: 0,
-            bordered,
         })
+    }
+
+    /// Volume control (the model's volume target, which every binding of the study sets): the
+    /// unknowns end with the multiplier's `μ = p/scale` ([`super::VolumeTarget`]).
+    fn bordered(&self) -> bool {
+        self.model.volume.is_some()
     }
 
     /// The pressure multiplier (Pa) of the path's `u`: zero without volume control.
     pub fn multiplier(&self, u: &[f64]) -> f64 {
-        match (self.bordered, self.model.volume) {
-            (true, Some(v)) => v.scale * u[self.axisymmetric.n_equations],
-            _ => 0.0,
-        }
+        self.model.volume.map_or(0.0, |v| v.scale * u[self.axisymmetric.n_equations])
     }
 
     /// The coefficients of the axisymmetric state of `u`, the model's multiplier set from it.
@@ -138,7 +136,7 @@ impl RevolutionProblem {
         self.set(p).map_err(|e| e.to_string())?;
         let state = self.state(u);
         let a = self.model.assemble(&self.axisymmetric, &state, Order::Energy).map_err(|e| e.to_string())?;
-        Ok((a.strain.stretching, a.strain.bending, a.work - self.multiplier_work(&state)))
+        Ok((a.strain.stretching, a.strain.bending, a.work))
     }
 
     /// The coefficients (per function the family's fields) of a mode of side class `class`
@@ -177,10 +175,10 @@ impl RevolutionProblem {
         let (d, solver) = (&self.axisymmetric, &mut self.spectrum_solver);
         let i = solver.factorize(&d.pattern, a.operator.as_ref().expect("tangent order")).ok()?;
         let solver = &*solver;
-        if !self.bordered {
+        let Some(volume) = self.model.volume else {
             return Some((i, nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b))));
-        }
-        let b = border(a, solver, self.model.volume)?;
+        };
+        let b = border(a, solver, volume)?;
         let constrained = |x: &mut [f64]| {
             let mut full = x.to_vec();
             full.push(0.0);
@@ -265,12 +263,6 @@ impl RevolutionProblem {
         Ok(())
     }
 
-    /// The multiplier's work `p V` (about the origin, as the pressure's in
-    /// [`RevolutionModel::assemble`]) at the coefficients `state`, J.
-    fn multiplier_work(&self, state: &[f64]) -> f64 {
-        self.model.multiplier * self.model.enclosed_volume(state, 0.0)
-    }
-
     fn side_operator(&mut self, u: &[f64], p: f64, class: usize) -> Result<SymmetricMatrix, ProblemError> {
         self.set(p)?;
         let state = self.state(u);
@@ -281,7 +273,7 @@ impl RevolutionProblem {
 
 impl Problem for RevolutionProblem {
     fn dim(&self) -> usize {
-        self.axisymmetric.n_equations + self.bordered as usize
+        self.axisymmetric.n_equations + self.bordered() as usize
     }
 
     /// Under volume control the last equation is the constraint `−scale (V − V̄)`.
@@ -292,8 +284,8 @@ impl Problem for RevolutionProblem {
         self.residuals += 1;
         self.internal = norm(&a.magnitude);
         let mut r = a.residual;
-        if let (true, Some(v)) = (self.bordered, self.model.volume) {
-            r.push(-v.scale * (self.model.enclosed_volume(&state, v.z0) - v.volume));
+        if let Some(v) = self.model.volume {
+            r.push(-v.scale * (a.volume - v.volume));
         }
         Ok(r)
     }
@@ -316,12 +308,12 @@ impl Problem for RevolutionProblem {
         let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
         self.internal = norm(&a.magnitude);
         self.factorizations += 1;
-        let solver = &mut self.solver;
+        let (solver, volume) = (&mut self.solver, self.model.volume);
         let mut border_of = None;
         let outcome = solver
             .factorize(&self.axisymmetric.pattern, a.operator.as_ref().expect("tangent order"))
             .map_err(|e| e.to_string())
-            .and_then(|i| match self.bordered.then(|| border(&a, &*solver, self.model.volume)) {
+            .and_then(|i| match volume.map(|v| border(&a, &*solver, v)) {
                 None => Ok(i),
                 Some(None) => Err("the volume constraint's bordered tangent is singular".to_string()),
                 Some(Some(b)) => Ok(b.constrained(i)).inspect(|_| border_of = Some(b)),
@@ -359,7 +351,7 @@ impl Problem for RevolutionProblem {
         let Some(h) = &self.held else { return false };
         let pattern = &self.axisymmetric.pattern;
         match &h.border {
-            None if self.bordered => return false,
+            None if self.bordered() => return false,
             None => pattern.mul_vec(&h.tangent, x, y),
             Some(b) => b.apply(x, y, |x, y| pattern.mul_vec(&h.tangent, x, y)),
         }
@@ -404,7 +396,7 @@ impl Problem for RevolutionProblem {
     /// variation on the constraint's tangent space.
     fn apply_mass(&self, x: &[f64], y: &mut [f64]) {
         y.copy_from_slice(x);
-        if self.bordered {
+        if self.bordered() {
             y[self.axisymmetric.n_equations] = 0.0;
         }
     }
@@ -414,7 +406,7 @@ impl Problem for RevolutionProblem {
         self.set(p)?;
         let state = self.state(u);
         let a = self.model.assemble(&self.axisymmetric, &state, Order::Energy).map_err(recoverable)?;
-        Ok(a.strain.total() - a.work + self.multiplier_work(&state))
+        Ok(a.strain.total() - a.work)
     }
 
     fn side_classes(&self) -> Vec<String> {
@@ -455,9 +447,8 @@ impl Problem for RevolutionProblem {
 }
 
 /// The border `scale·∂V/∂q` of the tangent `a` factorized in `solver` under volume control.
-fn border(a: &super::Assembled, solver: &LdltSolver, volume: Option<super::VolumeTarget>) -> Option<Border> {
-    let scale = volume.expect("a volume-controlled model").scale;
-    let c = a.volume_gradient.iter().map(|g| scale * g).collect();
+fn border(a: &super::Assembled, solver: &LdltSolver, volume: super::VolumeTarget) -> Option<Border> {
+    let c = a.volume_gradient.iter().map(|g| volume.scale * g).collect();
     Border::new(c, |x| solver.solve_in_place(x))
 }
 
