@@ -38,7 +38,7 @@ pub use pressure::pressure_stiffness_note;
 use crate::geometry::mesh::{gather, Edge, EdgePoint, LocalBasis, Mesh, MeshError};
 use crate::geometry::{self, Patch};
 use crate::linalg::{SymmetricMatrix, SymmetricPattern};
-use crate::shell::dofs::{DofMap, EquationOrder};
+use crate::shell::dofs::{DofMap, EquationOrder, Extension};
 use crate::shell::loads::{self, EdgeLoad};
 use crate::shell::material::SectionModel;
 use crate::shell::{self, Energy, Forms, Natural, NaturalRate, Order, RateRequest, Section, SectionRate, V3};
@@ -339,7 +339,7 @@ pub struct ShellModel {
     scatter: ScatterMap,
     /// Per element and pseudo-element (the scatter map's order), how its local arrays extend
     /// to its slots where point supports link DOFs (empty for all others).
-    extensions: Vec<crate::shell::dofs::Extension>,
+    extensions: Vec<Extension>,
     /// Buffers of one assembly, reused across assemblies.
     scratch: Mutex<Scratch>,
 }
@@ -353,6 +353,24 @@ fn element_equations(
     dofs: &DofMap,
 ) -> Vec<Vec<Option<usize>>> {
     element_functions(mesh, moments, closures).map(|f| dofs.element_slots(f)).collect()
+}
+
+/// How every element's and pseudo-element's local arrays extend to their slots on `dofs`.
+fn element_extensions(
+    mesh: &Mesh,
+    moments: &[loads::EdgeMoment],
+    closures: &[loads::EdgeClosure],
+    dofs: &DofMap,
+) -> Vec<Extension> {
+    element_functions(mesh, moments, closures).map(|f| dofs.extension(f)).collect()
+}
+
+/// Adds element `e`'s local matrix `local` to `m` on `pattern`, extended to its slots by `ext`.
+fn add_extended(pattern: &SymmetricPattern, m: &mut SymmetricMatrix, e: usize, ext: &Extension, local: &[f64]) {
+    match ext.is_empty() {
+        true => pattern.add_element(m, e, local),
+        false => pattern.add_element(m, e, &ext.matrix(local)),
+    }
 }
 
 /// The functions of every element, then of every edge moment's and closing cone's
@@ -493,8 +511,7 @@ impl ShellModel {
         let element_dofs = element_equations(&mesh, &config.moments, &config.closures, &config.dofs);
         let pattern = SymmetricPattern::new(config.dofs.n_equations, &element_dofs)?;
         let scatter = ScatterMap::new(&element_dofs);
-        let extensions =
-            element_functions(&mesh, &config.moments, &config.closures).map(|f| config.dofs.extension(f)).collect();
+        let extensions = element_extensions(&mesh, &config.moments, &config.closures, &config.dofs);
         Ok(ShellModel { mesh, pattern, config, scatter, extensions, scratch: Default::default() })
     }
 
@@ -653,24 +670,25 @@ impl ShellModel {
         Ok(SymmetricPattern::new(dofs.n_equations, &element_dofs)?)
     }
 
+    /// How every element's and pseudo-element's local arrays extend to their slots on another
+    /// DOF map ([`ShellModel::pattern_on`]'s element order; empty where no link reaches).
+    pub fn extensions_on(&self, dofs: &DofMap) -> Vec<Extension> {
+        element_extensions(&self.mesh, &self.config.moments, &self.config.closures, dofs)
+    }
+
     /// The tangent at full DOFs `u` on other DOF maps' patterns ([`ShellModel::pattern_on`]),
-    /// each given with its map, in one pass over the elements: the operators of the stability
-    /// classes of a symmetry-reduced model (`model::symmetry`).
+    /// each given with its extensions ([`ShellModel::extensions_on`]), in one pass over the
+    /// elements: the operators of the stability classes of a symmetry-reduced model
+    /// (`model::symmetry`).
     pub fn tangents_on(
         &self,
         u: &[f64],
-        maps: &[(&SymmetricPattern, &DofMap)],
+        maps: &[(&SymmetricPattern, &[Extension])],
     ) -> Result<Vec<SymmetricMatrix>, ModelError> {
         let mut k: Vec<SymmetricMatrix> = maps.iter().map(|(p, _)| p.zeros()).collect();
-        let functions: Vec<&[usize]> =
-            element_functions(&self.mesh, &self.config.moments, &self.config.closures).collect();
         let add = |k: &mut Vec<SymmetricMatrix>, e: usize, local: &[f64]| {
-            for ((p, dofs), m) in maps.iter().zip(k.iter_mut()) {
-                let ext = dofs.extension(functions[e]);
-                match ext.is_empty() {
-                    true => p.add_element(m, e, local),
-                    false => p.add_element(m, e, &ext.matrix(local)),
-                }
+            for ((p, ext), m) in maps.iter().zip(k.iter_mut()) {
+                add_extended(p, m, e, &ext[e], local);
             }
         };
         let mut scratch = self.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
@@ -782,10 +800,7 @@ impl ShellModel {
             add_vector(eqs, &extended(rate), out, None);
         }
         if let Some(t) = total.tangent.as_mut().filter(|_| !k.is_empty()) {
-            match ext.is_empty() {
-                true => self.pattern.add_element(t, e, k),
-                false => self.pattern.add_element(t, e, &ext.matrix(k)),
-            }
+            add_extended(&self.pattern, t, e, ext, k);
         }
     }
 
@@ -933,11 +948,11 @@ impl ShellModel {
     /// The L² Gram ("mass") matrix of the displacement basis on the equations,
     /// `M_(I,i)(J,j) = δ_ij ∫ N_I N_J dA` (reference area, m²), in the tangent's pattern.
     pub fn mass_matrix(&self) -> SymmetricMatrix {
-        self.mass_matrix_on(&self.pattern, &self.config.dofs)
+        self.mass_matrix_on(&self.pattern, &self.extensions)
     }
 
     /// [`ShellModel::mass_matrix`] on another DOF map's `pattern` (see [`ShellModel::tangents_on`]).
-    pub fn mass_matrix_on(&self, pattern: &SymmetricPattern, dofs: &DofMap) -> SymmetricMatrix {
+    pub fn mass_matrix_on(&self, pattern: &SymmetricPattern, extensions: &[Extension]) -> SymmetricMatrix {
         let mut m = pattern.zeros();
         let (mut basis, mut scalar, mut local) = (LocalBasis::default(), Vec::new(), Vec::new());
         for e in 0..self.mesh.elements.len() {
@@ -950,11 +965,7 @@ impl ShellModel {
                 let (a, b) = (ab / nf, ab % nf);
                 (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
             }
-            let ext = dofs.extension(&self.mesh.elements[e].functions);
-            match ext.is_empty() {
-                true => pattern.add_element(&mut m, e, &local),
-                false => pattern.add_element(&mut m, e, &ext.matrix(&local)),
-            }
+            add_extended(pattern, &mut m, e, &extensions[e], &local);
         }
         m
     }

@@ -229,7 +229,7 @@ impl ShellProblem {
         p: f64,
     ) -> Result<Vec<crate::linalg::SymmetricMatrix>, ProblemError> {
         self.set_parameter(p).map_err(at_parameter(p))?;
-        let maps: Vec<_> = self.classes.iter().map(|x| (&x.class.pattern, &x.class.dofs)).collect();
+        let maps: Vec<_> = self.classes.iter().map(|x| (&x.class.pattern, &x.class.extensions[..])).collect();
         let t = Instant::now();
         let k = self.model.tangents_on(u, &maps).map_err(fatal)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
@@ -240,7 +240,7 @@ impl ShellProblem {
     /// Side class `c`'s Gram matrix, built on first use.
     fn class_mass(&self, c: usize) -> &crate::linalg::SymmetricMatrix {
         let class = &self.classes[c];
-        class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern, &class.class.dofs))
+        class.mass.get_or_init(|| self.model.mass_matrix_on(&class.class.pattern, &class.class.extensions))
     }
 
     /// Side class `class`'s number of unknowns.

@@ -20,7 +20,7 @@
 use super::{ModelError, ShellModel};
 use crate::geometry::mesh::Edge;
 use crate::linalg::SymmetricPattern;
-use crate::shell::dofs::{DofMap, Place, Support};
+use crate::shell::dofs::{DofMap, Extension, Place, Support};
 use crate::study::Study;
 
 /// One stability class of a symmetry-reduced model other than its own.
@@ -32,6 +32,9 @@ pub struct SymmetryClass {
     pub dofs: DofMap,
     /// The tangent's pattern on those equations (elements, then edge-moment pseudo-elements).
     pub pattern: SymmetricPattern,
+    /// How each element's local arrays extend to its slots in that pattern (point supports'
+    /// links; empty for most).
+    pub extensions: Vec<Extension>,
     /// Rigid motions the class admits that were held to remove them.
     pub rigid_held: usize,
     /// The edges of the planes the class is antisymmetric about.
@@ -88,6 +91,7 @@ pub fn side_classes(
         let held = rigid_holds(&dofs, free_motions(&dofs));
         dofs.hold(&held);
         let pattern = model.pattern_on(&dofs)?;
+        let extensions = model.extensions_on(&dofs);
         let label = planes
             .iter()
             .enumerate()
@@ -95,7 +99,7 @@ pub fn side_classes(
             .collect::<Vec<_>>()
             .join(", ");
         let antisymmetric = planes.iter().enumerate().filter(|(k, _)| anti(*k)).map(|(_, p)| p.1).collect();
-        classes.push(SymmetryClass { label, dofs, pattern, rigid_held: held.len(), antisymmetric });
+        classes.push(SymmetryClass { label, dofs, pattern, extensions, rigid_held: held.len(), antisymmetric });
     }
     Ok(classes)
 }
