@@ -162,6 +162,12 @@ fn tensor(a: &PlaneCurve, b: &PlaneCurve, f: impl Fn([f64; 2], [f64; 2]) -> [f64
         .expect("geometry constructors build valid nets")
 }
 
+/// Whether parameters `uv` are a corner of a patch closed in the directions `closed` (each 0
+/// or 1 on an open direction): where a control point interpolates.
+pub fn is_corner(uv: [f64; 2], closed: [bool; 2]) -> bool {
+    (0..2).all(|k| !closed[k] && (uv[k] == 0.0 || uv[k] == 1.0))
+}
+
 /// Flat rectangle (x, y, 0): u → x ∈ [0, lx], v → y ∈ [0, ly]; bilinear; normal A_u × A_v = +z.
 pub fn rectangle(lx: f64, ly: f64) -> Result<Patch, GeometryError> {
     positive("lx", lx)?;

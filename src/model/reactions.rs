@@ -60,15 +60,12 @@ impl ShellModel {
     pub fn reaction(&self, r: &[f64], place: &str, uv: Option<[f64; 2]>) -> (V3, Vec<usize>) {
         let functions: Vec<usize> = match (crate::geometry::mesh::Edge::parse(place), uv) {
             (Some(edge), _) => [0, 1].iter().flat_map(|&row| self.mesh.edge_row(edge, row)).collect(),
-            (None, Some(uv)) if !self.is_corner(uv) => return self.point_reaction(r, uv),
+            (None, Some(uv)) if !crate::geometry::is_corner(uv, self.mesh.patch.closed) => {
+                return self.point_reaction(r, uv)
+            }
             (None, uv) => vec![self.mesh.corner_function(uv.expect("a reaction's point is validated"))],
         };
         (functions.iter().map(|f| V3::new(r[3 * f], r[3 * f + 1], r[3 * f + 2])).sum(), functions)
-    }
-
-    /// Whether `uv` is a patch corner (where a control point interpolates).
-    fn is_corner(&self, uv: [f64; 2]) -> bool {
-        crate::study::validate_is_corner(uv, self.mesh.patch.closed)
     }
 
     /// The force (N) of the point supports off the control points at `uv`, with the functions

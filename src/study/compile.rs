@@ -22,7 +22,7 @@ pub fn supports(s: &Study) -> Vec<Support> {
     let closed = super::closed_directions(&s.geometry);
     let place = |at: &str| match (Edge::parse(at), s.points.get(at).map(|p| p.uv)) {
         (Some(e), _) => Place::Edge(e),
-        (None, Some(uv)) if super::validate::is_corner(uv, closed) => Place::Corner(uv),
+        (None, Some(uv)) if crate::geometry::is_corner(uv, closed) => Place::Corner(uv),
         (None, uv) => Place::Point(uv.expect("validated point")),
     };
     let indices = |c: &[super::Component]| c.iter().map(|c| c.index()).collect();

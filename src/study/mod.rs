@@ -15,7 +15,7 @@ mod validate;
 
 pub use binding::with_value;
 pub use schema::*;
-pub use validate::{closed_directions, edge_exists, is_corner as validate_is_corner, validate};
+pub use validate::{closed_directions, edge_exists, validate};
 
 use std::fmt;
 use std::path::Path;

@@ -810,7 +810,7 @@ fn check_point_support(s: &Study, sup: &SupportSpec, closed: [bool; 2], base: &s
         SupportSpec::Fixed { .. } | SupportSpec::Free { .. } => {}
         SupportSpec::Displacement { .. } => {
             let uv = s.points[sup.at()].uv;
-            if !is_corner(uv, closed) {
+            if !crate::geometry::is_corner(uv, closed) {
                 e.push(FieldError::new(format!("{base}/at"), format!(
                     "a prescribed displacement at a point needs a control point there: only patch corners (u, v in {{0, 1}} on open directions) qualify, `{}` is at {:?} (`fixed` holds zero anywhere)",
                     sup.at(), uv)));
@@ -824,12 +824,6 @@ fn check_point_support(s: &Study, sup: &SupportSpec, closed: [bool; 2], base: &s
             ),
         )),
     }
-}
-
-/// Whether parameters `uv` are a patch corner (each 0 or 1 on an open direction), where a
-/// control point interpolates.
-pub fn is_corner(uv: [f64; 2], closed: [bool; 2]) -> bool {
-    (0..2).all(|k| !closed[k] && (uv[k] == 0.0 || uv[k] == 1.0))
 }
 
 fn check_load(s: &Study, l: &LoadSpec, closed: [bool; 2], base: &str, e: &mut Errors) {
@@ -1116,7 +1110,7 @@ fn reaction_place(s: &Study, at: &str, base: &str, e: &mut Errors) {
     let closed = crate::model::build_patch(&s.geometry).map(|p| p.closed).unwrap_or([false; 2]);
     let problem = match (edge_exists(at, closed), s.points.get(at)) {
         (Some(false), _) => Some(format!("the patch is closed there: `{at}` is not an edge")),
-        (None, Some(p)) if !is_corner(p.uv, closed) && !fixed_at(s, at) => Some(format!(
+        (None, Some(p)) if !crate::geometry::is_corner(p.uv, closed) && !fixed_at(s, at) => Some(format!(
             "a reaction at a point needs a patch corner (u, v in {{0, 1}} on open directions) or a `fixed` support at the point, `{at}` is at {:?}",
             p.uv
         )),
