@@ -141,3 +141,71 @@ fn the_model_of_revolution_selects_alike() {
     assert_eq!(branches([0.03, 0.05]), 1);
     assert_eq!(branches([0.028, 0.029]), 3);
 }
+
+/// A double crossing (the clamped disc's n = 1 pair under radial compression, j₂,₁² =
+/// 26.3746): reported with its multiplicity and both modes, which are the pair's combinations
+/// even and odd under the disc's reflection θ → −θ (checked here on the written control-point
+/// displacements, independently of how the run chose them: measured 1.2e-14 and 1.3e-13 of
+/// the peak), and switched along each mode in
+/// both directions. The four branches are congruent (the 8×16 polar mesh has the disc's
+/// quarter-turn symmetry, which carries the even mode's branch onto the odd one's): the same
+/// energy at the end to 2.5e-13 (measured 2.4e-14), and each completes. (The path stops at
+/// 1.85e-4: from 1.875e-4 on, the even mode's branch carries an eigenvalue at round-off, the
+/// near-neutral rotation of its n = 1 state, whose sign changes are located as spurious
+/// crossings, an open problem.)
+#[test]
+fn a_double_crossing_switches_along_each_mode() {
+    let mut d = shipped("clamped_disc_compression.json");
+    d["parameter"]["end"] = json!(1.85e-4);
+    d["parameter"]["steps"] = json!(8);
+    d["stability"] = json!({"eigenvalues": 0});
+    d["continuation"] = json!({"branch_depth": 1, "branch_at": {"bifurcations": [1]}});
+    let loaded = study::parse(&d.to_string(), "double").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-branching-double-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    assert_eq!(s.status, "completed");
+    let main: Vec<_> = s.events.iter().filter(|e| e.branch == 0).collect();
+    assert_eq!(main.len(), 2, "{main:?}");
+    let pair = main[1];
+    assert_eq!((pair.multiplicity, pair.negative_eigenvalues), (Some(2), Some([1, 3])));
+    // N = E t e/(1 − ν) in units of D/R²: the located pair on this mesh 1.6e-4 above j₂,₁².
+    let k = 0.01 * pair.parameter / (1.0 - 0.3) / (1e-6 / (12.0 * (1.0 - 0.09)));
+    assert!((k / 26.3746 - 1.0).abs() < 3e-4, "k = {k}");
+    assert_eq!(pair.further_modes.len(), 1);
+
+    // Parities on the control net: 9 rows of 16 periodic azimuthal functions off the C¹ pole
+    // (index i + 9 j); the reflection maps azimuthal function j to (c − j) mod 16 for one c.
+    let z = |file: &str| -> Vec<f64> {
+        let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join(file)).unwrap()).unwrap();
+        m["displacements"].as_array().unwrap()[..144].iter().map(|d| d[2].as_f64().unwrap()).collect()
+    };
+    let (even, odd) = (z(pair.mode.as_ref().unwrap()), z(&pair.further_modes[0].file));
+    let peak = |w: &[f64]| w.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let parity = |w: &[f64], c: usize, sign: f64| {
+        (0..144).map(|a| (w[a] - sign * w[a % 9 + 9 * ((c + 16 - a / 9) % 16)]).abs()).fold(0.0, f64::max) / peak(w)
+    };
+    let c = (0..16).min_by(|&a, &b| parity(&even, a, 1.0).total_cmp(&parity(&even, b, 1.0))).unwrap();
+    println!("parities: even {:.1e}, odd {:.1e} (c = {c})", parity(&even, c, 1.0), parity(&odd, c, -1.0));
+    assert!(parity(&even, c, 1.0) < 1.5e-12 && parity(&odd, c, -1.0) < 1.5e-12);
+
+    let from_pair: Vec<_> = s.branches.iter().filter(|b| b.parent_event == Some(pair_index(&s, pair))).collect();
+    let mut leaves: Vec<(usize, f64)> = from_pair.iter().map(|b| (b.mode, b.direction)).collect();
+    leaves.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(leaves, vec![(0, -1.0), (0, 1.0), (1, -1.0), (1, 1.0)]);
+    let end_energy: Vec<f64> = from_pair
+        .iter()
+        .map(|b| {
+            assert_eq!(b.status, "completed", "branch {}", b.id);
+            let last = s.steps.iter().filter(|r| r.branch == b.id).last().unwrap();
+            assert_eq!(last.parameter, 1.85e-4);
+            last.energy.unwrap()
+        })
+        .collect();
+    let spread = end_energy.iter().fold(0.0f64, |m, e| m.max((e / end_energy[0] - 1.0).abs()));
+    println!("end energies {end_energy:?}, spread {spread:.1e}");
+    assert!(spread < 2.5e-13);
+}
+
+fn pair_index(s: &runner::RunSummary, e: &stimshell::results::EventRecord) -> usize {
+    s.events.iter().position(|x| std::ptr::eq(x, e)).unwrap()
+}

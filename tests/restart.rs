@@ -294,3 +294,27 @@ fn restarts_from_steps_across_all_branches_equal_the_uninterrupted_run() {
         assert_same_run(&reference, &dir);
     }
 }
+
+/// A restart inside the first branch of a double crossing (the clamped disc's n = 1 pair)
+/// rebuilds the branches planned along the pair's second mode from the parent's recorded
+/// eigenspace: the same run as the uninterrupted one.
+#[test]
+fn a_restart_keeps_the_branches_of_a_double_crossing() {
+    let base = tmp("double");
+    let mut d = shipped("clamped_disc_compression.json");
+    d["parameter"]["end"] = serde_json::json!(1.85e-4);
+    d["parameter"]["steps"] = serde_json::json!(8);
+    d["stability"] = serde_json::json!({"eigenvalues": 0});
+    d["continuation"] = serde_json::json!({"branch_depth": 1, "branch_at": {"bifurcations": [1]}});
+    let study = write_study(&base, &d);
+    let reference = base.join("reference");
+    assert!(run(&study, &reference, &[]).status.success());
+    let r = result(&reference);
+    let branches = r["branches"].as_array().unwrap();
+    assert_eq!(branches.iter().filter(|b| b["mode"] == 1).count(), 2, "branches along the second mode");
+    let inside = branches.iter().find(|b| b["id"] == 1).unwrap()["steps"][3]["step"].as_u64().unwrap();
+    let dir = base.join("restarted");
+    let out = run(&study, &dir, &["--restart", reference.to_str().unwrap(), "--from-step", &inside.to_string()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_run(&reference, &dir);
+}

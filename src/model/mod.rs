@@ -28,6 +28,7 @@
 
 pub mod axisymmetric;
 pub mod fields;
+pub mod mirror;
 pub mod pressure;
 pub mod problem;
 pub mod reactions;

@@ -77,6 +77,8 @@ pub struct ShellProblem {
     /// The rigid motions only springs hold, left out of the own class's eigen solves (built
     /// with the Gram matrix on first use).
     deflation: std::cell::OnceCell<Option<Deflation>>,
+    /// The reference surface's mirror symmetries (`model::mirror`), found when first asked.
+    mirrors: std::cell::OnceCell<Vec<super::mirror::Mirror>>,
 }
 
 /// Side-class tangents at a state (u, p), each taken once.
@@ -201,6 +203,7 @@ impl ShellProblem {
             classes,
             class_tangents: None,
             deflation: std::cell::OnceCell::new(),
+            mirrors: std::cell::OnceCell::new(),
             timing,
         })
     }
@@ -729,6 +732,28 @@ impl Problem for ShellProblem {
     fn energy(&mut self, u: &[f64], p: f64) -> Result<f64, ProblemError> {
         self.set_parameter(p).map_err(at_parameter(p))?;
         Ok(self.model.assemble(u, Order::Energy).map_err(fatal)?.energy.total())
+    }
+
+    /// The first mirror of the reference surface ([`ShellModel::mirrors`]) whose matrix on the
+    /// modes is an involution with both parities: the modes' even and odd combinations.
+    fn symmetry_adapted(&self, modes: &[Vec<f64>]) -> Option<(Vec<Vec<f64>>, String)> {
+        let fields: Vec<Vec<f64>> = modes.iter().map(|q| self.model.direction_field(q)).collect();
+        let mirrors = self.mirrors.get_or_init(|| self.model.mirrors());
+        mirrors.iter().find_map(|mirror| {
+            let (c, g) = self.model.mirror_matrices(mirror, &fields);
+            let coefficients = super::mirror::parities(&c, &g)?;
+            let adapted = coefficients
+                .iter()
+                .map(|y| {
+                    let mut q = vec![0.0; modes[0].len()];
+                    for (mode, &w) in modes.iter().zip(y) {
+                        q.iter_mut().zip(mode).for_each(|(a, b)| *a += w * b);
+                    }
+                    q
+                })
+                .collect();
+            Some((adapted, format!("{:?}", mirror.flip)))
+        })
     }
 
     /// The symmetry classes of a symmetry-reduced model besides its own (`model::symmetry`).

@@ -119,6 +119,14 @@ pub trait Problem {
     fn deflation(&self) -> Option<&Deflation> {
         None
     }
+    /// A basis of the span of `modes` (a multiple critical point's eigenspace, M-orthonormal)
+    /// adapted to a discrete symmetry of the problem that maps the span onto itself without
+    /// fixing each of its vectors: each combination even or odd under it, the directions of
+    /// the branches that keep or break it, with the symmetry's name. None where the problem
+    /// knows no such symmetry: the drivers keep the eigen solver's basis.
+    fn symmetry_adapted(&self, _modes: &[Vec<f64>]) -> Option<(Vec<Vec<f64>>, String)> {
+        None
+    }
     /// Stability classes besides the tangent's own, by label: operators of the second variation
     /// that the path's tangent does not contain (the circumferential wave numbers of a shell of
     /// revolution; the antisymmetric classes of a symmetry-reduced patch). The drivers count

@@ -10,7 +10,7 @@
 //!   and one when it ends; the last line of an id holds its status.
 //!
 //! `result.json` contract: `{"stimshell_version", "format", "study", "status", "branches": [{"id",
-//! "parent_event", "direction", "status", "steps": [...]}], "events": [...], "warnings",
+//! "parent_event", "direction", "mode", "status", "steps": [...]}], "events": [...], "warnings",
 //! "timing": {...}}`; later versions add fields, none is removed.
 
 pub mod fonts;
@@ -172,6 +172,10 @@ pub struct EventRecord {
     /// Mode file, relative to the output directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mode: Option<String>,
+    /// At a multiple crossing, the rest of the critical eigenspace: each further mode's file
+    /// and its eigenvalue of K φ = ω M φ (N/m per unit M-norm, as `eigenvalue`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub further_modes: Vec<FurtherMode>,
     /// The stability family of a model of revolution the critical mode belongs to (`n=0`,
     /// `twist`, `n=3`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -185,6 +189,15 @@ pub struct EventRecord {
     pub notes: Vec<String>,
 }
 
+/// A further mode of a multiple critical point.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct FurtherMode {
+    /// Mode file, relative to the output directory.
+    pub file: String,
+    /// Its eigenvalue (as the event's `eigenvalue`).
+    pub eigenvalue: f64,
+}
+
 /// A branch of the run: the main path (id 0) or one switched from a bifurcation.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct BranchRecord {
@@ -194,6 +207,10 @@ pub struct BranchRecord {
     pub parent_event: Option<usize>,
     /// Direction (±1) along the parent's critical mode.
     pub direction: f64,
+    /// Which of the parent's critical modes it leaves along: 0 for the first (the only one at a
+    /// simple bifurcation), k for the event's further mode k at a multiple one.
+    #[serde(default)]
+    pub mode: usize,
     /// Levels of switching that led here (0 = the main path).
     pub depth: usize,
     /// Global step of the parent event's state (where the branch starts).
@@ -391,6 +408,7 @@ pub fn write_result(dir: &Path, study: &serde_json::Value, s: &Summary) -> std::
                 "id": id,
                 "parent_event": b.and_then(|b| b.parent_event),
                 "direction": b.map_or(1.0, |b| b.direction),
+                "mode": b.map_or(0, |b| b.mode),
                 "depth": b.map_or(0, |b| b.depth),
                 "status": status,
                 "steps": steps,

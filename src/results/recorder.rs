@@ -9,7 +9,7 @@ use crate::path::problem::Problem;
 use crate::path::stability;
 use crate::results::output;
 use crate::results::states::{Driver, StateRecord};
-use crate::results::{BranchRecord, EventRecord, ResultWriter, StepRecord};
+use crate::results::{BranchRecord, EventRecord, FurtherMode, ResultWriter, StepRecord};
 use crate::shell::Order;
 use crate::study::runner::Progress;
 use std::collections::BTreeMap;
@@ -117,8 +117,9 @@ impl Recorder<'_> {
         self.branch_line(line)
     }
 
-    /// Plans the first `room` (at most two) branches of a simple bifurcation (event `event`,
-    /// recorded as step `step`).
+    /// Plans the first `room` branches of a bifurcation (event `event`, recorded as step
+    /// `step`): both directions along each of its modes in turn (one mode at a simple point, a
+    /// basis of the critical eigenspace at a multiple one).
     pub(crate) fn plan_branches(
         &mut self,
         pt: &Point,
@@ -127,14 +128,17 @@ impl Recorder<'_> {
         ds: f64,
         room: usize,
     ) -> Result<(), String> {
-        let Some(c) = pt.critical.as_ref().filter(|c| c.multiplicity == 1) else { return Ok(()) };
-        for sign in [1.0, -1.0].into_iter().take(room) {
-            let Some(state) = continuation::branch_start(&pt.state, &c.mode, sign, ds) else { continue };
+        let Some(c) = pt.critical.as_ref() else { return Ok(()) };
+        let modes = std::iter::once(&c.mode).chain(c.further_modes.iter().map(|(_, x)| x));
+        let starts = modes.enumerate().flat_map(|(k, x)| [(k, x, 1.0), (k, x, -1.0)]);
+        for (mode, x, sign) in starts.take(room) {
+            let Some(state) = continuation::branch_start(&pt.state, x, sign, ds) else { continue };
             let id = self.branches.iter().map(|b| b.id).max().unwrap_or(0) + 1;
             self.branch_line(BranchRecord {
                 id,
                 parent_event: Some(event),
                 direction: sign,
+                mode,
                 depth: self.depth + 1,
                 start_step: Some(step),
                 status: "planned".into(),
@@ -458,10 +462,18 @@ impl Recorder<'_> {
             let mode = format!("modes/step{index:05}_{}.json", rec.kind);
             let t = Instant::now();
             let removed = self.write_mode(pr, &mode, c, &rec, &state.u)?;
+            let mut further_modes = Vec::new();
+            for (k, (eigenvalue, x)) in c.further_modes.iter().enumerate() {
+                let file = format!("modes/step{index:05}_{}_{}.json", rec.kind, k + 1);
+                let further = Critical { eigenvalue: *eigenvalue, mode: x.clone(), ..c.clone() };
+                self.write_mode(pr, &file, &further, &rec, &state.u)?;
+                further_modes.push(FurtherMode { file, eigenvalue: *eigenvalue });
+            }
             pr.timing.output_s += t.elapsed().as_secs_f64();
             // A side class's mode lives in its own unknowns: no branch starts from it.
             if c.class.is_none() {
                 state.mode = c.mode.clone();
+                state.further_modes = c.further_modes.iter().map(|(_, x)| x.clone()).collect();
             }
             let (family, mut notes) = self.class_of(c);
             if removed > RESOLVED_RIGID {
@@ -492,6 +504,7 @@ impl Recorder<'_> {
                 factorizations: Some(c.factorizations),
                 residual_evaluations: Some(c.residuals),
                 mode: Some(mode),
+                further_modes,
                 family,
                 notes,
                 ..Default::default()
@@ -564,6 +577,7 @@ pub(crate) fn main_branch(record: usize) -> BranchRecord {
         id: 0,
         parent_event: None,
         direction: 1.0,
+        mode: 0,
         depth: 0,
         start_step: None,
         status: "running".into(),

@@ -11,7 +11,9 @@
 //!
 //! Payload: seven u64 words (step, branch, driver, resumable, steps, target, cuts), five f64
 //! (p, dp/ds, ds, s, w), then five f64 vectors, each a u64 length and its values: u, du/ds,
-//! mode, eigen_start, history. Vectors a record does not use are empty.
+//! mode, eigen_start, history. Vectors a record does not use are empty. A record of a multiple
+//! critical point then holds a u64 count and that many further modes of its eigenspace (each a
+//! vector as above); the others end after history.
 
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
@@ -60,6 +62,8 @@ pub struct StateRecord {
     pub cuts: usize,
     /// Critical mode of a fold or bifurcation (in the unknowns, M-normalized); else empty.
     pub mode: Vec<f64>,
+    /// The rest of a multiple critical point's eigenspace (M-orthonormal modes); else empty.
+    pub further_modes: Vec<Vec<f64>>,
     /// Start vector of the next eigen-solve (the run's warm start after this step).
     pub eigen_start: Vec<f64>,
     /// Path-dependent quantities of the model (the unwrapped rotations of edge moments, rad).
@@ -95,10 +99,19 @@ fn encode(r: &StateRecord) -> Vec<u8> {
     for x in [r.p, r.tp, r.ds, r.s, r.w] {
         b.extend_from_slice(&x.to_le_bytes());
     }
-    for v in [&r.u, &r.tu, &r.mode, &r.eigen_start, &r.history] {
+    fn vector(b: &mut Vec<u8>, v: &[f64]) {
         b.extend_from_slice(&(v.len() as u64).to_le_bytes());
         for x in v {
             b.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    for v in [&r.u, &r.tu, &r.mode, &r.eigen_start, &r.history] {
+        vector(&mut b, v);
+    }
+    if !r.further_modes.is_empty() {
+        b.extend_from_slice(&(r.further_modes.len() as u64).to_le_bytes());
+        for v in &r.further_modes {
+            vector(&mut b, v);
         }
     }
     b
@@ -140,7 +153,7 @@ fn decode(bytes: &[u8]) -> Option<StateRecord> {
         1 => Driver::Stepping,
         _ => return None,
     };
-    let r = StateRecord {
+    let mut r = StateRecord {
         step: w[0] as usize,
         branch: w[1] as usize,
         driver,
@@ -158,7 +171,12 @@ fn decode(bytes: &[u8]) -> Option<StateRecord> {
         mode: c.vec()?,
         eigen_start: c.vec()?,
         history: c.vec()?,
+        further_modes: Vec::new(),
     };
+    if c.at < bytes.len() {
+        let count = c.u64()? as usize;
+        r.further_modes = (0..count.min(bytes.len() / 8)).map(|_| c.vec()).collect::<Option<_>>()?;
+    }
     (c.at == bytes.len()).then_some(r)
 }
 

@@ -735,8 +735,9 @@ pub struct ContinuationSpec {
     /// automatic (the first tangent has equal parts).
     #[serde(default)]
     pub scale: Option<f64>,
-    /// Which simple bifurcations branch switching leaves from (with `branch_depth` ≥ 1);
-    /// default every one.
+    /// Which bifurcations branch switching leaves from (with `branch_depth` ≥ 1); default
+    /// every one. A simple one gives two branches (both directions along its mode), one where
+    /// m eigenvalues cross at once 2m (both directions along each mode of its eigenspace).
     #[serde(default)]
     pub branch_at: Option<BranchSelection>,
     /// The most branches a run follows besides the main path (each direction of a switch is
@@ -761,7 +762,7 @@ pub enum CriticalKind {
     Bifurcation,
 }
 
-/// Which simple bifurcations of a branch branch switching leaves from
+/// Which bifurcations of a branch branch switching leaves from
 /// ([`ContinuationSpec::branch_at`]): those meeting every condition given.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]

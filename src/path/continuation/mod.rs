@@ -156,6 +156,10 @@ pub struct Critical {
     pub alignment: f64,
     /// The null vector φ (M-normalized), in the problem's unknowns.
     pub mode: Vec<f64>,
+    /// At a multiple crossing, the rest of the critical eigenspace: eigenvalue and mode
+    /// (M-orthonormal to `mode` and to each other), nearest zero first; empty at a simple point
+    /// or where the eigenspace could not be computed (the notes say why).
+    pub further_modes: Vec<(f64, Vec<f64>)>,
     /// Negative eigenvalues just before and just after the point along the path.
     pub negative: (usize, usize),
     /// How the point was located.
@@ -1198,6 +1202,7 @@ fn fold_by_augmented<P: Problem>(
             notes,
             factorizations: 0,
             residuals: 0,
+            further_modes: Vec::new(),
             class: None,
         }),
         side: Vec::new(),
@@ -1876,16 +1881,32 @@ fn classify<P: Problem>(
             }
         }
     };
-    let (x, omega) = match shifted {
-        Some((sigma, f)) => inverse_iteration(pr, &f, u.len(), sigma),
-        None => (guess.unwrap_or(&pt.state.tu).to_vec(), f64::NAN),
+    let (x, omega, further_modes) = match shifted {
+        Some((sigma, f)) if multiplicity > 1 => {
+            let mut space = eigenspace(pr, &f, u.len(), sigma, multiplicity);
+            if let Some((adapted, name)) = symmetry_adapted(pr, &f, sigma, &space) {
+                notes.push(format!("the modes are the eigenspace's even and odd combinations under the symmetry {name} of the problem: the directions of the branches that keep or break it"));
+                space = adapted;
+            }
+            let (omega, x) = space.remove(0);
+            (x, omega, space)
+        }
+        Some((sigma, f)) => {
+            let (x, omega) = inverse_iteration(pr, &f, u.len(), sigma);
+            (x, omega, Vec::new())
+        }
+        None => (guess.unwrap_or(&pt.state.tu).to_vec(), f64::NAN, Vec::new()),
     };
+    if multiplicity > 1 && further_modes.len() + 1 < multiplicity {
+        notes.push(format!("{multiplicity} eigenvalues cross here but only {} mode(s) could be computed: branches leave along those only", further_modes.len() + 1));
+    }
     let (x, alignment) = normalized_mode(pr, x, &u, p)?;
     pt.critical = Some(Critical {
         multiplicity,
         eigenvalue: omega,
         alignment,
         mode: x,
+        further_modes,
         negative: (counts.0.unwrap_or(0), counts.1.unwrap_or(0)),
         located_by,
         parameter_error,
@@ -1902,6 +1923,108 @@ fn classify<P: Problem>(
 /// the eigenvector nearest σ and its eigenvalue σ + 1/(xᵀM(K − σM)⁻¹Mx) for M-normalized x.
 fn inverse_iteration<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma: f64) -> (Vec<f64>, f64) {
     inverse_iteration_steps(pr, f, n, sigma, 6)
+}
+
+/// The `m` eigenpairs of K φ = ω M φ nearest σ, by subspace iteration with the factorization
+/// `f` of K − σM (a block of m + 2 vectors, the two guard vectors speeding convergence by
+/// |ω_m − σ|/|ω_{m+3} − σ| per step) and a Rayleigh–Ritz step on (K − σM)⁻¹ in the M inner
+/// product; M-orthonormal modes, ω nearest σ first. Fewer pairs where the block degenerates.
+fn eigenspace<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma: f64, m: usize) -> Vec<(f64, Vec<f64>)> {
+    let b = (m + 2).min(n);
+    // Deterministic starts with all components, one irrational stride per column.
+    let mut x: Vec<Vec<f64>> = (0..b)
+        .map(|c| {
+            let stride = 0.618_033_988_749_895 + 0.414_213_562_373_095 * c as f64 / b as f64;
+            (0..n).map(|i| ((i as f64 + 1.0) * stride).fract() - 0.5).collect()
+        })
+        .collect();
+    let solve_all = |pr: &mut P, mut v: Vec<Vec<f64>>| {
+        v.iter_mut().for_each(|y| pr.solve(f, y));
+        v
+    };
+    for _ in 0..6 {
+        let mx = m_orthonormalize(pr, &mut x);
+        x = solve_all(pr, mx);
+    }
+    let mx = m_orthonormalize(pr, &mut x);
+    let z = solve_all(pr, mx.clone());
+    let k = x.len();
+    let h = nalgebra::DMatrix::from_fn(k, k, |i, j| 0.5 * (dot(&mx[i], &z[j]) + dot(&mx[j], &z[i])));
+    let eig = nalgebra::SymmetricEigen::new(h);
+    let mut pairs: Vec<(f64, Vec<f64>)> = (0..k)
+        .filter(|&j| eig.eigenvalues[j] != 0.0)
+        .map(|j| {
+            let q = eig.eigenvectors.column(j);
+            let mut v = vec![0.0; n];
+            for (xi, &qi) in x.iter().zip(q.iter()) {
+                v.iter_mut().zip(xi).for_each(|(a, b)| *a += qi * b);
+            }
+            (sigma + 1.0 / eig.eigenvalues[j], v)
+        })
+        .collect();
+    pairs.sort_by(|a, b| (a.0 - sigma).abs().total_cmp(&(b.0 - sigma).abs()));
+    pairs.truncate(m);
+    pairs
+}
+
+/// The eigenpairs `space` recombined by the problem's symmetry ([`Problem::symmetry_adapted`]),
+/// M-orthonormal, each with its Rayleigh quotient σ + 1/(Mx·(K − σM)⁻¹Mx); None where the
+/// problem gives no such basis.
+fn symmetry_adapted<P: Problem>(
+    pr: &mut P,
+    f: &Factorization,
+    sigma: f64,
+    space: &[(f64, Vec<f64>)],
+) -> Option<(Vec<(f64, Vec<f64>)>, String)> {
+    let modes: Vec<Vec<f64>> = space.iter().map(|(_, x)| x.clone()).collect();
+    let (mut adapted, name) = pr.symmetry_adapted(&modes)?;
+    let mx = m_orthonormalize(pr, &mut adapted);
+    if adapted.len() != space.len() {
+        return None;
+    }
+    let pairs = adapted
+        .into_iter()
+        .zip(mx)
+        .map(|(x, mx)| {
+            let mut y = mx.clone();
+            pr.solve(f, &mut y);
+            (sigma + 1.0 / dot(&mx, &y), x)
+        })
+        .collect();
+    Some((pairs, name))
+}
+
+/// Makes the block M-orthonormal in place (modified Gram–Schmidt, twice, after the
+/// deflation's projection), dropping vectors that are dependent to round-off; returns M x.
+fn m_orthonormalize<P: Problem>(pr: &mut P, x: &mut Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    let n = x.first().map_or(0, Vec::len);
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    let mut m_out: Vec<Vec<f64>> = Vec::new();
+    for mut v in std::mem::take(x) {
+        if let Some(d) = pr.deflation() {
+            d.project(&mut v);
+        }
+        let mut mv = vec![0.0; n];
+        pr.apply_mass(&v, &mut mv);
+        let first = dot(&v, &mv).sqrt();
+        for _ in 0..2 {
+            for (q, mq) in out.iter().zip(&m_out) {
+                let c = dot(&v, mq);
+                v.iter_mut().zip(q).for_each(|(a, b)| *a -= c * b);
+            }
+            pr.apply_mass(&v, &mut mv);
+        }
+        let len = dot(&v, &mv).sqrt();
+        if !(len > 1e-10 * first) {
+            continue;
+        }
+        v.iter_mut().for_each(|a| *a /= len);
+        mv.iter_mut().for_each(|a| *a /= len);
+        out.push(v);
+        m_out.push(mv);
+    }
+    *x = out;
+    m_out
 }
 
 /// [`inverse_iteration`] with `steps` steps.

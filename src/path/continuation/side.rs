@@ -73,6 +73,7 @@ fn crossing<P: Problem>(
             notes: Vec::new(),
             factorizations: 0,
             residuals: 0,
+            further_modes: Vec::new(),
             class: Some(class),
         });
         Ok((value, pt))

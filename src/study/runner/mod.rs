@@ -377,7 +377,9 @@ fn resume(rec: &mut Recorder, prefix: Prefix, out: &Path, set: &ContSettings) ->
     for b in planned {
         let step = b.start_step.ok_or("a planned branch without its start step")?;
         let parent = states.read(step).map_err(|e| e.to_string())?;
-        if let Some(st) = continuation::branch_start(&continuation_state(&parent), &parent.mode, b.direction, set.ds) {
+        let mode = if b.mode == 0 { Some(&parent.mode) } else { parent.further_modes.get(b.mode - 1) };
+        let mode = mode.ok_or_else(|| format!("branch {}: its parent has no mode {}", b.id, b.mode))?;
+        if let Some(st) = continuation::branch_start(&continuation_state(&parent), mode, b.direction, set.ds) {
             rec.plans.insert(b.id, st);
         }
     }
@@ -466,26 +468,29 @@ pub fn continuation_settings(s: &Study) -> ContSettings {
     }
 }
 
-/// How many of the two branches of the bifurcation `events[event]` the run follows, given the
-/// branches recorded so far (0 where `/continuation/branch_at` leaves it out: its place among
-/// the bifurcations located on its branch and its parameter decide), with the warning where
+/// How many of the branches of the bifurcation `events[event]` the run follows (two per
+/// critical mode: `multiplicity` modes at a multiple crossing), given the branches recorded so
+/// far (0 where `/continuation/branch_at` leaves it out: its place among the bifurcations
+/// located on its branch and its parameter decide), with the warning where
 /// `/continuation/max_branches` stops one.
 pub(crate) fn branch_room(
     c: &ContinuationSpec,
     events: &[EventRecord],
     event: usize,
     branches: &[BranchRecord],
+    modes: usize,
 ) -> (usize, Option<String>) {
     let (branch, p) = (events[event].branch, events[event].parameter);
     let index = events[..event].iter().filter(|e| e.branch == branch && e.kind == "bifurcation").count();
     if !c.branch_at.as_ref().is_none_or(|sel| sel.admits(index, p)) {
         return (0, None);
     }
+    let all = 2 * modes;
     let planned = branches.iter().filter(|b| b.id != 0).count();
-    let room = c.max_branches.map_or(2, |m| m.saturating_sub(planned).min(2));
-    let warning = (room < 2).then(|| {
+    let room = c.max_branches.map_or(all, |m| m.saturating_sub(planned).min(all));
+    let warning = (room < all).then(|| {
         format!(
-            "branch switching reached /continuation/max_branches = {}: {room} of the 2 branches of the bifurcation at p = {p} (its branch's bifurcation {index}) followed",
+            "branch switching reached /continuation/max_branches = {}: {room} of the {all} branches of the bifurcation at p = {p} (its branch's bifurcation {index}) followed",
             c.max_branches.unwrap_or(0)
         )
     });
@@ -604,7 +609,8 @@ fn follow_branch(
         if let (Some(ev), continuation::Kind::Bifurcation) = (event, pt.kind) {
             // A side class's bifurcation breaks a symmetry of the model: not followed in it.
             if rec.depth < max_depth && pt.critical.as_ref().is_some_and(|c| c.class.is_none()) {
-                let (room, warning) = branch_room(&pr.study.continuation, &rec.events, ev, &rec.branches);
+                let modes = pt.critical.as_ref().map_or(1, |c| 1 + c.further_modes.len());
+                let (room, warning) = branch_room(&pr.study.continuation, &rec.events, ev, &rec.branches, modes);
                 rec.warnings.extend(warning);
                 rec.plan_branches(pt, ev, step, set.ds, room)?;
             }

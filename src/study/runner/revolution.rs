@@ -472,7 +472,7 @@ pub fn run(
     rec.branch_line(BranchRecord { status: status.clone(), ..main_branch(0) })?;
     if s.continuation.branch_depth.unwrap_or(0) >= 1 {
         for (at, mode, event) in std::mem::take(&mut rec.located) {
-            let (room, warning) = super::branch_room(&s.continuation, &rec.events, event, &rec.branches);
+            let (room, warning) = super::branch_room(&s.continuation, &rec.events, event, &rec.branches, 1);
             warnings.extend(warning);
             for sign in [1.0, -1.0].into_iter().take(room) {
                 let Some(state) = continuation::branch_start(&at, &mode, sign, set.ds) else { continue };
@@ -482,6 +482,7 @@ pub fn run(
                     id,
                     parent_event: Some(event),
                     direction: sign,
+                    mode: 0,
                     depth: 1,
                     start_step: Some(step),
                     status: "running".into(),
