@@ -196,7 +196,7 @@ fn a_double_crossing_switches_along_each_mode() {
         .iter()
         .map(|b| {
             assert_eq!(b.status, "completed", "branch {}", b.id);
-            let last = s.steps.iter().filter(|r| r.branch == b.id).last().unwrap();
+            let last = s.steps.iter().rfind(|r| r.branch == b.id).unwrap();
             assert_eq!(last.parameter, 1.85e-4);
             last.energy.unwrap()
         })

@@ -122,7 +122,8 @@ impl ShellModel {
         let (mut here, mut there) = (Vec::with_capacity(m), Vec::with_capacity(m));
         for qp in &self.mesh.points {
             let image = mirror.flip.image(qp.uv, ends);
-            (here.clear(), there.clear());
+            here.clear();
+            there.clear();
             self.fields_at(qp.uv, &refs, &mut here);
             self.fields_at(image, &refs, &mut there);
             for k in 0..m {

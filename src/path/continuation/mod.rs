@@ -145,6 +145,9 @@ pub struct Point {
     pub side: Vec<usize>,
 }
 
+/// Eigenvalues of K φ = ω M φ with their M-normalized modes.
+pub type EigenPairs = Vec<(f64, Vec<f64>)>;
+
 /// The critical mode at a located fold or bifurcation.
 #[derive(Clone, Debug)]
 pub struct Critical {
@@ -159,7 +162,7 @@ pub struct Critical {
     /// At a multiple crossing, the rest of the critical eigenspace: eigenvalue and mode
     /// (M-orthonormal to `mode` and to each other), nearest zero first; empty at a simple point
     /// or where the eigenspace could not be computed (the notes say why).
-    pub further_modes: Vec<(f64, Vec<f64>)>,
+    pub further_modes: EigenPairs,
     /// Negative eigenvalues just before and just after the point along the path.
     pub negative: (usize, usize),
     /// How the point was located.
@@ -1929,7 +1932,7 @@ fn inverse_iteration<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma:
 /// `f` of K − σM (a block of m + 2 vectors, the two guard vectors speeding convergence by
 /// |ω_m − σ|/|ω_{m+3} − σ| per step) and a Rayleigh–Ritz step on (K − σM)⁻¹ in the M inner
 /// product; M-orthonormal modes, ω nearest σ first. Fewer pairs where the block degenerates.
-fn eigenspace<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma: f64, m: usize) -> Vec<(f64, Vec<f64>)> {
+fn eigenspace<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma: f64, m: usize) -> EigenPairs {
     let b = (m + 2).min(n);
     // Deterministic starts with all components, one irrational stride per column.
     let mut x: Vec<Vec<f64>> = (0..b)
@@ -1975,7 +1978,7 @@ fn symmetry_adapted<P: Problem>(
     f: &Factorization,
     sigma: f64,
     space: &[(f64, Vec<f64>)],
-) -> Option<(Vec<(f64, Vec<f64>)>, String)> {
+) -> Option<(EigenPairs, String)> {
     let modes: Vec<Vec<f64>> = space.iter().map(|(_, x)| x.clone()).collect();
     let (mut adapted, name) = pr.symmetry_adapted(&modes)?;
     let mx = m_orthonormalize(pr, &mut adapted);
