@@ -28,10 +28,10 @@
 
 pub mod axisymmetric;
 pub mod fields;
-pub mod mirror;
 pub mod pressure;
 pub mod problem;
 pub mod reactions;
+pub mod reflection;
 pub mod symmetry;
 
 pub use pressure::pressure_stiffness_note;

@@ -77,8 +77,8 @@ pub struct ShellProblem {
     /// The rigid motions only springs hold, left out of the own class's eigen solves (built
     /// with the Gram matrix on first use).
     deflation: std::cell::OnceCell<Option<Deflation>>,
-    /// The reference surface's mirror symmetries (`model::mirror`), found when first asked.
-    mirrors: std::cell::OnceCell<Vec<super::mirror::Mirror>>,
+    /// The reference surface's reflections (`model::reflection`), found when first asked.
+    reflections: std::cell::OnceCell<Vec<super::reflection::Reflection>>,
 }
 
 /// Side-class tangents at a state (u, p), each taken once.
@@ -203,7 +203,7 @@ impl ShellProblem {
             classes,
             class_tangents: None,
             deflation: std::cell::OnceCell::new(),
-            mirrors: std::cell::OnceCell::new(),
+            reflections: std::cell::OnceCell::new(),
             timing,
         })
     }
@@ -734,14 +734,14 @@ impl Problem for ShellProblem {
         Ok(self.model.assemble(u, Order::Energy).map_err(fatal)?.energy.total())
     }
 
-    /// The first mirror of the reference surface ([`ShellModel::mirrors`]) whose matrix on the
+    /// The first reflection of the reference surface ([`ShellModel::reflections`]) whose matrix on the
     /// modes is an involution with both parities: the modes' even and odd combinations.
     fn symmetry_adapted(&self, modes: &[Vec<f64>]) -> Option<(Vec<Vec<f64>>, String)> {
         let fields: Vec<Vec<f64>> = modes.iter().map(|q| self.model.direction_field(q)).collect();
-        let mirrors = self.mirrors.get_or_init(|| self.model.mirrors());
-        mirrors.iter().find_map(|mirror| {
-            let (c, g) = self.model.mirror_matrices(mirror, &fields);
-            let coefficients = super::mirror::parities(&c, &g)?;
+        let reflections = self.reflections.get_or_init(|| self.model.reflections());
+        reflections.iter().find_map(|mirror| {
+            let (c, g) = self.model.reflection_matrices(mirror, &fields);
+            let coefficients = super::reflection::parities(&c, &g)?;
             let adapted = coefficients
                 .iter()
                 .map(|y| {
@@ -752,7 +752,7 @@ impl Problem for ShellProblem {
                     q
                 })
                 .collect();
-            Some((adapted, format!("{:?}", mirror.flip)))
+            Some((adapted, format!("the reflection of the reference surface {}", mirror.flip.name())))
         })
     }
 

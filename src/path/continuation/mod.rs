@@ -1888,7 +1888,7 @@ fn classify<P: Problem>(
         Some((sigma, f)) if multiplicity > 1 => {
             let mut space = eigenspace(pr, &f, u.len(), sigma, multiplicity);
             if let Some((adapted, name)) = symmetry_adapted(pr, &f, sigma, &space) {
-                notes.push(format!("the modes are the eigenspace's even and odd combinations under the symmetry {name} of the problem: the directions of the branches that keep or break it"));
+                notes.push(format!("the modes are the eigenspace's even and odd combinations under {name}: the directions of the branches that keep or break it"));
                 space = adapted;
             }
             let (omega, x) = space.remove(0);

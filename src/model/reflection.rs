@@ -1,4 +1,4 @@
-//! Mirror symmetries of a patch model's reference surface, and the bases of a critical
+//! Reflections of a patch model's reference surface, and the bases of a critical
 //! eigenspace they single out.
 //!
 //! At a multiple crossing the eigen solver returns an arbitrary basis of the critical
@@ -31,6 +31,16 @@ pub enum Flip {
 }
 
 impl Flip {
+    /// The flip as the study's parameters read it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Flip::U => "u → 1 − u",
+            Flip::V => "v → 1 − v",
+            Flip::UV => "(u, v) → (1 − u, 1 − v)",
+            Flip::Swap => "u ↔ v",
+        }
+    }
+
     /// The image of parameters `uv` on the domain with these `ends` along u and v.
     fn image(self, [a, b]: [f64; 2], [u, v]: [(f64, f64); 2]) -> [f64; 2] {
         match self {
@@ -45,7 +55,7 @@ impl Flip {
 /// An isometric involution of the reference surface: the parameter flip and the linear part S
 /// of the map of space that realizes it (displacements transform by S).
 #[derive(Clone, Debug)]
-pub struct Mirror {
+pub struct Reflection {
     /// The parameter flip.
     pub flip: Flip,
     /// Linear part S of x ↦ S x + t (orthogonal).
@@ -58,14 +68,14 @@ pub struct Mirror {
 const ISOMETRY_TOLERANCE: f64 = 1e-9;
 
 impl ShellModel {
-    /// The mirror symmetries of the reference surface (with its imperfection), in the order of
-    /// [`Flip`]'s variants.
-    pub fn mirrors(&self) -> Vec<Mirror> {
+    /// The reflections of the reference surface (with its imperfection) onto itself, in the
+    /// order of [`Flip`]'s variants.
+    pub fn reflections(&self) -> Vec<Reflection> {
         let [u, v] = self.domain_ends();
         let square = u == v;
         let candidates = [Flip::U, Flip::V, Flip::UV, Flip::Swap].into_iter().filter(|f| *f != Flip::Swap || square);
         candidates
-            .filter_map(|f| self.isometry(|uv| f.image(uv, [u, v])).map(|linear| Mirror { flip: f, linear }))
+            .filter_map(|f| self.isometry(|uv| f.image(uv, [u, v])).map(|linear| Reflection { flip: f, linear }))
             .collect()
     }
 
@@ -114,7 +124,7 @@ impl ShellModel {
     /// For full-DOF fields d_k: the matrices C_kl = ∫ d_k(θ)·S d_l(F θ) dA and G_kl =
     /// ∫ d_k·d_l dA (Gauss quadrature of the model). On a space the mirror maps onto itself,
     /// G⁻¹C is the matrix of the mirror there, an involution.
-    pub fn mirror_matrices(&self, mirror: &Mirror, fields: &[Vec<f64>]) -> (DMatrix<f64>, DMatrix<f64>) {
+    pub fn reflection_matrices(&self, mirror: &Reflection, fields: &[Vec<f64>]) -> (DMatrix<f64>, DMatrix<f64>) {
         let m = fields.len();
         let refs: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
         let ends = self.domain_ends();
@@ -141,7 +151,7 @@ impl ShellModel {
 /// to count as mapped onto itself.
 const INVOLUTION_TOLERANCE: f64 = 1e-6;
 
-/// For the matrices of [`ShellModel::mirror_matrices`]: the coefficients (one vector per
+/// For the matrices of [`ShellModel::reflection_matrices`]: the coefficients (one vector per
 /// mode, G-orthonormal) of the even combinations, then the odd ones, if G⁻¹C is an involution
 /// with both parities; None if the span is not mapped onto itself or the mirror fixes it.
 pub fn parities(c: &DMatrix<f64>, g: &DMatrix<f64>) -> Option<Vec<Vec<f64>>> {
