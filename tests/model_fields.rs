@@ -33,3 +33,32 @@ fn the_picture_grid_has_element_boundaries_as_lines() {
     assert_eq!(m.control_net(), [7, 7]);
     assert_eq!(m.full_len(), 3 * 49);
 }
+
+/// The reflections of a reference surface (`model::reflection`) against its known symmetries:
+/// the cylindrical panel of Scordelis–Lo is symmetric about both mid-planes (u and v flips and
+/// both together, no swap: its sides differ); the polar disc only under θ → −θ (the v flip, the
+/// reflection y → −y); the square quarter plate geometrically under all four flips. Each map is
+/// an orthogonal involution, a reflection (det −1) for one flip and a half-turn for two.
+#[test]
+fn reflections_are_the_surfaces_symmetries() {
+    use stimshell::model::reflection::Flip;
+    let flips = |m: &ShellModel| m.reflections().iter().map(|r| r.flip).collect::<Vec<_>>();
+    let check = |m: &ShellModel| {
+        for r in m.reflections() {
+            let s = r.linear;
+            assert!((s * s - nalgebra::Matrix3::identity()).norm() < 1e-12, "{:?}: S² = I", r.flip);
+            let det = if r.flip == Flip::UV { 1.0 } else { -1.0 };
+            assert!((s.determinant() - det).abs() < 1e-12, "{:?}: det {}", r.flip, s.determinant());
+        }
+    };
+    let panel = scordelis(4);
+    assert_eq!(flips(&panel), vec![Flip::U, Flip::V, Flip::UV]);
+    check(&panel);
+    let disc = ShellModel::new(&shipped::shipped_on("clamped_disc_compression.json", [4, 8]), 1.0, None).unwrap();
+    assert_eq!(flips(&disc), vec![Flip::V]);
+    let s = disc.reflections()[0].linear;
+    assert!((s - nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, -1.0, 1.0))).norm() < 1e-12, "{s}");
+    let quarter = ShellModel::new(&shipped::shipped_on("plate_natural_curvature.json", [4, 4]), 1.0, None).unwrap();
+    assert_eq!(flips(&quarter), vec![Flip::U, Flip::V, Flip::UV, Flip::Swap]);
+    check(&quarter);
+}
