@@ -145,19 +145,18 @@ fn the_model_of_revolution_selects_alike() {
 /// A double crossing (the clamped disc's n = 1 pair under radial compression, j₂,₁² =
 /// 26.3746): reported with its multiplicity and both modes, which are the pair's combinations
 /// even and odd under the disc's reflection θ → −θ (checked here on the written control-point
-/// displacements, independently of how the run chose them: measured 1.2e-14 and 1.3e-13 of
-/// the peak), and switched along each mode in
-/// both directions. The four branches are congruent (the 8×16 polar mesh has the disc's
-/// quarter-turn symmetry, which carries the even mode's branch onto the odd one's): the same
-/// energy at the end to 2.5e-13 (measured 2.4e-14), and each completes. (The path stops at
-/// 1.85e-4: from 1.875e-4 on, the even mode's branch carries an eigenvalue at round-off, the
-/// near-neutral rotation of its n = 1 state, whose sign changes are located as spurious
-/// crossings, an open problem.)
+/// displacements, independently of how the run chose them: measured 2.6e-14 and 8.8e-14 of
+/// the peak; 1.2e-14 and 1.3e-13 on the shorter path of the restart test), and switched along each mode in both directions. The four branches are congruent
+/// (the 8×16 polar mesh has the disc's quarter-turn symmetry, which carries the even mode's
+/// branch onto the odd one's): the same energy at the end to 2.5e-13 (measured 1.9e-14), and
+/// each completes. Along them the pair's other mode — the rotation of the n = 1 state, neutral
+/// but for the mesh — stays within round-off of zero and its sign changes at random (60 times
+/// on this path): none is located as a bifurcation, and the run says so.
 #[test]
 fn a_double_crossing_switches_along_each_mode() {
     let mut d = shipped("clamped_disc_compression.json");
-    d["parameter"]["end"] = json!(1.85e-4);
-    d["parameter"]["steps"] = json!(8);
+    d["parameter"]["end"] = json!(2.2e-4);
+    d["parameter"]["steps"] = json!(10);
     d["stability"] = json!({"eigenvalues": 0});
     d["continuation"] = json!({"branch_depth": 1, "branch_at": {"bifurcations": [1]}});
     let loaded = study::parse(&d.to_string(), "double").unwrap();
@@ -197,10 +196,16 @@ fn a_double_crossing_switches_along_each_mode() {
         .map(|b| {
             assert_eq!(b.status, "completed", "branch {}", b.id);
             let last = s.steps.iter().rfind(|r| r.branch == b.id).unwrap();
-            assert_eq!(last.parameter, 1.85e-4);
+            assert_eq!(last.parameter, 2.2e-4);
             last.energy.unwrap()
         })
         .collect();
+    assert!(s.events.iter().all(|e| e.branch == 0), "events on the switched branches: {:?}", s.events);
+    assert!(
+        s.warnings.iter().any(|w| w.contains("change(s) of the unstable count were not located")),
+        "{:?}",
+        s.warnings
+    );
     let spread = end_energy.iter().fold(0.0f64, |m, e| m.max((e / end_energy[0] - 1.0).abs()));
     println!("end energies {end_energy:?}, spread {spread:.1e}");
     assert!(spread < 2.5e-13);

@@ -973,10 +973,14 @@ fn between<P: Problem>(
         }
         let before = work(pr);
         let simple = (change == 1 && !fold).then(|| bifurcation_by_secant(pr, a, b, (na, nb), set, range));
-        if let Some(mut pt) = simple.transpose()?.flatten() {
-            cost(&mut pt, pr, before);
-            explained += 1;
-            found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(pt)));
+        match simple.transpose()? {
+            Some(Secant::Located(mut pt)) => {
+                cost(&mut pt, pr, before);
+                explained += 1;
+                found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(pt)));
+            }
+            Some(Secant::Neutral) => explained += 1,
+            Some(Secant::Failed) | None => {}
         }
         if change > explained {
             match bifurcations(pr, a, sigma_b, (na, nb), set, range)? {
@@ -1060,11 +1064,33 @@ fn hermite_root_of_slope(a: &State, b: &State) -> Option<f64> {
 /// The mode nearest zero at `b` by inverse iteration with its factorization (held after its
 /// tangent, so no new one): the border of the test function for a crossing just before `b`.
 fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec<f64>>, ContinuationError> {
+    Ok(pair_at(pr, b, steps)?.map(|(x, _)| x))
+}
+
+/// [`mode_at`] with the mode's eigenvalue estimate (K φ = ω M φ).
+fn pair_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<(Vec<f64>, f64)>, ContinuationError> {
     match pr.factorize(&b.u, b.p) {
-        Ok(f) => Ok(Some(inverse_iteration_steps(pr, &f, b.u.len(), 0.0, steps).0)),
+        Ok(f) => Ok(Some(inverse_iteration_steps(pr, &f, b.u.len(), 0.0, steps))),
         Err(ProblemError::Recoverable(_)) => Ok(None),
         Err(e) => Err(lift(e)),
     }
+}
+
+/// The eigenvalue estimate σ-free 1/(Mx̂·K⁻¹Mx̂) of the direction x (M-normalized here) with
+/// the factorization `f` of K: one solve.
+fn eigenvalue_along<P: Problem>(pr: &mut P, f: &Factorization, x: &[f64]) -> f64 {
+    let mut mx = vec![0.0; x.len()];
+    pr.apply_mass(x, &mut mx);
+    let m_norm = dot(x, &mx);
+    let mut y = mx.clone();
+    pr.solve(f, &mut y);
+    m_norm / dot(&mx, &y)
+}
+
+/// Whether an eigenvalue ω of K φ = ω M φ is at the round-off of the tangent: |ω| ≤ 10³ε·(the
+/// problem's spectral scale), the shift [`classify`] takes for a tangent singular to round-off.
+fn at_round_off<P: Problem>(pr: &P, omega: f64) -> bool {
+    omega.abs() <= 1e3 * f64::EPSILON * pr.spectral_scale()
 }
 
 /// A fold inside the step from `a` to `b` (dp/ds changes sign) by Newton on the minimally
@@ -1226,17 +1252,27 @@ fn bifurcation_by_secant<P: Problem>(
     (na, nb): (usize, usize),
     set: &Settings,
     range: f64,
-) -> Result<Option<Point>, ContinuationError> {
-    let Some(phi) = mode_at(pr, b, 6)? else { return Ok(None) };
+) -> Result<Secant, ContinuationError> {
+    let Some((phi, omega_b)) = pair_at(pr, b, 6)? else { return Ok(Secant::Failed) };
     let h = b.s - a.s;
     let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
     // Next to the singular point the corrector leaves an error along the mode of about the
     // residual over the small eigenvalue, which moves the zero of g (a chord's last residual is
     // just below the tolerance, Newton's far below): each iterate is polished.
     let mut near_mode: Option<Vec<f64>> = None;
+    let mut neutral = false;
+    let neutral_flag = &mut neutral;
     let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
+        let neutral = neutral_flag;
         let Some((g_b, _)) = crate::path::critical::test_function(pr, &b.u, b.p, &phi)? else { return Ok(None) };
-        let Some((g_a, _)) = crate::path::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
+        let Some((g_a, f_a)) = crate::path::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
+        if at_round_off(pr, omega_b) && {
+            let omega_a = eigenvalue_along(pr, &f_a, &phi);
+            at_round_off(pr, omega_a)
+        } {
+            *neutral = true;
+            return Ok(None);
+        }
         if !(g_a * g_b < 0.0) {
             return Ok(None);
         }
@@ -1281,7 +1317,8 @@ fn bifurcation_by_secant<P: Problem>(
     })();
     let (mut pt, moved, stalled) = match found {
         Ok(Some(x)) => x,
-        Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
+        Ok(None) if neutral => return Ok(Secant::Neutral),
+        Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(Secant::Failed),
         Err(e) => return Err(lift(e)),
     };
     set_tangent(pr, &mut pt, a, set);
@@ -1300,7 +1337,19 @@ fn bifurcation_by_secant<P: Problem>(
             "the secant on g stopped at its most accurate iterate: the next one's corrector failed next to the branch point, where the arclength system is singular ({why}); the error is that iterate's secant estimate"
         ));
     }
-    Ok(Some(pt))
+    Ok(Secant::Located(pt))
+}
+
+/// What [`bifurcation_by_secant`] found.
+enum Secant {
+    /// The point.
+    Located(Point),
+    /// The eigenvalue that changed sign is at round-off at both ends of the step
+    /// ([`at_round_off`]): a neutral direction (the rotation of a state that breaks a
+    /// continuous symmetry of the scene), not a critical point; the change is not located.
+    Neutral,
+    /// No point: the caller brackets it by bisection.
+    Failed,
 }
 
 /// The problem's work so far: (factorizations, residual evaluations).

@@ -278,6 +278,11 @@ fn finish(
     rec.io(r).map_err(failed)?;
     add_critical_curve(loaded, out, &mut *rec.log, &mut extra)?;
     rec.warnings.extend(round_off_warning(&rec.steps, loaded.study.solver.tolerance));
+    let locates_bifurcations =
+        loaded.study.continuation.locate.as_ref().is_none_or(|k| k.contains(&CriticalKind::Bifurcation));
+    if locates_bifurcations {
+        rec.warnings.extend(unlocated_changes(&rec.steps));
+    }
     let mut timing = problem.costs();
     timing.total_s = t0.elapsed().as_secs_f64();
     let mut branches: Vec<BranchRecord> = Vec::new();
@@ -329,6 +334,33 @@ fn add_critical_curve(
         .map_err(|e| RunError::Failed(format!("writing critical_curve.json: {e}")))?;
     extra.insert("critical_curve".to_string(), curve);
     Ok(())
+}
+
+/// A note when the unstable count changed between two path steps of a branch with no located
+/// point between them and dp/ds of one sign (no fold passed): the drivers leave such a change
+/// unlocated where the eigenvalue that changed sign is at round-off at both ends of its step,
+/// or where a step at its smallest length could not be cut to resolve it.
+fn unlocated_changes(steps: &[StepRecord]) -> Option<String> {
+    let path = |r: &&StepRecord| r.kind == "regular" || r.kind == "target" || r.kind == "bound";
+    let mut at: Vec<(usize, f64)> = Vec::new();
+    let mut last: BTreeMap<usize, &StepRecord> = BTreeMap::new();
+    for r in steps {
+        if let Some(prev) = last.insert(r.branch, r).filter(|p| path(p) && path(&r)) {
+            let turned = prev.dp_ds.zip(r.dp_ds).is_some_and(|(x, y)| x * y < 0.0);
+            let (na, nb) = (prev.negative_eigenvalues, r.negative_eigenvalues);
+            if !turned && na.is_some() && nb.is_some() && na != nb {
+                at.push((r.branch, r.parameter));
+            }
+        }
+    }
+    let (first, last) = (at.first()?, at.last()?);
+    let branches: std::collections::BTreeSet<usize> = at.iter().map(|(b, _)| *b).collect();
+    Some(format!(
+        "{} change(s) of the unstable count were not located (branches {branches:?}, first at p = {}, last at p = {}): at each, the eigenvalue that changed sign was at round-off (|ω| ≤ 10³ε × the spectral scale) at both ends of its step — a neutral direction such as the rotation of a state that breaks a continuous symmetry of the scene, not a critical point — or the step was at its smallest length (see the steps' counts)",
+        at.len(),
+        first.1,
+        last.1
+    ))
 }
 
 /// A note when steps were accepted at round-off: the tolerance asked for is below what double
