@@ -977,7 +977,7 @@ fn between<P: Problem>(
             Some(Secant::Located(mut pt)) => {
                 cost(&mut pt, pr, before);
                 explained += 1;
-                found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(pt)));
+                found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(*pt)));
             }
             Some(Secant::Neutral) => explained += 1,
             Some(Secant::Failed) | None => {}
@@ -1337,13 +1337,13 @@ fn bifurcation_by_secant<P: Problem>(
             "the secant on g stopped at its most accurate iterate: the next one's corrector failed next to the branch point, where the arclength system is singular ({why}); the error is that iterate's secant estimate"
         ));
     }
-    Ok(Secant::Located(pt))
+    Ok(Secant::Located(Box::new(pt)))
 }
 
 /// What [`bifurcation_by_secant`] found.
 enum Secant {
     /// The point.
-    Located(Point),
+    Located(Box<Point>),
     /// The eigenvalue that changed sign is at round-off at both ends of the step
     /// ([`at_round_off`]): a neutral direction (the rotation of a state that breaks a
     /// continuous symmetry of the scene), not a critical point; the change is not located.
