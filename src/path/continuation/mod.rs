@@ -1076,8 +1076,8 @@ fn pair_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<(Ve
     }
 }
 
-/// The eigenvalue estimate σ-free 1/(Mx̂·K⁻¹Mx̂) of the direction x (M-normalized here) with
-/// the factorization `f` of K: one solve.
+/// The Rayleigh estimate xᵀMx/(Mx·A⁻¹Mx) along the direction x with the factorization `f` of
+/// A = K − σM: ω − σ for an eigenvector of K φ = ω M φ; one solve.
 fn eigenvalue_along<P: Problem>(pr: &mut P, f: &Factorization, x: &[f64]) -> f64 {
     let mut mx = vec![0.0; x.len()];
     pr.apply_mass(x, &mut mx);
@@ -1261,16 +1261,14 @@ fn bifurcation_by_secant<P: Problem>(
     // just below the tolerance, Newton's far below): each iterate is polished.
     let mut near_mode: Option<Vec<f64>> = None;
     let mut neutral = false;
-    let neutral_flag = &mut neutral;
     let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
-        let neutral = neutral_flag;
         let Some((g_b, _)) = crate::path::critical::test_function(pr, &b.u, b.p, &phi)? else { return Ok(None) };
         let Some((g_a, f_a)) = crate::path::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
         if at_round_off(pr, omega_b) && {
             let omega_a = eigenvalue_along(pr, &f_a, &phi);
             at_round_off(pr, omega_a)
         } {
-            *neutral = true;
+            neutral = true;
             return Ok(None);
         }
         if !(g_a * g_b < 0.0) {
@@ -2020,7 +2018,7 @@ fn eigenspace<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma: f64, m
 }
 
 /// The eigenpairs `space` recombined by the problem's symmetry ([`Problem::symmetry_adapted`]),
-/// M-orthonormal, each with its Rayleigh quotient σ + 1/(Mx·(K − σM)⁻¹Mx); None where the
+/// M-orthonormal, each with its Rayleigh estimate ([`eigenvalue_along`]); None where the
 /// problem gives no such basis.
 fn symmetry_adapted<P: Problem>(
     pr: &mut P,
@@ -2030,19 +2028,11 @@ fn symmetry_adapted<P: Problem>(
 ) -> Option<(EigenPairs, String)> {
     let modes: Vec<Vec<f64>> = space.iter().map(|(_, x)| x.clone()).collect();
     let (mut adapted, name) = pr.symmetry_adapted(&modes)?;
-    let mx = m_orthonormalize(pr, &mut adapted);
+    m_orthonormalize(pr, &mut adapted);
     if adapted.len() != space.len() {
         return None;
     }
-    let pairs = adapted
-        .into_iter()
-        .zip(mx)
-        .map(|(x, mx)| {
-            let mut y = mx.clone();
-            pr.solve(f, &mut y);
-            (sigma + 1.0 / dot(&mx, &y), x)
-        })
-        .collect();
+    let pairs = adapted.into_iter().map(|x| (sigma + eigenvalue_along(pr, f, &x), x)).collect();
     Some((pairs, name))
 }
 
