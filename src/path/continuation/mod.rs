@@ -191,6 +191,9 @@ pub enum Location {
     /// Zero of the minimally augmented test function g along the path (regula falsi on the path
     /// length): simple bifurcations, where Newton on the full system is singular.
     TestFunction,
+    /// Regula falsi on the path length for the zero of the mean of the m eigenvalues nearest
+    /// zero, all m then within the location tolerance of it: a multiple crossing.
+    ClusterSecant,
     /// Bisection of the unstable count along the path (multiple crossings, or when the
     /// augmented Newton failed).
     Bisection,
@@ -982,6 +985,13 @@ fn between<P: Problem>(
             Some(Secant::Neutral) => explained += 1,
             Some(Secant::Failed) | None => {}
         }
+        if change > 1 && !fold {
+            if let Some(mut pt) = multiple_by_secant(pr, a, b, (na, nb), set, range)? {
+                cost(&mut pt, pr, before);
+                explained += change;
+                found.push((pt.state.s - a.s, Kind::Bifurcation, 0.0, Some(pt)));
+            }
+        }
         if change > explained {
             match bifurcations(pr, a, sigma_b, (na, nb), set, range)? {
                 Err(jump) if may_reject => return Ok(Between::Reject(jump)),
@@ -1336,6 +1346,100 @@ fn bifurcation_by_secant<P: Problem>(
         ));
     }
     Ok(Secant::Located(Box::new(pt)))
+}
+
+/// A multiple crossing inside the step from `a` to `b` (the count changes by m = |na − nb| ≥ 2):
+/// where the m eigenvalues nearest zero ([`eigenspace`]) change sign together between the ends,
+/// regula falsi on their mean along the path, each iterate a corrector solve and a
+/// factorization; the point is multiple if each of the m eigenvalues vanishes within the
+/// location tolerance of it (by the step's mean slope). None otherwise (crossings apart, or
+/// other eigenvalues nearer zero): the caller bisects the count.
+fn multiple_by_secant<P: Problem>(
+    pr: &mut P,
+    a: &State,
+    b: &State,
+    (na, nb): (usize, usize),
+    set: &Settings,
+    range: f64,
+) -> Result<Option<Point>, ContinuationError> {
+    let m = na.abs_diff(nb);
+    // The m of the m + 2 eigenvalues nearest zero that are nearest `near` (the crossing ones):
+    // their mean and their largest size.
+    let cluster = |pr: &mut P, u: &[f64], p: f64, near: f64| -> Result<Option<Cluster>, ProblemError> {
+        let mut values = eigenvalues_near_zero(pr, u, p, m + 2)?;
+        values.sort_by(|x, y| (x - near).abs().total_cmp(&(y - near).abs()));
+        values.truncate(m);
+        Ok((values.len() == m).then(|| Cluster {
+            mean: values.iter().sum::<f64>() / m as f64,
+            largest: values.iter().fold(0.0f64, |x, w| x.max(w.abs())),
+        }))
+    };
+    // At the ends, the crossing eigenvalues are the m nearest zero on the side of zero they
+    // leave (a) and reach (b): positive ones becoming negative where the count grows.
+    let leaving = if nb > na { 1.0 } else { -1.0 };
+    let ends = (|| -> Result<Option<(f64, f64)>, ProblemError> {
+        let side = |pr: &mut P, u: &[f64], p: f64, sign: f64| -> Result<Option<f64>, ProblemError> {
+            let mut values = eigenvalues_near_zero(pr, u, p, m + 2)?;
+            values.retain(|w| w * sign > 0.0);
+            values.sort_by(|x, y| x.abs().total_cmp(&y.abs()));
+            Ok((values.len() >= m).then(|| values[..m].iter().sum::<f64>() / m as f64))
+        };
+        let Some(at_b) = side(pr, &b.u, b.p, -leaving)? else { return Ok(None) };
+        let Some(at_a) = side(pr, &a.u, a.p, leaving)? else { return Ok(None) };
+        Ok(Some((at_a, at_b)))
+    })();
+    let (f_a, f_b) = match ends {
+        Ok(Some(e)) => e,
+        Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
+        Err(e) => return Err(lift(e)),
+    };
+    let sigma_b = b.s - a.s;
+    let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
+    let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
+        let scale = load_at(pr, a.p + sigma * a.tp)?;
+        let c = correct(pr, a, sigma, set, scale)?;
+        let line = f_a + (f_b - f_a) * sigma / sigma_b;
+        let mean = cluster(pr, &c.u, c.p, line)?.map_or(0.0, |c| c.mean);
+        Ok((mean, segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
+    };
+    let located = (|| {
+        let bracket = Some((a.p, b.p));
+        let Some((pt, moved, _)) = illinois_until(pr, (0.0, f_a), (sigma_b, f_b), tol, bracket, &mut eval)? else {
+            return Ok(None);
+        };
+        // Each eigenvalue's own zero by the mean slope dω/dp over the step (the point's
+        // factorization is held: solves only).
+        let spread = cluster(pr, &pt.state.u, pt.state.p, 0.0)?.map_or(f64::INFINITY, |c| c.largest);
+        let slope = (f_b - f_a) / (b.p - a.p);
+        Ok((spread / slope.abs() <= tol).then_some((pt, moved)))
+    })();
+    let (mut pt, moved) = match located {
+        Ok(Some(x)) => x,
+        Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
+        Err(e) => return Err(lift(e)),
+    };
+    set_tangent(pr, &mut pt, a, set);
+    Ok(Some(classify(pr, pt, (Some(na), Some(nb)), m, (Location::ClusterSecant, moved), None)?))
+}
+
+/// The `k` eigenvalues of K φ = ω M φ nearest zero at (u, p) ([`eigenspace`]); where K is
+/// singular to round-off, those of K − σM with σ = −10³ε·(spectral scale), as [`classify`].
+fn eigenvalues_near_zero<P: Problem>(pr: &mut P, u: &[f64], p: f64, k: usize) -> Result<Vec<f64>, ProblemError> {
+    let (f, sigma) = match pr.factorize(u, p) {
+        Ok(f) => (f, 0.0),
+        Err(ProblemError::Recoverable(_)) => {
+            let sigma = -1e3 * f64::EPSILON * pr.spectral_scale();
+            (pr.factorize_shifted(u, p, sigma)?, sigma)
+        }
+        Err(e) => return Err(e),
+    };
+    Ok(eigenspace(pr, &f, u.len(), sigma, k).iter().map(|(w, _)| *w).collect())
+}
+
+/// The crossing eigenvalues at a point of [`multiple_by_secant`]: their mean and largest size.
+struct Cluster {
+    mean: f64,
+    largest: f64,
 }
 
 /// What [`bifurcation_by_secant`] found.
