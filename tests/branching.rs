@@ -171,6 +171,10 @@ fn a_double_crossing_switches_along_each_mode() {
     let k = 0.01 * pair.parameter / (1.0 - 0.3) / (1e-6 / (12.0 * (1.0 - 0.09)));
     assert!((k / 26.3746 - 1.0).abs() < 3e-4, "k = {k}");
     assert_eq!(pair.further_modes.len(), 1);
+    // Located by the secant on the pair's mean eigenvalue within the budget of issue #10
+    // (measured 5 factorizations; bisection took 31).
+    assert_eq!(pair.located_by, Some(stimshell::path::continuation::Location::ClusterSecant));
+    assert!(pair.factorizations.unwrap() <= 15, "{:?}", pair.factorizations);
 
     // Parities on the control net: 9 rows of 16 periodic azimuthal functions off the C¹ pole
     // (index i + 9 j); the reflection maps azimuthal function j to (c − j) mod 16 for one c.

@@ -1413,13 +1413,48 @@ fn multiple_by_secant<P: Problem>(
         let slope = (f_b - f_a) / (b.p - a.p);
         Ok((spread / slope.abs() <= tol).then_some((pt, moved)))
     })();
-    let (mut pt, moved) = match located {
+    let (pt, moved) = match located {
         Ok(Some(x)) => x,
         Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
         Err(e) => return Err(lift(e)),
     };
+    // At a multiple point the crossing eigenvalues split by round-off, and the point's own
+    // count may fall between the sides'; the state one tolerance before it has a's count.
+    let (mut pt, moved) = match before_crossing(pr, a, pt.clone(), na, nb, tol, set) {
+        Ok(Some(back)) => {
+            let shift = (back.state.p - pt.state.p).abs();
+            (back, moved.max(shift))
+        }
+        Ok(None) | Err(ProblemError::Recoverable(_)) => (pt, moved),
+        Err(e) => return Err(lift(e)),
+    };
     set_tangent(pr, &mut pt, a, set);
     Ok(Some(classify(pr, pt, (Some(na), Some(nb)), m, (Location::ClusterSecant, moved), None)?))
+}
+
+/// Where the count at `pt` lies strictly between `na` and `nb`: the corrected state a tolerance
+/// `tol` in p before it along the path, if its count is `na`. None where `pt`'s count is a
+/// side's (or that state's is not).
+fn before_crossing<P: Problem>(
+    pr: &mut P,
+    a: &State,
+    pt: Point,
+    na: usize,
+    nb: usize,
+    tol: f64,
+    set: &Settings,
+) -> Result<Option<Point>, ProblemError> {
+    let count = |pr: &mut P, u: &[f64], p: f64| pr.factorize(u, p).ok().map(|f| f.inertia.negative);
+    let n = count(pr, &pt.state.u, pt.state.p);
+    if n.is_none_or(|n| n == na || n == nb) {
+        return Ok(None);
+    }
+    let sigma = pt.state.s - a.s;
+    let back = (sigma - tol / a.tp.abs().max(f64::MIN_POSITIVE)).max(0.5 * sigma);
+    let scale = load_at(pr, a.p + back * a.tp)?;
+    let c = correct(pr, a, back, set, scale)?;
+    let before = segment_point(a, back, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation);
+    Ok((count(pr, &before.state.u, before.state.p) == Some(na)).then_some(before))
 }
 
 /// The `k` eigenvalues of K φ = ω M φ nearest zero at (u, p) ([`eigenspace`]); where K is
