@@ -1375,14 +1375,20 @@ fn multiple_by_secant<P: Problem>(
         }))
     };
     // At the ends, the crossing eigenvalues are the m nearest zero on the side of zero they
-    // leave (a) and reach (b): positive ones becoming negative where the count grows.
+    // leave (a) and reach (b): positive ones becoming negative where the count grows. Only a
+    // cluster (the m within 1 % of their mean at both ends) is tried: separate crossings go to
+    // bisection at once.
     let leaving = if nb > na { 1.0 } else { -1.0 };
     let ends = (|| -> Result<Option<(f64, f64)>, ProblemError> {
         let side = |pr: &mut P, u: &[f64], p: f64, sign: f64| -> Result<Option<f64>, ProblemError> {
             let mut values = eigenvalues_near_zero(pr, u, p, m + 2)?;
             values.retain(|w| w * sign > 0.0);
             values.sort_by(|x, y| x.abs().total_cmp(&y.abs()));
-            Ok((values.len() >= m).then(|| values[..m].iter().sum::<f64>() / m as f64))
+            if values.len() < m {
+                return Ok(None);
+            }
+            let mean = values[..m].iter().sum::<f64>() / m as f64;
+            Ok(values[..m].iter().all(|w| (w - mean).abs() <= 0.01 * mean.abs()).then_some(mean))
         };
         let Some(at_b) = side(pr, &b.u, b.p, -leaving)? else { return Ok(None) };
         let Some(at_a) = side(pr, &a.u, a.p, leaving)? else { return Ok(None) };
