@@ -1363,37 +1363,7 @@ fn multiple_by_secant<P: Problem>(
     range: f64,
 ) -> Result<Option<Point>, ContinuationError> {
     let m = na.abs_diff(nb);
-    // The m of the m + 2 eigenvalues nearest zero that are nearest `near` (the crossing ones):
-    // their mean and their largest size.
-    let cluster = |pr: &mut P, u: &[f64], p: f64, near: f64| -> Result<Option<Cluster>, ProblemError> {
-        let mut values = eigenvalues_near_zero(pr, u, p, m + 2)?;
-        values.sort_by(|x, y| (x - near).abs().total_cmp(&(y - near).abs()));
-        values.truncate(m);
-        Ok((values.len() == m).then(|| Cluster {
-            mean: values.iter().sum::<f64>() / m as f64,
-            largest: values.iter().fold(0.0f64, |x, w| x.max(w.abs())),
-        }))
-    };
-    // At the ends, the crossing eigenvalues are the m nearest zero on the side of zero they
-    // leave (a) and reach (b): positive ones becoming negative where the count grows. Only a
-    // cluster (the m within 1 % of their mean at both ends) is tried: separate crossings go to
-    // bisection at once.
-    let leaving = if nb > na { 1.0 } else { -1.0 };
-    let ends = (|| -> Result<Option<(f64, f64)>, ProblemError> {
-        let side = |pr: &mut P, u: &[f64], p: f64, sign: f64| -> Result<Option<f64>, ProblemError> {
-            let mut values = eigenvalues_near_zero(pr, u, p, m + 2)?;
-            values.retain(|w| w * sign > 0.0);
-            values.sort_by(|x, y| x.abs().total_cmp(&y.abs()));
-            if values.len() < m {
-                return Ok(None);
-            }
-            let mean = values[..m].iter().sum::<f64>() / m as f64;
-            Ok(values[..m].iter().all(|w| (w - mean).abs() <= 0.01 * mean.abs()).then_some(mean))
-        };
-        let Some(at_b) = side(pr, &b.u, b.p, -leaving)? else { return Ok(None) };
-        let Some(at_a) = side(pr, &a.u, a.p, leaving)? else { return Ok(None) };
-        Ok(Some((at_a, at_b)))
-    })();
+    let ends = cluster_ends(pr, (a, b), m, if nb > na { 1.0 } else { -1.0 });
     let (f_a, f_b) = match ends {
         Ok(Some(e)) => e,
         Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(None),
@@ -1405,7 +1375,7 @@ fn multiple_by_secant<P: Problem>(
         let scale = load_at(pr, a.p + sigma * a.tp)?;
         let c = correct(pr, a, sigma, set, scale)?;
         let line = f_a + (f_b - f_a) * sigma / sigma_b;
-        let mean = cluster(pr, &c.u, c.p, line)?.map_or(0.0, |c| c.mean);
+        let mean = cluster(pr, &c.u, c.p, m, line)?.map_or(0.0, |c| c.mean);
         Ok((mean, segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
     };
     let located = (|| {
@@ -1415,7 +1385,7 @@ fn multiple_by_secant<P: Problem>(
         };
         // Each eigenvalue's own zero by the mean slope dω/dp over the step (the point's
         // factorization is held: solves only).
-        let spread = cluster(pr, &pt.state.u, pt.state.p, 0.0)?.map_or(f64::INFINITY, |c| c.largest);
+        let spread = cluster(pr, &pt.state.u, pt.state.p, m, 0.0)?.map_or(f64::INFINITY, |c| c.largest);
         let slope = (f_b - f_a) / (b.p - a.p);
         Ok((spread / slope.abs() <= tol).then_some((pt, moved)))
     })();
@@ -1436,6 +1406,43 @@ fn multiple_by_secant<P: Problem>(
     };
     set_tangent(pr, &mut pt, a, set);
     Ok(Some(classify(pr, pt, (Some(na), Some(nb)), m, (Location::ClusterSecant, moved), None)?))
+}
+
+/// The mean of the m crossing eigenvalues at the ends of the step `(a, b)`: the m nearest zero
+/// on the side of zero they leave at a (`leaving` = +1: positive ones, where the count grows)
+/// and reach at b. None unless they form a cluster (within 1 % of their mean at both ends):
+/// separate crossings go to bisection at once.
+fn cluster_ends<P: Problem>(
+    pr: &mut P,
+    (a, b): (&State, &State),
+    m: usize,
+    leaving: f64,
+) -> Result<Option<(f64, f64)>, ProblemError> {
+    let side = |pr: &mut P, s: &State, sign: f64| -> Result<Option<f64>, ProblemError> {
+        let mut values = eigenvalues_near_zero(pr, &s.u, s.p, m + 2)?;
+        values.retain(|w| w * sign > 0.0);
+        values.sort_by(|x, y| x.abs().total_cmp(&y.abs()));
+        if values.len() < m {
+            return Ok(None);
+        }
+        let mean = values[..m].iter().sum::<f64>() / m as f64;
+        Ok(values[..m].iter().all(|w| (w - mean).abs() <= 0.01 * mean.abs()).then_some(mean))
+    };
+    let Some(at_b) = side(pr, b, -leaving)? else { return Ok(None) };
+    let Some(at_a) = side(pr, a, leaving)? else { return Ok(None) };
+    Ok(Some((at_a, at_b)))
+}
+
+/// Of the m + 2 eigenvalues nearest zero at (u, p), the m nearest `near` (the crossing ones at
+/// an iterate of [`multiple_by_secant`], `near` on the secant line): their mean and largest size.
+fn cluster<P: Problem>(pr: &mut P, u: &[f64], p: f64, m: usize, near: f64) -> Result<Option<Cluster>, ProblemError> {
+    let mut values = eigenvalues_near_zero(pr, u, p, m + 2)?;
+    values.sort_by(|x, y| (x - near).abs().total_cmp(&(y - near).abs()));
+    values.truncate(m);
+    Ok((values.len() == m).then(|| Cluster {
+        mean: values.iter().sum::<f64>() / m as f64,
+        largest: values.iter().fold(0.0f64, |x, w| x.max(w.abs())),
+    }))
 }
 
 /// Where the count at `pt` lies strictly between `na` and `nb`: the corrected state a tolerance
