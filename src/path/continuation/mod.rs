@@ -1252,7 +1252,8 @@ fn fold_by_augmented<P: Problem>(
 /// fold) as the zero of the minimally augmented test function g along the path, by Illinois'
 /// superlinear secant on g between the step's ends, each iterate corrected from the step's
 /// Hermite interpolation (on the factorization of the previous iterate while it contracts) and
-/// g from its factorization; the border is b's mode nearest zero. None when g does not change
+/// g from its factorization; the border is b's mode nearest zero. [`Secant::Neutral`] when
+/// that eigenvalue is at round-off at both ends; [`Secant::Failed`] when g does not change
 /// sign, an iterate fails, or an iterate lands away from the interpolation (a jump): the caller
 /// then brackets the change by bisection.
 fn bifurcation_by_secant<P: Problem>(
@@ -1349,7 +1350,7 @@ fn bifurcation_by_secant<P: Problem>(
 }
 
 /// A multiple crossing inside the step from `a` to `b` (the count changes by m = |na − nb| ≥ 2):
-/// where the m eigenvalues nearest zero ([`eigenspace`]) change sign together between the ends,
+/// where m eigenvalues ([`cluster_ends`]) change sign together between the ends,
 /// regula falsi on their mean along the path, each iterate a corrector solve and a
 /// factorization; the point is multiple if each of the m eigenvalues vanishes within the
 /// location tolerance of it (by the step's mean slope). None otherwise (crossings apart, or
