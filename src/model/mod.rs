@@ -374,6 +374,18 @@ fn add_extended(pattern: &SymmetricPattern, m: &mut SymmetricMatrix, e: usize, e
     }
 }
 
+/// An element's mass matrix on its 3·nf DOFs (row-major, into `local`) from its scalar Gram
+/// matrix `scalar` (nf × nf): `∫ N_a N_b dA` on each component's diagonal.
+fn component_mass(nf: usize, scalar: &[f64], local: &mut Vec<f64>) {
+    let nd = 3 * nf;
+    local.clear();
+    local.resize(nd * nd, 0.0);
+    for (ab, v) in scalar.iter().enumerate() {
+        let (a, b) = (ab / nf, ab % nf);
+        (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
+    }
+}
+
 /// The functions of every element, then of every edge moment's and closing cone's
 /// pseudo-element, in the tangent pattern's element order.
 fn element_functions<'a>(
@@ -958,14 +970,7 @@ impl ShellModel {
         let (mut basis, mut scalar, mut local) = (LocalBasis::default(), Vec::new(), Vec::new());
         for e in 0..self.mesh.elements.len() {
             let nf = self.element_mass(e, &mut basis, &mut scalar);
-            let nd = 3 * nf;
-            // ∫ N_a N_b dA on each component's diagonal.
-            local.clear();
-            local.resize(nd * nd, 0.0);
-            for (ab, v) in scalar.iter().enumerate() {
-                let (a, b) = (ab / nf, ab % nf);
-                (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
-            }
+            component_mass(nf, &scalar, &mut local);
             add_extended(pattern, &mut m, e, &extensions[e], &local);
         }
         m
@@ -1001,12 +1006,8 @@ impl ShellModel {
     /// functions) whose DOFs point supports link: the diagonal of its extended matrix `TᵀMT`,
     /// each pair of slots on the same equation.
     fn add_linked_mass_diagonal(&self, e: usize, nf: usize, scalar: &[f64], diag: &mut [f64]) {
-        let nd = 3 * nf;
-        let mut local = vec![0.0; nd * nd];
-        for (ab, v) in scalar.iter().enumerate() {
-            let (a, b) = (ab / nf, ab % nf);
-            (0..3).for_each(|i| local[(3 * a + i) * nd + 3 * b + i] = *v);
-        }
+        let mut local = Vec::new();
+        component_mass(nf, scalar, &mut local);
         let (ext, eqs) = (&self.extensions[e], self.scatter.of(e));
         let m = ext.matrix(&local);
         let n = eqs.len();

@@ -742,16 +742,7 @@ impl Problem for ShellProblem {
         reflections.iter().find_map(|mirror| {
             let (c, g) = self.model.reflection_matrices(mirror, &fields);
             let coefficients = super::reflection::parities(&c, &g)?;
-            let adapted = coefficients
-                .iter()
-                .map(|y| {
-                    let mut q = vec![0.0; modes[0].len()];
-                    for (mode, &w) in modes.iter().zip(y) {
-                        q.iter_mut().zip(mode).for_each(|(a, b)| *a += w * b);
-                    }
-                    q
-                })
-                .collect();
+            let adapted = coefficients.iter().map(|y| crate::path::problem::combination(modes, y)).collect();
             Some((adapted, format!("the reflection of the reference surface {}", mirror.flip.name())))
         })
     }
@@ -771,7 +762,7 @@ impl Problem for ShellProblem {
         let (sigma, inertia) = match self.class_factorize(u, p, class, 0.0) {
             Ok(i) => (0.0, i),
             Err(ProblemError::Recoverable(_)) => {
-                let sigma = -1e3 * f64::EPSILON * self.spectral;
+                let sigma = self.round_off_shift();
                 (sigma, self.class_factorize(u, p, class, sigma)?)
             }
             Err(e) => return Err(e),

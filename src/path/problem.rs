@@ -59,6 +59,11 @@ pub trait Problem {
     fn spectral_scale(&self) -> f64 {
         1.0
     }
+    /// The shift σ = −10³ε·(spectral scale) taken where K is singular to round-off: above the
+    /// round-off of ω, far below the rest of the spectrum; |ω| below |σ| is at round-off.
+    fn round_off_shift(&self) -> f64 {
+        -1e3 * f64::EPSILON * self.spectral_scale()
+    }
     /// Solves A x = b in place with the factorization `f` of A.
     ///
     /// # Panics
@@ -197,6 +202,37 @@ impl Convergence {
     pub fn at_round_off(&self, update: f64, previous: f64) -> bool {
         update <= ROUND_OFF_UPDATE && update > 0.5 * previous
     }
+}
+
+/// The factorization of K(u, p) and its shift 0, or where K is singular to round-off that of
+/// K − σM with σ = [`Problem::round_off_shift`]; an error saying both where that fails too.
+pub fn factorize_or_shifted<P: Problem + ?Sized>(
+    pr: &mut P,
+    u: &[f64],
+    p: f64,
+) -> Result<(f64, Factorization), ProblemError> {
+    match pr.factorize(u, p) {
+        Ok(f) => Ok((0.0, f)),
+        Err(ProblemError::Recoverable(why)) => {
+            let sigma = pr.round_off_shift();
+            let both = |e| format!("K singular ({why}) and K − σM too: {e}");
+            let f = pr.factorize_shifted(u, p, sigma).map_err(|e| match e {
+                ProblemError::Recoverable(e) => ProblemError::Recoverable(both(e)),
+                ProblemError::Fatal(e) => ProblemError::Fatal(both(e)),
+            })?;
+            Ok((sigma, f))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// The linear combination Σ w_k x_k of equal-length `vectors` with `weights`.
+pub fn combination<'a>(vectors: &[Vec<f64>], weights: impl IntoIterator<Item = &'a f64>) -> Vec<f64> {
+    let mut out = vec![0.0; vectors.first().map_or(0, Vec::len)];
+    for (x, &w) in vectors.iter().zip(weights) {
+        out.iter_mut().zip(x).for_each(|(a, b)| *a += w * b);
+    }
+    out
 }
 
 /// Euclidean dot product.

@@ -3,7 +3,7 @@
 //! shift-invert mode around σ = 0 reusing the tangent's own factorization. The count of
 //! negative eigenvalues comes from the LDLᵀ inertia (Sylvester) and needs no eigen-solve.
 
-use crate::path::problem::{Factorization, Problem, ProblemError};
+use crate::path::problem::{Factorization, Problem};
 use stimshell_arpack::{eigs_shift_invert_which, Eigenpairs, Options, Which};
 
 /// The lowest eigenvalues (nearest zero) of the tangent at a state.
@@ -40,15 +40,7 @@ pub fn lowest_eigenvalues<P: Problem>(
     if let Some(bad) = u.iter().find(|x| !x.is_finite()) {
         return Err(format!("the state is not finite ({bad})"));
     }
-    let (sigma, f) = match pr.factorize(u, p) {
-        Ok(f) => (0.0, f),
-        Err(ProblemError::Recoverable(why)) => {
-            let sigma = -1e3 * f64::EPSILON * pr.spectral_scale();
-            let f = pr.factorize_shifted(u, p, sigma).map_err(|e| format!("K singular ({why}) and K − σM too: {e}"))?;
-            (sigma, f)
-        }
-        Err(e) => return Err(e.to_string()),
-    };
+    let (sigma, f) = crate::path::problem::factorize_or_shifted(pr, u, p).map_err(|e| e.to_string())?;
     let warm = warm.filter(|w| w.len() == n && w.iter().any(|x| *x != 0.0));
     let below = f.inertia.negative;
     let negative = below.min(k);

@@ -10,7 +10,7 @@
 
 use crate::linalg::Inertia;
 use crate::path::hermite;
-use crate::path::problem::{dot, norm, Convergence, Factorization, Problem, ProblemError};
+use crate::path::problem::{combination, dot, norm, Convergence, Factorization, Problem, ProblemError};
 use crate::path::solver::{self, newton, NewtonError, NewtonSettings};
 use serde::{Deserialize, Serialize};
 
@@ -1100,7 +1100,7 @@ fn eigenvalue_along<P: Problem>(pr: &mut P, f: &Factorization, x: &[f64]) -> f64
 /// Whether an eigenvalue ω of K φ = ω M φ is at the round-off of the tangent: |ω| ≤ 10³ε·(the
 /// problem's spectral scale), the shift [`classify`] takes for a tangent singular to round-off.
 fn at_round_off<P: Problem>(pr: &P, omega: f64) -> bool {
-    omega.abs() <= 1e3 * f64::EPSILON * pr.spectral_scale()
+    omega.abs() <= pr.round_off_shift().abs()
 }
 
 /// A fold inside the step from `a` to `b` (dp/ds changes sign) by Newton on the minimally
@@ -1474,14 +1474,7 @@ fn before_crossing<P: Problem>(
 /// The `k` eigenvalues of K φ = ω M φ nearest zero at (u, p) ([`eigenspace`]); where K is
 /// singular to round-off, those of K − σM with σ = −10³ε·(spectral scale), as [`classify`].
 fn eigenvalues_near_zero<P: Problem>(pr: &mut P, u: &[f64], p: f64, k: usize) -> Result<Vec<f64>, ProblemError> {
-    let (f, sigma) = match pr.factorize(u, p) {
-        Ok(f) => (f, 0.0),
-        Err(ProblemError::Recoverable(_)) => {
-            let sigma = -1e3 * f64::EPSILON * pr.spectral_scale();
-            (pr.factorize_shifted(u, p, sigma)?, sigma)
-        }
-        Err(e) => return Err(e),
-    };
+    let (sigma, f) = crate::path::problem::factorize_or_shifted(pr, u, p)?;
     Ok(eigenspace(pr, &f, u.len(), sigma, k).iter().map(|(w, _)| *w).collect())
 }
 
@@ -2071,7 +2064,7 @@ fn classify<P: Problem>(
         Ok(f) => Some((0.0, f)),
         Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
         Err(ProblemError::Recoverable(why)) => {
-            let sigma = -1e3 * f64::EPSILON * pr.spectral_scale();
+            let sigma = pr.round_off_shift();
             match pr.factorize_shifted(&u, p, sigma) {
                 Ok(f) => {
                     notes.push(format!("the tangent is singular to machine precision at the point ({why}); its mode and eigenvalue come from shift-invert about σ = {sigma:.3e}"));
@@ -2156,14 +2149,7 @@ fn eigenspace<P: Problem>(pr: &mut P, f: &Factorization, n: usize, sigma: f64, m
     let eig = nalgebra::SymmetricEigen::new(h);
     let mut pairs: Vec<(f64, Vec<f64>)> = (0..k)
         .filter(|&j| eig.eigenvalues[j] != 0.0)
-        .map(|j| {
-            let q = eig.eigenvectors.column(j);
-            let mut v = vec![0.0; n];
-            for (xi, &qi) in x.iter().zip(q.iter()) {
-                v.iter_mut().zip(xi).for_each(|(a, b)| *a += qi * b);
-            }
-            (sigma + 1.0 / eig.eigenvalues[j], v)
-        })
+        .map(|j| (sigma + 1.0 / eig.eigenvalues[j], combination(&x, eig.eigenvectors.column(j).iter())))
         .collect();
     pairs.sort_by(|a, b| (a.0 - sigma).abs().total_cmp(&(b.0 - sigma).abs()));
     pairs.truncate(m);
