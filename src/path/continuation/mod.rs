@@ -2080,9 +2080,12 @@ fn classify<P: Problem>(
     let (x, omega, further_modes) = match shifted {
         Some((sigma, f)) if multiplicity > 1 => {
             let mut space = eigenspace(pr, &f, u.len(), sigma, multiplicity);
-            if let Some((adapted, name)) = symmetry_adapted(pr, &f, sigma, &space) {
-                notes.push(format!("the modes are the eigenspace's even and odd combinations under {name}: the directions of the branches that keep or break it"));
-                space = adapted;
+            match symmetry_adapted(pr, &f, sigma, &space) {
+                Some((adapted, name)) => {
+                    notes.push(format!("the modes are the eigenspace's even and odd combinations under {name}: the directions of the branches that keep or break it"));
+                    space = adapted;
+                }
+                None => notes.push("the modes are the eigen solver's basis of the eigenspace (no symmetry of the problem known to map it onto itself): a branch started along one of them need not be a branch of the discrete problem".into()),
             }
             let (omega, x) = space.remove(0);
             (x, omega, space)
