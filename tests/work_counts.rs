@@ -30,8 +30,8 @@ fn a_linear_solve_is_one_assembly_one_factorization_one_solve() {
 }
 
 /// The snap-through roof (two folds, two bifurcations): every event within 15 factorizations
-/// (the budget; measured 4, 7, 14, 4) and the path, less its events, within 1.2 per
-/// Newton iteration (the budget; measured 81 for 96 iterations: per step Newton at the
+/// (the budget; measured 4, 7, 13, 4) and the path, less its events, within 1.2 per
+/// Newton iteration (the budget; measured 82 for 94 iterations: per step Newton at the
 /// predictor, a chord to the tolerance on its factorization, the converged point's tangent and
 /// the count in the step's middle), and so are the path's residuals within 1.5. A fold's
 /// augmented Newton makes one residual pass per iteration (the one-sided difference for g_u; R
@@ -54,14 +54,39 @@ fn snap_through_events_cost_at_most_fifteen_factorizations() {
         let (f, r) = (e.factorizations.unwrap(), e.residual_evaluations.unwrap());
         assert!(r <= f, "fold at p = {}: {r} residuals for {f} factorizations", e.parameter);
     }
-    // Residuals (R alone) on the path, less the events' (measured 101 of 152 for 96 iterations;
-    // the events' 3, 16, 29, 3; one per step's middle, whose count's pass gives the residual of
-    // its first chord iterate): within the 1.5 per iteration.
+    // Residuals (R alone) on the path, less the events' (measured 100 of 135 for 94 iterations;
+    // the events' 3, 12, 17, 3; one per step's middle, whose count's pass gives the residual of
+    // its first chord iterate): within the 1.5 per iteration, and so is the whole run's
+    // (the secant's iterates start from the path's departure from the step's interpolation at the
+    // iterates before: 152 before).
     let located_r: usize = critical.iter().map(|e| e.residual_evaluations.expect("located events record it")).sum();
     let path_r = t.residual_evaluations - located_r;
     assert!((path_r as f64) <= 1.5 * iterations as f64, "{path_r} residuals for {iterations} Newton iterations");
+    let all_r = t.residual_evaluations;
+    assert!((all_r as f64) <= 1.5 * iterations as f64, "{all_r} residuals in the run for {iterations} iterations");
     // The load factor's rate is the load vector: no residual differences anywhere.
     assert_eq!(t.rates_differenced, 0);
+}
+
+/// The free annulus (`studies/annulus_critical_thickness.json`: its rigid motions held by springs
+/// of 10⁻⁹, eigenvalues far nearer zero than the crossing one) buckles at the critical thickness of
+/// the model of revolution on the same meridian mesh (`"model": "axisymmetric"`, 8 elements:
+/// 0.02862836485, −2.11e-5 from the converged value; measured 7.7e-9 apart): the secant on the test
+/// function locates it (before, its Euclidean border overlapped the rigid motions, g kept its sign
+/// and bisection took 23 factorizations), and its path stops at the bound without locating the
+/// crossings past it (before, 65 factorizations were spent there): measured 8 for the event and 20
+/// for the run, 123 before.
+#[test]
+fn a_crossing_next_to_weakly_held_rigid_motions_costs_its_budget_and_nothing_past_the_bound() {
+    let s = run("annulus_critical_thickness");
+    let bifurcations: Vec<_> = s.events.iter().filter(|e| e.kind == "bifurcation").collect();
+    assert_eq!(bifurcations.len(), 1, "{:?}", s.events);
+    let e = bifurcations[0];
+    let revolution = 0.02862836485;
+    assert!((e.parameter - revolution).abs() / revolution < 5e-8, "t_c = {}", e.parameter);
+    assert_eq!(e.located_by, Some(stimshell::path::continuation::Location::TestFunction), "{e:?}");
+    assert!(e.factorizations.unwrap() <= 15, "{e:?}");
+    assert!(s.timing.factorizations <= 25, "{:?}", s.timing);
 }
 
 /// The clamped disc's bifurcation (a stimulus parameter, its rate exact from the point data)

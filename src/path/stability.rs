@@ -63,6 +63,22 @@ pub fn lowest_eigenvalues<P: Problem>(
     Ok(Spectrum { values: order.iter().map(|&i| values[i]).collect(), first_vector, solves })
 }
 
+/// The negative eigenvalue of `K φ = ω M φ` nearest zero and its mode, with the factorization
+/// `f` of K (σ = 0; its inertia must count at least one negative eigenvalue): the most negative
+/// θ = 1/ω. Where an eigenvalue crosses zero inside a step this is the crossing one at the end
+/// where it is negative; the positive eigenvalues nearest zero may be rigid motions held by weak
+/// springs.
+pub fn negative_nearest_zero<P: Problem>(pr: &P, f: &Factorization) -> Result<(Vec<f64>, f64), String> {
+    if f.inertia.negative == 0 {
+        return Err("the tangent has no negative eigenvalue".into());
+    }
+    let mut pairs = shifted_pairs(pr, f, 0.0, Which::SmallestAlgebraic, 1, None)?;
+    match (pairs.values.pop(), pairs.vectors.pop()) {
+        (Some(omega), Some(phi)) if omega < 0.0 => Ok((phi, omega)),
+        (omega, _) => Err(format!("the eigen-solve for the negative eigenvalue nearest zero returned {omega:?}")),
+    }
+}
+
 /// `count` eigenpairs at the `which` end of θ = 1/(ω − σ) by ARPACK's shift-invert with the
 /// factorization `f` of K − σM (see [`shifted_eigenpairs`]).
 fn shifted_pairs<P: Problem>(

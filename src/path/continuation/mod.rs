@@ -643,7 +643,8 @@ fn checked_step<P: Problem>(
     let mut trial = state.clone();
     let mut rejected = 0;
     loop {
-        let (next, mut point) = step(pr, &trial, set)?;
+        let (next, point) = step(pr, &trial, set)?;
+        let (next, mut point) = cut_at_bound(pr, &trial, (next, point), set)?;
         let used = next.s - trial.s;
         let counts = (negative, point.inertia.map(|i| i.negative));
         let may_reject = used > 64.0 * set.ds_min;
@@ -667,6 +668,27 @@ fn checked_step<P: Problem>(
                 rejected += 1;
             }
         }
+    }
+}
+
+/// A step from `a` that passes a bound ends on it (its point at the bound by [`hermite_hit`]),
+/// so that nothing beyond the parameter range is probed or located: measured on the free annulus,
+/// 65 factorizations spent on crossings past the end of its range. Unchanged where the bound is
+/// not passed or cannot be hit from the step's interpolation ([`between`] then brackets it).
+fn cut_at_bound<P: Problem>(
+    pr: &mut P,
+    a: &State,
+    (next, point): (State, Point),
+    set: &Settings,
+) -> Result<(State, Point), ContinuationError> {
+    let passed = [set.bounds.0, set.bounds.1].into_iter().find(|v| (a.p - v) * (next.p - v) < 0.0);
+    let Some(v) = passed else { return Ok((next, point)) };
+    match hermite_hit(pr, a, &next, v, set)? {
+        Some(pt) => {
+            let state = State { ds: next.ds, steps: next.steps, ..pt.state };
+            Ok((state.clone(), Point { state, kind: Kind::Bound, retries: point.retries, ..pt }))
+        }
+        None => Ok((next, point)),
     }
 }
 
@@ -1074,16 +1096,76 @@ fn hermite_root_of_slope(a: &State, b: &State) -> Option<f64> {
 /// The mode nearest zero at `b` by inverse iteration with its factorization (held after its
 /// tangent, so no new one): the border of the test function for a crossing just before `b`.
 fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec<f64>>, ContinuationError> {
-    Ok(pair_at(pr, b, steps)?.map(|(x, _)| x))
-}
-
-/// [`mode_at`] with the mode's eigenvalue estimate (K φ = ω M φ).
-fn pair_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<(Vec<f64>, f64)>, ContinuationError> {
     match pr.factorize(&b.u, b.p) {
-        Ok(f) => Ok(Some(inverse_iteration_steps(pr, &f, b.u.len(), 0.0, steps))),
+        Ok(f) => Ok(Some(inverse_iteration_steps(pr, &f, b.u.len(), 0.0, steps).0)),
         Err(ProblemError::Recoverable(_)) => Ok(None),
         Err(e) => Err(lift(e)),
     }
+}
+
+/// The mode of the eigenvalue that crosses zero inside the step from `a` to `b` (counts `na`,
+/// `nb`; a simple crossing) and its eigenvalue at b: at the end where that eigenvalue is
+/// negative it is the negative one nearest zero (the eigenvalue nearest zero there may be another
+/// one about to cross, or a rigid motion held by weak springs). None where the eigen-solves fail.
+fn crossing_pair<P: Problem>(
+    pr: &mut P,
+    (a, b): (&State, &State),
+    (na, nb): (usize, usize),
+) -> Result<Option<(Vec<f64>, f64)>, ContinuationError> {
+    let negative_at_b = nb > na;
+    let end = if negative_at_b { b } else { a };
+    let f = match pr.factorize(&end.u, end.p) {
+        Ok(f) => f,
+        Err(ProblemError::Recoverable(_)) => return Ok(None),
+        Err(e) => return Err(lift(e)),
+    };
+    let (phi, omega) = match crate::path::stability::negative_nearest_zero(pr, &f) {
+        Ok(pair) => pair,
+        // Too few unknowns for the Lanczos solver: the eigenvalue nearest zero, if negative.
+        Err(_) => match inverse_iteration(pr, &f, end.u.len(), 0.0) {
+            (phi, omega) if omega < 0.0 => (phi, omega),
+            _ => return Ok(None),
+        },
+    };
+    if negative_at_b {
+        return Ok(Some((phi, omega)));
+    }
+    match pr.factorize(&b.u, b.p) {
+        Ok(f) => Ok(Some((phi.clone(), eigenvalue_along(pr, &f, &phi)))),
+        Err(ProblemError::Recoverable(_)) => Ok(None),
+        Err(e) => Err(lift(e)),
+    }
+}
+
+/// The test function of a crossing along the mode φ at (u, p), with the factorization it used
+/// and that factorization's shift: g = σ + φᵀMφ/(Mφ·(K − σM)⁻¹Mφ), the minimally augmented
+/// system's −1/(cᵀK⁻¹b) with both borders Mφ, which changes sign with the eigenvalue near φ and
+/// equals it where φ is its mode. Other modes enter by their M-overlap with φ, which vanishes for
+/// eigenvectors; a Euclidean border (b = c = φ) overlaps every mode, and one far nearer zero than
+/// the crossing eigenvalue (a rigid motion held by weak springs) then sets g at both ends: on the
+/// free annulus (springs 10⁻⁹) g = −1.71e-12 and −1.65e-12 across the crossing of ω = −4.9e-5.
+/// σ = 0 but where K is singular to round-off: there K − σM with σ = [`Problem::round_off_shift`],
+/// so that an iterate that lands on the point still measures g and has an error of its own. None
+/// where K is singular and the problem has no shifted factorization (g = 0 to round-off).
+fn crossing_test<P: Problem>(
+    pr: &mut P,
+    u: &[f64],
+    p: f64,
+    phi: &[f64],
+) -> Result<Option<(f64, f64, Factorization)>, ProblemError> {
+    let (sigma, f) = match pr.factorize(u, p) {
+        Ok(f) => (0.0, f),
+        Err(ProblemError::Recoverable(_)) => {
+            let sigma = pr.round_off_shift();
+            match pr.factorize_shifted(u, p, sigma) {
+                Ok(f) => (sigma, f),
+                Err(ProblemError::Recoverable(_)) => return Ok(None),
+                Err(e) => return Err(e),
+            }
+        }
+        Err(e) => return Err(e),
+    };
+    Ok(Some((sigma + eigenvalue_along(pr, &f, phi), sigma, f)))
 }
 
 /// The Rayleigh estimate xᵀMx/(Mx·A⁻¹Mx) along the direction x with the factorization `f` of
@@ -1264,7 +1346,7 @@ fn bifurcation_by_secant<P: Problem>(
     set: &Settings,
     range: f64,
 ) -> Result<Secant, ContinuationError> {
-    let Some((phi, omega_b)) = pair_at(pr, b, 6)? else { return Ok(Secant::Failed) };
+    let Some((phi, omega_b)) = crossing_pair(pr, (a, b), (na, nb))? else { return Ok(Secant::Failed) };
     let h = b.s - a.s;
     let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
     // Next to the singular point the corrector leaves an error along the mode of about the
@@ -1273,12 +1355,9 @@ fn bifurcation_by_secant<P: Problem>(
     let mut near_mode: Option<Vec<f64>> = None;
     let mut neutral = false;
     let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
-        let Some((g_b, _)) = crate::path::critical::test_function(pr, &b.u, b.p, &phi)? else { return Ok(None) };
-        let Some((g_a, f_a)) = crate::path::critical::test_function(pr, &a.u, a.p, &phi)? else { return Ok(None) };
-        if at_round_off(pr, omega_b) && {
-            let omega_a = eigenvalue_along(pr, &f_a, &phi);
-            at_round_off(pr, omega_a)
-        } {
+        let Some((g_b, ..)) = crossing_test(pr, &b.u, b.p, &phi)? else { return Ok(None) };
+        let Some((g_a, ..)) = crossing_test(pr, &a.u, a.p, &phi)? else { return Ok(None) };
+        if at_round_off(pr, omega_b) && at_round_off(pr, g_a) {
             neutral = true;
             return Ok(None);
         }
@@ -1287,8 +1366,16 @@ fn bifurcation_by_secant<P: Problem>(
         }
         let mut last: (Vec<f64>, f64) = (a.u.clone(), a.p);
         let near = &mut near_mode;
+        // The path's departures from the step's Hermite interpolation at the iterates so far:
+        // smooth in σ, so the next iterate's guess adds their linear fit at its σ, and its
+        // corrector starts within a small fraction of the interpolation's error.
+        let mut departures: Vec<Departure> = Vec::new();
         let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
-            let (guess, on_plane) = hermite_point(a, b, sigma / h);
+            let (mut guess, on_plane) = hermite_point(a, b, sigma / h);
+            if let Some((du, dp)) = departure_at(&departures, sigma) {
+                guess.0.iter_mut().zip(&du).for_each(|(x, d)| *x += d);
+                guess.1 += dp;
+            }
             let load = load_at(pr, guess.1)?;
             // A thousand times tighter than the path, on the previous iterate's factorization
             // while it contracts; where round-off forbids that, Newton to the path's tolerance,
@@ -1303,17 +1390,18 @@ fn bifurcation_by_secant<P: Problem>(
                 }
                 Err(e) => return Err(e),
             };
-            let du: Vec<f64> = c.u.iter().zip(&guess.0).map(|(x, y)| x - y).collect();
-            if wdot(a.w, &du, c.p - guess.1, &du, c.p - guess.1).sqrt() > 0.2 * h {
+            let (interpolated, _) = hermite_point(a, b, sigma / h);
+            let du: Vec<f64> = c.u.iter().zip(&interpolated.0).map(|(x, y)| x - y).collect();
+            let dp = c.p - interpolated.1;
+            if wdot(a.w, &du, dp, &du, dp).sqrt() > 0.2 * h {
                 return Err(ProblemError::Recoverable("an iterate left the step's interpolation".into()));
             }
-            // Singular to machine precision: g = 0 to round-off, this is the point.
-            let g = match crate::path::critical::test_function(pr, &c.u, c.p, &phi)? {
-                Some((g, f)) => {
-                    // Close to the point: its mode from this factorization (solves only), the
-                    // mode recorded should the point itself be singular to round-off.
+            departures.push(Departure { sigma, du, dp });
+            let g = match crossing_test(pr, &c.u, c.p, &phi)? {
+                Some((g, sigma, f)) => {
+                    // Close to the point: its mode from this factorization (solves only).
                     if g.abs() < 1e-6 * g_a.abs() {
-                        *near = Some(inverse_iteration(pr, &f, c.u.len(), 0.0).0);
+                        *near = Some(inverse_iteration(pr, &f, c.u.len(), sigma).0);
                     }
                     g
                 }
@@ -1333,13 +1421,8 @@ fn bifurcation_by_secant<P: Problem>(
     set_tangent(pr, &mut pt, a, set);
     let counts = (Some(na), Some(nb));
     // Where g vanished exactly (the point singular to round-off) and no iterate came near it, the
-    // recorded mode is b's, converged further (b may be close to the crossing, where the
-    // eigenvalue next to zero is not far below the rest).
-    let guess = match near_mode {
-        Some(m) => m,
-        None if moved == 0.0 => mode_at(pr, b, 30)?.unwrap_or(phi),
-        None => phi,
-    };
+    // recorded mode is the crossing one from the step's end (converged by the eigen-solve).
+    let guess = near_mode.unwrap_or(phi);
     let mut pt = classify(pr, pt, counts, 1, (Location::TestFunction, moved), Some(&guess))?;
     if let (Some(c), Some(why)) = (pt.critical.as_mut(), stalled) {
         c.notes.push(format!(
@@ -1347,6 +1430,29 @@ fn bifurcation_by_secant<P: Problem>(
         ));
     }
     Ok(Secant::Located(Box::new(pt)))
+}
+
+/// A converged iterate's departure from the step's Hermite interpolation at its σ.
+struct Departure {
+    sigma: f64,
+    du: Vec<f64>,
+    dp: f64,
+}
+
+/// The departure at σ from the two recorded nearest it in σ (linear, extrapolated beyond them),
+/// or from the one recorded; None before any.
+fn departure_at(recorded: &[Departure], sigma: f64) -> Option<(Vec<f64>, f64)> {
+    let mut by_distance: Vec<&Departure> = recorded.iter().collect();
+    by_distance.sort_by(|x, y| (x.sigma - sigma).abs().total_cmp(&(y.sigma - sigma).abs()));
+    match by_distance[..] {
+        [] => None,
+        [d] => Some((d.du.clone(), d.dp)),
+        [d0, d1, ..] => {
+            let t = if d1.sigma == d0.sigma { 0.0 } else { (sigma - d0.sigma) / (d1.sigma - d0.sigma) };
+            let du = d0.du.iter().zip(&d1.du).map(|(x, y)| x + t * (y - x)).collect();
+            Some((du, d0.dp + t * (d1.dp - d0.dp)))
+        }
+    }
 }
 
 /// A multiple crossing inside the step from `a` to `b` (the count changes by m = |na − nb| ≥ 2):
@@ -1744,9 +1850,7 @@ fn bifurcation_on_path<P: Problem>(
     let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
         let scale = load_at(pr, a.p + sigma * a.tp)?;
         let c = correct(pr, a, sigma, set, scale)?;
-        // Singular to machine precision: g = 0 to round-off, this is the point (its
-        // classification then notes the singular tangent and shifts to find the mode).
-        let g = crate::path::critical::test_function(pr, &c.u, c.p, phi)?.map_or(0.0, |(g, _)| g);
+        let g = crossing_test(pr, &c.u, c.p, phi)?.map_or(0.0, |(g, ..)| g);
         Ok((g, segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
     };
     // A corrector that fails near the singular point ends this method: bisection takes over.
