@@ -90,7 +90,7 @@ fn abd_of_cross_and_angle_plies_match_classical_lamination_theory() {
         let (a, b, d) = abd(&plies);
         let scale = a.abs().max();
         assert!(rel(&s.membrane, &a, scale) < 1e-14, "{lay:?}: A {} vs {a}", s.membrane);
-        assert!(rel(&s.coupling, &b, scale) < 1e-14, "{lay:?}: B {} vs {b}", s.coupling);
+        assert!(rel(&s.coupling(), &b, scale) < 1e-14, "{lay:?}: B {} vs {b}", s.coupling());
         assert!(rel(&s.bending, &d, scale) < 1e-14, "{lay:?}: D {} vs {d}", s.bending);
     }
     // The lay-ups' signatures, so that a transposed angle or a flipped stack would show.
@@ -98,8 +98,8 @@ fn abd_of_cross_and_angle_plies_match_classical_lamination_theory() {
         .section(&forms, &here())
         .unwrap();
     let b11 = (q_bar(&ply(1.0, 90.0))[(0, 0)] - q_bar(&ply(1.0, 0.0))[(0, 0)]) / 8.0;
-    assert!((s.coupling[(0, 0)] - b11).abs() < 1e-14 * b11.abs() && b11 < 0.0);
-    assert!((s.coupling[(1, 1)] + b11).abs() < 1e-14 * b11.abs());
+    assert!((s.coupling()[(0, 0)] - b11).abs() < 1e-14 * b11.abs() && b11 < 0.0);
+    assert!((s.coupling()[(1, 1)] + b11).abs() < 1e-14 * b11.abs());
 }
 
 /// On a skew, stretched parametrization (A₁ = 2 e_x, A₂ = 0.5 e_x + 1.5 e_y) and a material

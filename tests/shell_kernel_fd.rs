@@ -26,7 +26,7 @@ fn coupled_case(seed: u64, with_stimulus: bool) -> Case {
     let mut c = case(seed, with_stimulus);
     let mut rng = StdRng::seed_from_u64(seed ^ 0xb0b);
     let m = nalgebra::Matrix3::from_fn(|_, _| rng.random_range(-0.1..0.1));
-    c.section.coupling = m + m.transpose();
+    c.section = Section::with(c.section.membrane, c.section.bending, m + m.transpose(), c.section.surface().copied());
     assert!(c.section.is_coupled());
     c
 }
@@ -45,7 +45,7 @@ fn helfrich(rng: &mut StdRng) -> surface::Helfrich {
 fn surface_case(seed: u64, with_stimulus: bool) -> Case {
     let mut c = case(seed, with_stimulus);
     let mut rng = StdRng::seed_from_u64(seed ^ 0x5eed);
-    c.section.surface = Some(helfrich(&mut rng));
+    c.section = Section::with(c.section.membrane, c.section.bending, c.section.coupling(), Some(helfrich(&mut rng)));
     if seed.is_multiple_of(2) {
         c.section.bending = nalgebra::Matrix3::zeros();
     }
@@ -161,7 +161,7 @@ fn surface_material_energy_is_the_helfrich_density() {
         let mut c = surface_case(seed, false);
         c.section.bending = nalgebra::Matrix3::zeros();
         c.section.membrane = nalgebra::Matrix3::zeros();
-        let h = c.section.surface.unwrap();
+        let h = *c.section.surface().unwrap();
         let b = BasisDerivs { d: [&c.basis[0], &c.basis[1]], dd: [&c.basis[2], &c.basis[3], &c.basis[4]] };
         let rf = Forms::new(c.reference).unwrap();
         let cur = Forms::new(current_frame(&c.reference, &b, &c.u)).unwrap();
@@ -189,10 +189,11 @@ fn coupling_energy_is_the_mixed_product() {
         add_point(&rf, &cur, s, &c.natural, &b, 0.7, Order::Energy, &mut e, &mut r, &mut k);
         e
     };
-    let bare = Section { coupling: nalgebra::Matrix3::zeros(), ..c.section };
+    let bare =
+        Section::with(c.section.membrane, c.section.bending, nalgebra::Matrix3::zeros(), c.section.surface().copied());
     let (eps, kap) = strains(&rf, &cur);
     let (de, dk) = (eps - c.natural.strain, kap - c.natural.bending);
-    let mixed = 0.7 * c.natural.density_ratio * de.dot(&(c.section.coupling * dk));
+    let mixed = 0.7 * c.natural.density_ratio * de.dot(&(c.section.coupling() * dk));
     let (with, without) = (energy(&c.section), energy(&bare));
     assert!((with.total() - without.total() - mixed).abs() <= 1e-14 * with.total().abs().max(mixed.abs()));
     assert!((with.stretching - without.stretching - 0.5 * mixed).abs() <= 1e-14 * with.total().abs());
@@ -237,20 +238,20 @@ fn point_rate_agrees_with_residual_difference_along_the_data() {
             m + m.transpose()
         };
         let coupling = if c.section.is_coupled() { sym(&mut rng) * 0.3 } else { nalgebra::Matrix3::zeros() };
-        let surface = if c.section.surface.is_some() { helfrich(&mut rng) } else { surface::Helfrich::zero() };
+        let surface = if c.section.surface().is_some() { helfrich(&mut rng) } else { surface::Helfrich::zero() };
         let sr = SectionRate { membrane: sym(&mut rng), bending: sym(&mut rng), coupling, surface };
         let nr = NaturalRate { strain: rv(&mut rng, 0.1), bending: rv(&mut rng, 0.4), density_ratio: 0.7 };
         let at = |p: f64| {
-            let section = Section {
-                membrane: c.section.membrane + sr.membrane * p,
-                bending: c.section.bending + sr.bending * p,
-                coupling: c.section.coupling + sr.coupling * p,
-                surface: c.section.surface.map(|h| surface::Helfrich {
+            let section = Section::with(
+                c.section.membrane + sr.membrane * p,
+                c.section.bending + sr.bending * p,
+                c.section.coupling() + sr.coupling * p,
+                c.section.surface().map(|h| surface::Helfrich {
                     bending: h.bending + sr.surface.bending * p,
                     gaussian: h.gaussian + sr.surface.gaussian * p,
                     spontaneous: h.spontaneous + sr.surface.spontaneous * p,
                 }),
-            };
+            );
             let natural = Natural {
                 strain: c.natural.strain + nr.strain * p,
                 bending: c.natural.bending + nr.bending * p,

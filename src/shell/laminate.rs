@@ -77,19 +77,14 @@ impl Laminate {
     /// `at`: the point's position variables (a material direction given as an angle field).
     pub fn section(&self, reference: &Forms, at: &PointVars) -> Result<Section, String> {
         let frames = self.ply_frames(reference, at)?;
-        let mut s = Section {
-            membrane: Matrix3::zeros(),
-            bending: Matrix3::zeros(),
-            coupling: Matrix3::zeros(),
-            surface: None,
-        };
+        let (mut a, mut b, mut d) = (Matrix3::zeros(), Matrix3::zeros(), Matrix3::zeros());
         for ((ply, (z0, z1)), frame) in self.plies.iter().zip(self.heights()).zip(&frames) {
             let c = ply_moduli_voigt(reference, frame, ply.moduli());
-            s.membrane += c * (z1 - z0);
-            s.coupling += c * (0.5 * (z1 * z1 - z0 * z0));
-            s.bending += c * ((z1 * z1 * z1 - z0 * z0 * z0) / 3.0);
+            a += c * (z1 - z0);
+            b += c * (0.5 * (z1 * z1 - z0 * z0));
+            d += c * ((z1 * z1 * z1 - z0 * z0 * z0) / 3.0);
         }
-        Ok(s)
+        Ok(Section::with(a, d, b, None))
     }
 
     /// Natural strains of the plies' expansions and curvatures times `amount`: `(ε̄, κ̄)`
@@ -137,8 +132,9 @@ impl Laminate {
 pub fn stiffness_6(s: &Section) -> Matrix6<f64> {
     let mut m = Matrix6::zeros();
     m.fixed_view_mut::<3, 3>(0, 0).copy_from(&s.membrane);
-    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&s.coupling);
-    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&s.coupling.transpose());
+    let b = s.coupling();
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&b);
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&b.transpose());
     m.fixed_view_mut::<3, 3>(3, 3).copy_from(&s.bending);
     m
 }

@@ -118,16 +118,24 @@ pub fn lame_plane_stress(young: f64, poisson: f64) -> (f64, f64) {
 /// `A = t C`, `B = 0`, `D = (t³/12) C`; a multilayer's equivalent monolayer about its neutral
 /// plane has `B = 0` too (THEORY §3); a laminate about its mid-plane has `B ≠ 0` unless its
 /// lay-up is symmetric.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Section {
     /// `A` (`t Cᵐ` for a monolayer), N/m.
     pub membrane: Matrix3<f64>,
     /// `D` (`(t³/12) Cᵇ` for a monolayer), N·m.
     pub bending: Matrix3<f64>,
-    /// `B`, N; zero for a section without membrane–bending coupling.
+    /// The parts most sections lack, boxed: a section is stored per Gauss point, and inline they
+    /// cost 104 bytes a point (Scordelis–Lo 128², 262 144 points: 28 MB of a 608 MB peak).
+    pub extra: Option<Box<SectionExtra>>,
+}
+
+/// The rarer parts of a [`Section`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectionExtra {
+    /// `B`, N (an unsymmetric laminate about its mid-plane).
     pub coupling: Matrix3<f64>,
     /// Helfrich bending on the current surface ([`surface`]), added to the quadratic energy of
-    /// `A`, `B`, `D`; None for a shell section.
+    /// `A`, `B`, `D`.
     pub surface: Option<surface::Helfrich>,
 }
 
@@ -144,30 +152,49 @@ impl Section {
         Section {
             membrane: elasticity_voigt(&g, membrane.0, membrane.1) * t,
             bending: elasticity_voigt(&g, bending.0, bending.1) * (t * t * t / 12.0),
-            coupling: Matrix3::zeros(),
-            surface: None,
+            extra: None,
         }
+    }
+
+    /// The section with coupling `B` and Helfrich bending (none stored where both are absent).
+    pub fn with(
+        membrane: Matrix3<f64>,
+        bending: Matrix3<f64>,
+        coupling: Matrix3<f64>,
+        surface: Option<surface::Helfrich>,
+    ) -> Self {
+        let rare = surface.is_some() || coupling.iter().any(|b| *b != 0.0);
+        Section { membrane, bending, extra: rare.then(|| Box::new(SectionExtra { coupling, surface })) }
+    }
+
+    /// `B`, N (zero for a section without membrane–bending coupling).
+    pub fn coupling(&self) -> Matrix3<f64> {
+        self.extra.as_ref().map_or_else(Matrix3::zeros, |e| e.coupling)
+    }
+
+    /// A surface material's Helfrich bending; None for a shell section.
+    pub fn surface(&self) -> Option<&surface::Helfrich> {
+        self.extra.as_ref().and_then(|e| e.surface.as_ref())
     }
 
     /// Whether the section couples membrane and bending (`B ≠ 0`).
     pub fn is_coupled(&self) -> bool {
-        self.coupling.iter().any(|b| *b != 0.0)
+        self.extra.as_ref().is_some_and(|e| e.coupling.iter().any(|b| *b != 0.0))
     }
 
     /// Whether the kernel takes its general path (coupling or a surface material's bending),
     /// which costs about a third more per point.
     fn is_general(&self) -> bool {
-        self.is_coupled() || self.surface.is_some()
+        self.is_coupled() || self.surface().is_some()
     }
 
     /// Resultants `(n, m) = (A de + B dk, B de + D dk)` of the strain differences
     /// `de = ε − ε̄`, `dk = κ − κ̄` (strain Voigt form).
     pub fn resultants(&self, de: &Voigt, dk: &Voigt) -> (Voigt, Voigt) {
         let (n, m) = (self.membrane * de, self.bending * dk);
-        if self.is_coupled() {
-            (n + self.coupling * dk, m + self.coupling * de)
-        } else {
-            (n, m)
+        match &self.extra {
+            Some(e) => (n + e.coupling * dk, m + e.coupling * de),
+            None => (n, m),
         }
     }
 }
@@ -232,8 +259,8 @@ impl SectionRate {
         SectionRate {
             membrane: (plus.membrane - minus.membrane) * s,
             bending: (plus.bending - minus.bending) * s,
-            coupling: (plus.coupling - minus.coupling) * s,
-            surface: match (minus.surface, plus.surface) {
+            coupling: (plus.coupling() - minus.coupling()) * s,
+            surface: match (minus.surface(), plus.surface()) {
                 (Some(a), Some(b)) => surface::Helfrich {
                     bending: (b.bending - a.bending) * s,
                     gaussian: (b.gaussian - a.gaussian) * s,
@@ -597,9 +624,13 @@ impl PointStress {
         let mut n_p = self.n_res * wr + (sr.membrane * self.de - section.membrane * nr.strain) * self.w;
         let mut m_p = self.m_res * wr + (sr.bending * self.dk - section.bending * nr.bending) * self.w;
         // B enters n through κ − κ̄ and m through ε − ε̄.
-        n_p += (sr.coupling * self.dk - section.coupling * nr.bending) * self.w;
-        m_p += (sr.coupling * self.de - section.coupling * nr.strain) * self.w;
-        if let Some(h) = &section.surface {
+        n_p += sr.coupling * self.dk * self.w;
+        m_p += sr.coupling * self.de * self.w;
+        if let Some(e) = &section.extra {
+            n_p -= e.coupling * nr.bending * self.w;
+            m_p -= e.coupling * nr.strain * self.w;
+        }
+        if let Some(h) = section.surface() {
             let (nh, mh) = surface::rate_terms(h, &sr.surface, forms.0, forms.1);
             n_p += nh * self.w;
             m_p += mh * self.w;
@@ -625,7 +656,7 @@ fn point_energy(
     // With coupling each part carries half of the coupling energy (ε − ε̄)·B(κ − κ̄).
     energy.stretching += 0.5 * w * de.dot(&n_res);
     energy.bending += 0.5 * w * dk.dot(&m_res);
-    let (n_res, m_res) = match &section.surface {
+    let (n_res, m_res) = match section.surface() {
         None => (n_res, m_res),
         Some(h) => {
             let (wh, nh, mh) = surface::terms(h, reference, current);
@@ -770,7 +801,7 @@ impl FrameHessian {
 /// material's Helfrich part.
 fn material_matrix(forms: (&Forms, &Forms), section: &Section) -> Matrix6<f64> {
     let mut c = laminate::stiffness_6(section);
-    if let Some(h) = &section.surface {
+    if let Some(h) = section.surface() {
         c += surface::hessian(h, forms.0, forms.1);
     }
     c

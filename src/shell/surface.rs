@@ -189,11 +189,11 @@ impl SurfaceMaterial {
     /// (`D = 0`), the Helfrich part.
     pub fn section(&self, reference: &Forms) -> super::Section {
         let g = reference.metric_inverse();
-        super::Section {
-            membrane: super::elasticity_voigt(&g, self.area - self.shear, self.shear),
-            bending: nalgebra::Matrix3::zeros(),
-            coupling: nalgebra::Matrix3::zeros(),
-            surface: Some(self.helfrich),
-        }
+        super::Section::with(
+            super::elasticity_voigt(&g, self.area - self.shear, self.shear),
+            nalgebra::Matrix3::zeros(),
+            nalgebra::Matrix3::zeros(),
+            Some(self.helfrich),
+        )
     }
 }
