@@ -524,6 +524,15 @@ fn correct_from<P: Problem>(
     Err(ProblemError::Recoverable(format!("corrector did not converge in {} iterations", set.max_iterations)))
 }
 
+/// The load scale at p inside the step from `a` to `b`: linear in p between the ends' (which the
+/// problem holds since their steps). A convergence test cannot tell it from p's own, which costs
+/// a stimulus parameter a residual pass (at every step's middle and every iterate of a location).
+fn load_inside<P: Problem>(pr: &mut P, (a, b): (&State, &State), p: f64) -> Result<f64, ProblemError> {
+    let (la, lb) = (load_at(pr, a.p)?, load_at(pr, b.p)?);
+    let t = if b.p == a.p { 0.0 } else { ((p - a.p) / (b.p - a.p)).clamp(0.0, 1.0) };
+    Ok(la + t * (lb - la))
+}
+
 /// The effective load at parameter p, the load part of the [`Convergence`] test.
 fn load_at<P: Problem>(pr: &mut P, p: f64) -> Result<f64, ProblemError> {
     Ok(pr.residual_scale(p)?.max(f64::MIN_POSITIVE))
@@ -717,7 +726,8 @@ fn probe_middle<P: Problem>(
     // tolerance, if looser), where the iterate is 1e-5 of the load from the path.
     let loose = Settings { tolerance: set.tolerance.max(1e-5), ..set.clone() };
     let chord = if set.locate.any() { Chord::Count(&b.u, b.p) } else { Chord::Keep(&b.u, b.p) };
-    let corrected = load_at(pr, p).and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, chord));
+    let corrected =
+        load_inside(pr, (a, b), p).and_then(|load| correct_from(pr, a, sigma, (u.clone(), p), &loose, load, chord));
     let c = match corrected {
         Ok(c) => c,
         Err(ProblemError::Recoverable(why)) => {
@@ -1376,7 +1386,7 @@ fn bifurcation_by_secant<P: Problem>(
                 guess.0.iter_mut().zip(&du).for_each(|(x, d)| *x += d);
                 guess.1 += dp;
             }
-            let load = load_at(pr, guess.1)?;
+            let load = load_inside(pr, (a, b), guess.1)?;
             // A thousand times tighter than the path, on the previous iterate's factorization
             // while it contracts; where round-off forbids that, Newton to the path's tolerance,
             // whose last step lands far below it.
@@ -1479,7 +1489,7 @@ fn multiple_by_secant<P: Problem>(
     let sigma_b = b.s - a.s;
     let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
     let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
-        let scale = load_at(pr, a.p + sigma * a.tp)?;
+        let scale = load_inside(pr, (a, b), a.p + sigma * a.tp)?;
         let c = correct(pr, a, sigma, set, scale)?;
         let line = f_a + (f_b - f_a) * sigma / sigma_b;
         let mean = cluster(pr, &c.u, c.p, m, line)?.map_or(0.0, |c| c.mean);
@@ -1924,8 +1934,8 @@ fn hermite_hit<P: Problem>(
     // Corrected onto the path first (on b's factorization while it contracts), so that the
     // natural-parameter Newton starts next to the point like a located one.
     let (guess, sigma) = hermite_point(a, b, t);
-    let corrected =
-        load_at(pr, guess.1).and_then(|load| correct_from(pr, a, sigma, guess, set, load, Chord::At(&b.u, b.p)));
+    let corrected = load_inside(pr, (a, b), guess.1)
+        .and_then(|load| correct_from(pr, a, sigma, guess, set, load, Chord::At(&b.u, b.p)));
     let u = match corrected {
         Ok(c) => c.u,
         Err(ProblemError::Fatal(m)) => return Err(ContinuationError::Fatal(m)),
