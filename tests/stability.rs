@@ -287,6 +287,31 @@ fn dielectric_film_buckles_at_the_critical_voltage() {
     assert!((bif[0].parameter - vc).abs() < 0.01 * vc);
 }
 
+/// The film's crossing located from four different step sequences (5, 7, 11 and 13 steps: other
+/// brackets, other secant iterates): each pair agrees within the sum of their reported
+/// `parameter_error` (measured: 5 and 13 steps 4.1e-6 V apart, reported 3.3e-7 and 4.1e-6 — the
+/// eigenvalue's round-off over its slope is the floor of the first), and each error is within the
+/// issue's 1e-9 relative.
+#[test]
+fn located_crossings_agree_within_their_reported_errors() {
+    let located: Vec<(f64, f64)> = [5, 7, 11, 13]
+        .iter()
+        .map(|&n| {
+            let mut d = shipped("dielectric_film.json");
+            d["parameter"]["steps"] = json!(n);
+            let s = run(&d, &format!("film-steps-{n}"));
+            let e = s.events.iter().find(|e| e.kind == "bifurcation").expect("the film buckles");
+            (e.parameter, e.parameter_error.expect("a located point reports its error"))
+        })
+        .collect();
+    for (i, &(p, e)) in located.iter().enumerate() {
+        assert!(e <= 1e-9 * p, "V_c = {p}: error {e:e}");
+        for &(q, f) in &located[i + 1..] {
+            assert!((p - q).abs() <= e + f, "V_c = {p} ± {e:e} and {q} ± {f:e} disagree");
+        }
+    }
+}
+
 #[test]
 fn branch_switching_reaches_the_cylindrical_plate_without_imposed_anisotropy() {
     let mut d = shipped("plate_natural_curvature.json");

@@ -1178,6 +1178,16 @@ fn crossing_test<P: Problem>(
     Ok(Some((sigma + eigenvalue_along(pr, &f, phi), sigma, f)))
 }
 
+/// The accuracy in p attainable for the zero of an eigenvalue (or of a test function equal to it
+/// at its mode) that changes by `slope` per unit of p: the eigenvalue's round-off, ε × the
+/// spectral scale, over the slope. A location's error is at least this: measured, the located
+/// parameter of the same crossing moved by up to 9e-8 V (dielectric film) and 7e-14 (roof's
+/// second bifurcation) between builds whose arithmetic differed only in rounding, where the
+/// secant's own estimate said 2.5e-8 and 9.4e-15 and this bound says 3.3e-7 and 6.3e-12.
+fn round_off_in_p<P: Problem>(pr: &P, slope: f64) -> f64 {
+    f64::EPSILON * pr.spectral_scale() / slope.abs().max(f64::MIN_POSITIVE)
+}
+
 /// The Rayleigh estimate xᵀMx/(Mx·A⁻¹Mx) along the direction x with the factorization `f` of
 /// A = K − σM: ω − σ for an eigenvector of K φ = ω M φ; one solve.
 fn eigenvalue_along<P: Problem>(pr: &mut P, f: &Factorization, x: &[f64]) -> f64 {
@@ -1364,9 +1374,11 @@ fn bifurcation_by_secant<P: Problem>(
     // just below the tolerance, Newton's far below): each iterate is polished.
     let mut near_mode: Option<Vec<f64>> = None;
     let mut neutral = false;
+    let mut floor = 0.0;
     let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
         let Some((g_b, ..)) = crossing_test(pr, &b.u, b.p, &phi)? else { return Ok(None) };
         let Some((g_a, ..)) = crossing_test(pr, &a.u, a.p, &phi)? else { return Ok(None) };
+        floor = round_off_in_p(pr, (g_b - g_a) / (b.p - a.p));
         if at_round_off(pr, omega_b) && at_round_off(pr, g_a) {
             neutral = true;
             return Ok(None);
@@ -1428,6 +1440,7 @@ fn bifurcation_by_secant<P: Problem>(
         Ok(None) | Err(ProblemError::Recoverable(_)) => return Ok(Secant::Failed),
         Err(e) => return Err(lift(e)),
     };
+    let moved = moved.max(floor);
     set_tangent(pr, &mut pt, a, set);
     let counts = (Some(na), Some(nb));
     // Where g vanished exactly (the point singular to round-off) and no iterate came near it, the
@@ -1521,6 +1534,7 @@ fn multiple_by_secant<P: Problem>(
         Ok(None) | Err(ProblemError::Recoverable(_)) => (pt, moved),
         Err(e) => return Err(lift(e)),
     };
+    let moved = moved.max(round_off_in_p(pr, (f_b - f_a) / (b.p - a.p)));
     set_tangent(pr, &mut pt, a, set);
     Ok(Some(classify(pr, pt, (Some(na), Some(nb)), m, (Location::ClusterSecant, moved), None)?))
 }
@@ -1864,12 +1878,14 @@ fn bifurcation_on_path<P: Problem>(
         Ok((g, segment_point(a, sigma, c, (a.tu.clone(), a.tp), None, Kind::Bifurcation)))
     };
     // A corrector that fails near the singular point ends this method: bisection takes over.
+    let mut floor = 0.0;
     let found = (|| -> Result<Option<(Point, f64)>, ProblemError> {
-        let (g_lo, _) = eval(pr, br.lo)?;
-        let (g_hi, _) = eval(pr, br.hi)?;
+        let (g_lo, lo) = eval(pr, br.lo)?;
+        let (g_hi, hi) = eval(pr, br.hi)?;
         if !(g_lo * g_hi <= 0.0) {
             return Ok(None);
         }
+        floor = round_off_in_p(pr, (g_hi - g_lo) / (hi.state.p - lo.state.p));
         illinois(pr, (br.lo, g_lo), (br.hi, g_hi), tol, &mut eval)
     })();
     let (mut pt, moved) = match found {
@@ -1878,7 +1894,7 @@ fn bifurcation_on_path<P: Problem>(
         Err(e) => return Err(lift(e)),
     };
     set_tangent(pr, &mut pt, a, set);
-    Ok(Some((pt, moved)))
+    Ok(Some((pt, moved.max(floor))))
 }
 
 /// The path tangent and inertia at a located point inside a segment from `a` (oriented along
