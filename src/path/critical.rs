@@ -7,7 +7,7 @@
 //! folds (and transcritical points), so Newton converges quadratically from a point located
 //! roughly by regula falsi. At a symmetric pitchfork it is singular (the energy is even in the
 //! mode's amplitude, so g_u·φ = 0 and (φ, 0) is a null vector): there the driver finds the zero
-//! of g along the path instead ([`test_function`]).
+//! of a test function along the path instead (with borders Mφ, `path::continuation`).
 //!
 //! With K symmetric the left and right null vectors coincide, so g_u = −vᵀ(∂K/∂u)v and
 //! g_p = −vᵀ(∂K/∂p)v. Both are third derivatives of the energy along v and are taken by one-sided
@@ -144,21 +144,6 @@ pub fn locate<P: Problem>(
         }
     }
     Err(ProblemError::Recoverable(format!("augmented Newton did not converge in {} iterations", set.max_iterations)))
-}
-
-/// The test function g(u, p) of border φ and the factorization of K(u, p) it was solved with:
-/// None when K is singular to round-off (g = 0 there).
-pub fn test_function<P: Problem>(
-    pr: &mut P,
-    u: &[f64],
-    p: f64,
-    phi: &[f64],
-) -> Result<Option<(f64, Factorization)>, ProblemError> {
-    match border(pr, u, p, phi) {
-        Ok((_, g, f)) => Ok(Some((g, f))),
-        Err(ProblemError::Recoverable(_)) => Ok(None),
-        Err(e) => Err(e),
-    }
 }
 
 /// Factorizes K(u, p) and solves the bordered system: v = z/(φᵀz), g = −1/(φᵀz) with K z = φ;

@@ -4,7 +4,7 @@
 //! negative eigenvalues comes from the LDLᵀ inertia (Sylvester) and needs no eigen-solve.
 
 use crate::path::problem::{Factorization, Problem};
-use stimshell_arpack::{eigs_shift_invert_which, Eigenpairs, Options, Which};
+use stimshell_arpack::{eigs_shift_invert_which, ArpackError, Eigenpairs, Options, Which};
 
 /// The lowest eigenvalues (nearest zero) of the tangent at a state.
 #[derive(Clone, Debug, PartialEq)]
@@ -118,17 +118,31 @@ pub fn shifted_eigenpairs(
     solve: &mut dyn FnMut(&mut [f64]),
     mass: &mut dyn FnMut(&[f64], &mut [f64]),
 ) -> Result<Eigenpairs, String> {
-    let mut opts = Options::new(count);
-    // Shells have clustered spectra: 3–4 × nev Lanczos vectors converge in a few restarts.
-    opts.ncv = Some((4 * count + 1).max(20).min(n));
-    opts.tol = 1e-10;
-    opts.start = warm.map(|w| w.to_vec());
+    // First a small Lanczos basis, 2·nev + 2 vectors (at least 8), for at most 30 restarts: a
+    // warm-started call costs at least ncv operator applications, and with the previous step's
+    // vector the restarts are few (roof 24×24, 28 per-step calls for 3 values: 686 applications
+    // against 861 with the large basis, the same eigenvalues to 1.3e-13 of their scale). A
+    // clustered spectrum (the axially compressed cylinder's pairs) does not converge in it: then
+    // max(4·nev + 1, 20) vectors, the basis that always served.
+    let base = Options { tol: 1e-10, start: warm.map(|w| w.to_vec()), ..Options::new(count) };
+    let small = Options { ncv: Some((2 * count + 2).max(8).min(n)), max_iterations: 30, ..base.clone() };
+    let large = Options { ncv: Some((4 * count + 1).max(20).min(n)), ..base };
+    let mut applied = 0;
     let mut scaled = |x: &mut [f64]| {
+        applied += 1;
         solve(x);
         x.iter_mut().for_each(|v| *v *= scale);
     };
-    let mut pairs =
-        eigs_shift_invert_which(n, sigma / scale, which, &opts, &mut scaled, mass).map_err(|e| e.to_string())?;
+    let first = eigs_shift_invert_which(n, sigma / scale, which, &small, &mut scaled, mass);
+    let mut pairs = match first {
+        Ok(pairs) => pairs,
+        Err(ArpackError::NoConvergence { .. } | ArpackError::NoShifts) => {
+            eigs_shift_invert_which(n, sigma / scale, which, &large, &mut scaled, mass).map_err(|e| e.to_string())?
+        }
+        Err(e) => return Err(e.to_string()),
+    };
+    // Both attempts' applications (each one triangular solve pair).
+    pairs.op_applications = applied;
     pairs.values.iter_mut().for_each(|v| *v *= scale);
     if let Some(bad) = pairs.values.iter().find(|v| !v.is_finite()) {
         return Err(format!("the eigen-solve returned a non-finite eigenvalue ({bad})"));

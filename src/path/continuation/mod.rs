@@ -1114,36 +1114,28 @@ fn mode_at<P: Problem>(pr: &mut P, b: &State, steps: usize) -> Result<Option<Vec
 }
 
 /// The mode of the eigenvalue that crosses zero inside the step from `a` to `b` (counts `na`,
-/// `nb`; a simple crossing) and its eigenvalue at b: at the end where that eigenvalue is
-/// negative it is the negative one nearest zero (the eigenvalue nearest zero there may be another
-/// one about to cross, or a rigid motion held by weak springs). None where the eigen-solves fail.
-fn crossing_pair<P: Problem>(
+/// `nb`; a simple crossing): at the end where that eigenvalue is negative it is the negative one
+/// nearest zero (the eigenvalue nearest zero there may be another one about to cross, or a rigid
+/// motion held by weak springs). That end's factorization stays held. None where the eigen-solves
+/// fail.
+fn crossing_mode<P: Problem>(
     pr: &mut P,
     (a, b): (&State, &State),
     (na, nb): (usize, usize),
-) -> Result<Option<(Vec<f64>, f64)>, ContinuationError> {
-    let negative_at_b = nb > na;
-    let end = if negative_at_b { b } else { a };
+) -> Result<Option<Vec<f64>>, ContinuationError> {
+    let end = if nb > na { b } else { a };
     let f = match pr.factorize(&end.u, end.p) {
         Ok(f) => f,
         Err(ProblemError::Recoverable(_)) => return Ok(None),
         Err(e) => return Err(lift(e)),
     };
-    let (phi, omega) = match crate::path::stability::negative_nearest_zero(pr, &f) {
-        Ok(pair) => pair,
+    match crate::path::stability::negative_nearest_zero(pr, &f) {
+        Ok((phi, _)) => Ok(Some(phi)),
         // Too few unknowns for the Lanczos solver: the eigenvalue nearest zero, if negative.
         Err(_) => match inverse_iteration(pr, &f, end.u.len(), 0.0) {
-            (phi, omega) if omega < 0.0 => (phi, omega),
-            _ => return Ok(None),
+            (phi, omega) if omega < 0.0 => Ok(Some(phi)),
+            _ => Ok(None),
         },
-    };
-    if negative_at_b {
-        return Ok(Some((phi, omega)));
-    }
-    match pr.factorize(&b.u, b.p) {
-        Ok(f) => Ok(Some((phi.clone(), eigenvalue_along(pr, &f, &phi)))),
-        Err(ProblemError::Recoverable(_)) => Ok(None),
-        Err(e) => Err(lift(e)),
     }
 }
 
@@ -1366,7 +1358,7 @@ fn bifurcation_by_secant<P: Problem>(
     set: &Settings,
     range: f64,
 ) -> Result<Secant, ContinuationError> {
-    let Some((phi, omega_b)) = crossing_pair(pr, (a, b), (na, nb))? else { return Ok(Secant::Failed) };
+    let Some(phi) = crossing_mode(pr, (a, b), (na, nb))? else { return Ok(Secant::Failed) };
     let h = b.s - a.s;
     let tol = set.fold_tolerance * a.p.abs().max(range * 1e-3);
     // Next to the singular point the corrector leaves an error along the mode of about the
@@ -1376,10 +1368,13 @@ fn bifurcation_by_secant<P: Problem>(
     let mut neutral = false;
     let mut floor = 0.0;
     let found = (|| -> Result<Option<(Point, f64, Option<String>)>, ProblemError> {
-        let Some((g_b, ..)) = crossing_test(pr, &b.u, b.p, &phi)? else { return Ok(None) };
-        let Some((g_a, ..)) = crossing_test(pr, &a.u, a.p, &phi)? else { return Ok(None) };
+        // The end whose factorization the mode left held first.
+        let (first, second) = if nb > na { (b, a) } else { (a, b) };
+        let Some((g_first, ..)) = crossing_test(pr, &first.u, first.p, &phi)? else { return Ok(None) };
+        let Some((g_second, ..)) = crossing_test(pr, &second.u, second.p, &phi)? else { return Ok(None) };
+        let (g_a, g_b) = if nb > na { (g_second, g_first) } else { (g_first, g_second) };
         floor = round_off_in_p(pr, (g_b - g_a) / (b.p - a.p));
-        if at_round_off(pr, omega_b) && at_round_off(pr, g_a) {
+        if at_round_off(pr, g_b) && at_round_off(pr, g_a) {
             neutral = true;
             return Ok(None);
         }
