@@ -54,11 +54,11 @@ fn snap_through_events_cost_at_most_fifteen_factorizations() {
         let (f, r) = (e.factorizations.unwrap(), e.residual_evaluations.unwrap());
         assert!(r <= f, "fold at p = {}: {r} residuals for {f} factorizations", e.parameter);
     }
-    // Residuals (R alone) on the path, less the events' (measured 100 of 135 for 94 iterations;
-    // the events' 3, 12, 17, 3; one per step's middle, whose count's pass gives the residual of
+    // Residuals (R alone) on the path, less the events' (measured 100 of 131 for 94 iterations;
+    // the events' 3, 12, 13, 3; one per step's middle, whose count's pass gives the residual of
     // its first chord iterate): within the 1.5 per iteration, and so is the whole run's
     // (the secant's iterates start from the path's departure from the step's interpolation at the
-    // iterates before: 152 before).
+    // iterates before, their load scale interpolated: 152 before).
     let located_r: usize = critical.iter().map(|e| e.residual_evaluations.expect("located events record it")).sum();
     let path_r = t.residual_evaluations - located_r;
     assert!((path_r as f64) <= 1.5 * iterations as f64, "{path_r} residuals for {iterations} Newton iterations");
