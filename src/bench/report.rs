@@ -202,6 +202,26 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
+/// The path's work per recorded step of the counted nonlinear runs, largest over the runs (no
+/// target: a step needs its converged point's factorization however few its Newton iterations,
+/// so where steps take 0–1 iterations the per-iteration ratios above divide per-step costs by
+/// almost nothing). None without such runs.
+fn per_step(rows: &[Row]) -> Option<String> {
+    let counted: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.problem != "scordelis_lo" && r.steps > 0 && r.path_factorizations_per_iteration.is_finite())
+        .collect();
+    let per = |r: &Row, all: usize, events: usize| all.saturating_sub(events) as f64 / r.steps as f64;
+    let worst = |f: &dyn Fn(&Row) -> f64| {
+        counted.iter().copied().max_by(|a, b| f(a).total_cmp(&f(b))).map(|r| (f(r), r.case.clone()))
+    };
+    let (f, fc) = worst(&|r| per(r, r.factorizations, r.event_factorizations))?;
+    let (e, ec) = worst(&|r| per(r, r.residual_evaluations, r.event_residuals))?;
+    Some(format!(
+        "Per recorded step on the path (no target; a step's converged point is factorized for its tangent, inertia and eigenvalues however few its iterations, and its middle counted): largest {f:.2} factorizations (`{fc}`), {e:.2} residual evaluations (`{ec}`)."
+    ))
+}
+
 /// Each target of issue #10 against the measured numbers (or "not measured").
 pub fn targets(rows: &[Row], newton: &[NewtonRow]) -> Vec<String> {
     let mut t = Vec::new();
@@ -231,6 +251,9 @@ pub fn targets(rows: &[Row], newton: &[NewtonRow]) -> Vec<String> {
                 format!(" ({} runs of the model of revolution, which does not count its work per phase, left out)", uncounted.len())
             }
         ));
+    }
+    if let Some(line) = per_step(rows) {
+        t.push(line);
     }
     match rows.iter().find(|r| r.case == "panel_snap_through/p3/8x8") {
         Some(r) => t.push(format!(
@@ -298,5 +321,25 @@ mod tests {
         let line = &targets(&rows, &[])[0];
         assert!(line.contains("largest 4.00, `clamped_disc/p3/8x16`"), "{line}");
         assert!(line.contains("over the 1 nonlinear runs (1 runs of the model of revolution"), "{line}");
+    }
+
+    /// The path's work per step leaves the events' out: the shipped disc's 15 factorizations and
+    /// 20 residuals over 5 recorded steps, its event 5 and 6 (benchmarks.md), are 2 and 2.8.
+    #[test]
+    fn per_step_work_leaves_the_events_out() {
+        let disc = Row {
+            case: "clamped_disc/p3/8x16".into(),
+            problem: "clamped_disc".into(),
+            newton_iterations: 2,
+            steps: 5,
+            factorizations: 15,
+            event_factorizations: 5,
+            residual_evaluations: 20,
+            event_residuals: 6,
+            path_factorizations_per_iteration: 5.0,
+            ..Default::default()
+        };
+        let line = per_step(&[disc]).expect("a counted run");
+        assert!(line.contains("largest 2.00 factorizations (`clamped_disc/p3/8x16`), 2.80 residual"), "{line}");
     }
 }
