@@ -704,25 +704,18 @@ fn frame_map(entries: &[Vec<(usize, usize, f64)>], basis: &RationalValues, nf: u
 /// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
 /// sine components apart (their cross products integrate to zero).
 fn add_operator(b: &[f64], ncl: usize, h: &dyn Fn(usize, usize) -> f64, (wc, ws): (f64, f64), k: &mut [f64]) {
-    let mut hb = vec![0.0; COMPONENTS * ncl];
-    for kk in 0..COMPONENTS {
-        for l in 0..COMPONENTS {
-            if fourier::is_cosine(kk) != fourier::is_cosine(l) {
-                continue;
-            }
-            let w = if fourier::is_cosine(kk) { wc } else { ws };
-            let hv = w * h(kk, l);
-            if hv == 0.0 {
-                continue;
-            }
-            for c in 0..ncl {
-                hb[kk * ncl + c] += hv * b[l * ncl + c];
-            }
+    let weighted = nalgebra::DMatrix::from_fn(COMPONENTS, COMPONENTS, |kk, l| {
+        match (fourier::is_cosine(kk), fourier::is_cosine(l)) {
+            (true, true) => wc * h(kk, l),
+            (false, false) => ws * h(kk, l),
+            _ => 0.0,
         }
-    }
+    });
+    let bm = nalgebra::DMatrix::from_row_slice(COMPONENTS, ncl, b);
+    let kb = bm.transpose() * (weighted * &bm);
     for c in 0..ncl {
         for d in 0..ncl {
-            k[c * ncl + d] += (0..COMPONENTS).map(|kk| b[kk * ncl + c] * hb[kk * ncl + d]).sum::<f64>();
+            k[c * ncl + d] += kb[(c, d)];
         }
     }
 }
