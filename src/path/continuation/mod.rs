@@ -1131,7 +1131,8 @@ fn crossing_mode<P: Problem>(
     };
     match crate::path::stability::negative_nearest_zero(pr, &f) {
         Ok((phi, _)) => Ok(Some(phi)),
-        // Too few unknowns for the Lanczos solver: the eigenvalue nearest zero, if negative.
+        // The Lanczos solver failed (too few unknowns, say): the eigenvalue nearest zero, if
+        // negative; the secant checks that its g changes sign across the step.
         Err(_) => match inverse_iteration(pr, &f, end.u.len(), 0.0) {
             (phi, omega) if omega < 0.0 => Ok(Some(phi)),
             _ => Ok(None),
@@ -1155,19 +1156,11 @@ fn crossing_test<P: Problem>(
     p: f64,
     phi: &[f64],
 ) -> Result<Option<(f64, f64, Factorization)>, ProblemError> {
-    let (sigma, f) = match pr.factorize(u, p) {
-        Ok(f) => (0.0, f),
-        Err(ProblemError::Recoverable(_)) => {
-            let sigma = pr.round_off_shift();
-            match pr.factorize_shifted(u, p, sigma) {
-                Ok(f) => (sigma, f),
-                Err(ProblemError::Recoverable(_)) => return Ok(None),
-                Err(e) => return Err(e),
-            }
-        }
-        Err(e) => return Err(e),
-    };
-    Ok(Some((sigma + eigenvalue_along(pr, &f, phi), sigma, f)))
+    match crate::path::problem::factorize_or_shifted(pr, u, p) {
+        Ok((sigma, f)) => Ok(Some((sigma + eigenvalue_along(pr, &f, phi), sigma, f))),
+        Err(ProblemError::Recoverable(_)) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// The accuracy in p attainable for the zero of an eigenvalue (or of a test function equal to it
@@ -1388,7 +1381,8 @@ fn bifurcation_by_secant<P: Problem>(
         // corrector starts within a small fraction of the interpolation's error.
         let mut departures: Vec<Departure> = Vec::new();
         let mut eval = |pr: &mut P, sigma: f64| -> Result<(f64, Point), ProblemError> {
-            let (mut guess, on_plane) = hermite_point(a, b, sigma / h);
+            let (interpolated, on_plane) = hermite_point(a, b, sigma / h);
+            let mut guess = interpolated.clone();
             if let Some((du, dp)) = departure_at(&departures, sigma) {
                 guess.0.iter_mut().zip(&du).for_each(|(x, d)| *x += d);
                 guess.1 += dp;
@@ -1407,7 +1401,6 @@ fn bifurcation_by_secant<P: Problem>(
                 }
                 Err(e) => return Err(e),
             };
-            let (interpolated, _) = hermite_point(a, b, sigma / h);
             let du: Vec<f64> = c.u.iter().zip(&interpolated.0).map(|(x, y)| x - y).collect();
             let dp = c.p - interpolated.1;
             if wdot(a.w, &du, dp, &du, dp).sqrt() > 0.2 * h {
