@@ -20,7 +20,7 @@ use stimshell::model::axisymmetric::fourier::Family;
 use stimshell::model::axisymmetric::problem::{Binding, RevolutionProblem};
 use stimshell::model::axisymmetric::{Discrete, RevolutionModel};
 use stimshell::path::continuation::{self, Kind, Point, Settings, Start};
-use stimshell::path::problem::Problem;
+use stimshell::path::problem::{norm, Problem};
 use stimshell::shell::material::SectionModel;
 use stimshell::shell::stimulus::{Density, Direction, Stimulus};
 use stimshell::shell::{self, Energy, Forms, Natural, Order, Section, SurfaceFrame, V3};
@@ -247,7 +247,16 @@ fn energy_3d(m: &RevolutionModel, state: &[f64], family: Family, mode: &[f64], e
             let section = Section::isotropic(&reference, 1.0, 0.3, 0.05);
             let mut energy = Energy::default();
             let weight = w * reference.jacobian * 2.0 * PI / n_theta as f64;
-            shell::frame_terms(&reference, &current, &section, &Natural::none(), weight, Order::Energy, &mut energy);
+            shell::frame_terms(
+                &reference,
+                &current,
+                &section,
+                &Natural::none(),
+                weight,
+                Order::Energy,
+                &mut energy,
+                None,
+            );
             total += energy.total();
         }
     }
@@ -543,13 +552,13 @@ fn annulus_problem(k_gauss: f64) -> RevolutionProblem {
     let meridian = PlaneCurve::line([0.3, 0.0], [1.0, 0.0]);
     let mut m = RevolutionModel::new(&meridian, 3, 16, &section(0.3, 0.05), [End::Free, End::Free]).unwrap();
     m.set_stimulus(&natural_metric(k_gauss)).unwrap();
-    let bind: Binding = Box::new(|m: &mut RevolutionModel, t: f64| {
+    let bind = Binding::Data(Box::new(|m: &mut RevolutionModel, t: f64| {
         if !(t > 0.0) {
             return Err(format!("thickness must be > 0, got {t}"));
         }
         m.set_section(&section(0.3, t)).unwrap();
         Ok(())
-    });
+    }));
     RevolutionProblem::new(m, bind, 8, 0.03).unwrap()
 }
 
@@ -675,6 +684,14 @@ fn a_study_runs_on_the_model_of_revolution() {
     eprintln!("film: V_c = {v:.6} (class {class:?}), closed form {exact:.6}, relative {err:+.2e}");
     assert_eq!(class, None);
     assert!(err.abs() < 1e-5, "V_c {v} vs {exact}");
+    // The voltage's ∂R/∂p is exact (the natural strain's rate, no residual differences).
+    let c = pr.costs();
+    eprintln!(
+        "film: {} factorizations, {} residuals, rates {} exact",
+        c.factorizations, c.residual_evaluations, c.rates_exact
+    );
+    assert_eq!(c.rates_differenced, 0);
+    assert!(c.rates_exact > 0);
 }
 
 /// A shipped study, an edit, and the field the refusal must name.
@@ -1280,4 +1297,91 @@ fn step_lines_list_the_families_in_their_order() {
     }
     let back: stimshell::results::StepRecord = serde_json::from_str(&line).unwrap();
     assert_eq!(back, rec);
+}
+
+/// A clamped spherical cap (R = 1, 40°, E = 1e3, ν = 0.3, t = 0.02) in the model of revolution
+/// with a natural curvature `k` (a stimulus constant), a pressure and a dead traction along the
+/// axis, as a path problem in the parameter at `pointer`.
+fn cap_rate_problem(pointer: &str, p: f64) -> RevolutionProblem {
+    let text = format!(
+        r#"{{"name": "rate", "model": "axisymmetric",
+            "geometry": {{"type": "spherical_cap", "radius": 1.0, "polar_angle_deg": 40.0}},
+            "discretization": {{"degree": 3, "elements": [8, 8]}},
+            "material": {{"young": 1000.0, "poisson": 0.3, "thickness": 0.02}},
+            "constants": {{"k": 0.4}},
+            "stimulus": {{"type": "isotropic", "stretch": "1.01 + 0.02*z", "curvature": "k*(1 + 0.3*r)"}},
+            "supports": [{{"type": "clamped", "at": "u1"}}],
+            "loads": [{{"type": "pressure", "value": -0.5}}, {{"type": "surface_load", "traction": [0.0, 0.0, -0.2]}}],
+            "parameter": {{"name": "p", "path": "{pointer}", "start": {p}, "end": {end}, "steps": 1}},
+            "outputs": []}}"#,
+        end = 1.1 * p
+    );
+    let loaded = stimshell::study::parse(&text, "rate").unwrap();
+    stimshell::model::axisymmetric::study::problem(&loaded, 4).unwrap().0
+}
+
+/// The exact ∂R/∂p of the model of revolution (the kernel's contraction of the bound data's
+/// rates, the pressure's and dead loads' linear parts) against central differences of the
+/// residual rebound at p ± H, at a random state, for the load factor, the thickness, a
+/// stimulus constant and Young's modulus; every one exact (none differenced), and the
+/// tangent's pass gives the same rate as the residual's.
+#[test]
+fn revolution_parameter_rate_matches_residual_differences() {
+    for (pointer, p) in
+        [("load_factor", 1.3), ("/material/thickness", 0.02), ("/constants/k", 0.4), ("/material/young", 1000.0)]
+    {
+        let mut pr = cap_rate_problem(pointer, p);
+        let u: Vec<f64> = random(pr.dim(), 7, 0.01);
+        let exact = pr.parameter_derivative(&u, p).unwrap();
+        let difference = |pr: &mut RevolutionProblem, h: f64| -> Vec<f64> {
+            let (rp, rm) = (pr.residual(&u, p + h).unwrap(), pr.residual(&u, p - h).unwrap());
+            rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect()
+        };
+        let (e3, e4) =
+            (relative(&exact, &difference(&mut pr, 1e-3 * p)), relative(&exact, &difference(&mut pr, 1e-4 * p)));
+        let costs = pr.costs();
+        println!("{pointer}: |rate| {:.3e}, against H = 1e-3 p: {e3:.2e}, 1e-4 p: {e4:.2e}", norm(&exact));
+        assert_eq!((costs.rates_exact, costs.rates_differenced), (1, 0), "{pointer}");
+        // Measured: at most 8.9e-11 (thickness, H = 1e-4 p; 8.9e-9 at 1e-3 p, the difference's
+        // O(H²)), the constant k 2.8e-10 at H = 1e-3 p (round-off of the smaller step's 4.8e-9).
+        assert!(e3.min(e4) < 3e-9, "{pointer}: exact rate off the differences by {e3:.2e}, {e4:.2e}");
+        if pointer == "/material/thickness" {
+            assert!((50.0..200.0).contains(&(e3 / e4)), "{pointer}: the error is not the difference's O(H²)");
+        }
+        let v: Vec<f64> = random(pr.dim(), 11, 0.01);
+        pr.factorize(&v, p).unwrap();
+        let in_tangent_pass = pr.parameter_derivative(&v, p).unwrap();
+        let fresh = cap_rate_problem(pointer, p).parameter_derivative(&v, p).unwrap();
+        assert!(relative(&in_tangent_pass, &fresh) < 1e-14, "{pointer}: tangent pass's rate differs");
+    }
+}
+
+/// Under volume control with the target's ratio as the parameter the bound data's rates do
+/// not carry ∂R/∂p (the constraint moves): it is differenced, said in the counts, and agrees
+/// with a difference of its own residuals.
+#[test]
+fn revolution_rate_of_a_moving_volume_target_is_differenced() {
+    let text = r#"{"name": "rate", "model": "axisymmetric",
+        "geometry": {"type": "spherical_cap", "radius": 1.0, "polar_angle_deg": 180.0},
+        "discretization": {"degree": 3, "elements": [8, 8]},
+        "material": {"young": 1000.0, "poisson": 0.3, "thickness": 0.02},
+        "loads": [{"type": "volume", "ratio": 0.9}],
+        "parameter": {"name": "ratio", "path": "/loads/0/ratio", "start": 0.9, "end": 0.8, "steps": 1},
+        "outputs": []}"#;
+    let loaded = stimshell::study::parse(text, "rate").unwrap();
+    let mut pr = stimshell::model::axisymmetric::study::problem(&loaded, 4).unwrap().0;
+    let u: Vec<f64> = random(pr.dim(), 3, 0.01);
+    let rate = pr.parameter_derivative(&u, 0.9).unwrap();
+    let costs = pr.costs();
+    assert_eq!((costs.rates_exact, costs.rates_differenced), (0, 1));
+    // Only the constraint's row −scale (V − ratio V₀) moves: its rate is scale V₀, with
+    // scale = E t / R² (`VolumeTarget::scale`) and V₀ = 4πR³/3 (measured 7.8e-12 relative:
+    // the difference's round-off on the exact rational sphere).
+    let moved = rate.iter().take(rate.len() - 1).fold(0.0f64, |m, x| m.max(x.abs()));
+    let (last, expected) = (*rate.last().unwrap(), 1000.0 * 0.02 * 4.0 * PI / 3.0);
+    println!(
+        "constraint rate {last:.9e} against {expected:.9e} ({:.1e}), largest other {moved:.2e}",
+        last / expected - 1.0
+    );
+    assert!((last - expected).abs() < 1e-10 * expected && moved == 0.0, "constraint rate {last:e}, others {moved:e}");
 }

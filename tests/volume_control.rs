@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use stimshell::geometry::curve::PlaneCurve;
 use stimshell::model::axisymmetric::ends::End;
 use stimshell::model::axisymmetric::fourier::Family;
-use stimshell::model::axisymmetric::problem::RevolutionProblem;
+use stimshell::model::axisymmetric::problem::{Binding, RevolutionProblem};
 use stimshell::model::axisymmetric::{RevolutionModel, VolumeTarget};
 use stimshell::path::problem::Problem;
 use stimshell::shell::material::SectionModel;
@@ -28,7 +28,7 @@ fn held_sphere(per_span: usize, ratio: f64, scale: f64) -> RevolutionProblem {
     let section = SectionModel::stacked(0.3, &[(0.01, 1.0, [0.0; 2])]);
     let mut m = RevolutionModel::new(&meridian, 3, per_span, &section, [End::Pole, End::Pole]).unwrap();
     m.volume = Some(VolumeTarget { volume: ratio * 4.0 * PI / 3.0, z0: 0.0, scale });
-    RevolutionProblem::new(m, Box::new(|_, _| Ok(())), 4, 1.0).unwrap()
+    RevolutionProblem::new(m, Binding::Data(Box::new(|_, _| Ok(()))), 4, 1.0).unwrap()
 }
 
 /// A state of the bordered problem: a smooth non-uniform axisymmetric field (size 0.02) and the

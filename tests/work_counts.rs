@@ -89,6 +89,25 @@ fn a_crossing_next_to_weakly_held_rigid_motions_costs_its_budget_and_nothing_pas
     assert!(s.timing.factorizations <= 25, "{:?}", s.timing);
 }
 
+/// The same annulus on the model of revolution (`"model": "axisymmetric"`, its springs dropped:
+/// the model removes rigid motions itself): the crossing within the budget at the same
+/// thickness, every ∂R/∂p exact from the thickness's section rates (none differenced).
+#[test]
+fn the_annulus_of_revolution_locates_within_budget_with_exact_rates() {
+    let loaded = study::load(std::path::Path::new("studies/annulus_critical_thickness.json")).unwrap();
+    let mut json = loaded.json.clone();
+    json["model"] = serde_json::json!("axisymmetric");
+    json["supports"] = serde_json::json!([]);
+    let loaded = study::parse(&json.to_string(), "annulus_revolution").unwrap();
+    let dir = std::env::temp_dir().join(format!("stimshell-counts-annulus-revolution-{}", std::process::id()));
+    let s = runner::run(&loaded, &dir, &mut |_| {}).unwrap();
+    let e = s.events.iter().find(|e| e.kind == "bifurcation").expect("the annulus buckles");
+    assert!((e.parameter - 0.02862836485).abs() / 0.02862836485 < 5e-8, "t_c = {}", e.parameter);
+    assert!(e.factorizations.unwrap() <= 15, "{e:?}");
+    assert_eq!(s.timing.rates_differenced, 0, "{:?}", s.timing);
+    assert!(s.timing.rates_exact > 0 && s.timing.tangent_assemblies == s.timing.factorizations, "{:?}", s.timing);
+}
+
 /// The clamped disc's bifurcation (a stimulus parameter, its rate exact from the point data)
 /// within budget.
 #[test]

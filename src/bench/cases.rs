@@ -381,7 +381,8 @@ pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &
 
 /// [`run`] on the model of revolution: the study's meridian, the side classes n = 1 to half the
 /// study's circumferential elements (what its patch mesh resolves), the path by continuation
-/// with the study's settings. Only the whole run is timed (its phases are not split).
+/// with the study's settings. The axisymmetric family's assembly, factorization and solve
+/// times are split out; the side classes' counts and eigenvalues are in the rest.
 fn run_revolution(case: &str, problem: &Problem, read: PathRead, loaded: &study::LoadedStudy) -> Result<Row, String> {
     let s = &loaded.study;
     let waves = (s.discretization.elements[1] / 2).max(4);
@@ -395,9 +396,9 @@ fn run_revolution(case: &str, problem: &Problem, read: PathRead, loaded: &study:
             Ok(())
         })
         .map_err(|e| format!("{case}: {e}"))?;
-        Ok((points, pr.dim(), pr.factorizations(), pr.residual_evaluations()))
+        Ok((points, pr.dim(), pr.costs()))
     });
-    let (points, equations, factorizations, residuals) = out?;
+    let (points, equations, costs) = out?;
     let quantities: Vec<Quantity> = problem
         .quantities
         .iter()
@@ -417,16 +418,16 @@ fn run_revolution(case: &str, problem: &Problem, read: PathRead, loaded: &study:
         equations,
         wall_s,
         cpu_s,
-        assembly_s: nan,
+        assembly_s: costs.assembly_s,
         symbolic_s: nan,
-        factorization_s: nan,
-        solve_s: nan,
+        factorization_s: costs.factorization_s,
+        solve_s: costs.solve_s,
         eigen_s: nan,
         output_s: nan,
         other_s: nan,
         newton_iterations: iterations,
-        factorizations,
-        residual_evaluations: residuals,
+        factorizations: costs.factorizations,
+        residual_evaluations: costs.residual_evaluations,
         steps: points.len(),
         factorizations_per_iteration: nan,
         path_factorizations_per_iteration: nan,

@@ -542,7 +542,10 @@ pub fn add_point_terms(
 /// `energy`, and the result holds the gradient `g_(a,i)` (J per unit of the component, index
 /// `3a + i` for `y = (a₁, a₂, x,11, x,22, x,12)`) and, for `Order::Tangent`, the Hessian. A
 /// model contracts them with the derivatives of its frame with respect to its unknowns.
-/// `weight` is the point's reference area (m²), as in [`add_point`]. None for `Order::Energy`.
+/// `weight` is the point's reference area (m²), as in [`add_point`]. With the rates of the
+/// point's section and natural data, also the frame gradient of `∂R/∂p` (as
+/// [`add_point_with_rate`]'s). None for `Order::Energy`.
+#[allow(clippy::too_many_arguments)]
 pub fn frame_terms(
     reference: &Forms,
     current: &Forms,
@@ -551,13 +554,16 @@ pub fn frame_terms(
     weight: f64,
     order: Order,
     energy: &mut Energy,
+    rates: Option<(&SectionRate, &NaturalRate)>,
 ) -> Option<FrameTerms> {
     let point = point_energy(reference, current, section, natural, weight, energy, order)?;
     let mut dd = [DofDeriv::default(); NY];
     frame_dof_derivs(current, &mut dd);
     let gradient = frame_gradient(&dd, &point.n_res, &point.m_res, point.w);
-    let hessian = (order == Order::Tangent).then(|| FrameHessian::new((reference, current), section, &point, &dd));
-    Some(FrameTerms { gradient, hessian })
+    let forms = (reference, current);
+    let rate = rates.map(|r| point.rate_gradient(&dd, forms, section, r, weight));
+    let hessian = (order == Order::Tangent).then(|| FrameHessian::new(forms, section, &point, &dd));
+    Some(FrameTerms { gradient, hessian, rate })
 }
 
 /// Number of frame components: `y = (a₁, a₂, x,11, x,22, x,12)`, three Cartesian components each.
@@ -570,6 +576,9 @@ pub struct FrameTerms {
     pub gradient: [f64; NY],
     /// `∂²W/∂y∂y` for `Order::Tangent`.
     pub hessian: Option<FrameHessian>,
+    /// `∂g/∂p` for the rates of the point's data (N·m per unit of the component and of p),
+    /// when they were given.
+    pub rate: Option<[f64; NY]>,
 }
 
 /// The point's parameter derivative `∂R_r/∂p` (length 3n, accumulated into `rate`) alone, for
@@ -606,8 +615,8 @@ struct PointStress {
 }
 
 impl PointStress {
-    /// Adds the point's `∂R/∂p` to `out`: the residual's contraction (frame derivatives `dd`)
-    /// with the weighted resultant rates `((w n)', (w m)')` of [`add_point_with_rate`].
+    /// Adds the point's `∂R/∂p` to `out`: [`PointStress::rate_gradient`] contracted with the
+    /// local functions' derivatives.
     #[allow(clippy::too_many_arguments)]
     fn add_rate(
         &self,
@@ -620,6 +629,19 @@ impl PointStress {
         basis: &BasisDerivs,
         out: &mut [f64],
     ) {
+        add_frame_residual(&self.rate_gradient(dd, forms, section, (sr, nr), weight), basis, out);
+    }
+
+    /// The frame gradient of the point's `∂R/∂p`: the residual's contraction (frame derivatives
+    /// `dd`) with the weighted resultant rates `((w n)', (w m)')` of [`add_point_with_rate`].
+    fn rate_gradient(
+        &self,
+        dd: &[DofDeriv; NY],
+        forms: (&Forms, &Forms),
+        section: &Section,
+        (sr, nr): (&SectionRate, &NaturalRate),
+        weight: f64,
+    ) -> [f64; NY] {
         let wr = weight * nr.density_ratio;
         let mut n_p = self.n_res * wr + (sr.membrane * self.de - section.membrane * nr.strain) * self.w;
         let mut m_p = self.m_res * wr + (sr.bending * self.dk - section.bending * nr.bending) * self.w;
@@ -635,7 +657,7 @@ impl PointStress {
             n_p += nh * self.w;
             m_p += mh * self.w;
         }
-        add_frame_residual(&frame_gradient(dd, &n_p, &m_p, 1.0), basis, out);
+        frame_gradient(dd, &n_p, &m_p, 1.0)
     }
 }
 

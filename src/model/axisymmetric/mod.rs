@@ -24,7 +24,9 @@ use crate::geometry::spline::{BsplineBasis, SplineError};
 use crate::linalg::{LinalgError, SymmetricMatrix, SymmetricPattern};
 use crate::shell::material::SectionModel;
 use crate::shell::stimulus::Stimulus;
-use crate::shell::{self, loads, Energy, Forms, Natural, Order, Section, ShellError, SurfaceFrame, V3};
+use crate::shell::{
+    self, loads, Energy, Forms, Natural, NaturalRate, Order, Section, SectionRate, ShellError, SurfaceFrame, V3,
+};
 use crate::study::expr::PointVars;
 use ends::{End, Substitutions};
 use fourier::{Family, COMPONENTS};
@@ -114,6 +116,57 @@ pub struct Assembled {
     /// Under volume control (residual and tangent orders) the enclosed volume about the
     /// target's apex ([`RevolutionModel::enclosed_volume`]), m³; zero otherwise.
     pub volume: f64,
+    /// `∂R/∂p` in the equations of [`Family::Axisymmetric`] (N per unit of p) for the
+    /// [`Rates`] given to [`RevolutionModel::assemble_with_rate`]; None without them.
+    pub rate: Option<Vec<f64>>,
+}
+
+/// Rates with respect to a scalar parameter p of a [`RevolutionModel`]'s bound data
+/// ([`BoundData`]), for the exact `∂R/∂p` of [`RevolutionModel::assemble_with_rate`]: the
+/// residual is linear in the pressure and the dead loads, and the kernel gives the rest from
+/// the rates of each point's section and natural data. Under volume control the target must
+/// not depend on p (the multiplier is an unknown).
+#[derive(Clone, Debug)]
+pub struct Rates {
+    sections: Vec<SectionRate>,
+    naturals: Vec<NaturalRate>,
+    /// `∂(λ P)/∂p`, Pa per unit of p.
+    pressure: f64,
+    /// `∂(λ F)/∂p` of each dead load, per unit of p.
+    dead: DeadLoads,
+}
+
+impl Rates {
+    /// The rates of the load factor λ of `m`: its loads at λ = 1, nothing else.
+    pub fn of_load_factor(m: &RevolutionModel) -> Self {
+        Rates {
+            sections: vec![SectionRate::zero(); m.points.len()],
+            naturals: vec![NaturalRate::zero(); m.points.len()],
+            pressure: m.pressure,
+            dead: m.dead,
+        }
+    }
+
+    /// Central differences `(plus − minus)/(2h)` of the data bound at p − h and p + h (of one
+    /// model; truncation O(h²), exact where they are linear in p). None when the volume target
+    /// differs between them: then `∂R/∂p` has a part these rates do not carry.
+    pub fn central(minus: &BoundData, plus: &BoundData, h: f64) -> Option<Self> {
+        if minus.volume != plus.volume || minus.sections.len() != plus.sections.len() || !(h > 0.0 && h.is_finite()) {
+            return None;
+        }
+        let s = 0.5 / h;
+        let (dm, dp) = (minus.dead.scaled(minus.load_factor), plus.dead.scaled(plus.load_factor));
+        Some(Rates {
+            sections: minus.sections.iter().zip(&plus.sections).map(|(a, b)| SectionRate::central(a, b, h)).collect(),
+            naturals: minus.naturals.iter().zip(&plus.naturals).map(|(a, b)| NaturalRate::central(a, b, h)).collect(),
+            pressure: (plus.load_factor * plus.pressure - minus.load_factor * minus.pressure) * s,
+            dead: DeadLoads {
+                traction: (dp.traction - dm.traction) * s,
+                end_forces: std::array::from_fn(|k| (dp.end_forces[k] - dm.end_forces[k]) * s),
+                pole_forces: std::array::from_fn(|k| (dp.pole_forces[k] - dm.pole_forces[k]) * s),
+            },
+        })
+    }
 }
 
 /// A prescribed enclosed volume, the pressure its Lagrange multiplier.
@@ -191,6 +244,17 @@ pub struct DeadLoads {
     pub end_forces: [f64; 2],
     /// At each end that is a pole, N.
     pub pole_forces: [f64; 2],
+}
+
+impl DeadLoads {
+    /// Every load times `f`.
+    fn scaled(&self, f: f64) -> DeadLoads {
+        DeadLoads {
+            traction: f * self.traction,
+            end_forces: self.end_forces.map(|x| f * x),
+            pole_forces: self.pole_forces.map(|x| f * x),
+        }
+    }
 }
 
 impl RevolutionModel {
@@ -404,11 +468,24 @@ impl RevolutionModel {
     /// Energy, residual (for `Family::Axisymmetric`) and, for `Order::Tangent`, the operator of
     /// `d`'s family at the axisymmetric state with coefficients `state` (r, z per function).
     pub fn assemble(&self, d: &Discrete, state: &[f64], order: Order) -> Result<Assembled, RevolutionError> {
+        self.assemble_with_rate(d, state, order, None)
+    }
+
+    /// [`RevolutionModel::assemble`] with, for [`Family::Axisymmetric`] and `rates` (of this
+    /// model's points), also `∂R/∂p` in the same pass ([`Assembled::rate`]).
+    pub fn assemble_with_rate(
+        &self,
+        d: &Discrete,
+        state: &[f64],
+        order: Order,
+        rates: Option<&Rates>,
+    ) -> Result<Assembled, RevolutionError> {
         let nf = d.family.fields().len();
         let entries = fourier::table(d.family);
         let (wc, ws) = d.family.theta_weights();
         let axisymmetric = d.family == Family::Axisymmetric;
         let volume_controlled = axisymmetric && self.volume.is_some() && order != Order::Energy;
+        let rates = rates.filter(|_| axisymmetric && order != Order::Energy);
         let mut out = Assembled {
             strain: Energy::default(),
             work: 0.0,
@@ -417,6 +494,7 @@ impl RevolutionModel {
             operator: (order == Order::Tangent).then(|| d.pattern.zeros()),
             volume_gradient: vec![0.0; if volume_controlled { d.n_equations } else { 0 }],
             volume: 0.0,
+            rate: rates.map(|_| vec![0.0; d.n_equations]),
         };
         let apex = V3::new(0.0, 0.0, self.volume.map_or(0.0, |v| v.z0));
         let p = self.basis.degree();
@@ -425,6 +503,7 @@ impl RevolutionModel {
             let mut k_local = vec![0.0; ncl * ncl];
             let mut r_local = vec![0.0; ncl];
             let mut v_local = vec![0.0; if volume_controlled { ncl } else { 0 }];
+            let mut rate_local = vec![0.0; if rates.is_some() { ncl } else { 0 }];
             for (qi, pt) in self.points.iter().enumerate().filter(|(_, pt)| pt.element == e) {
                 let (frame, x) = self.current_frame(pt, state);
                 let cur = Forms::new(frame).map_err(|err| RevolutionError::Degenerate { s: pt.s, err })?;
@@ -437,6 +516,7 @@ impl RevolutionModel {
                     pt.area,
                     order,
                     &mut energy,
+                    rates.map(|r| (&r.sections[qi], &r.naturals[qi])),
                 );
                 out.strain.stretching += 2.0 * PI * energy.stretching;
                 out.strain.bending += 2.0 * PI * energy.bending;
@@ -457,6 +537,15 @@ impl RevolutionModel {
                         *rl += 2.0 * PI * (0..COMPONENTS).map(|k| b[k * ncl + c] * g[k]).sum::<f64>();
                     }
                 }
+                if let (Some(rates), Some(kernel)) = (rates, &terms.rate) {
+                    // The pressure's gradient −p w ã₃ is linear in p.
+                    let mut g = [0.0; COMPONENTS];
+                    (0..3).for_each(|i| g[i] = -rates.pressure * pt.weight * nt[i]);
+                    g[3..].iter_mut().zip(kernel).for_each(|(a, b)| *a += b);
+                    for (c, rl) in rate_local.iter_mut().enumerate() {
+                        *rl += 2.0 * PI * (0..COMPONENTS).map(|k| b[k * ncl + c] * g[k]).sum::<f64>();
+                    }
+                }
                 if volume_controlled {
                     // ∂V/∂x = w ã₃ (the unit pressure's gradient reversed), on x only.
                     for (c, vl) in v_local.iter_mut().enumerate() {
@@ -472,8 +561,14 @@ impl RevolutionModel {
                 }
             }
             let ne = eqs.len();
+            if let (Some(rates), Some(rate)) = (rates, out.rate.as_mut()) {
+                self.add_dead_loads(e, state, (&rates.dead, 1.0), &mut rate_local);
+                for (j, &eq) in eqs.iter().enumerate() {
+                    rate[eq] += (0..ncl).map(|a| t[a * eqs.len() + j] * rate_local[a]).sum::<f64>();
+                }
+            }
             if axisymmetric {
-                out.work += self.add_dead_loads(e, state, &mut r_local);
+                out.work += self.add_dead_loads(e, state, (&self.dead, self.load_factor), &mut r_local);
                 for (j, &eq) in eqs.iter().enumerate() {
                     let v: f64 = (0..ncl).map(|a| t[a * ne + j] * r_local[a]).sum();
                     out.residual[eq] += v;
@@ -492,14 +587,14 @@ impl RevolutionModel {
         Ok(out)
     }
 
-    /// Element `e`'s part of the dead loads' residual (−F·N, local coefficients r, z per
-    /// function) added to `r_local`, and their work at the axisymmetric state `state`, J.
-    fn add_dead_loads(&self, e: usize, state: &[f64], r_local: &mut [f64]) -> f64 {
-        let lf = self.load_factor;
+    /// Element `e`'s part of the residual of the dead loads `dead` at load factor `lf` (−F·N,
+    /// local coefficients r, z per function) added to `r_local`, and their work at the
+    /// axisymmetric state `state`, J.
+    fn add_dead_loads(&self, e: usize, state: &[f64], (dead, lf): (&DeadLoads, f64), r_local: &mut [f64]) -> f64 {
         let mut work = 0.0;
-        if self.dead.traction != 0.0 {
+        if dead.traction != 0.0 {
             for pt in self.points.iter().filter(|pt| pt.element == e) {
-                let q = 2.0 * PI * pt.area * lf * self.dead.traction;
+                let q = 2.0 * PI * pt.area * lf * dead.traction;
                 for (a, n) in pt.basis.ders[0].iter().enumerate() {
                     r_local[2 * a + 1] -= q * n;
                     work += q * n * state[2 * (pt.basis.first + a) + 1];
@@ -512,7 +607,7 @@ impl RevolutionModel {
         for (k, _, local) in ends.into_iter().filter(|x| x.1 == e) {
             let function = if k == 0 { 0 } else { self.n_functions() - 1 };
             let r_end = self.curve.pts[function][0];
-            let force = lf * (2.0 * PI * r_end * self.dead.end_forces[k] + self.dead.pole_forces[k]);
+            let force = lf * (2.0 * PI * r_end * dead.end_forces[k] + dead.pole_forces[k]);
             r_local[2 * local + 1] -= force;
             work += force * state[2 * function + 1];
         }

@@ -3,16 +3,42 @@
 //! so that continuation, fold and bifurcation location work on it unchanged and report the
 //! non-axisymmetric critical points with their n.
 
+use std::cell::Cell;
+use std::time::Instant;
+
 use nalgebra::DMatrix;
 
 use super::fourier::Family;
-use super::{Discrete, RevolutionError, RevolutionModel};
+use super::{Discrete, Rates, RevolutionError, RevolutionModel};
 use crate::linalg::{Border, LdltSolver, SymmetricMatrix, SymmetricPattern};
 use crate::path::problem::{dot, norm, Factorization, Problem, ProblemError};
+use crate::results::Timing;
 use crate::shell::Order;
 
-/// How the parameter enters the model (thickness, stimulus amount, load factor, …).
-pub type Binding = Box<dyn FnMut(&mut RevolutionModel, f64) -> Result<(), String>>;
+/// Sets the model's bound data ([`super::BoundData`]: thickness, stimulus amount, …) for a
+/// parameter value, or says why the value is not admissible.
+pub type Setter = Box<dyn FnMut(&mut RevolutionModel, f64) -> Result<(), String>>;
+
+/// How the parameter enters the model.
+pub enum Binding {
+    /// It is the load factor, which changes nothing else in the model.
+    LoadFactor,
+    /// It sets the model's bound data.
+    Data(Setter),
+}
+
+/// A vector with the state (u, p) it was computed at.
+struct AtState {
+    u: Vec<f64>,
+    p: f64,
+    value: Vec<f64>,
+}
+
+impl AtState {
+    fn at(&self, u: &[f64], p: f64) -> Option<&[f64]> {
+        (self.p == p && self.u == u).then_some(&self.value[..])
+    }
+}
 
 /// The factorization held for the solves.
 struct Held {
@@ -51,14 +77,23 @@ pub struct RevolutionProblem {
     bound: Option<f64>,
     /// The data bound for recent parameter values ([`RevolutionProblem::set`]).
     cache: Vec<(f64, super::BoundData)>,
+    /// The rates of the bound data at the last parameter value they were asked for.
+    rates: Option<(f64, Rates)>,
+    /// The last residual and ∂R/∂p by state: the tangent's pass gives both, and the drivers
+    /// ask for them at the states they factorize.
+    last_residual: Option<AtState>,
+    last_rate: Option<AtState>,
     solver: LdltSolver,
     side_solvers: Vec<LdltSolver>,
     held: Option<Held>,
     internal: f64,
     /// Typical parameter step (the range of the study), for the residual scale at zero load.
     step_scale: f64,
-    factorizations: usize,
-    residuals: usize,
+    /// Counts and times of the axisymmetric family's work (solves in cells: `solve` takes
+    /// `&self`).
+    timing: Timing,
+    solves: Cell<usize>,
+    solve_s: Cell<f64>,
 }
 
 fn recoverable(e: impl std::fmt::Display) -> ProblemError {
@@ -102,10 +137,14 @@ impl RevolutionProblem {
             solver,
             side_solvers,
             held: None,
+            rates: None,
+            last_residual: None,
+            last_rate: None,
             internal: 0.0,
             step_scale: step_scale.abs().max(f64::MIN_POSITIVE),
-            factorizations: 0,
-            residuals: 0,
+            timing: Timing::default(),
+            solves: Cell::new(0),
+            solve_s: Cell::new(0.0),
         })
     }
 
@@ -229,14 +268,28 @@ impl RevolutionProblem {
         self.sides.iter().map(|d| d.family).collect()
     }
 
+    /// The counts and times of the work so far (the axisymmetric family's assemblies,
+    /// factorizations and solves; the side classes' counts are not in them).
+    pub fn costs(&self) -> Timing {
+        Timing { solves: self.solves.get(), solve_s: self.solve_s.get(), ..self.timing.clone() }
+    }
+
     /// Binds the parameter to `p`. The path solvers alternate between a few values (p ± h for
     /// ∂R/∂p, then p): the data bound for the last three are kept and swapped back in instead
-    /// of binding again (a binding re-reads the study at the value and evaluates its sections,
-    /// natural forms at three azimuths and loads: a quarter of a small run).
+    /// of binding again (a binding re-reads the study at the value and evaluates what the
+    /// parameter feeds: sections, natural forms or loads).
     fn set(&mut self, p: f64) -> Result<(), ProblemError> {
         if self.bound == Some(p) {
             return Ok(());
         }
+        let bind = match &mut self.bind {
+            Binding::LoadFactor => {
+                self.model.load_factor = p;
+                self.bound = Some(p);
+                return Ok(());
+            }
+            Binding::Data(bind) => bind,
+        };
         let previous = match self.cache.iter().position(|(q, _)| *q == p) {
             Some(i) => {
                 let (_, data) = self.cache.remove(i);
@@ -245,7 +298,7 @@ impl RevolutionProblem {
             }
             None => {
                 let old = self.bound.map(|b| (b, self.model.bound_data()));
-                if let Err(m) = (self.bind)(&mut self.model, p) {
+                if let Err(m) = bind(&mut self.model, p) {
                     // A failed binding may have set part of the data: restore the bound value's.
                     if let Some((_, data)) = old {
                         self.model.swap_bound_data(data);
@@ -263,6 +316,58 @@ impl RevolutionProblem {
         Ok(())
     }
 
+    /// The rates of the bound data at p ([`Rates`]): the load factor's loads, or central
+    /// differences of the data bound at p ± h (no assembly). None where a binding at p ± h
+    /// fails (next to the end of a field's range) or the volume target moves with p.
+    fn exact_rates(&mut self, p: f64) -> Option<Rates> {
+        if let Some((_, r)) = self.rates.as_ref().filter(|(q, _)| *q == p) {
+            return Some(r.clone());
+        }
+        let rates = match self.bind {
+            Binding::LoadFactor => Some(Rates::of_load_factor(&self.model)),
+            Binding::Data(_) => {
+                let h = 1e-6 * p.abs().max(self.step_scale);
+                let minus = self.set(p - h).ok().map(|_| self.model.bound_data());
+                let plus = self.set(p + h).ok().map(|_| self.model.bound_data());
+                self.set(p).ok()?;
+                Rates::central(&minus?, &plus?, h)
+            }
+        };
+        self.rates = rates.clone().map(|r| (p, r));
+        rates
+    }
+
+    /// The residual (and with `rates` ∂R/∂p) at (u, p) in one pass, counted and kept by state.
+    fn residual_pass(&mut self, u: &[f64], p: f64, rates: Option<&Rates>) -> Result<Vec<f64>, ProblemError> {
+        self.set(p)?;
+        let state = self.state(u);
+        let t = Instant::now();
+        let a =
+            self.model.assemble_with_rate(&self.axisymmetric, &state, Order::Residual, rates).map_err(recoverable)?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.residual_evaluations += 1;
+        self.internal = norm(&a.magnitude);
+        if let Some(rate) = a.rate {
+            self.keep_rate(u, p, rate);
+        }
+        let mut r = a.residual;
+        if let Some(v) = self.model.volume {
+            r.push(-v.scale * (a.volume - v.volume));
+        }
+        self.last_residual = Some(AtState { u: u.to_vec(), p, value: r.clone() });
+        Ok(r)
+    }
+
+    /// Keeps an exact ∂R/∂p of the shell's equations at (u, p), counted; under volume control
+    /// with the constraint's rate, zero (its target does not move with p: [`Rates::central`]).
+    fn keep_rate(&mut self, u: &[f64], p: f64, mut rate: Vec<f64>) {
+        if self.bordered() {
+            rate.push(0.0);
+        }
+        self.timing.rates_exact += 1;
+        self.last_rate = Some(AtState { u: u.to_vec(), p, value: rate });
+    }
+
     fn side_operator(&mut self, u: &[f64], p: f64, class: usize) -> Result<SymmetricMatrix, ProblemError> {
         self.set(p)?;
         let state = self.state(u);
@@ -278,16 +383,10 @@ impl Problem for RevolutionProblem {
 
     /// Under volume control the last equation is the constraint `−scale (V − V̄)`.
     fn residual(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
-        self.set(p)?;
-        let state = self.state(u);
-        let a = self.model.assemble(&self.axisymmetric, &state, Order::Residual).map_err(recoverable)?;
-        self.residuals += 1;
-        self.internal = norm(&a.magnitude);
-        let mut r = a.residual;
-        if let Some(v) = self.model.volume {
-            r.push(-v.scale * (a.volume - v.volume));
+        if let Some(r) = self.last_residual.as_ref().and_then(|r| r.at(u, p)) {
+            return Ok(r.to_vec());
         }
-        Ok(r)
+        self.residual_pass(u, p, None)
     }
 
     /// In a linear analysis ([`RevolutionProblem::linear`]) the operator is the reference
@@ -301,13 +400,32 @@ impl Problem for RevolutionProblem {
             u
         };
         if let Some(h) = self.held.as_ref().filter(|h| h.p == p && h.u == u) {
+            self.timing.factorizations_reused += 1;
             return h.outcome.clone().map_err(ProblemError::Recoverable);
         }
+        // The exact rate costs the tangent's pass little more, and the drivers ask for it at
+        // most states they factorize (the predictor, the corrector's border, a critical point).
+        let rates = if self.linear { None } else { self.exact_rates(p) };
         self.set(p)?;
         let state = self.state(u);
-        let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
+        let t = Instant::now();
+        let a = self
+            .model
+            .assemble_with_rate(&self.axisymmetric, &state, Order::Tangent, rates.as_ref())
+            .map_err(recoverable)?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        self.timing.tangent_assemblies += 1;
         self.internal = norm(&a.magnitude);
-        self.factorizations += 1;
+        if let Some(rate) = a.rate.clone() {
+            self.keep_rate(u, p, rate);
+        }
+        let mut r = a.residual.clone();
+        if let Some(v) = self.model.volume {
+            r.push(-v.scale * (a.volume - v.volume));
+        }
+        self.last_residual = Some(AtState { u: u.to_vec(), p, value: r });
+        self.timing.factorizations += 1;
+        let t = Instant::now();
         let (solver, volume) = (&mut self.solver, self.model.volume);
         let mut border_of = None;
         let outcome = solver
@@ -318,7 +436,8 @@ impl Problem for RevolutionProblem {
                 Some(None) => Err("the volume constraint's bordered tangent is singular".to_string()),
                 Some(Some(b)) => Ok(b.constrained(i)).inspect(|_| border_of = Some(b)),
             })
-            .map(|i| Factorization::new(i, self.factorizations as u64));
+            .map(|i| Factorization::new(i, self.timing.factorizations as u64));
+        self.timing.factorization_s += t.elapsed().as_secs_f64();
         let tangent = a.operator.expect("tangent order");
         self.held = Some(Held { u: u.to_vec(), p, outcome: outcome.clone(), tangent, border: border_of });
         outcome.map_err(ProblemError::Recoverable)
@@ -329,10 +448,13 @@ impl Problem for RevolutionProblem {
         let held = self.held.as_ref().filter(|h| h.outcome.as_ref().ok() == Some(f));
         let held =
             held.unwrap_or_else(|| panic!("solve with factorization {} while the problem holds another", f.serial()));
+        let t = Instant::now();
         match &held.border {
             None => self.solver.solve_in_place(b),
             Some(border) => border.solve(b, |x| self.solver.solve_in_place(x)),
         }
+        self.solves.set(self.solves.get() + 1);
+        self.solve_s.set(self.solve_s.get() + t.elapsed().as_secs_f64());
     }
 
     fn factorization_at(&self, u: &[f64], p: f64) -> Option<Factorization> {
@@ -340,11 +462,11 @@ impl Problem for RevolutionProblem {
     }
 
     fn factorizations(&self) -> usize {
-        self.factorizations
+        self.timing.factorizations
     }
 
     fn residual_evaluations(&self) -> usize {
-        self.residuals
+        self.timing.residual_evaluations
     }
 
     fn apply_tangent(&self, x: &[f64], y: &mut [f64]) -> bool {
@@ -359,14 +481,16 @@ impl Problem for RevolutionProblem {
     }
 
     /// ‖R(0, p)‖, or where it vanishes the rate a thousandth of the parameter range away.
-    /// Computed once per parameter value (three residuals; the last 16 values are kept).
+    /// Computed once per parameter value (one residual pass with the exact rate; the last 16
+    /// values are kept).
     fn residual_scale(&mut self, p: f64) -> Result<f64, ProblemError> {
         if let Some((_, scale)) = self.scales.iter().find(|(q, _)| *q == p) {
             return Ok(*scale);
         }
         let zero = vec![0.0; self.dim()];
-        let load = norm(&self.residual(&zero, p)?);
+        // The rate first: its exact pass also gives R(0, p).
         let rate = norm(&self.parameter_derivative(&zero, p)?);
+        let load = norm(&self.residual(&zero, p)?);
         let scale = load.max(1e-3 * self.step_scale * rate);
         if self.scales.len() == 16 {
             self.scales.remove(0);
@@ -375,11 +499,21 @@ impl Problem for RevolutionProblem {
         Ok(scale)
     }
 
-    /// A central difference of residuals (error O(h²), h = 1e-6 of the parameter's scale).
+    /// Exact in one residual pass from the rates of the bound data ([`Rates`]); where they
+    /// do not exist, a central difference of residuals (error O(h²), h = 1e-6 of the
+    /// parameter's scale), counted in `rates_differenced`.
     fn parameter_derivative(&mut self, u: &[f64], p: f64) -> Result<Vec<f64>, ProblemError> {
+        if let Some(rate) = self.last_rate.as_ref().and_then(|r| r.at(u, p)) {
+            return Ok(rate.to_vec());
+        }
+        if let Some(rates) = self.exact_rates(p) {
+            self.residual_pass(u, p, Some(&rates))?;
+            return Ok(self.last_rate.as_ref().expect("the pass gave the rate").value.clone());
+        }
         let h = 1e-6 * p.abs().max(self.step_scale);
         let (rp, rm) = (self.residual(u, p + h)?, self.residual(u, p - h)?);
         self.set(p)?;
+        self.timing.rates_differenced += 1;
         Ok(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect())
     }
 

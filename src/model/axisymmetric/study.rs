@@ -9,6 +9,7 @@ use super::ends::End;
 use super::problem::{Binding, RevolutionProblem};
 use super::{DeadLoads, RevolutionModel, VolumeTarget};
 use crate::geometry::curve::PlaneCurve;
+use crate::model::Parts;
 use crate::shell::stimulus::{Direction, Stimulus};
 use crate::shell::{Natural, V3};
 use crate::study::compile;
@@ -216,19 +217,38 @@ fn loads(s: &Study, place: &Placement, ends: &[End; 2]) -> Result<(f64, DeadLoad
     Ok((p, dead))
 }
 
-/// Sets the section, stimulus and pressure of study `s` on `m`.
-fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), String> {
+/// Sets the parts `parts` of study `s` on `m` (sections, natural forms, loads and volume
+/// target); `check` also proves the stimulus axisymmetric (the natural forms at three azimuths),
+/// which a binding skips: the study was checked at the parameter's start and end.
+fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement, parts: Parts, check: bool) -> Result<(), String> {
     let section = compile::section_model(&s.material);
-    m.set_section(&section)?;
-    let stimulus = compile::stimulus(s, &section)?;
+    if parts.sections {
+        m.set_section(&section)?;
+    }
+    if parts.naturals {
+        let stimulus = compile::stimulus(s, &section)?;
+        if check {
+            check_axisymmetric(m, &stimulus, place)?;
+        }
+        m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
+    }
+    if parts.loads {
+        (m.pressure, m.dead) = loads(s, place, &m.ends)?;
+        m.volume = volume_target(m, s, place, &section)?;
+    }
+    Ok(())
+}
+
+/// Why `stimulus` is not axisymmetric on `m`, if it is not.
+fn check_axisymmetric(m: &RevolutionModel, stimulus: &Stimulus, place: &Placement) -> Result<(), String> {
     if let Stimulus::Principal { direction: Some(Direction::Vector(_)), .. } = stimulus {
         return Err("/stimulus/direction: a Cartesian direction is not axisymmetric (use \"u\" or \"v\")".into());
     }
     // Natural forms in the meridian's coordinates are the same at every azimuth for an
     // axisymmetric stimulus: evaluated at v = 0 and at two other azimuths, they must agree.
-    let naturals = m.naturals_of(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
+    let naturals = m.naturals_of(stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
     for v in [0.29, 0.61] {
-        let other = m.naturals_of(&stimulus, &|s, r, z| place.vars(s, r, z, v))?;
+        let other = m.naturals_of(stimulus, &|s, r, z| place.vars(s, r, z, v))?;
         let same = |a: &Natural, b: &Natural| {
             let scale = 1.0 + a.strain.abs().max() + a.bending.abs().max();
             (a.strain - b.strain).abs().max() <= 1e-12 * scale
@@ -250,9 +270,6 @@ fn apply(m: &mut RevolutionModel, s: &Study, place: &Placement) -> Result<(), St
     if naturals.iter().any(twisting) {
         return Err("/stimulus: a natural shear or twist (meridian–hoop) is not in the axisymmetric state (use the patch model)".into());
     }
-    m.set_stimulus_at(&stimulus, &|s, r, z| place.vars(s, r, z, 0.0))?;
-    (m.pressure, m.dead) = loads(s, place, &m.ends)?;
-    m.volume = volume_target(m, s, place, &section)?;
     Ok(())
 }
 
@@ -321,18 +338,31 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
     }
     let mut model = RevolutionModel::new(&place.curve, s.discretization.degree, per_span, &section, ends)
         .map_err(|e| e.to_string())?;
-    apply(&mut model, s, &place)?;
-    let (json, path) = (loaded.json.clone(), s.parameter.path.clone());
-    let place_in = place.clone();
-    let bind: Binding = Box::new(move |m: &mut RevolutionModel, value: f64| {
-        if path == "load_factor" {
-            m.load_factor = value;
-            return Ok(());
-        }
-        let study = crate::study::with_value(&json, &path, value).map_err(|e| format!("{}: {}", e.path, e.message))?;
-        apply(m, &study, &place_in)
-    });
+    apply(&mut model, s, &place, Parts::ALL, true)?;
+    let bind = binding(loaded, &model, place)?;
     let range = (s.parameter.end - s.parameter.start).abs();
     let problem = RevolutionProblem::new(model, bind, waves, range).map_err(|e| e.to_string())?;
     Ok((problem, warnings))
+}
+
+/// The parameter's binding: the load factor, or its pointer's value put into the study, which
+/// is validated again (a value outside a field's range is an error the path can cut), and only
+/// the parts the pointer feeds set on the model ([`Parts::for_pointer`]). The stimulus is
+/// proved axisymmetric here at the parameter's end (at its start by the caller), not at every
+/// value.
+fn binding(loaded: &LoadedStudy, model: &RevolutionModel, place: Placement) -> Result<Binding, String> {
+    let (json, path) = (loaded.json.clone(), loaded.study.parameter.path.clone());
+    if path == "load_factor" {
+        return Ok(Binding::LoadFactor);
+    }
+    let parts = Parts::for_pointer(&path);
+    let at = move |value: f64| {
+        crate::study::with_value(&json, &path, value).map_err(|e| format!("{}: {}", e.path, e.message))
+    };
+    if parts.naturals {
+        let end = at(loaded.study.parameter.end)?;
+        let section = compile::section_model(&end.material);
+        check_axisymmetric(model, &compile::stimulus(&end, &section)?, &place)?;
+    }
+    Ok(Binding::Data(Box::new(move |m: &mut RevolutionModel, value: f64| apply(m, &at(value)?, &place, parts, false))))
 }

@@ -526,9 +526,7 @@ fn finish(
         total_s: t0.elapsed().as_secs_f64(),
         equations: problem.dim(),
         elements: problem.model.n_elements(),
-        factorizations: problem.factorizations(),
-        residual_evaluations: problem.residual_evaluations(),
-        ..Default::default()
+        ..problem.costs()
     };
     extra.insert(
         "model".to_string(),
