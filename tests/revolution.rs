@@ -266,16 +266,21 @@ fn energy_3d(m: &RevolutionModel, state: &[f64], family: Family, mode: &[f64], e
 /// vᵀK_n v of every family against the second difference of the 3-D energy along the mode, at
 /// a random axisymmetric state of a clamped cap: the Fourier reduction is exact, so they agree
 /// to the extrapolated second difference's error (ε = 1e-2 and 2e-2 on modes of size 1e-2:
-/// measured 3e-12 to 3e-11; at ε = 1e-3 round-off already gives 1e-9).
+/// measured 3e-12 to 3e-11; at ε = 1e-3 round-off already gives 1e-9). The side classes'
+/// operators, from the point Hessians of one kernel pass (`operator`), are the ones checked.
 #[test]
 fn wave_operators_are_the_second_variation_of_the_full_surface() {
     let m = clamped_cap(4);
     let axi = m.discrete(Family::Axisymmetric).unwrap();
     let state = axi.expand(&random(axi.n_equations, 3, 0.02));
+    let hessians = m.point_hessians(&state).unwrap();
     for family in [Family::Axisymmetric, Family::Twist, Family::Wave(1), Family::Wave(2), Family::Wave(5)] {
         let d = m.discrete(family).unwrap();
         let v = random(d.n_equations, 11 + family.wave_number() as u64, 0.01);
-        let k = m.assemble(&d, &state, Order::Tangent).unwrap().operator.unwrap();
+        let k = match family {
+            Family::Axisymmetric => m.assemble(&d, &state, Order::Tangent).unwrap().operator.unwrap(),
+            _ => m.operator(&d, &hessians),
+        };
         let mut kv = vec![0.0; d.n_equations];
         d.pattern.mul_vec(&k, &v, &mut kv);
         let quadratic: f64 = v.iter().zip(&kv).map(|(a, b)| a * b).sum();

@@ -553,11 +553,7 @@ impl RevolutionModel {
                     }
                 }
                 if let Some(h) = &terms.hessian {
-                    let hz = |k: usize, l: usize| {
-                        let kernel = if k >= 3 && l >= 3 { h.get(k - 3, l - 3) } else { 0.0 };
-                        kernel + if self.load_stiffness && k < 9 && l < 9 { ph[k][l] } else { 0.0 }
-                    };
-                    add_operator(&b, ncl, &hz, (wc, ws), &mut k_local);
+                    add_operator(&b, ncl, &self.extended_hessian(h, &ph), (wc, ws), &mut k_local);
                 }
             }
             let ne = eqs.len();
@@ -585,6 +581,48 @@ impl RevolutionModel {
             }
         }
         Ok(out)
+    }
+
+    /// The second variation at every point of the axisymmetric state `state` in the extended
+    /// frame: the kernel's part of every family's operator, which [`RevolutionModel::operator`]
+    /// contracts with a family's frame map (the kernel once for all families at a state).
+    pub fn point_hessians(&self, state: &[f64]) -> Result<PointHessians, RevolutionError> {
+        let pressure = self.load_factor * self.pressure + self.multiplier;
+        let hessians = self.points.iter().enumerate().map(|(qi, pt)| {
+            let (frame, x) = self.current_frame(pt, state);
+            let cur = Forms::new(frame).map_err(|err| RevolutionError::Degenerate { s: pt.s, err })?;
+            let (section, natural, mut energy) = (&self.sections[qi], &self.naturals[qi], Energy::default());
+            let terms =
+                shell::frame_terms(&pt.reference, &cur, section, natural, pt.area, Order::Tangent, &mut energy, None);
+            let h = terms.and_then(|t| t.hessian).expect("tangent order gives the Hessian");
+            Ok(self.extended_hessian(&h, &loads::pressure_terms(&frame, &x, pressure, pt.weight).1))
+        });
+        Ok(PointHessians(hessians.collect::<Result<_, RevolutionError>>()?))
+    }
+
+    /// The operator of `d`'s family from the point Hessians of a state (as
+    /// [`RevolutionModel::assemble`] gives it there in `Order::Tangent`).
+    pub fn operator(&self, d: &Discrete, hessians: &PointHessians) -> SymmetricMatrix {
+        let (entries, nf) = (fourier::table(d.family), d.family.fields().len());
+        let ncl = nf * (self.basis.degree() + 1);
+        let mut op = d.pattern.zeros();
+        for e in 0..d.elements.len() {
+            let mut local = vec![0.0; ncl * ncl];
+            for (pt, h) in self.points.iter().zip(&hessians.0).filter(|(pt, _)| pt.element == e) {
+                add_operator(&frame_map(&entries, &pt.basis, nf), ncl, h, d.family.theta_weights(), &mut local);
+            }
+            d.add_element(&mut op, e, &local);
+        }
+        op
+    }
+
+    /// The kernel's Hessian `h` (on a₁ … x,12) with the pressure's load stiffness `ph` (on
+    /// x, a₁, a₂) where the operator carries it, in the extended frame.
+    fn extended_hessian(&self, h: &shell::FrameHessian, ph: &[[f64; 9]; 9]) -> Extended {
+        Extended::from_fn(|k, l| {
+            let kernel = if k >= 3 && l >= 3 { h.get(k - 3, l - 3) } else { 0.0 };
+            kernel + if self.load_stiffness && k < 9 && l < 9 { ph[k][l] } else { 0.0 }
+        })
     }
 
     /// Element `e`'s part of the residual of the dead loads `dead` at load factor `lf` (−F·N,
@@ -731,7 +769,7 @@ impl RevolutionModel {
             let mut local = vec![0.0; ncl * ncl];
             for pt in self.points.iter().filter(|pt| pt.element == e) {
                 let b = frame_map(&entries, &pt.basis, nf);
-                let h = |k: usize, l: usize| if k == l && k < 3 { pt.area } else { 0.0 };
+                let h = Extended::from_fn(|k, l| if k == l && k < 3 { pt.area } else { 0.0 });
                 add_operator(&b, ncl, &h, d.family.theta_weights(), &mut local);
             }
             d.add_element(&mut m, e, &local);
@@ -796,15 +834,21 @@ fn frame_map(entries: &[Vec<(usize, usize, f64)>], basis: &RationalValues, nf: u
     b
 }
 
+/// The second variation at a point in the extended frame (x, a₁, a₂, x,11, x,22, x,12).
+type Extended = nalgebra::SMatrix<f64, COMPONENTS, COMPONENTS>;
+
+/// The second variation of a state at every point in the extended frame
+/// ([`RevolutionModel::point_hessians`]).
+#[derive(Clone, Debug)]
+pub struct PointHessians(Vec<Extended>);
+
 /// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
 /// sine components apart (their cross products integrate to zero).
-fn add_operator(b: &[f64], ncl: usize, h: &dyn Fn(usize, usize) -> f64, (wc, ws): (f64, f64), k: &mut [f64]) {
-    let weighted = nalgebra::DMatrix::from_fn(COMPONENTS, COMPONENTS, |kk, l| {
-        match (fourier::is_cosine(kk), fourier::is_cosine(l)) {
-            (true, true) => wc * h(kk, l),
-            (false, false) => ws * h(kk, l),
-            _ => 0.0,
-        }
+fn add_operator(b: &[f64], ncl: usize, h: &Extended, (wc, ws): (f64, f64), k: &mut [f64]) {
+    let weighted = Extended::from_fn(|kk, l| match (fourier::is_cosine(kk), fourier::is_cosine(l)) {
+        (true, true) => wc * h[(kk, l)],
+        (false, false) => ws * h[(kk, l)],
+        _ => 0.0,
     });
     let bm = nalgebra::DMatrix::from_row_slice(COMPONENTS, ncl, b);
     let kb = bm.transpose() * (weighted * &bm);

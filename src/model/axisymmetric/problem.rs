@@ -70,6 +70,9 @@ pub struct RevolutionProblem {
     /// asks again for the same point.
     counted: Option<(Vec<f64>, f64)>,
     counts: Vec<Option<usize>>,
+    /// The point Hessians at the counted state: every side family's operator from one kernel
+    /// pass.
+    hessians: Option<super::PointHessians>,
     nearest: Vec<f64>,
     /// The residual scale by parameter value (the last 16).
     scales: Vec<(f64, f64)>,
@@ -126,6 +129,7 @@ impl RevolutionProblem {
             linear: false,
             counted: None,
             counts: vec![None; sides.len()],
+            hessians: None,
             nearest: vec![f64::NAN; sides.len()],
             scales: Vec::new(),
             model,
@@ -517,6 +521,12 @@ impl Problem for RevolutionProblem {
         Ok(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect())
     }
 
+    /// The exact rate's pass gives R ([`RevolutionProblem::exact_rates`]); once a rate had to be
+    /// differenced (a moving volume target), no longer.
+    fn rate_gives_residual(&self) -> bool {
+        self.timing.rates_differenced == 0
+    }
+
     fn length_scale(&self) -> f64 {
         self.model.curve.size()
     }
@@ -549,6 +559,7 @@ impl Problem for RevolutionProblem {
 
     /// The count from the family's LDLᵀ, which also gives its eigenvalue nearest zero by six
     /// steps of inverse iteration with its Gram matrix ([`RevolutionProblem::nearest_eigenvalues`]).
+    /// The kernel's Hessians are computed once per state for all families.
     fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
         if self.counted.as_ref().is_some_and(|(cu, cp)| *cp == p && cu == u) {
             if let Some(n) = self.counts[class] {
@@ -557,8 +568,14 @@ impl Problem for RevolutionProblem {
         } else {
             self.counted = Some((u.to_vec(), p));
             self.counts.iter_mut().for_each(|c| *c = None);
+            self.hessians = None;
         }
-        let k = self.side_operator(u, p, class)?;
+        if self.hessians.is_none() {
+            self.set(p)?;
+            let state = self.state(u);
+            self.hessians = Some(self.model.point_hessians(&state).map_err(recoverable)?);
+        }
+        let k = self.model.operator(&self.sides[class], self.hessians.as_ref().expect("computed above"));
         let inertia = self.side_solvers[class].factorize(&self.sides[class].pattern, &k).map_err(recoverable)?;
         self.nearest[class] = self.inverse_iteration(class);
         self.counts[class] = Some(inertia.negative);
