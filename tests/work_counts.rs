@@ -105,7 +105,7 @@ fn the_annulus_of_revolution_locates_within_budget_with_exact_rates() {
     assert!((e.parameter - 0.02862836485).abs() / 0.02862836485 < 5e-8, "t_c = {}", e.parameter);
     assert!(e.factorizations.unwrap() <= 15, "{e:?}");
     assert_eq!(s.timing.rates_differenced, 0, "{:?}", s.timing);
-    assert!(s.timing.rates_exact > 0 && s.timing.tangent_assemblies == s.timing.factorizations, "{:?}", s.timing);
+    assert!(s.timing.rates_exact > 0 && s.timing.tangent_assemblies == s.timing.factorizations + 1, "{:?}", s.timing);
 }
 
 /// The clamped disc's bifurcation (a stimulus parameter, its rate exact from the point data)

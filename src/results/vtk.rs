@@ -126,9 +126,13 @@ pub fn write_grid(
 
 fn write_array(s: &mut String, name: &str, components: usize, vals: &[f64]) {
     let _ = writeln!(s, r#"<DataArray type="Float64" Name="{name}" NumberOfComponents="{components}" format="ascii">"#);
+    // The shortest representation that reads back to the same f64 (exact, and a fast
+    // formatting path, unlike a fixed 17 digits).
     for row in vals.chunks(components) {
-        let line: Vec<String> = row.iter().map(|v| format!("{v:.17e}")).collect();
-        let _ = writeln!(s, "{}", line.join(" "));
+        for (i, v) in row.iter().enumerate() {
+            let _ = write!(s, "{}{v:e}", if i == 0 { "" } else { " " });
+        }
+        s.push('\n');
     }
     let _ = writeln!(s, "</DataArray>");
 }

@@ -850,11 +850,21 @@ fn add_operator(b: &[f64], ncl: usize, h: &Extended, (wc, ws): (f64, f64), k: &m
         (false, false) => ws * h[(kk, l)],
         _ => 0.0,
     });
-    let bm = nalgebra::DMatrix::from_row_slice(COMPONENTS, ncl, b);
-    let kb = bm.transpose() * (weighted * &bm);
-    for c in 0..ncl {
-        for d in 0..ncl {
-            k[c * ncl + d] += kb[(c, d)];
+    // Bᵀ(W B) by rows of B, skipping its zeros (a component takes a few of the fields, so most
+    // of B): a general product of these 18 × 12 matrices costs more in packing than in work.
+    let nonzero = |row: usize| b[row * ncl..(row + 1) * ncl].iter().enumerate().filter(|(_, v)| **v != 0.0);
+    let mut wb = vec![0.0; COMPONENTS * ncl];
+    for row in 0..COMPONENTS {
+        for (d, &bv) in nonzero(row) {
+            for l in 0..COMPONENTS {
+                wb[l * ncl + d] += weighted[(l, row)] * bv;
+            }
+        }
+    }
+    for row in 0..COMPONENTS {
+        for (c, &bv) in nonzero(row) {
+            let wb_row = &wb[row * ncl..(row + 1) * ncl];
+            k[c * ncl..(c + 1) * ncl].iter_mut().zip(wb_row).for_each(|(kc, w)| *kc += bv * w);
         }
     }
 }

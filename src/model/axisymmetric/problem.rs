@@ -92,6 +92,9 @@ pub struct RevolutionProblem {
     internal: f64,
     /// Typical parameter step (the range of the study), for the residual scale at zero load.
     step_scale: f64,
+    /// max |K_ii| of the axisymmetric family's reference tangent (its mass is the identity):
+    /// the scale of its eigenvalues, N/m.
+    spectral: f64,
     /// Counts and times of the axisymmetric family's work (solves in cells: `solve` takes
     /// `&self`).
     timing: Timing,
@@ -122,6 +125,8 @@ impl RevolutionProblem {
         let side_solvers = sides.iter().map(solver_for).collect::<Result<_, _>>()?;
         let grams = sides.iter().map(|d| model.gram(d)).collect();
         let (axisymmetric_gram, spectrum_solver) = (model.gram(&axisymmetric), solver_for(&axisymmetric)?);
+        let spectral = spectral_scale(&model, &axisymmetric)?;
+        let timing = Timing { tangent_assemblies: 1, ..Timing::default() };
         Ok(RevolutionProblem {
             grams,
             axisymmetric_gram,
@@ -146,7 +151,8 @@ impl RevolutionProblem {
             last_rate: None,
             internal: 0.0,
             step_scale: step_scale.abs().max(f64::MIN_POSITIVE),
-            timing: Timing::default(),
+            spectral,
+            timing,
             solves: Cell::new(0),
             solve_s: Cell::new(0.0),
         })
@@ -531,6 +537,10 @@ impl Problem for RevolutionProblem {
         self.model.curve.size()
     }
 
+    fn spectral_scale(&self) -> f64 {
+        self.spectral
+    }
+
     fn internal_force_norm(&self) -> f64 {
         self.internal
     }
@@ -594,6 +604,21 @@ impl Problem for RevolutionProblem {
         order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
         let j = *order.get(index).ok_or_else(|| recoverable(format!("class {class} has {n} eigenvalues")))?;
         Ok((eig.eigenvalues[j], eig.eigenvectors.column(j).iter().copied().collect()))
+    }
+}
+
+/// max |K_ii| of `d`'s reference tangent (at zero displacement): the scale of the eigenvalues
+/// of K φ = ω φ, for round-off shifts and the location errors' floor. An error where it is
+/// zero or not finite (a model without stiffness).
+fn spectral_scale(model: &RevolutionModel, d: &Discrete) -> Result<f64, RevolutionError> {
+    let k = model.assemble(d, &vec![0.0; 2 * model.n_functions()], Order::Tangent)?.operator.expect("tangent order");
+    let max = d.pattern.diagonal(&k).iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if max > 0.0 && max.is_finite() {
+        Ok(max)
+    } else {
+        Err(RevolutionError::Invalid(format!(
+            "the reference tangent has max |K_ii| = {max:e}: its eigenvalues have no scale"
+        )))
     }
 }
 
