@@ -617,9 +617,13 @@ impl RevolutionModel {
     }
 
     /// The kernel's Hessian `h` (on a₁ … x,12) with the pressure's load stiffness `ph` (on
-    /// x, a₁, a₂) where the operator carries it, in the extended frame.
+    /// x, a₁, a₂) where the operator carries it, in the extended frame, without the products of
+    /// a cosine and a sine component (which integrate to zero over θ).
     fn extended_hessian(&self, h: &shell::FrameHessian, ph: &[[f64; 9]; 9]) -> Extended {
         Extended::from_fn(|k, l| {
+            if fourier::is_cosine(k) != fourier::is_cosine(l) {
+                return 0.0;
+            }
             let kernel = if k >= 3 && l >= 3 { h.get(k - 3, l - 3) } else { 0.0 };
             kernel + if self.load_stiffness && k < 9 && l < 9 { ph[k][l] } else { 0.0 }
         })
@@ -843,28 +847,27 @@ type Extended = nalgebra::SMatrix<f64, COMPONENTS, COMPONENTS>;
 pub struct PointHessians(Vec<Extended>);
 
 /// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
-/// sine components apart (their cross products integrate to zero).
+/// sine components apart (their cross products integrate to zero, and `h` holds none:
+/// [`RevolutionModel::extended_hessian`]), so that each row of B carries its class's weight.
 fn add_operator(b: &[f64], ncl: usize, h: &Extended, (wc, ws): (f64, f64), k: &mut [f64]) {
-    let weighted = Extended::from_fn(|kk, l| match (fourier::is_cosine(kk), fourier::is_cosine(l)) {
-        (true, true) => wc * h[(kk, l)],
-        (false, false) => ws * h[(kk, l)],
-        _ => 0.0,
-    });
-    // Bᵀ(W B) by rows of B, skipping its zeros (a component takes a few of the fields, so most
+    let weight: [f64; COMPONENTS] = std::array::from_fn(|r| if fourier::is_cosine(r) { wc } else { ws });
+    // Bᵀ(H W B) by rows of B, skipping its zeros (a component takes a few of the fields, so most
     // of B): a general product of these 18 × 12 matrices costs more in packing than in work.
-    let nonzero = |row: usize| b[row * ncl..(row + 1) * ncl].iter().enumerate().filter(|(_, v)| **v != 0.0);
-    let mut wb = vec![0.0; COMPONENTS * ncl];
-    for row in 0..COMPONENTS {
-        for (d, &bv) in nonzero(row) {
-            for l in 0..COMPONENTS {
-                wb[l * ncl + d] += weighted[(l, row)] * bv;
-            }
+    // (H W B)ᵀ is held by columns of H W B, so that both loops run over contiguous memory.
+    let b_row = |row: usize| &b[row * ncl..(row + 1) * ncl];
+    let mut hwb = vec![0.0; ncl * COMPONENTS];
+    for row in (0..COMPONENTS).filter(|&r| weight[r] != 0.0) {
+        let column = h.column(row);
+        for (d, &bv) in b_row(row).iter().enumerate().filter(|(_, v)| **v != 0.0) {
+            let f = weight[row] * bv;
+            let out = &mut hwb[d * COMPONENTS..(d + 1) * COMPONENTS];
+            out.iter_mut().zip(column.iter()).for_each(|(o, hv)| *o += hv * f);
         }
     }
-    for row in 0..COMPONENTS {
-        for (c, &bv) in nonzero(row) {
-            let wb_row = &wb[row * ncl..(row + 1) * ncl];
-            k[c * ncl..(c + 1) * ncl].iter_mut().zip(wb_row).for_each(|(kc, w)| *kc += bv * w);
+    // K is symmetric: row d of Bᵀ(H W B) is column d of it.
+    for (d, k_row) in k.chunks_exact_mut(ncl).enumerate() {
+        for (row, &w) in hwb[d * COMPONENTS..(d + 1) * COMPONENTS].iter().enumerate().filter(|(_, w)| **w != 0.0) {
+            k_row.iter_mut().zip(b_row(row)).for_each(|(kv, bv)| *kv += w * bv);
         }
     }
 }
