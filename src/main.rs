@@ -524,17 +524,6 @@ mod shapes {
         }
     }
 
-    /// Whether the run is one of the model of revolution: its `result.json` says so, or (a run
-    /// that did not finish) its study runs on it.
-    fn revolution_run(run: &RunDir) -> bool {
-        let result: Option<serde_json::Value> =
-            std::fs::read_to_string(run.dir.join("result.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
-        match result.as_ref().and_then(|r| r.pointer("/model/choice")).and_then(|c| c.as_str()) {
-            Some(choice) => choice == "axisymmetric",
-            None => result.is_none() && stimshell::study::runner::revolution::applies(&run.loaded),
-        }
-    }
-
     fn finish(r: Result<(), PostError>) -> ExitCode {
         match r {
             Ok(()) => ExitCode::SUCCESS,
@@ -549,11 +538,7 @@ mod shapes {
         finish((|| {
             sampling_fits(dir, study, per_element, stimshell::study::admission::VTK_BYTES_PER_POINT)?;
             let run = open(dir, study)?;
-            let s = if revolution_run(&run) {
-                stimshell::results::revolved::write_series(&run, per_element, mirror)?
-            } else {
-                stimshell::results::series::write_series(&run, per_element, mirror)?
-            };
+            let s = stimshell::results::series::write_series(&run, per_element, mirror)?;
             println!("{} step files, {} mode files in {}", s.steps, s.modes, s.dir.display());
             for (b, path, axis) in &s.branches {
                 println!("branch {b}: {} (time = {:?})", path.display(), axis);
@@ -580,11 +565,7 @@ mod shapes {
                 per_element: a.per_element,
                 mirror: a.mirror,
             };
-            let written = if revolution_run(&run) {
-                stimshell::results::revolved::render(&run, &opts)?
-            } else {
-                shape::render(&run, &opts)?
-            };
+            let written = shape::render(&run, &opts)?;
             for p in written {
                 println!("{}", p.display());
             }

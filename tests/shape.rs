@@ -411,8 +411,8 @@ fn mirrored_pictures_show_the_whole_width() {
 
 /// A run of the model of revolution post-processed as the revolved 3-D surface: every step's
 /// `.vts` is the annulus r ∈ [0.3, 1] of the study (to round-off, at the flat start), its
-/// `displacement` the move from it, and the located dome mode has a picture; `--mirror` is
-/// refused (exit 2).
+/// `displacement` the move from it, the located dome mode (n = 0) has a `.vts` whose `mode`
+/// is the same at every azimuth and a picture; `--mirror` is refused (exit 2).
 #[test]
 fn a_run_of_the_model_of_revolution_is_drawn_as_its_revolved_surface() {
     let mut doc: serde_json::Value =
@@ -434,6 +434,19 @@ fn a_run_of_the_model_of_revolution_is_drawn_as_its_revolved_surface() {
         let (lo, hi) = radii.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(*r), b.max(*r)));
         assert!((lo - 0.3).abs() < 1e-12 && (hi - 1.0).abs() < 1e-12, "step {step}: radii {lo} .. {hi}");
         assert!(reference.iter().all(|p| p[2].abs() < 1e-12), "step {step}: not flat");
+    }
+    let modes = parse_pvd(&dir.join("vtk/modes.pvd"));
+    assert_eq!(modes.len(), 1, "{modes:?}");
+    let m = parse_vts(&dir.join("vtk").join(&modes[0].1));
+    let [nu, ntheta] = m.extent;
+    let peak = (0..nu * ntheta).map(|i| m.at("mode", i)[2].abs()).fold(0.0, f64::max);
+    for iu in 0..nu {
+        let w = |it: usize| m.at("mode", iu + nu * it)[2];
+        let spread = (0..ntheta).map(|it| (w(it) - w(0)).abs()).fold(0.0, f64::max);
+        assert!(
+            peak > 0.0 && spread <= 1e-12 * peak,
+            "meridian point {iu}: the n = 0 mode varies by {spread:e} of {peak:e}"
+        );
     }
     let o = exe().arg("shape").arg(&dir).arg("--events").output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));

@@ -13,6 +13,7 @@
 //! "parent_event", "direction", "mode", "status", "steps": [...]}], "events": [...], "warnings",
 //! "timing": {...}}`; later versions add fields, none is removed.
 
+pub mod drawn;
 pub mod fonts;
 pub mod mirror;
 pub mod output;

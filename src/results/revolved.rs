@@ -1,18 +1,17 @@
-//! `stimshell vtk` and `stimshell shape` on a run of the model of revolution: every recorded
+//! A run of the model of revolution as post-processing sees it ([`Drawn`]): every recorded
 //! state as the revolved 3-D surface (the meridian sampled `per_element` times per element,
-//! the azimuth 64 times), in the study's own axes, and the events' modes (`modes/event_K.json`,
-//! the coefficients of a family's mode) on the event state, with their n waves around.
+//! the azimuth 64 times), in the study's own axes, and the events' modes
+//! (`modes/event_K.json`, the coefficients of a family's mode) on the event state, with their
+//! n waves around.
 
 use crate::model::axisymmetric::fourier::Family;
 use crate::model::axisymmetric::problem::RevolutionProblem;
 use crate::model::axisymmetric::study::Placement;
-use crate::results::render::View;
+use crate::results::drawn::{Drawn, DrawnMode};
+use crate::results::mirror::SampledGrid;
 use crate::results::rundir::{PostError, RunDir};
-use crate::results::series::{write_branches, SeriesSummary};
-use crate::results::shape::{self, ShapeOptions, MODE_SIZE};
-use crate::results::vtk::{self, PointArray};
+use crate::results::vtk::PointArray;
 use crate::shell::V3;
-use std::path::{Path, PathBuf};
 
 /// Azimuthal intervals of a sampled surface (16 per wave of a mode, at least 64).
 fn n_theta(family: Option<Family>) -> usize {
@@ -60,32 +59,6 @@ fn state(run: &RunDir, pr: &RevolutionProblem, step: usize) -> Result<Vec<f64>, 
         )));
     }
     Ok(u)
-}
-
-/// `DIR/vtk/step_NNNN.vts` for every recorded step (the revolved surface with its
-/// `displacement`), and `DIR/vtk/branch_B.pvd` per branch; the events' modes are the run's own
-/// `modes/event_K.vts`. `mirror` is refused.
-pub fn write_series(run: &RunDir, per_element: usize, mirror: bool) -> Result<SeriesSummary, PostError> {
-    refuse_mirror(mirror)?;
-    if per_element == 0 {
-        return Err(PostError::Input("--per-element must be at least 1".into()));
-    }
-    let (pr, place) = model(run)?;
-    let out = run.dir.join("vtk");
-    let output = |p: &Path, e: std::io::Error| PostError::Output(format!("{}: {e}", p.display()));
-    std::fs::create_dir_all(&out).map_err(|e| output(&out, e))?;
-    let mut files = Vec::with_capacity(run.steps.len());
-    for info in &run.steps {
-        let s = sample(&pr, &place, &state(run, &pr, info.step)?, None, per_element);
-        let name = format!("step_{:04}.vts", info.step);
-        let meta = [("parameter", info.parameter), ("step", info.step as f64), ("branch", info.branch as f64)];
-        let path = out.join(&name);
-        vtk::write_grid(&path, s.size, &s.points, &meta, &[PointArray::vectors("displacement", &s.displacement)])
-            .map_err(|e| output(&path, e))?;
-        files.push(name);
-    }
-    let branches = write_branches(run, &files, &out)?;
-    Ok(SeriesSummary { dir: out, steps: files.len(), branches, modes: modes(run)?.len() })
 }
 
 /// An event's mode as the run wrote it.
@@ -147,54 +120,72 @@ fn family_of(label: &str) -> Option<Family> {
     }
 }
 
-/// The pictures of `stimshell shape` (see [`shape::render`]) for a run of the model of
-/// revolution: the chosen steps' revolved surfaces and, with `events`, every event's state plus
-/// its scaled mode, beside the reference surface.
-pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostError> {
-    refuse_mirror(opts.mirror)?;
-    let (pr, place) = model(run)?;
-    let modes = if opts.events { modes(run)? } else { Vec::new() };
-    if opts.events && modes.is_empty() {
-        return Err(PostError::Input(format!("{}: --events but the run wrote no modes", run.dir.display())));
-    }
-    let steps = shape::resolve_steps(run, opts)?;
-    let count = steps.len() + modes.len();
-    crate::results::fonts::register();
-    let zero = vec![0.0; state(run, &pr, 0)?.len()];
-    let mut written = Vec::new();
-    let reference = sample(&pr, &place, &zero, None, opts.per_element).points;
-    for &i in &steps {
-        let s = sample(&pr, &place, &state(run, &pr, i)?, None, opts.per_element);
-        let lines = vec![shape::step_caption(run, i), view_line(&opts.view)];
-        let path = shape::output_path(run, opts, &format!("step_{i:04}"), count);
-        shape::picture(&path, &s.size, &reference, &s.points, &opts.view, &lines, "deformed")?;
-        written.push(path);
-    }
-    for (k, m) in modes.iter().enumerate() {
-        let u = state(run, &pr, m.step)?;
-        let s = sample(&pr, &place, &u, Some((m.family, &m.coefficients)), opts.per_element);
-        let reference = sample(&pr, &place, &zero, Some((m.family, &m.coefficients)), opts.per_element).points;
-        let peak = s.mode.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        let scale = if peak > 0.0 { MODE_SIZE * shape::diagonal(&reference) / peak } else { 0.0 };
-        let shifted: Vec<V3> = s.points.iter().zip(&s.mode).map(|(x, v)| x + scale * v).collect();
-        let lines = vec![
-            shape::title(run, m.parameter, &format!("{} mode ({}) at step {}", m.family.label(), m.file, m.step)),
-            format!(
-                "right: event state + s·φ, s = {scale:.3e}: largest mode displacement {:.0} % of the model size",
-                100.0 * MODE_SIZE
-            ),
-            view_line(&opts.view),
-        ];
-        let path = shape::output_path(run, opts, &format!("mode_event_{k}"), count);
-        shape::picture(&path, &s.size, &reference, &shifted, &opts.view, &lines, "mode")?;
-        written.push(path);
-    }
-    Ok(written)
+/// A run's model of revolution with its sampling.
+pub struct Revolved {
+    problem: RevolutionProblem,
+    place: Placement,
+    per_element: usize,
+    reference: SampledGrid,
 }
 
-fn view_line(view: &View) -> String {
-    format!(
-        "orthographic, azimuth {}°, elevation {}°; left: reference, right: same view and scale; the shell of revolution, revolved whole; orange: +a₃ side, blue: −a₃ side",
-        view.azimuth_deg, view.elevation_deg
-    )
+impl Revolved {
+    /// The model of revolution of `run`, its meridian sampled `per_element` times per element;
+    /// `mirror` is refused (the run is whole already).
+    pub fn new(run: &RunDir, per_element: usize, mirror: bool) -> Result<Self, PostError> {
+        refuse_mirror(mirror)?;
+        let (problem, place) = model(run)?;
+        let zero = vec![0.0; crate::path::problem::Problem::dim(&problem)];
+        let s = sample(&problem, &place, &zero, None, per_element);
+        let reference = SampledGrid { size: s.size, points: s.points };
+        Ok(Revolved { problem, place, per_element, reference })
+    }
+
+    fn sample(&self, u: &[f64], mode: Option<(Family, &[f64])>) -> Sampled {
+        sample(&self.problem, &self.place, u, mode, self.per_element)
+    }
+}
+
+impl Drawn for Revolved {
+    fn reference(&self) -> SampledGrid {
+        self.reference.clone()
+    }
+
+    /// The displacement is its one point array.
+    fn step(&mut self, run: &RunDir, step: usize, fields: bool) -> Result<(SampledGrid, Vec<PointArray>), PostError> {
+        let s = self.sample(&state(run, &self.problem, step)?, None);
+        let arrays = if fields { vec![PointArray::vectors("displacement", &s.displacement)] } else { Vec::new() };
+        Ok((SampledGrid { size: s.size, points: s.points }, arrays))
+    }
+
+    /// Each on a grid of 16 azimuthal intervals per wave (at least 64).
+    fn modes(&mut self, run: &RunDir, fields: bool) -> Result<Vec<DrawnMode>, PostError> {
+        let zero = vec![0.0; crate::path::problem::Problem::dim(&self.problem)];
+        let mut out = Vec::new();
+        for (k, m) in modes(run)?.into_iter().enumerate() {
+            let mode = Some((m.family, &m.coefficients[..]));
+            let s = self.sample(&state(run, &self.problem, m.step)?, mode);
+            let reference = self.sample(&zero, mode);
+            let arrays = match fields {
+                true => {
+                    vec![PointArray::vectors("displacement", &s.displacement), PointArray::vectors("mode", &s.mode)]
+                }
+                false => Vec::new(),
+            };
+            out.push(DrawnMode {
+                name: format!("mode_event_{k}"),
+                step: m.step,
+                parameter: m.parameter,
+                what: format!("{} mode ({}) at step {}", m.family.label(), m.file, m.step),
+                reference: SampledGrid { size: reference.size, points: reference.points },
+                state: SampledGrid { size: s.size, points: s.points },
+                field: s.mode,
+                arrays,
+            });
+        }
+        Ok(out)
+    }
+
+    fn scope(&self, _run: &RunDir) -> String {
+        "the shell of revolution, revolved whole".into()
+    }
 }

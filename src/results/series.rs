@@ -6,12 +6,14 @@
 //! natural strains), from the kernel's kinematics ([`crate::results::surface_fields`]).
 
 use crate::model::problem::ShellProblem;
+use crate::results::drawn::{self, Drawn, DrawnMode};
 use crate::results::mirror::{self, Plane, SampledGrid};
 use crate::results::rundir::{PostError, RunDir};
 use crate::results::states::StateRecord;
 use crate::results::surface_fields::{FieldEvaluator, PointFields};
 use crate::results::vtk::{self, Grid, PointArray};
 use crate::shell::V3;
+use crate::study::SupportSpec;
 use std::path::{Path, PathBuf};
 
 /// Point-data arrays of every `.vts` written here, with units.
@@ -160,27 +162,42 @@ pub struct SeriesSummary {
 }
 
 /// Writes `DIR/vtk/step_NNNN.vts` for every recorded step, `DIR/vtk/branch_B.pvd` per branch
-/// and, when the run wrote modes, `DIR/vtk/mode_NNNNN_KIND.vts` (the event state with the mode
-/// as the point vector `mode`) with `DIR/vtk/modes.pvd` (times: the event's step index).
+/// and, when the run wrote modes, `DIR/vtk/mode_….vts` (the event state with the mode as the
+/// point vector `mode`) with `DIR/vtk/modes.pvd` (times: the event's step index), for the
+/// run's model ([`crate::results::drawn`]: the patch model's point arrays are [`FIELDS`], the
+/// model of revolution's the displacement).
 ///
 /// With `mirror`, every surface is mirrored across the study's symmetry planes: the whole
 /// structure of a half or quarter model ([`crate::results::mirror`]).
 pub fn write_series(run: &RunDir, per_element: usize, mirror: bool) -> Result<SeriesSummary, PostError> {
-    let mut sampler = if mirror { Sampler::mirrored(run, per_element)? } else { Sampler::new(run, per_element)? };
+    let mut model = drawn::open(run, per_element, mirror)?;
     let out = run.dir.join("vtk");
     std::fs::create_dir_all(&out).map_err(|e| PostError::Output(format!("{}: {e}", out.display())))?;
     let mut files = Vec::with_capacity(run.steps.len());
     for info in &run.steps {
-        let state = &run.state(info.step)?;
         let name = format!("step_{:04}.vts", info.step);
-        let u = sampler.full(state)?;
-        let meta = [("parameter", state.p), ("step", info.step as f64), ("branch", info.branch as f64)];
-        write(&out.join(&name), &sampler, &u, &meta, Vec::new(), &[])?;
+        let (grid, arrays) = model.step(run, info.step, true)?;
+        let meta = [("parameter", info.parameter), ("step", info.step as f64), ("branch", info.branch as f64)];
+        write(&out.join(&name), &grid, &meta, &arrays)?;
         files.push(name);
     }
     let branches = write_branches(run, &files, &out)?;
-    let modes = write_modes(run, &mut sampler, &out)?;
-    Ok(SeriesSummary { dir: out, steps: files.len(), branches, modes })
+    let mut entries = Vec::new();
+    for m in model.modes(run, true)? {
+        let name = format!("{}.vts", m.name);
+        write(&out.join(&name), &m.state, &[("parameter", m.parameter), ("step", m.step as f64)], &m.arrays)?;
+        entries.push((m.step as f64, name));
+    }
+    if !entries.is_empty() {
+        let path = out.join("modes.pvd");
+        vtk::write_pvd(&path, &entries).map_err(|e| PostError::Output(format!("{}: {e}", path.display())))?;
+    }
+    Ok(SeriesSummary { dir: out, steps: files.len(), branches, modes: entries.len() })
+}
+
+fn write(path: &Path, grid: &SampledGrid, meta: &[(&str, f64)], arrays: &[PointArray]) -> Result<(), PostError> {
+    vtk::write_grid(path, grid.size, &grid.points, meta, arrays)
+        .map_err(|e| PostError::Output(format!("{}: {e}", path.display())))
 }
 
 /// `out/branch_B.pvd` for every branch of the run, listing its steps' files `files` (by global
@@ -207,37 +224,67 @@ pub fn write_branches(
     Ok(branches)
 }
 
-/// The mode files as `.vts` at their event states, and `modes.pvd`.
-fn write_modes(run: &RunDir, sampler: &mut Sampler, out: &Path) -> Result<usize, PostError> {
-    let modes = run.modes()?;
-    let mut entries = Vec::new();
-    for m in &modes {
-        let u = sampler.full(&run.state(m.step)?)?;
-        let phi = sampler.mode_dofs(m)?;
-        let name = format!("mode_{:05}_{}.vts", m.step, m.kind);
-        let mode = PointArray::vectors("mode", &sampler.displacements(&phi));
-        let meta = [("parameter", m.parameter), ("step", m.step as f64)];
-        write(&out.join(&name), sampler, &u, &meta, vec![mode], &m.antisymmetric_about)?;
-        entries.push((m.step as f64, name));
+impl Drawn for Sampler {
+    fn reference(&self) -> SampledGrid {
+        self.whole(&vec![0.0; self.problem.model.full_len()], Vec::new(), &[]).0
     }
-    if !entries.is_empty() {
-        let path = out.join("modes.pvd");
-        vtk::write_pvd(&path, &entries).map_err(|e| PostError::Output(format!("{}: {e}", path.display())))?;
+
+    fn step(&mut self, run: &RunDir, step: usize, fields: bool) -> Result<(SampledGrid, Vec<PointArray>), PostError> {
+        let u = self.full(&run.state(step)?)?;
+        let arrays = if fields { self.arrays(&u)? } else { Vec::new() };
+        Ok(self.whole(&u, arrays, &[]))
     }
-    Ok(entries.len())
+
+    /// Mirrored as the surfaces, the mode odd across the planes it is antisymmetric about.
+    fn modes(&mut self, run: &RunDir, fields: bool) -> Result<Vec<DrawnMode>, PostError> {
+        let reference = self.reference();
+        let mut out = Vec::new();
+        for m in run.modes()? {
+            let u = self.full(&run.state(m.step)?)?;
+            let mut arrays = if fields { self.arrays(&u)? } else { Vec::new() };
+            arrays.push(PointArray::vectors("mode", &self.displacements(&self.mode_dofs(&m)?)));
+            let (state, mut arrays) = self.whole(&u, arrays, &m.antisymmetric_about);
+            let field = mode_field(arrays.last().expect("the mode array"));
+            if !fields {
+                arrays.clear();
+            }
+            out.push(DrawnMode {
+                name: format!("mode_{:05}_{}", m.step, m.kind),
+                step: m.step,
+                parameter: m.parameter,
+                what: format!("{} at step {}", m.kind, m.step),
+                reference: reference.clone(),
+                state,
+                field,
+                arrays,
+            });
+        }
+        Ok(out)
+    }
+
+    /// The model as modelled (symmetry-reduced, with its planes), or mirrored whole.
+    fn scope(&self, run: &RunDir) -> String {
+        let planes: Vec<String> = run
+            .loaded
+            .study
+            .supports
+            .iter()
+            .filter_map(|s| match s {
+                SupportSpec::Symmetry { normal, .. } => Some(format!("{normal:?}").to_lowercase()),
+                _ => None,
+            })
+            .collect();
+        if planes.is_empty() {
+            "the whole model".to_string()
+        } else if !self.mirror.is_empty() {
+            format!("mirrored to the whole structure across the symmetry planes ⊥ {}", planes.join(", "))
+        } else {
+            format!("as modelled: symmetry-reduced (symmetry planes ⊥ {})", planes.join(", "))
+        }
+    }
 }
 
-fn write(
-    path: &Path,
-    s: &Sampler,
-    u: &[f64],
-    meta: &[(&str, f64)],
-    extra: Vec<PointArray>,
-    antisymmetric: &[String],
-) -> Result<(), PostError> {
-    let mut arrays = s.arrays(u)?;
-    arrays.extend(extra);
-    let (grid, arrays) = s.whole(u, arrays, antisymmetric);
-    vtk::write_grid(path, grid.size, &grid.points, meta, &arrays)
-        .map_err(|e| PostError::Output(format!("{}: {e}", path.display())))
+/// The vectors of a 3-component point array.
+fn mode_field(a: &PointArray) -> Vec<V3> {
+    a.values.chunks_exact(3).map(|m| V3::new(m[0], m[1], m[2])).collect()
 }

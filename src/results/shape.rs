@@ -7,13 +7,10 @@
 //! What is modelled is drawn (a symmetry-reduced model stays reduced; the caption says so),
 //! or with `mirror` the whole structure, mirrored across the symmetry planes.
 
-use crate::results::mirror::SampledGrid;
+use crate::results::drawn::{self, DrawnMode};
 use crate::results::render::{self, Canvas, Colours, Projection, View};
-use crate::results::rundir::{ModeFile, PostError, RunDir};
-use crate::results::series::Sampler;
-use crate::results::vtk::PointArray;
+use crate::results::rundir::{PostError, RunDir};
 use crate::shell::V3;
-use crate::study::SupportSpec;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -69,48 +66,50 @@ pub struct ShapeOptions {
     pub mirror: bool,
 }
 
-/// One picture to draw.
-enum Picture<'a> {
-    Step(usize),
-    Mode(&'a ModeFile),
-}
-
-/// Draws the chosen pictures; returns the files written.
+/// Draws the chosen pictures of the run's model ([`crate::results::drawn`]); returns the files
+/// written.
 pub fn render(run: &RunDir, opts: &ShapeOptions) -> Result<Vec<PathBuf>, PostError> {
-    let modes = if opts.events { run.modes()? } else { Vec::new() };
-    let mut pictures: Vec<Picture> = resolve_steps(run, opts)?.into_iter().map(Picture::Step).collect();
-    pictures.extend(modes.iter().map(Picture::Mode));
-    if pictures.is_empty() {
+    let steps = resolve_steps(run, opts)?;
+    let mut model = drawn::open(run, opts.per_element, opts.mirror)?;
+    let modes = if opts.events { model.modes(run, false)? } else { Vec::new() };
+    if steps.is_empty() && modes.is_empty() {
         return Err(PostError::Input(format!(
             "{}: --events but the run wrote no modes (modes/*.json)",
             run.dir.display()
         )));
     }
-    let mut sampler =
-        if opts.mirror { Sampler::mirrored(run, opts.per_element)? } else { Sampler::new(run, opts.per_element)? };
     crate::results::fonts::register();
-    let names: Vec<String> = pictures
-        .iter()
-        .map(|p| match p {
-            Picture::Step(i) => format!("step_{i:04}"),
-            Picture::Mode(m) => format!("mode_{:05}_{}", m.step, m.kind),
-        })
-        .collect();
+    let count = steps.len() + modes.len();
+    let view = view_line(&opts.view, &model.scope(run));
+    let reference = model.reference();
     let mut written = Vec::new();
-    let reference = sampler.whole(&vec![0.0; sampler.problem.model.full_len()], Vec::new(), &[]).0;
-    for (pic, name) in pictures.iter().zip(&names) {
-        let path = output_path(run, opts, name, pictures.len());
-        let (shape, caption) = match pic {
-            Picture::Step(i) => step_shape(run, &mut sampler, *i)?,
-            Picture::Mode(m) => mode_shape(run, &mut sampler, m)?,
-        };
-        let mut lines = caption;
-        lines.push(view_line(run, &opts.view, opts.mirror));
-        let label = if matches!(pic, Picture::Mode(_)) { "mode" } else { "deformed" };
-        picture(&path, &reference.size, &reference.points, &shape.points, &opts.view, &lines, label)?;
+    for i in steps {
+        let path = output_path(run, opts, &format!("step_{i:04}"), count);
+        let shape = model.step(run, i, false)?.0;
+        let lines = vec![step_caption(run, i), view.clone()];
+        picture(&path, &reference.size, &reference.points, &shape.points, &opts.view, &lines, "deformed")?;
+        written.push(path);
+    }
+    for m in &modes {
+        let path = output_path(run, opts, &m.name, count);
+        let (shifted, scale) = with_mode(m);
+        let lines = vec![
+            title(run, m.parameter, &m.what),
+            format!("right: event state + s·φ (critical mode), s = {scale:.3e}: largest mode displacement {:.0} % of the model size", 100.0 * MODE_SIZE),
+            view.clone(),
+        ];
+        picture(&path, &m.reference.size, &m.reference.points, &shifted, &opts.view, &lines, "mode")?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// The event state plus s times the mode, s such that the largest mode displacement is
+/// [`MODE_SIZE`] of the reference's diagonal; and s.
+fn with_mode(m: &DrawnMode) -> (Vec<V3>, f64) {
+    let peak = m.field.iter().map(|w| w.norm()).fold(0.0, f64::max);
+    let scale = if peak > 0.0 { MODE_SIZE * drawn::diagonal(&m.reference.points) / peak } else { 0.0 };
+    (m.state.points.iter().zip(&m.field).map(|(x, v)| x + scale * v).collect(), scale)
 }
 
 /// The chosen step indices, checked against the recorded range.
@@ -144,12 +143,6 @@ pub(crate) fn output_path(run: &RunDir, opts: &ShapeOptions, name: &str, count: 
     }
 }
 
-/// Positions of a step's state and its caption lines.
-fn step_shape(run: &RunDir, s: &mut Sampler, i: usize) -> Result<(SampledGrid, Vec<String>), PostError> {
-    let u = s.full(&run.state(i)?)?;
-    Ok((s.whole(&u, Vec::new(), &[]).0, vec![step_caption(run, i)]))
-}
-
 /// The caption of step `i`'s picture: study, parameter value, step, kind and branch.
 pub(crate) fn step_caption(run: &RunDir, i: usize) -> String {
     let info = &run.steps[i];
@@ -163,51 +156,9 @@ pub(crate) fn title(run: &RunDir, p: f64, what: &str) -> String {
     format!("{} — {} = {} — {what}", study.name, study.parameter.name, number(p))
 }
 
-/// Positions of an event state plus the scaled mode, and the caption lines (with the scale).
-fn mode_shape(run: &RunDir, s: &mut Sampler, m: &ModeFile) -> Result<(SampledGrid, Vec<String>), PostError> {
-    let u = s.full(&run.state(m.step)?)?;
-    let phi = s.mode_dofs(m)?;
-    let reference = s.positions(&vec![0.0; phi.len()]);
-    let peak = s.displacements(&phi).iter().map(|w| w.norm()).fold(0.0, f64::max);
-    let scale = if peak > 0.0 { MODE_SIZE * diagonal(&reference) / peak } else { 0.0 };
-    let lines = vec![
-        title(run, m.parameter, &format!("{} at step {}", m.kind, m.step)),
-        format!("right: event state + s·φ (critical mode), s = {scale:.3e}: largest mode displacement {:.0} % of the model size", 100.0 * MODE_SIZE),
-    ];
-    Ok((mirrored_mode(s, &u, &phi, scale, &m.antisymmetric_about), lines))
-}
-
-/// The event state plus `scale` times the mode, mirrored: the state even across every plane,
-/// the mode odd across the planes of the edges `antisymmetric`.
-fn mirrored_mode(s: &Sampler, u: &[f64], phi: &[f64], scale: f64, antisymmetric: &[String]) -> SampledGrid {
-    let mode = PointArray::vectors("mode", &s.displacements(phi));
-    let (mut grid, arrays) = s.whole(u, vec![mode], antisymmetric);
-    for (x, m) in grid.points.iter_mut().zip(arrays[0].values.chunks_exact(3)) {
-        *x += scale * V3::new(m[0], m[1], m[2]);
-    }
-    grid
-}
-
-/// The view and what is drawn.
-fn view_line(run: &RunDir, view: &View, mirrored: bool) -> String {
-    let planes: Vec<String> = run
-        .loaded
-        .study
-        .supports
-        .iter()
-        .filter_map(|s| match s {
-            SupportSpec::Symmetry { normal, .. } => Some(format!("{normal:?}").to_lowercase()),
-            _ => None,
-        })
-        .collect();
-    let model = if planes.is_empty() {
-        "the whole model".to_string()
-    } else if mirrored {
-        format!("mirrored to the whole structure across the symmetry planes ⊥ {}", planes.join(", "))
-    } else {
-        format!("as modelled: symmetry-reduced (symmetry planes ⊥ {})", planes.join(", "))
-    };
-    format!("orthographic, azimuth {}°, elevation {}°; left: reference, right: same view and scale; {model}; orange: +a₃ side, blue: −a₃ side", view.azimuth_deg, view.elevation_deg)
+/// The view and what is drawn (`scope`: [`crate::results::drawn::Drawn::scope`]).
+fn view_line(view: &View, scope: &str) -> String {
+    format!("orthographic, azimuth {}°, elevation {}°; left: reference, right: same view and scale; {scope}; orange: +a₃ side, blue: −a₃ side", view.azimuth_deg, view.elevation_deg)
 }
 
 pub(crate) fn number(p: f64) -> String {
@@ -216,13 +167,6 @@ pub(crate) fn number(p: f64) -> String {
     } else {
         format!("{p:.6}")
     }
-}
-
-/// Bounding-box diagonal of points, m.
-pub(crate) fn diagonal(x: &[V3]) -> f64 {
-    let lo = x.iter().fold(V3::repeat(f64::INFINITY), |a, b| a.inf(b));
-    let hi = x.iter().fold(V3::repeat(f64::NEG_INFINITY), |a, b| a.sup(b));
-    (hi - lo).norm()
 }
 
 /// Renders the two panels and the caption into a PNG at `path`.
