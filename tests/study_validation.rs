@@ -481,3 +481,67 @@ fn pressures_closed_by_different_points_are_refused_before_any_work() {
     let text = variant("/loads", Some(bad));
     assert!(study::parse(&text, "t").is_err(), "a closure point of numbers");
 }
+
+/// The stepped pointer bound once (`study::BoundStudy`): for every pointer a shipped study steps
+/// and the other typed fields, the study set by the typed setter is the one read again from the
+/// JSON with the value put in (`study::with_value`, the reference), at values inside and
+/// outside the field's range (the same error, at the same field, with the same message).
+#[test]
+fn a_bound_pointer_gives_the_study_read_again_with_the_value() {
+    let base =
+        |edits: &[(&str, serde_json::Value)]| -> serde_json::Value { serde_json::from_str(&edited(edits)).unwrap() };
+    let cases: Vec<(serde_json::Value, &str, Vec<f64>)> = vec![
+        (base(&[]), "/material/thickness", vec![0.02, 0.5, -0.01, 0.0]),
+        (base(&[]), "/material/young", vec![3.0, -1.0]),
+        (base(&[]), "/material/poisson", vec![0.1, 0.49, 0.7]),
+        (
+            base(&[
+                ("/constants", serde_json::json!({"k": 0.4})),
+                ("/stimulus", serde_json::json!({"type": "isotropic", "curvature": "k*x"})),
+            ]),
+            "/constants/k",
+            vec![1.5, -2.0],
+        ),
+        (
+            base(&[("/stimulus", serde_json::json!({"type": "isotropic", "curvature": 0.3}))]),
+            "/stimulus/curvature",
+            vec![1.2],
+        ),
+        (
+            base(&[("/stimulus", serde_json::json!({"type": "isotropic", "stretch": 1.1}))]),
+            "/stimulus/stretch",
+            vec![1.05, -1.0],
+        ),
+        (
+            base(&[("/stimulus", serde_json::json!({"type": "dielectric", "voltage": 0.0, "permittivity": 3.5e-11}))]),
+            "/stimulus/voltage",
+            vec![2.0e4],
+        ),
+        (
+            base(&[(
+                "/loads",
+                serde_json::json!([{"type": "point_force", "at": "c", "force": [0, 0, 1]}, {"type": "pressure", "value": 1.0}]),
+            )]),
+            "/loads/1/value",
+            vec![-3.0],
+        ),
+    ];
+    for (json, pointer, values) in cases {
+        let loaded = study::parse(&json.to_string(), "bound").unwrap_or_else(|e| panic!("{pointer}: {e}"));
+        let bound = study::BoundStudy::new(&loaded.json, &loaded.study, pointer);
+        assert!(bound.is_typed(), "{pointer} has a typed setter");
+        for v in values {
+            let reference = study::with_value(&loaded.json, pointer, v);
+            match (bound.at(v), reference) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(serde_json::to_value(&a).unwrap(), serde_json::to_value(&b).unwrap(), "{pointer} = {v}")
+                }
+                (Err(a), Err(b)) => assert_eq!((a.path, a.message), (b.path, b.message), "{pointer} = {v}"),
+                (a, b) => panic!("{pointer} = {v}: bound {:?}, read again {:?}", a.is_ok(), b.is_ok()),
+            }
+        }
+    }
+    // A pointer without a typed setter reads the study again.
+    let loaded = study::parse(GOOD, "bound").unwrap();
+    assert!(!study::BoundStudy::new(&loaded.json, &loaded.study, "/loads/0/force/2").is_typed());
+}

@@ -25,8 +25,9 @@ pub struct ShellProblem {
     pub model: ShellModel,
     /// The study at the last parameter value set.
     pub study: Study,
-    json: serde_json::Value,
     binding: Binding,
+    /// The study with the parameter's pointer bound ([`Binding::Pointer`]).
+    bound: Option<study::BoundStudy>,
     parameter: f64,
     /// Typical size of the parameter (|end − start|), for difference steps.
     pub step_scale: f64,
@@ -175,7 +176,10 @@ impl ShellProblem {
         Ok(ShellProblem {
             model,
             study,
-            json: loaded.json.clone(),
+            bound: match &binding {
+                Binding::Pointer(ptr) => Some(study::BoundStudy::new(&loaded.json, &loaded.study, ptr)),
+                Binding::LoadFactor => None,
+            },
             binding,
             parameter: p.start,
             step_scale,
@@ -342,7 +346,7 @@ impl ShellProblem {
             None => {
                 // Only what the bound field feeds is rebuilt (a stimulus field the natural
                 // strains, a material field the sections and natural strains, …).
-                let (study, _) = bound_study(&self.json, &self.binding, p)?;
+                let study = self.bound.as_ref().expect("a pointer's binding").at(p)?;
                 let Binding::Pointer(ptr) = &self.binding else { unreachable!("handled above") };
                 let parts = crate::model::Parts::for_pointer(ptr);
                 (self.model.reconfigure_parts(&study, parts)?, std::mem::replace(&mut self.study, study))

@@ -6,8 +6,84 @@
 //! the path follower can cut.
 
 use super::validate::validate_fields;
-use super::{from_value, FieldError, Study};
+use super::{from_value, FieldError, FieldSpec, LoadSpec, StimulusSpec, Study};
 use serde_json::Value;
+
+/// A study with its stepped pointer bound once. Where the pointer names one of the numbers
+/// studies step (the material's thickness, Young's modulus or Poisson's ratio, a constant, a
+/// dielectric voltage, a `layers` amount, an isotropic stimulus's constant stretch or
+/// curvature, a pressure's value, a volume ratio), each value is set on the study parsed once
+/// and the study validated with its own checks; any other pointer puts the value into the JSON
+/// and reads the study again ([`with_value`]). Either way a value outside a field's range is
+/// the same error at the same field.
+#[derive(Clone, Debug)]
+pub struct BoundStudy {
+    json: Value,
+    pointer: String,
+    /// The study, when the pointer has a typed setter.
+    parsed: Option<Study>,
+}
+
+impl BoundStudy {
+    /// `study` (read from `json`) with `pointer` bound.
+    pub fn new(json: &Value, study: &Study, pointer: &str) -> Self {
+        let typed = !pointer.contains('~') && set_typed(&mut study.clone(), pointer, 0.0);
+        BoundStudy { json: json.clone(), pointer: pointer.to_string(), parsed: typed.then(|| study.clone()) }
+    }
+
+    /// Whether values are set by a typed setter (not by reading the study again).
+    pub fn is_typed(&self) -> bool {
+        self.parsed.is_some()
+    }
+
+    /// The study with `value` at the pointer, validated ([`with_value`]'s errors).
+    pub fn at(&self, value: f64) -> Result<Study, FieldError> {
+        let Some(parsed) = &self.parsed else { return with_value(&self.json, &self.pointer, value) };
+        if !value.is_finite() {
+            return Err(FieldError::new(&self.pointer, format!("{value} is not a finite number")));
+        }
+        let mut study = parsed.clone();
+        set_typed(&mut study, &self.pointer, value);
+        match validate_fields(&study, &self.json).into_iter().next() {
+            None => Ok(study),
+            Some(e) => Err(FieldError::new(&self.pointer, outside(value, &self.pointer, &e))),
+        }
+    }
+}
+
+/// Sets `v` at `pointer` of `s` if the pointer is one of [`BoundStudy`]'s typed fields and
+/// holds a number there; false (nothing set) otherwise.
+fn set_typed(s: &mut Study, pointer: &str, v: f64) -> bool {
+    fn put(slot: &mut f64, v: f64) -> bool {
+        *slot = v;
+        true
+    }
+    let some = |slot: &mut Option<f64>| slot.as_mut().is_some_and(|x| put(x, v));
+    let number = |f: &mut FieldSpec| match f {
+        FieldSpec::Number(x) => put(x, v),
+        FieldSpec::Expr(_) => false,
+    };
+    let parts: Vec<&str> = pointer.split('/').skip(1).collect();
+    match parts.as_slice() {
+        ["material", "thickness"] => some(&mut s.material.thickness),
+        ["material", "young"] => some(&mut s.material.young),
+        ["material", "poisson"] => some(&mut s.material.poisson),
+        ["constants", name] => s.constants.get_mut(*name).is_some_and(|c| put(c, v)),
+        ["stimulus", field] => match (s.stimulus.as_mut(), *field) {
+            (Some(StimulusSpec::Dielectric { voltage, .. }), "voltage") => put(voltage, v),
+            (Some(StimulusSpec::Layers { amount, .. }), "amount") => number(amount),
+            (Some(StimulusSpec::Isotropic { stretch, .. }), "stretch") => number(stretch),
+            (Some(StimulusSpec::Isotropic { curvature, .. }), "curvature") => number(curvature),
+            _ => false,
+        },
+        ["loads", k, field] => match (k.parse::<usize>().ok().and_then(|k| s.loads.get_mut(k)), *field) {
+            (Some(LoadSpec::Pressure { value, .. }), "value") => put(value, v),
+            (Some(LoadSpec::Volume { ratio, .. }), "ratio") => put(ratio, v),
+            _ => false,
+        },
+        _ => false,
+    }
+}
 
 /// The study with the number at `pointer` replaced by `value` (the parameter binding), validated:
 /// a value outside the field's range (or one that makes another field invalid, e.g. a constant

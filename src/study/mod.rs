@@ -13,7 +13,7 @@ pub mod runner;
 mod schema;
 mod validate;
 
-pub use binding::with_value;
+pub use binding::{with_value, BoundStudy};
 pub use schema::*;
 pub use validate::{closed_directions, edge_exists, validate};
 

@@ -345,20 +345,20 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
     Ok((problem, warnings))
 }
 
-/// The parameter's binding: the load factor, or its pointer's value put into the study, which
-/// is validated again (a value outside a field's range is an error the path can cut), and only
-/// the parts the pointer feeds set on the model ([`Parts::for_pointer`]). The stimulus is
+/// The parameter's binding: the load factor, or its pointer's value set on the study
+/// ([`crate::study::BoundStudy`]: typed for the numbers studies step), which is validated
+/// again (a value outside a field's range is an error the path can cut), and only the parts
+/// the pointer feeds set on the model ([`Parts::for_pointer`]). The stimulus is
 /// proved axisymmetric here at the parameter's end (at its start by the caller), not at every
 /// value.
 fn binding(loaded: &LoadedStudy, model: &RevolutionModel, place: Placement) -> Result<Binding, String> {
-    let (json, path) = (loaded.json.clone(), loaded.study.parameter.path.clone());
+    let path = &loaded.study.parameter.path;
     if path == "load_factor" {
         return Ok(Binding::LoadFactor);
     }
-    let parts = Parts::for_pointer(&path);
-    let at = move |value: f64| {
-        crate::study::with_value(&json, &path, value).map_err(|e| format!("{}: {}", e.path, e.message))
-    };
+    let parts = Parts::for_pointer(path);
+    let bound = crate::study::BoundStudy::new(&loaded.json, &loaded.study, path);
+    let at = move |value: f64| bound.at(value).map_err(|e| format!("{}: {}", e.path, e.message));
     if parts.naturals {
         let end = at(loaded.study.parameter.end)?;
         let section = compile::section_model(&end.material);
