@@ -286,8 +286,8 @@ impl RevolutionProblem {
 
     /// Binds the parameter to `p`. The path solvers alternate between a few values (p ± h for
     /// ∂R/∂p, then p): the data bound for the last three are kept and swapped back in instead
-    /// of binding again (a binding re-reads the study at the value and evaluates what the
-    /// parameter feeds: sections, natural forms or loads).
+    /// of binding again (a binding sets the value on the study, validates it and evaluates what
+    /// the parameter feeds: sections, natural forms or loads).
     fn set(&mut self, p: f64) -> Result<(), ProblemError> {
         if self.bound == Some(p) {
             return Ok(());
@@ -356,16 +356,23 @@ impl RevolutionProblem {
             self.model.assemble_with_rate(&self.axisymmetric, &state, Order::Residual, rates).map_err(recoverable)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.residual_evaluations += 1;
+        Ok(self.keep_pass(u, p, &a))
+    }
+
+    /// Keeps what an assembly pass at (u, p) gave besides its operator: the internal force
+    /// norm, the residual (under volume control with the constraint's row) and the exact rate;
+    /// returns the residual.
+    fn keep_pass(&mut self, u: &[f64], p: f64, a: &super::Assembled) -> Vec<f64> {
         self.internal = norm(&a.magnitude);
-        if let Some(rate) = a.rate {
-            self.keep_rate(u, p, rate);
+        if let Some(rate) = &a.rate {
+            self.keep_rate(u, p, rate.clone());
         }
-        let mut r = a.residual;
+        let mut r = a.residual.clone();
         if let Some(v) = self.model.volume {
             r.push(-v.scale * (a.volume - v.volume));
         }
         self.last_residual = Some(AtState { u: u.to_vec(), p, value: r.clone() });
-        Ok(r)
+        r
     }
 
     /// Keeps an exact ∂R/∂p of the shell's equations at (u, p), counted; under volume control
@@ -425,15 +432,7 @@ impl Problem for RevolutionProblem {
             .map_err(recoverable)?;
         self.timing.assembly_s += t.elapsed().as_secs_f64();
         self.timing.tangent_assemblies += 1;
-        self.internal = norm(&a.magnitude);
-        if let Some(rate) = a.rate.clone() {
-            self.keep_rate(u, p, rate);
-        }
-        let mut r = a.residual.clone();
-        if let Some(v) = self.model.volume {
-            r.push(-v.scale * (a.volume - v.volume));
-        }
-        self.last_residual = Some(AtState { u: u.to_vec(), p, value: r });
+        self.keep_pass(u, p, &a);
         self.timing.factorizations += 1;
         let t = Instant::now();
         let (solver, volume) = (&mut self.solver, self.model.volume);

@@ -348,9 +348,9 @@ pub fn problem(loaded: &LoadedStudy, waves: usize) -> Result<(RevolutionProblem,
 /// The parameter's binding: the load factor, or its pointer's value set on the study
 /// ([`crate::study::BoundStudy`]: typed for the numbers studies step), which is validated
 /// again (a value outside a field's range is an error the path can cut), and only the parts
-/// the pointer feeds set on the model ([`Parts::for_pointer`]). The stimulus is
-/// proved axisymmetric here at the parameter's end (at its start by the caller), not at every
-/// value.
+/// the pointer feeds set on the model ([`Parts::for_pointer`]). The stimulus is proved
+/// axisymmetric here at the parameter's start and end (and by the caller on the study as
+/// written), not at every value.
 fn binding(loaded: &LoadedStudy, model: &RevolutionModel, place: Placement) -> Result<Binding, String> {
     let path = &loaded.study.parameter.path;
     if path == "load_factor" {
@@ -360,9 +360,10 @@ fn binding(loaded: &LoadedStudy, model: &RevolutionModel, place: Placement) -> R
     let bound = crate::study::BoundStudy::new(&loaded.json, &loaded.study, path);
     let at = move |value: f64| bound.at(value).map_err(|e| format!("{}: {}", e.path, e.message));
     if parts.naturals {
-        let end = at(loaded.study.parameter.end)?;
-        let section = compile::section_model(&end.material);
-        check_axisymmetric(model, &compile::stimulus(&end, &section)?, &place)?;
+        for value in [loaded.study.parameter.start, loaded.study.parameter.end] {
+            let s = at(value)?;
+            check_axisymmetric(model, &compile::stimulus(&s, &compile::section_model(&s.material))?, &place)?;
+        }
     }
     Ok(Binding::Data(Box::new(move |m: &mut RevolutionModel, value: f64| apply(m, &at(value)?, &place, parts, false))))
 }
