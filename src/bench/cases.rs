@@ -2,8 +2,6 @@
 //! [`crate::study::runner::run`], and what each is compared with.
 
 use super::measure;
-use crate::path::continuation::{self, Kind, Point, Start};
-use crate::path::problem::Problem as _;
 use crate::study;
 use crate::study::runner::{self, RunSummary};
 use serde::{Deserialize, Serialize};
@@ -137,9 +135,6 @@ pub struct Row {
 /// What a problem reads from its run, with the rate theory expects at degree p.
 type Read = fn(&RunSummary) -> Vec<f64>;
 
-/// What a problem on the model of revolution reads from its path's points.
-type PathRead = fn(&[Point]) -> Vec<f64>;
-
 /// A compared quantity: name, reference (None: none), the rate theory expects at degree p.
 pub type Compared = (&'static str, Option<f64>, fn(usize) -> f64);
 
@@ -155,9 +150,9 @@ pub struct Problem {
     pub quantities: Vec<Compared>,
     /// Values of the quantities from a run.
     pub read: Read,
-    /// Run on the model of revolution instead of the patch (`model::axisymmetric::study`): its
-    /// path followed by continuation, and the quantities read from its points.
-    pub revolution: Option<PathRead>,
+    /// Run on the model of revolution instead of the patch (`"model": "axisymmetric"`), as a
+    /// whole run like the patch model's.
+    pub revolution: bool,
 }
 
 /// Rate of a point displacement: the L² rate of a fourth-order problem with C^{p−1} degree-p
@@ -228,7 +223,7 @@ pub fn problems() -> Vec<Problem> {
             stability: Some(r#"{"eigenvalues": 0}"#),
             quantities: vec![("w_mid_free_edge", Some(0.3006), point_rate), ("strain_energy", None, energy_rate)],
             read: scordelis,
-            revolution: None,
+            revolution: false,
         },
         Problem {
             name: "panel_snap_through",
@@ -239,7 +234,7 @@ pub fn problems() -> Vec<Problem> {
                 ("P_min", Some(SNAP_REFERENCE[1]), point_load_rate),
             ],
             read: snap,
-            revolution: None,
+            revolution: false,
         },
         Problem {
             name: "clamped_disc",
@@ -247,7 +242,7 @@ pub fn problems() -> Vec<Problem> {
             stability: Some(r#"{"eigenvalues": 0}"#),
             quantities: vec![("k_c", Some(CLAMPED_K), energy_rate)],
             read: disc,
-            revolution: None,
+            revolution: false,
         },
         Problem {
             name: "dielectric_film",
@@ -255,7 +250,7 @@ pub fn problems() -> Vec<Problem> {
             stability: Some(r#"{"eigenvalues": 0}"#),
             quantities: vec![("V_c", Some(dielectric_reference()), energy_rate)],
             read: bifurcation_parameter,
-            revolution: None,
+            revolution: false,
         },
         Problem {
             name: "dielectric_film_revolution",
@@ -263,7 +258,7 @@ pub fn problems() -> Vec<Problem> {
             stability: None,
             quantities: vec![("V_c", Some(dielectric_reference()), energy_rate)],
             read: bifurcation_parameter,
-            revolution: Some(first_path_bifurcation),
+            revolution: true,
         },
         Problem {
             name: "annulus",
@@ -271,7 +266,7 @@ pub fn problems() -> Vec<Problem> {
             stability: None,
             quantities: vec![("t_c", Some(ANNULUS_REFERENCE), energy_rate)],
             read: bifurcation_parameter,
-            revolution: None,
+            revolution: false,
         },
         Problem {
             name: "annulus_revolution",
@@ -279,7 +274,7 @@ pub fn problems() -> Vec<Problem> {
             stability: None,
             quantities: vec![("t_c", Some(ANNULUS_REFERENCE), energy_rate)],
             read: bifurcation_parameter,
-            revolution: Some(first_path_bifurcation),
+            revolution: true,
         },
     ]
 }
@@ -289,15 +284,13 @@ pub fn problems() -> Vec<Problem> {
 /// from 32 elements by 8e-8 relative; the patch model converges to it (tests/revolution.rs).
 pub const ANNULUS_REFERENCE: f64 = 0.028_628_969_8;
 
-/// The parameter at the first located bifurcation of the path, of any class.
-fn first_path_bifurcation(points: &[Point]) -> Vec<f64> {
-    vec![points.iter().find(|p| p.kind == Kind::Bifurcation).map_or(f64::NAN, |p| p.state.p)]
-}
-
 /// The study of `problem` at degree `p` on `elements`.
 pub fn study_at(problem: &Problem, p: usize, elements: [usize; 2]) -> Result<study::LoadedStudy, String> {
     let mut json: serde_json::Value = serde_json::from_str(problem.study).map_err(|e| e.to_string())?;
     json["discretization"] = serde_json::json!({"degree": p, "elements": elements});
+    if problem.revolution {
+        json["model"] = "axisymmetric".into();
+    }
     if let Some(s) = problem.stability {
         json["stability"] = serde_json::from_str(s).map_err(|e| e.to_string())?;
     }
@@ -307,9 +300,6 @@ pub fn study_at(problem: &Problem, p: usize, elements: [usize; 2]) -> Result<stu
 /// Runs `problem` at degree `p` on `elements` in `dir` (emptied first).
 pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &Path) -> Result<Row, String> {
     let loaded = study_at(problem, p, elements)?;
-    if let Some(read) = problem.revolution {
-        return run_revolution(case, problem, read, &loaded);
-    }
     let estimate = crate::study::admission::memory_estimate(&loaded.study);
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -376,71 +366,5 @@ pub fn run(case: &str, problem: &Problem, p: usize, elements: [usize; 2], dir: &
         reference: quantities.first().and_then(|q| q.reference).unwrap_or(f64::NAN),
         relative_error,
         quantities,
-    })
-}
-
-/// [`run`] on the model of revolution: the study's meridian, the side classes n = 1 to half the
-/// study's circumferential elements (what its patch mesh resolves), the path by continuation
-/// with the study's settings. The axisymmetric family's assembly, factorization and solve
-/// times are split out; the side classes' counts and eigenvalues are in the rest.
-fn run_revolution(case: &str, problem: &Problem, read: PathRead, loaded: &study::LoadedStudy) -> Result<Row, String> {
-    let s = &loaded.study;
-    let waves = (s.discretization.elements[1] / 2).max(4);
-    let (out, wall_s, cpu_s) = measure::timed(|| -> Result<_, String> {
-        let (mut pr, _warnings) = crate::model::axisymmetric::study::problem(loaded, waves)?;
-        let set = runner::continuation_settings(s);
-        let mut points = Vec::new();
-        let u0 = vec![0.0; pr.dim()];
-        continuation::follow(&mut pr, Start::Fresh { u0, p0: s.parameter.start }, &set, &mut |pt, _| {
-            points.push(pt.clone());
-            Ok(())
-        })
-        .map_err(|e| format!("{case}: {e}"))?;
-        Ok((points, pr.dim(), pr.costs()))
-    });
-    let (points, equations, costs) = out?;
-    let quantities: Vec<Quantity> = problem
-        .quantities
-        .iter()
-        .zip(read(&points))
-        .map(|(&(name, reference, rate), value)| {
-            let relative_error = reference.map(|r| (value - r) / r).filter(|e| e.is_finite());
-            Quantity { name: name.into(), value, reference, relative_error, theory_rate: rate(s.discretization.degree) }
-        })
-        .collect();
-    let iterations: usize = points.iter().map(|p| p.iterations).sum();
-    let nan = f64::NAN;
-    Ok(Row {
-        problem: problem.name.into(),
-        case: case.into(),
-        degree: s.discretization.degree,
-        elements: s.discretization.elements,
-        equations,
-        wall_s,
-        cpu_s,
-        assembly_s: costs.assembly_s,
-        symbolic_s: nan,
-        factorization_s: costs.factorization_s,
-        solve_s: costs.solve_s,
-        eigen_s: nan,
-        output_s: nan,
-        other_s: nan,
-        newton_iterations: iterations,
-        factorizations: costs.factorizations,
-        residual_evaluations: costs.residual_evaluations,
-        steps: points.len(),
-        factorizations_per_iteration: nan,
-        path_factorizations_per_iteration: nan,
-        residuals_per_iteration: nan,
-        path_residuals_per_iteration: nan,
-        cpu_ms_per_iteration: if iterations > 0 { 1e3 * cpu_s / iterations as f64 } else { nan },
-        peak_mb: measure::peak_rss_mb().unwrap_or(nan),
-        estimate_mb: nan,
-        status: "completed".into(),
-        value: quantities.first().map_or(nan, |q| q.value),
-        reference: quantities.first().and_then(|q| q.reference).unwrap_or(nan),
-        relative_error: quantities.iter().filter_map(|q| q.relative_error).max_by(|a, b| a.abs().total_cmp(&b.abs())),
-        quantities,
-        ..Default::default()
     })
 }

@@ -16,8 +16,6 @@ pub mod study;
 
 use std::f64::consts::PI;
 
-use nalgebra::DMatrix;
-
 use crate::geometry::curve::{sub, PlaneCurve, RationalValues};
 use crate::geometry::quadrature::gauss_legendre;
 use crate::geometry::spline::{BsplineBasis, SplineError};
@@ -88,10 +86,27 @@ impl Discrete {
     fn add_element(&self, m: &mut SymmetricMatrix, e: usize, local: &[f64]) {
         let (eqs, t) = &self.elements[e];
         let (ne, ncl) = (eqs.len(), t.len() / eqs.len());
-        let tm = DMatrix::from_row_slice(ncl, ne, t);
-        let reduced = &(tm.transpose() * DMatrix::from_row_slice(ncl, ncl, local) * &tm);
-        let row_major: Vec<f64> = (0..ne).flat_map(|i| (0..ne).map(move |j| reduced[(i, j)])).collect();
-        self.pattern.add_element(m, e, &row_major);
+        // T has a few entries per row (a coefficient is one equation, or a few where an end
+        // condition ties them): Tᵀ local T over T's nonzeros.
+        let rows: Vec<Vec<(usize, f64)>> = t
+            .chunks_exact(ne)
+            .map(|row| row.iter().copied().enumerate().filter(|(_, v)| *v != 0.0).collect())
+            .collect();
+        let mut reduced = vec![0.0; ne * ne];
+        for (a, ra) in rows.iter().enumerate() {
+            for (b, rb) in rows.iter().enumerate() {
+                let l = local[a * ncl + b];
+                if l == 0.0 {
+                    continue;
+                }
+                for &(i, ti) in ra {
+                    for &(j, tj) in rb {
+                        reduced[i * ne + j] += ti * l * tj;
+                    }
+                }
+            }
+        }
+        self.pattern.add_element(m, e, &reduced);
     }
 }
 
@@ -723,38 +738,43 @@ impl RevolutionModel {
                 (first..=per_element).map(move |k| w[0] + (w[1] - w[0]) * k as f64 / per_element as f64)
             })
             .collect();
+        // Along the meridian once: the reference (r, z), the displacement (u_r, u_z) and the
+        // mode's amplitudes (radial, circumferential, axial) at each sample.
         let mut values = RationalValues::default();
-        let (mut points, mut displacement, mut field) = (Vec::new(), Vec::new(), Vec::new());
-        for j in 0..=n_theta {
-            let theta = 2.0 * PI * j as f64 / n_theta as f64;
-            let (c, sn) = (theta.cos(), theta.sin());
-            let (er, et, ez) = (V3::new(c, sn, 0.0), V3::new(-sn, c, 0.0), V3::new(0.0, 0.0, 1.0));
-            for &s in &s_values {
+        let meridian: Vec<([f64; 2], [f64; 2], [f64; 3])> = s_values
+            .iter()
+            .map(|&s| {
                 self.curve.rational(&self.basis, self.basis.element_of(s), s, &mut values);
                 let x = self.curve.point(&values).x;
                 let combine = |coef: &[f64], nf: usize, f: usize| -> f64 {
                     values.ders[0].iter().enumerate().map(|(a, n)| n * coef[nf * (values.first + a) + f]).sum()
                 };
-                let u = er * combine(state, 2, 0) + ez * combine(state, 2, 1);
+                let amplitudes = mode.map_or([0.0; 3], |(family, coef)| {
+                    let fields = family.fields();
+                    let amp = |field: fourier::Field| {
+                        fields.iter().position(|f| *f == field).map_or(0.0, |f| combine(coef, fields.len(), f))
+                    };
+                    [fourier::Field::Radial, fourier::Field::Circumferential, fourier::Field::Axial].map(amp)
+                });
+                ([x[0], x[1]], [combine(state, 2, 0), combine(state, 2, 1)], amplitudes)
+            })
+            .collect();
+        let (mut points, mut displacement, mut field) = (Vec::new(), Vec::new(), Vec::new());
+        for j in 0..=n_theta {
+            let theta = 2.0 * PI * j as f64 / n_theta as f64;
+            let (c, sn) = (theta.cos(), theta.sin());
+            let (er, et, ez) = (V3::new(c, sn, 0.0), V3::new(-sn, c, 0.0), V3::new(0.0, 0.0, 1.0));
+            for &(x, w, [radial, circumferential, axial]) in &meridian {
+                let u = er * w[0] + ez * w[1];
                 points.push(er * x[0] + ez * x[1] + u);
                 displacement.push(u);
-                if let Some((family, coef)) = mode {
-                    let fields = family.fields();
-                    let nf = fields.len();
-                    let amp = |field: fourier::Field| {
-                        fields.iter().position(|f| *f == field).map_or(0.0, |f| combine(coef, nf, f))
-                    };
+                if let Some((family, _)) = mode {
                     let n = family.wave_number() as f64;
                     let (cn, sn_) = ((n * theta).cos(), (n * theta).sin());
-                    let v = match family {
-                        Family::Twist => et * amp(fourier::Field::Circumferential),
-                        _ => {
-                            er * (amp(fourier::Field::Radial) * cn)
-                                + et * (amp(fourier::Field::Circumferential) * sn_)
-                                + ez * (amp(fourier::Field::Axial) * cn)
-                        }
-                    };
-                    field.push(v);
+                    field.push(match family {
+                        Family::Twist => et * circumferential,
+                        _ => er * (radial * cn) + et * (circumferential * sn_) + ez * (axial * cn),
+                    });
                 }
             }
         }
