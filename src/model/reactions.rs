@@ -100,7 +100,7 @@ impl ShellModel {
     /// The moment (N·m) about `about` of the reactions at `place` ([`ShellModel::reaction`]),
     /// `Σ_I (x_I − x₀) × R_I` with the current control points `x_I = X_I + u_I` (full DOFs `u`):
     /// the virtual work of a rigid rotation, exact where the field's space holds the geometry
-    /// (None where it does not: [`Mesh::isoparametric_net`]).
+    /// (None where it does not: [`crate::geometry::mesh::Mesh::isoparametric_net`]).
     pub fn reaction_moment(&self, r: &[f64], u: &[f64], place: &str, uv: Option<[f64; 2]>, about: V3) -> Option<V3> {
         let net = self.mesh.isoparametric_net()?;
         let (_, functions) = self.reaction(r, place, uv);

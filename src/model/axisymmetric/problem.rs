@@ -526,7 +526,7 @@ impl Problem for RevolutionProblem {
         Ok(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect())
     }
 
-    /// The exact rate's pass gives R ([`RevolutionProblem::exact_rates`]); once a rate had to be
+    /// The exact rate's pass gives R (`exact_rates`); once a rate had to be
     /// differenced (a moving volume target), no longer.
     fn rate_gives_residual(&self) -> bool {
         self.timing.rates_differenced == 0

@@ -200,7 +200,7 @@ pub enum Location {
     /// Regula falsi on dp/ds along the path (a fold where the augmented Newton failed).
     RegulaFalsi,
     /// A fold where the path crosses another at a bifurcation located there before (a symmetric
-    /// pitchfork's bifurcating branch turns at it): that point ([`fold_at_crossing`]).
+    /// pitchfork's bifurcating branch turns at it): that point (`fold_at_crossing`).
     Crossing,
 }
 
