@@ -11,12 +11,34 @@ use crate::study::{self, LoadedStudy, Study};
 use std::time::Instant;
 
 /// How the stepped parameter enters the study.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum Binding {
     /// It is the load factor.
     LoadFactor,
-    /// It replaces the number at this JSON pointer.
-    Pointer(String),
+    /// It replaces the number at a JSON pointer of the study.
+    Pointer(Box<study::BoundStudy>),
+}
+
+impl Binding {
+    /// The parameter binding of a study: the load factor, or its JSON pointer bound.
+    fn of(loaded: &LoadedStudy) -> Binding {
+        match loaded.study.parameter.path.as_str() {
+            "load_factor" => Binding::LoadFactor,
+            path => Binding::Pointer(Box::new(study::BoundStudy::new(&loaded.json, &loaded.study, path))),
+        }
+    }
+
+    /// The study and load factor at parameter value `p` (`study`: the study as read).
+    fn at(&self, study: &Study, p: f64) -> Result<(Study, f64), ModelError> {
+        Ok(match self {
+            Binding::LoadFactor => (study.clone(), p),
+            Binding::Pointer(bound) => (bound.at(p)?, 1.0),
+        })
+    }
+
+    fn is_load_factor(&self) -> bool {
+        matches!(self, Binding::LoadFactor)
+    }
 }
 
 /// A study's shell model as a nonlinear problem in its parameter.
@@ -26,8 +48,6 @@ pub struct ShellProblem {
     /// The study at the last parameter value set.
     pub study: Study,
     binding: Binding,
-    /// The study with the parameter's pointer bound ([`Binding::Pointer`]).
-    bound: Option<study::BoundStudy>,
     parameter: f64,
     /// Typical size of the parameter (|end − start|), for difference steps.
     pub step_scale: f64,
@@ -132,22 +152,23 @@ impl ShellProblem {
         let p = &loaded.study.parameter;
         let stepped_support =
             p.path.strip_prefix("/supports/").and_then(|r| r.split('/').next()).and_then(|i| i.parse().ok());
-        let (study, lf) = bound_study(&loaded.json, &binding_of(loaded), p.start)?;
+        let binding = Binding::of(loaded);
+        let (study, lf) = binding.at(&loaded.study, p.start)?;
         let model = ShellModel::new(&study, lf, stepped_support)?;
-        Self::on(loaded, study, model)
+        Self::on(loaded, binding, study, model)
     }
 
     /// The problem on `model`, the model [`ShellProblem::new`] would build (as admission
     /// returns it: `crate::study::admission::admit_model`).
     pub fn with_model(loaded: &LoadedStudy, model: ShellModel) -> Result<Self, ModelError> {
-        let (study, _) = bound_study(&loaded.json, &binding_of(loaded), loaded.study.parameter.start)?;
-        Self::on(loaded, study, model)
+        let binding = Binding::of(loaded);
+        let (study, _) = binding.at(&loaded.study, loaded.study.parameter.start)?;
+        Self::on(loaded, binding, study, model)
     }
 
     /// The problem on `model`, built from `study` (the study bound at the parameter's start).
-    fn on(loaded: &LoadedStudy, study: Study, model: ShellModel) -> Result<Self, ModelError> {
+    fn on(loaded: &LoadedStudy, binding: Binding, study: Study, model: ShellModel) -> Result<Self, ModelError> {
         let p = &loaded.study.parameter;
-        let binding = binding_of(loaded);
         let t = Instant::now();
         let mut solver = model.tangent_solver()?;
         let symbolic_s = t.elapsed().as_secs_f64();
@@ -176,10 +197,6 @@ impl ShellProblem {
         Ok(ShellProblem {
             model,
             study,
-            bound: match &binding {
-                Binding::Pointer(ptr) => Some(study::BoundStudy::new(&loaded.json, &loaded.study, ptr)),
-                Binding::LoadFactor => None,
-            },
             binding,
             parameter: p.start,
             step_scale,
@@ -330,12 +347,15 @@ impl ShellProblem {
         if p == self.parameter {
             return Ok(());
         }
-        // The load factor changes nothing in the model but the factor itself.
-        if self.binding == Binding::LoadFactor {
-            self.model.config.load_factor = p;
-            self.parameter = p;
-            return Ok(());
-        }
+        let bound = match &self.binding {
+            // The load factor changes nothing in the model but the factor itself.
+            Binding::LoadFactor => {
+                self.model.config.load_factor = p;
+                self.parameter = p;
+                return Ok(());
+            }
+            Binding::Pointer(bound) => bound,
+        };
         // Path solvers alternate between a few values (p ± h for ∂R/∂p, then p): reuse the
         // configurations built for them instead of rebuilding every point's data.
         let (config, study) = match self.cache.iter().position(|c| c.0 == p) {
@@ -346,9 +366,8 @@ impl ShellProblem {
             None => {
                 // Only what the bound field feeds is rebuilt (a stimulus field the natural
                 // strains, a material field the sections and natural strains, …).
-                let study = self.bound.as_ref().expect("a pointer's binding").at(p)?;
-                let Binding::Pointer(ptr) = &self.binding else { unreachable!("handled above") };
-                let parts = crate::model::Parts::for_pointer(ptr);
+                let study = bound.at(p)?;
+                let parts = crate::model::Parts::for_pointer(bound.pointer());
                 (self.model.reconfigure_parts(&study, parts)?, std::mem::replace(&mut self.study, study))
             }
         };
@@ -358,16 +377,6 @@ impl ShellProblem {
         }
         self.parameter = p;
         Ok(())
-    }
-}
-
-/// The parameter binding of a study: the load factor, or a JSON pointer.
-fn binding_of(loaded: &LoadedStudy) -> Binding {
-    let path = &loaded.study.parameter.path;
-    if path == "load_factor" {
-        Binding::LoadFactor
-    } else {
-        Binding::Pointer(path.clone())
     }
 }
 
@@ -405,14 +414,6 @@ fn bounding_diagonal(model: &ShellModel) -> f64 {
 /// other side, which this replaces.
 fn one_sided(r0: Vec<f64>, r1: Vec<f64>, r2: Vec<f64>, h: f64, _why: ProblemError) -> Result<Vec<f64>, ProblemError> {
     Ok((0..r0.len()).map(|i| (-3.0 * r0[i] + 4.0 * r1[i] - r2[i]) / (2.0 * h)).collect())
-}
-
-/// The study and load factor at parameter value `p`.
-fn bound_study(json: &serde_json::Value, b: &Binding, p: f64) -> Result<(Study, f64), ModelError> {
-    Ok(match b {
-        Binding::LoadFactor => (study::from_value(json)?, p),
-        Binding::Pointer(ptr) => (study::with_value(json, ptr, p)?, 1.0),
-    })
 }
 
 /// A parameter value the study cannot take (outside a field's range, say) is an inadmissible
@@ -523,7 +524,7 @@ impl ShellProblem {
     /// in an assembly pass (none for the load factor, whose rate is the load vector, nor for a
     /// parameter that also moves loads or supports).
     fn exact_rates(&mut self, p: f64) -> Option<crate::model::PointRates> {
-        if self.binding == Binding::LoadFactor {
+        if self.binding.is_load_factor() {
             return None;
         }
         self.point_rates(p, 1e-6 * p.abs().max(self.step_scale))
@@ -559,7 +560,7 @@ impl ShellProblem {
     /// R is affine in the parameter: the load factor without prescribed displacements (the
     /// follower loads depend on u, not on the factor).
     fn affine(&self) -> bool {
-        self.binding == Binding::LoadFactor && !self.model.config.dofs.prescribes_nonzero()
+        self.binding.is_load_factor() && !self.model.config.dofs.prescribes_nonzero()
     }
 
     /// The effective load ‖R(0, p)‖ and the rate ‖R_p(0, p)‖ at p, N.
@@ -714,7 +715,7 @@ impl Problem for ShellProblem {
     /// A stimulus or material parameter: its exact rate comes from the kernel in one residual
     /// pass, which keeps R (a parameter that also moves loads or supports is differenced).
     fn rate_gives_residual(&self) -> bool {
-        self.binding != Binding::LoadFactor
+        !self.binding.is_load_factor()
     }
 
     fn internal_force_norm(&self) -> f64 {

@@ -31,6 +31,11 @@ impl BoundStudy {
         BoundStudy { json: json.clone(), pointer: pointer.to_string(), parsed: typed.then(|| study.clone()) }
     }
 
+    /// The bound JSON pointer.
+    pub fn pointer(&self) -> &str {
+        &self.pointer
+    }
+
     /// Whether values are set by a typed setter (not by reading the study again).
     pub fn is_typed(&self) -> bool {
         self.parsed.is_some()

@@ -81,6 +81,15 @@ impl Discrete {
         self.expansion.iter().map(|e| e.iter().map(|&(k, f)| f * q[k]).sum()).collect()
     }
 
+    /// Element `e`'s vector `local` (on its coefficients) in its equations, `Tᵀ local`, handed
+    /// to `add` as (equation, value).
+    fn reduce(&self, e: usize, local: &[f64], mut add: impl FnMut(usize, f64)) {
+        let (eqs, t) = &self.elements[e];
+        for (j, &eq) in eqs.iter().enumerate() {
+            add(eq, local.iter().enumerate().map(|(a, l)| t[a * eqs.len() + j] * l).sum());
+        }
+    }
+
     /// Adds element `e`'s matrix `local` (row-major, on its coefficients) to `m` on the
     /// element's equations: `Tᵀ local T`.
     fn add_element(&self, m: &mut SymmetricMatrix, e: usize, local: &[f64]) {
@@ -514,7 +523,7 @@ impl RevolutionModel {
         let apex = V3::new(0.0, 0.0, self.volume.map_or(0.0, |v| v.z0));
         let p = self.basis.degree();
         let ncl = nf * (p + 1);
-        for (e, (eqs, t)) in d.elements.iter().enumerate() {
+        for e in 0..d.elements.len() {
             let mut k_local = vec![0.0; ncl * ncl];
             let mut r_local = vec![0.0; ncl];
             let mut v_local = vec![0.0; if volume_controlled { ncl } else { 0 }];
@@ -548,47 +557,35 @@ impl RevolutionModel {
                 g[3..].iter_mut().zip(&terms.gradient).for_each(|(a, b)| *a += b);
                 let b = frame_map(&entries, &pt.basis, nf);
                 if axisymmetric {
-                    for (c, rl) in r_local.iter_mut().enumerate() {
-                        *rl += 2.0 * PI * (0..COMPONENTS).map(|k| b[k * ncl + c] * g[k]).sum::<f64>();
-                    }
+                    add_transposed(&b, &g, 2.0 * PI, &mut r_local);
                 }
                 if let (Some(rates), Some(kernel)) = (rates, &terms.rate) {
                     // The pressure's gradient −p w ã₃ is linear in p.
                     let mut g = [0.0; COMPONENTS];
                     (0..3).for_each(|i| g[i] = -rates.pressure * pt.weight * nt[i]);
                     g[3..].iter_mut().zip(kernel).for_each(|(a, b)| *a += b);
-                    for (c, rl) in rate_local.iter_mut().enumerate() {
-                        *rl += 2.0 * PI * (0..COMPONENTS).map(|k| b[k * ncl + c] * g[k]).sum::<f64>();
-                    }
+                    add_transposed(&b, &g, 2.0 * PI, &mut rate_local);
                 }
                 if volume_controlled {
                     // ∂V/∂x = w ã₃ (the unit pressure's gradient reversed), on x only.
-                    for (c, vl) in v_local.iter_mut().enumerate() {
-                        *vl += 2.0 * PI * pt.weight * (0..3).map(|k| b[k * ncl + c] * nt[k]).sum::<f64>();
-                    }
+                    add_transposed(&b, nt.as_slice(), 2.0 * PI * pt.weight, &mut v_local);
                 }
                 if let Some(h) = &terms.hessian {
                     add_operator(&b, ncl, &self.extended_hessian(h, &ph), (wc, ws), &mut k_local);
                 }
             }
-            let ne = eqs.len();
             if let (Some(rates), Some(rate)) = (rates, out.rate.as_mut()) {
                 self.add_dead_loads(e, state, (&rates.dead, 1.0), &mut rate_local);
-                for (j, &eq) in eqs.iter().enumerate() {
-                    rate[eq] += (0..ncl).map(|a| t[a * eqs.len() + j] * rate_local[a]).sum::<f64>();
-                }
+                d.reduce(e, &rate_local, |eq, v| rate[eq] += v);
             }
             if axisymmetric {
                 out.work += self.add_dead_loads(e, state, (&self.dead, self.load_factor), &mut r_local);
-                for (j, &eq) in eqs.iter().enumerate() {
-                    let v: f64 = (0..ncl).map(|a| t[a * ne + j] * r_local[a]).sum();
+                d.reduce(e, &r_local, |eq, v| {
                     out.residual[eq] += v;
                     out.magnitude[eq] += v.abs();
-                }
+                });
                 if volume_controlled {
-                    for (j, &eq) in eqs.iter().enumerate() {
-                        out.volume_gradient[eq] += (0..ncl).map(|a| t[a * ne + j] * v_local[a]).sum::<f64>();
-                    }
+                    d.reduce(e, &v_local, |eq, v| out.volume_gradient[eq] += v);
                 }
             }
             if let Some(op) = out.operator.as_mut() {
@@ -865,6 +862,15 @@ type Extended = nalgebra::SMatrix<f64, COMPONENTS, COMPONENTS>;
 /// ([`RevolutionModel::point_hessians`]).
 #[derive(Clone, Debug)]
 pub struct PointHessians(Vec<Extended>);
+
+/// `out += scale · Bᵀ g` for the first `g.len()` rows of the frame map `b` (18 × out.len(),
+/// row-major): a point's gradient on the element's coefficients.
+fn add_transposed(b: &[f64], g: &[f64], scale: f64, out: &mut [f64]) {
+    let ncl = out.len();
+    for (c, o) in out.iter_mut().enumerate() {
+        *o += scale * g.iter().enumerate().map(|(k, gk)| b[k * ncl + c] * gk).sum::<f64>();
+    }
+}
 
 /// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
 /// sine components apart (their cross products integrate to zero, and `h` holds none:
