@@ -126,11 +126,15 @@ pub fn write_grid(
 
 fn write_array(s: &mut String, name: &str, components: usize, vals: &[f64]) {
     let _ = writeln!(s, r#"<DataArray type="Float64" Name="{name}" NumberOfComponents="{components}" format="ascii">"#);
-    // The shortest representation that reads back to the same f64 (exact, and a fast
-    // formatting path, unlike a fixed 17 digits).
+    // The shortest representation that reads back to the same f64 (exact, unlike a fixed 17
+    // digits), by zmij: std's formatting took a fifth of a small model's whole run.
+    let mut buffer = zmij::Buffer::new();
     for row in vals.chunks(components) {
         for (i, v) in row.iter().enumerate() {
-            let _ = write!(s, "{}{v:e}", if i == 0 { "" } else { " " });
+            if i > 0 {
+                s.push(' ');
+            }
+            s.push_str(buffer.format(*v));
         }
         s.push('\n');
     }
