@@ -90,7 +90,7 @@ impl Family {
 }
 
 /// Whether extended-frame component k is a cosine one (else sine) in the wave table.
-pub fn is_cosine(k: usize) -> bool {
+pub const fn is_cosine(k: usize) -> bool {
     let (vector, c) = (k / 3 * 3, k % 3);
     let along_theta = c == 1;
     if vector == A2 || vector == X12 {
@@ -99,6 +99,17 @@ pub fn is_cosine(k: usize) -> bool {
         !along_theta
     }
 }
+
+/// [`is_cosine`] of every extended-frame component.
+pub const COSINE: [bool; COMPONENTS] = {
+    let mut table = [false; COMPONENTS];
+    let mut k = 0;
+    while k < COMPONENTS {
+        table[k] = is_cosine(k);
+        k += 1;
+    }
+    table
+};
 
 /// The entries `(component, derivative order, factor)` of a field's function in the extended
 /// frame at wave number n: the component is `factor × N^(order)` for the function N.

@@ -506,6 +506,7 @@ impl RevolutionModel {
     ) -> Result<Assembled, RevolutionError> {
         let nf = d.family.fields().len();
         let entries = fourier::table(d.family);
+        let groups = groups(&entries);
         let (wc, ws) = d.family.theta_weights();
         let axisymmetric = d.family == Family::Axisymmetric;
         let volume_controlled = axisymmetric && self.volume.is_some() && order != Order::Energy;
@@ -571,7 +572,7 @@ impl RevolutionModel {
                     add_transposed(&b, nt.as_slice(), 2.0 * PI * pt.weight, &mut v_local);
                 }
                 if let Some(h) = &terms.hessian {
-                    add_operator(&b, ncl, &self.extended_hessian(h, &ph), (wc, ws), &mut k_local);
+                    add_operator(&groups, &pt.basis, &self.extended_hessian(h, &ph), (wc, ws), &mut k_local);
                 }
             }
             if let (Some(rates), Some(rate)) = (rates, out.rate.as_mut()) {
@@ -615,13 +616,14 @@ impl RevolutionModel {
     /// The operator of `d`'s family from the point Hessians of a state (as
     /// [`RevolutionModel::assemble`] gives it there in `Order::Tangent`).
     pub fn operator(&self, d: &Discrete, hessians: &PointHessians) -> SymmetricMatrix {
-        let (entries, nf) = (fourier::table(d.family), d.family.fields().len());
-        let ncl = nf * (self.basis.degree() + 1);
+        let groups = groups(&fourier::table(d.family));
+        let ncl = d.family.fields().len() * (self.basis.degree() + 1);
         let mut op = d.pattern.zeros();
+        let mut local = vec![0.0; ncl * ncl];
         for e in 0..d.elements.len() {
-            let mut local = vec![0.0; ncl * ncl];
+            local.fill(0.0);
             for (pt, h) in self.points.iter().zip(&hessians.0).filter(|(pt, _)| pt.element == e) {
-                add_operator(&frame_map(&entries, &pt.basis, nf), ncl, h, d.family.theta_weights(), &mut local);
+                add_operator(&groups, &pt.basis, h, d.family.theta_weights(), &mut local);
             }
             d.add_element(&mut op, e, &local);
         }
@@ -632,13 +634,25 @@ impl RevolutionModel {
     /// x, a₁, a₂) where the operator carries it, in the extended frame, without the products of
     /// a cosine and a sine component (which integrate to zero over θ).
     fn extended_hessian(&self, h: &shell::FrameHessian, ph: &[[f64; 9]; 9]) -> Extended {
-        Extended::from_fn(|k, l| {
-            if fourier::is_cosine(k) != fourier::is_cosine(l) {
-                return 0.0;
+        let same = |k: usize, l: usize| fourier::COSINE[k] == fourier::COSINE[l];
+        let mut m = Extended::zeros();
+        for l in 3..COMPONENTS {
+            for k in 3..COMPONENTS {
+                if same(k, l) {
+                    m[(k, l)] = h.get(k - 3, l - 3);
+                }
             }
-            let kernel = if k >= 3 && l >= 3 { h.get(k - 3, l - 3) } else { 0.0 };
-            kernel + if self.load_stiffness && k < 9 && l < 9 { ph[k][l] } else { 0.0 }
-        })
+        }
+        if self.load_stiffness {
+            for l in 0..9 {
+                for k in 0..9 {
+                    if same(k, l) {
+                        m[(k, l)] += ph[k][l];
+                    }
+                }
+            }
+        }
+        m
     }
 
     /// Element `e`'s part of the residual of the dead loads `dead` at load factor `lf` (−F·N,
@@ -782,16 +796,14 @@ impl RevolutionModel {
     /// unknowns' product): the mass of its eigenvalues, so that they are in N/m³ and compare
     /// across families (the θ-integrals are the family's, as in its operator).
     pub fn gram(&self, d: &Discrete) -> SymmetricMatrix {
-        let nf = d.family.fields().len();
-        let entries = fourier::table(d.family);
-        let ncl = nf * (self.basis.degree() + 1);
+        let groups = groups(&fourier::table(d.family));
+        let ncl = d.family.fields().len() * (self.basis.degree() + 1);
         let mut m = d.pattern.zeros();
         for e in 0..d.elements.len() {
             let mut local = vec![0.0; ncl * ncl];
             for pt in self.points.iter().filter(|pt| pt.element == e) {
-                let b = frame_map(&entries, &pt.basis, nf);
                 let h = Extended::from_fn(|k, l| if k == l && k < 3 { pt.area } else { 0.0 });
-                add_operator(&b, ncl, &h, d.family.theta_weights(), &mut local);
+                add_operator(&groups, &pt.basis, &h, d.family.theta_weights(), &mut local);
             }
             d.add_element(&mut m, e, &local);
         }
@@ -872,28 +884,68 @@ fn add_transposed(b: &[f64], g: &[f64], scale: f64, out: &mut [f64]) {
     }
 }
 
-/// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
-/// sine components apart (their cross products integrate to zero, and `h` holds none:
-/// [`RevolutionModel::extended_hessian`]), so that each row of B carries its class's weight.
-fn add_operator(b: &[f64], ncl: usize, h: &Extended, (wc, ws): (f64, f64), k: &mut [f64]) {
-    let weight: [f64; COMPONENTS] = std::array::from_fn(|r| if fourier::is_cosine(r) { wc } else { ws });
-    // Bᵀ(H W B) by rows of B, skipping its zeros (a component takes a few of the fields, so most
-    // of B): a general product of these 18 × 12 matrices costs more in packing than in work.
-    // (H W B)ᵀ is held by columns of H W B, so that both loops run over contiguous memory.
-    let b_row = |row: usize| &b[row * ncl..(row + 1) * ncl];
-    let mut hwb = vec![0.0; ncl * COMPONENTS];
-    for row in (0..COMPONENTS).filter(|&r| weight[r] != 0.0) {
-        let column = h.column(row);
-        for (d, &bv) in b_row(row).iter().enumerate().filter(|(_, v)| **v != 0.0) {
-            let f = weight[row] * bv;
-            let out = &mut hwb[d * COMPONENTS..(d + 1) * COMPONENTS];
-            out.iter_mut().zip(column.iter()).for_each(|(o, hv)| *o += hv * f);
+/// A family's frame map grouped by field and derivative order (index `3f + order`): the
+/// extended-frame components that the order-th derivative of a function of field f enters,
+/// with their factors ([`fourier::entries`]).
+fn groups(entries: &[Vec<(usize, usize, f64)>]) -> Vec<Vec<(usize, f64)>> {
+    let mut groups = vec![Vec::new(); 3 * entries.len()];
+    for (f, list) in entries.iter().enumerate() {
+        for &(k, order, factor) in list {
+            groups[3 * f + order].push((k, factor));
         }
     }
-    // K is symmetric: row d of Bᵀ(H W B) is column d of it.
-    for (d, k_row) in k.chunks_exact_mut(ncl).enumerate() {
-        for (row, &w) in hwb[d * COMPONENTS..(d + 1) * COMPONENTS].iter().enumerate().filter(|(_, w)| **w != 0.0) {
-            k_row.iter_mut().zip(b_row(row)).for_each(|(kv, bv)| *kv += w * bv);
+    groups
+}
+
+/// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
+/// sine components apart (their cross products integrate to zero, and `h` holds none:
+/// [`RevolutionModel::extended_hessian`]), with B the frame map of `groups` at the point's
+/// `basis`. A column of B is a function's derivatives times its field's factors, so
+/// `K_(a,f)(b,g) = Σ_(o,o') N_a^(o) C_(fo)(go') N_b^(o')` with `C = Gᵀ W h G` on the groups
+/// (at most 9 × 9): the Hessian contracted once per point, not once per pair of functions.
+/// `k` is row-major on the element's coefficients (function a, field f at `nf a + f`) and
+/// exactly symmetric.
+fn add_operator(
+    groups: &[Vec<(usize, f64)>],
+    basis: &RationalValues,
+    h: &Extended,
+    (wc, ws): (f64, f64),
+    k: &mut [f64],
+) {
+    const MAX_GROUPS: usize = 9;
+    let (ng, nf, nfun) = (groups.len(), groups.len() / 3, basis.ders[0].len());
+    assert!(ng <= MAX_GROUPS && k.len() == (nf * nfun).pow(2), "add_operator: {ng} groups, {} values", k.len());
+    let weight = |r: usize| if fourier::COSINE[r] { wc } else { ws };
+    let mut c = [[0.0; MAX_GROUPS]; MAX_GROUPS];
+    for i in 0..ng {
+        for j in i..ng {
+            let mut v = 0.0;
+            for &(r, fr) in &groups[i] {
+                let wr = weight(r) * fr;
+                groups[j].iter().for_each(|&(s, fs)| v += wr * h[(r, s)] * fs);
+            }
+            (c[i][j], c[j][i]) = (v, v);
+        }
+    }
+    let ncl = nf * nfun;
+    let n: Vec<[f64; 3]> = (0..nfun).map(|a| [basis.ders[0][a], basis.ders[1][a], basis.ders[2][a]]).collect();
+    for f in 0..nf {
+        for g in 0..nf {
+            let block: [[f64; 3]; 3] = std::array::from_fn(|o| std::array::from_fn(|o2| c[3 * f + o][3 * g + o2]));
+            for (a, na) in n.iter().enumerate() {
+                // t_o' = Σ_o N_a^(o) C_(fo)(go').
+                let t: [f64; 3] =
+                    std::array::from_fn(|o2| na[0] * block[0][o2] + na[1] * block[1][o2] + na[2] * block[2][o2]);
+                let row = nf * a + f;
+                for (b, nb) in n.iter().enumerate().filter(|(b, _)| nf * b + g >= row) {
+                    let col = nf * b + g;
+                    let v = t[0] * nb[0] + t[1] * nb[1] + t[2] * nb[2];
+                    k[row * ncl + col] += v;
+                    if col != row {
+                        k[col * ncl + row] += v;
+                    }
+                }
+            }
         }
     }
 }
