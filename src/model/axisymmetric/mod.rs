@@ -506,8 +506,8 @@ impl RevolutionModel {
     ) -> Result<Assembled, RevolutionError> {
         let nf = d.family.fields().len();
         let entries = fourier::table(d.family);
-        let groups = groups(&entries);
         let (wc, ws) = d.family.theta_weights();
+        let contraction = Contraction::new(&entries, (wc, ws));
         let axisymmetric = d.family == Family::Axisymmetric;
         let volume_controlled = axisymmetric && self.volume.is_some() && order != Order::Energy;
         let rates = rates.filter(|_| axisymmetric && order != Order::Energy);
@@ -572,7 +572,7 @@ impl RevolutionModel {
                     add_transposed(&b, nt.as_slice(), 2.0 * PI * pt.weight, &mut v_local);
                 }
                 if let Some(h) = &terms.hessian {
-                    add_operator(&groups, &pt.basis, &self.extended_hessian(h, &ph), (wc, ws), &mut k_local);
+                    add_operator(&contraction, &pt.basis, &self.extended_hessian(h, &ph), &mut k_local);
                 }
             }
             if let (Some(rates), Some(rate)) = (rates, out.rate.as_mut()) {
@@ -616,14 +616,14 @@ impl RevolutionModel {
     /// The operator of `d`'s family from the point Hessians of a state (as
     /// [`RevolutionModel::assemble`] gives it there in `Order::Tangent`).
     pub fn operator(&self, d: &Discrete, hessians: &PointHessians) -> SymmetricMatrix {
-        let groups = groups(&fourier::table(d.family));
+        let contraction = Contraction::new(&fourier::table(d.family), d.family.theta_weights());
         let ncl = d.family.fields().len() * (self.basis.degree() + 1);
         let mut op = d.pattern.zeros();
         let mut local = vec![0.0; ncl * ncl];
         for e in 0..d.elements.len() {
             local.fill(0.0);
             for (pt, h) in self.points.iter().zip(&hessians.0).filter(|(pt, _)| pt.element == e) {
-                add_operator(&groups, &pt.basis, h, d.family.theta_weights(), &mut local);
+                add_operator(&contraction, &pt.basis, h, &mut local);
             }
             d.add_element(&mut op, e, &local);
         }
@@ -796,14 +796,14 @@ impl RevolutionModel {
     /// unknowns' product): the mass of its eigenvalues, so that they are in N/m³ and compare
     /// across families (the θ-integrals are the family's, as in its operator).
     pub fn gram(&self, d: &Discrete) -> SymmetricMatrix {
-        let groups = groups(&fourier::table(d.family));
+        let contraction = Contraction::new(&fourier::table(d.family), d.family.theta_weights());
         let ncl = d.family.fields().len() * (self.basis.degree() + 1);
         let mut m = d.pattern.zeros();
         for e in 0..d.elements.len() {
             let mut local = vec![0.0; ncl * ncl];
             for pt in self.points.iter().filter(|pt| pt.element == e) {
                 let h = Extended::from_fn(|k, l| if k == l && k < 3 { pt.area } else { 0.0 });
-                add_operator(&groups, &pt.basis, &h, d.family.theta_weights(), &mut local);
+                add_operator(&contraction, &pt.basis, &h, &mut local);
             }
             d.add_element(&mut m, e, &local);
         }
@@ -884,54 +884,70 @@ fn add_transposed(b: &[f64], g: &[f64], scale: f64, out: &mut [f64]) {
     }
 }
 
-/// A family's frame map grouped by field and derivative order (index `3f + order`): the
+/// A family's frame map B grouped by field and derivative order (group `3f + order`: the
 /// extended-frame components that the order-th derivative of a function of field f enters,
-/// with their factors ([`fourier::entries`]).
-fn groups(entries: &[Vec<(usize, usize, f64)>]) -> Vec<Vec<(usize, f64)>> {
-    let mut groups = vec![Vec::new(); 3 * entries.len()];
-    for (f, list) in entries.iter().enumerate() {
-        for &(k, order, factor) in list {
-            groups[3 * f + order].push((k, factor));
+/// with their factors, [`fourier::entries`]), as the products that `C = Gᵀ W h G` takes of a
+/// point's extended Hessian h: for every pair of groups i ≤ j and components r of i, s of j
+/// whose h_rs can be nonzero (both cosine or both sine), the factor `w_r f_r f_s`.
+struct Contraction {
+    /// Fields of the family.
+    fields: usize,
+    /// `(i · 3·fields + j, s · COMPONENTS + r, w_r f_r f_s)`: the entry of C and of h
+    /// (column-major) and the factor.
+    terms: Vec<(usize, usize, f64)>,
+}
+
+impl Contraction {
+    fn new(entries: &[Vec<(usize, usize, f64)>], (wc, ws): (f64, f64)) -> Self {
+        let mut groups = vec![Vec::new(); 3 * entries.len()];
+        for (f, list) in entries.iter().enumerate() {
+            for &(k, order, factor) in list {
+                groups[3 * f + order].push((k, factor));
+            }
         }
+        let ng = groups.len();
+        let weight = |r: usize| if fourier::COSINE[r] { wc } else { ws };
+        let mut terms = Vec::new();
+        for i in 0..ng {
+            for j in i..ng {
+                for &(r, fr) in &groups[i] {
+                    for &(s, fs) in groups[j].iter().filter(|(s, _)| fourier::COSINE[*s] == fourier::COSINE[r]) {
+                        let factor = weight(r) * fr * fs;
+                        if factor != 0.0 {
+                            terms.push((i * ng + j, s * COMPONENTS + r, factor));
+                        }
+                    }
+                }
+            }
+        }
+        Contraction { fields: entries.len(), terms }
     }
-    groups
 }
 
 /// `K += w_c B_cᵀ H B_c + w_s B_sᵀ H B_s`: the θ-integral of the second variation, cosine and
 /// sine components apart (their cross products integrate to zero, and `h` holds none:
-/// [`RevolutionModel::extended_hessian`]), with B the frame map of `groups` at the point's
-/// `basis`. A column of B is a function's derivatives times its field's factors, so
-/// `K_(a,f)(b,g) = Σ_(o,o') N_a^(o) C_(fo)(go') N_b^(o')` with `C = Gᵀ W h G` on the groups
-/// (at most 9 × 9): the Hessian contracted once per point, not once per pair of functions.
-/// `k` is row-major on the element's coefficients (function a, field f at `nf a + f`) and
-/// exactly symmetric.
-fn add_operator(
-    groups: &[Vec<(usize, f64)>],
-    basis: &RationalValues,
-    h: &Extended,
-    (wc, ws): (f64, f64),
-    k: &mut [f64],
-) {
+/// [`RevolutionModel::extended_hessian`]), with B the frame map of the family's `contraction`
+/// at the point's `basis`. A column of B is a function's derivatives times its field's
+/// factors, so `K_(a,f)(b,g) = Σ_(o,o') N_a^(o) C_(fo)(go') N_b^(o')` with `C = Gᵀ W h G` on the
+/// groups (at most 9 × 9): the Hessian contracted once per point, not once per pair of
+/// functions. `k` is row-major on the element's coefficients (function a, field f at
+/// `nf a + f`) and exactly symmetric.
+fn add_operator(contraction: &Contraction, basis: &RationalValues, h: &Extended, k: &mut [f64]) {
     const MAX_GROUPS: usize = 9;
-    let (ng, nf, nfun) = (groups.len(), groups.len() / 3, basis.ders[0].len());
+    let (nf, nfun) = (contraction.fields, basis.ders[0].len());
+    let ng = 3 * nf;
     assert!(ng <= MAX_GROUPS && k.len() == (nf * nfun).pow(2), "add_operator: {ng} groups, {} values", k.len());
-    let weight = |r: usize| if fourier::COSINE[r] { wc } else { ws };
-    let mut c = [[0.0; MAX_GROUPS]; MAX_GROUPS];
-    for i in 0..ng {
-        for j in i..ng {
-            let mut v = 0.0;
-            for &(r, fr) in &groups[i] {
-                let wr = weight(r) * fr;
-                groups[j].iter().for_each(|&(s, fs)| v += wr * h[(r, s)] * fs);
-            }
-            (c[i][j], c[j][i]) = (v, v);
-        }
+    let mut c_upper = [0.0; MAX_GROUPS * MAX_GROUPS];
+    let h = h.as_slice();
+    for &(ij, sr, factor) in &contraction.terms {
+        c_upper[ij] += factor * h[sr];
     }
+    let c = |i: usize, j: usize| if i <= j { c_upper[i * ng + j] } else { c_upper[j * ng + i] };
     let ncl = nf * nfun;
     let n: Vec<[f64; 3]> = (0..nfun).map(|a| [basis.ders[0][a], basis.ders[1][a], basis.ders[2][a]]).collect();
     for f in 0..nf {
         for g in 0..nf {
-            let block: [[f64; 3]; 3] = std::array::from_fn(|o| std::array::from_fn(|o2| c[3 * f + o][3 * g + o2]));
+            let block: [[f64; 3]; 3] = std::array::from_fn(|o| std::array::from_fn(|o2| c(3 * f + o, 3 * g + o2)));
             for (a, na) in n.iter().enumerate() {
                 // t_o' = Σ_o N_a^(o) C_(fo)(go').
                 let t: [f64; 3] =
