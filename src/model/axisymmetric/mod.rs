@@ -71,6 +71,9 @@ pub struct Discrete {
     expansion: Vec<Vec<(usize, f64)>>,
     /// Per element: its equations, and T (element coefficients × those equations, row-major).
     elements: Vec<(Vec<usize>, Vec<f64>)>,
+    /// Per element: the nonzeros `(column, value)` of each row of its T (a coefficient is one
+    /// equation, or a few where an end condition ties them).
+    t_rows: Vec<Vec<Vec<(usize, f64)>>>,
     /// The operator's pattern.
     pub pattern: SymmetricPattern,
 }
@@ -93,14 +96,9 @@ impl Discrete {
     /// Adds element `e`'s matrix `local` (row-major, on its coefficients) to `m` on the
     /// element's equations: `Tᵀ local T`.
     fn add_element(&self, m: &mut SymmetricMatrix, e: usize, local: &[f64]) {
-        let (eqs, t) = &self.elements[e];
-        let (ne, ncl) = (eqs.len(), t.len() / eqs.len());
-        // T has a few entries per row (a coefficient is one equation, or a few where an end
-        // condition ties them): Tᵀ local T over T's nonzeros.
-        let rows: Vec<Vec<(usize, f64)>> = t
-            .chunks_exact(ne)
-            .map(|row| row.iter().copied().enumerate().filter(|(_, v)| *v != 0.0).collect())
-            .collect();
+        let (ne, rows) = (self.elements[e].0.len(), &self.t_rows[e]);
+        let ncl = rows.len();
+        // Tᵀ local T over T's nonzeros.
         let mut reduced = vec![0.0; ne * ne];
         for (a, ra) in rows.iter().enumerate() {
             for (b, rb) in rows.iter().enumerate() {
@@ -437,7 +435,14 @@ impl RevolutionModel {
         let dofs: Vec<Vec<Option<usize>>> =
             elements.iter().map(|(e, _)| e.iter().map(|&k| Some(k)).collect()).collect();
         let pattern = SymmetricPattern::new(n_equations, &dofs)?;
-        Ok(Discrete { family, n_equations, expansion, elements, pattern })
+        let t_rows = elements
+            .iter()
+            .map(|(eqs, t)| {
+                let nonzeros = |row: &[f64]| row.iter().copied().enumerate().filter(|(_, v)| *v != 0.0).collect();
+                t.chunks_exact(eqs.len()).map(nonzeros).collect()
+            })
+            .collect();
+        Ok(Discrete { family, n_equations, expansion, elements, t_rows, pattern })
     }
 
     /// The refined meridian's (non-rational) B-spline basis: with [`PlaneCurve::rational`] on
