@@ -801,7 +801,9 @@ impl RevolutionModel {
     /// unknowns' product): the mass of its eigenvalues, so that they are in N/m³ and compare
     /// across families (the θ-integrals are the family's, as in its operator).
     pub fn gram(&self, d: &Discrete) -> SymmetricMatrix {
-        let contraction = Contraction::new(&fourier::table(d.family), d.family.theta_weights());
+        // The Gram "Hessian" is δx·δx: only the entries on x (components 0..3) contribute.
+        let on_x = fourier::table(d.family).into_iter().map(|list| list.into_iter().filter(|e| e.0 < 3).collect());
+        let contraction = Contraction::new(&on_x.collect::<Vec<Vec<_>>>(), d.family.theta_weights());
         let ncl = d.family.fields().len() * (self.basis.degree() + 1);
         let mut m = d.pattern.zeros();
         for e in 0..d.elements.len() {
