@@ -306,3 +306,34 @@ fn volume_control_is_refused_where_it_is_not_exact() {
     let err = runner::run(&loaded, &dir, &mut |_| {}).expect_err("linear buckling about the unconstrained tangent");
     assert!(err.to_string().contains("/stability/linear_buckling"), "{err}");
 }
+
+/// The recorder's spectrum at a state the path has just factorized comes from that
+/// factorization (no second assembly); it must be the one from a fresh assembly: the held
+/// sphere under volume control (the bordered inverse) and the same sphere under pressure
+/// alone, each at a deformed state, once right after factorizing it and once after
+/// factorizing another state: the same inertia and nearest eigenvalues to the bit (the same
+/// operations on the same matrix, in the path's solver or the spectrum's own).
+#[test]
+fn the_spectrum_from_the_held_factorization_is_a_fresh_ones() {
+    for volume in [true, false] {
+        let mut pr = held_sphere(4, 0.95, 1.0);
+        if !volume {
+            pr.model.volume = None;
+        }
+        let mut u = state(&pr, 0.003);
+        if !volume {
+            u.pop();
+        }
+        pr.factorize(&u, 0.0).unwrap();
+        let held = pr.spectrum(&u, 0.0).unwrap();
+        let other: Vec<f64> = u.iter().map(|x| 0.5 * x).collect();
+        pr.factorize(&other, 0.0).unwrap();
+        let fresh = pr.spectrum(&u, 0.0).unwrap();
+        assert_eq!(held.len(), fresh.len());
+        for ((fh, nh, wh), (ff, nf, wf)) in held.iter().zip(&fresh) {
+            assert_eq!((fh, nh), (ff, nf), "volume control {volume}");
+            assert_eq!(wh.to_bits(), wf.to_bits(), "volume control {volume}: {wh} against {wf}");
+        }
+        assert!(held[0].1.is_some(), "the axisymmetric family is counted");
+    }
+}

@@ -200,10 +200,16 @@ impl RevolutionProblem {
     /// and the eigenvalue 0.
     pub fn spectrum(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, Option<usize>, f64)>, ProblemError> {
         let mut out = Vec::with_capacity(self.sides.len() + 1);
-        self.set(p)?;
-        let state = self.state(u);
-        let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
-        out.push(match self.own_spectrum(&a) {
+        let own = match self.held_spectrum(u, p) {
+            Some(held) => held,
+            None => {
+                self.set(p)?;
+                let state = self.state(u);
+                let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
+                self.own_spectrum(&a)
+            }
+        };
+        out.push(match own {
             Some((i, nearest)) => (Family::Axisymmetric, Some(i.negative), nearest),
             None => (Family::Axisymmetric, None, 0.0),
         });
@@ -217,6 +223,21 @@ impl RevolutionProblem {
         Ok(out)
     }
 
+    /// [`RevolutionProblem::own_spectrum`] from the path's factorization where it holds (u, p)
+    /// (a path factorizes every point it accepts): no second assembly and factorization of
+    /// the same tangent. None where it holds another state; Some(None) where it is singular.
+    #[allow(clippy::option_option)]
+    fn held_spectrum(&self, u: &[f64], p: f64) -> Option<Option<(crate::linalg::Inertia, f64)>> {
+        let h = self.held.as_ref().filter(|h| !self.linear && h.p == p && h.u == u)?;
+        let Ok(f) = &h.outcome else { return Some(None) };
+        let (d, solver) = (&self.axisymmetric, &self.solver);
+        let nearest = match &h.border {
+            None => nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b)),
+            Some(b) => nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|x| constrained_solve(b, solver, x)),
+        };
+        Some(Some((f.inertia, nearest)))
+    }
+
     /// The axisymmetric family's inertia and eigenvalue nearest zero from its assembled tangent
     /// `a`, factorized in the spectrum's own solver: under volume control those of the second
     /// variation on the constraint's tangent space. None where the operator is singular.
@@ -228,12 +249,7 @@ impl RevolutionProblem {
             return Some((i, nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b))));
         };
         let b = border(a, solver, volume)?;
-        let constrained = |x: &mut [f64]| {
-            let mut full = x.to_vec();
-            full.push(0.0);
-            b.solve(&mut full, |y| solver.solve_in_place(y));
-            x.copy_from_slice(&full[..x.len()]);
-        };
+        let constrained = |x: &mut [f64]| constrained_solve(&b, solver, x);
         Some((b.constrained(i), nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &constrained)))
     }
 
@@ -622,6 +638,14 @@ fn spectral_scale(model: &RevolutionModel, d: &Discrete) -> Result<f64, Revoluti
 }
 
 /// The border `scale·∂V/∂q` of the tangent `a` factorized in `solver` under volume control.
+/// The inverse of the volume-bordered tangent `b` on the constraint's tangent space, in place.
+fn constrained_solve(b: &Border, solver: &LdltSolver, x: &mut [f64]) {
+    let mut full = x.to_vec();
+    full.push(0.0);
+    b.solve(&mut full, |y| solver.solve_in_place(y));
+    x.copy_from_slice(&full[..x.len()]);
+}
+
 fn border(a: &super::Assembled, solver: &LdltSolver, volume: super::VolumeTarget) -> Option<Border> {
     let c = a.volume_gradient.iter().map(|g| volume.scale * g).collect();
     Border::new(c, |x| solver.solve_in_place(x))
