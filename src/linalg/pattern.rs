@@ -359,10 +359,22 @@ struct ScatterMaps {
     dup: Vec<(u32, u32)>,
 }
 
-/// Builds the [`ScatterMaps`] of all elements (each element's in parallel, joined in order).
+/// Local matrix entries from which [`scatter_maps`] runs on rayon's pool: a small pattern (a
+/// meridian's family) is built faster on one thread than the pool starts (CLI run of the
+/// 4-element film on the model of revolution: 7.4 → 5.9 ms CPU), and the 2-D patch's, from
+/// 32 cubic elements (74 000 entries) up, stay parallel.
+const PARALLEL_MAP_ENTRIES: usize = 20_000;
+
+/// Builds the [`ScatterMaps`] of all elements (each element's in parallel above
+/// [`PARALLEL_MAP_ENTRIES`], joined in order).
 fn scatter_maps(col_ptr: &[usize], row_idx: &[usize], element_dofs: &[Vec<Option<usize>>]) -> ScatterMaps {
-    let per_element: Vec<ElementMap> =
-        element_dofs.par_iter().map(|dofs| element_map(col_ptr, row_idx, dofs)).collect();
+    let map_of = |dofs: &Vec<Option<usize>>| element_map(col_ptr, row_idx, dofs);
+    let entries: usize = element_dofs.iter().map(|d| d.len() * d.len()).sum();
+    let per_element: Vec<ElementMap> = if entries >= PARALLEL_MAP_ENTRIES {
+        element_dofs.par_iter().map(map_of).collect()
+    } else {
+        element_dofs.iter().map(map_of).collect()
+    };
     let total: usize = per_element.iter().map(|em| em.map.len()).sum();
     let mut map = Vec::with_capacity(total);
     let mut map_ptr = Vec::with_capacity(element_dofs.len() + 1);
