@@ -91,7 +91,10 @@ fn a_crossing_next_to_weakly_held_rigid_motions_costs_its_budget_and_nothing_pas
 
 /// The same annulus on the model of revolution (`"model": "axisymmetric"`, its springs dropped:
 /// the model removes rigid motions itself): the crossing within the budget at the same
-/// thickness, every ∂R/∂p exact from the thickness's section rates (none differenced).
+/// thickness, every ∂R/∂p exact from the thickness's section rates (none differenced), and no
+/// tangent pass without a factorization of its own (the reference tangent of the spectral scale
+/// aside): a pass at a state makes the axisymmetric family's factorization or, for the side
+/// families (one kernel pass for all), one factorization per family counted there.
 #[test]
 fn the_annulus_of_revolution_locates_within_budget_with_exact_rates() {
     let loaded = study::load(std::path::Path::new("studies/annulus_critical_thickness.json")).unwrap();
@@ -105,7 +108,7 @@ fn the_annulus_of_revolution_locates_within_budget_with_exact_rates() {
     assert!((e.parameter - 0.02862836485).abs() / 0.02862836485 < 5e-8, "t_c = {}", e.parameter);
     assert!(e.factorizations.unwrap() <= 15, "{e:?}");
     assert_eq!(s.timing.rates_differenced, 0, "{:?}", s.timing);
-    assert!(s.timing.rates_exact > 0 && s.timing.tangent_assemblies == s.timing.factorizations + 1, "{:?}", s.timing);
+    assert!(s.timing.rates_exact > 0 && s.timing.tangent_assemblies <= s.timing.factorizations + 1, "{:?}", s.timing);
 }
 
 /// The clamped disc's bifurcation (a stimulus parameter, its rate exact from the point data)

@@ -201,11 +201,17 @@ impl RevolutionProblem {
     pub fn spectrum(&mut self, u: &[f64], p: f64) -> Result<Vec<(Family, Option<usize>, f64)>, ProblemError> {
         let mut out = Vec::with_capacity(self.sides.len() + 1);
         let own = match self.held_spectrum(u, p) {
-            Some(held) => held,
+            Some(held) => {
+                self.timing.factorizations_reused += 1;
+                held
+            }
             None => {
                 self.set(p)?;
                 let state = self.state(u);
+                let t = Instant::now();
                 let a = self.model.assemble(&self.axisymmetric, &state, Order::Tangent).map_err(recoverable)?;
+                self.timing.assembly_s += t.elapsed().as_secs_f64();
+                self.timing.tangent_assemblies += 1;
                 self.own_spectrum(&a)
             }
         };
@@ -243,7 +249,11 @@ impl RevolutionProblem {
     /// variation on the constraint's tangent space. None where the operator is singular.
     fn own_spectrum(&mut self, a: &super::Assembled) -> Option<(crate::linalg::Inertia, f64)> {
         let (d, solver) = (&self.axisymmetric, &mut self.spectrum_solver);
-        let i = solver.factorize(&d.pattern, a.operator.as_ref().expect("tangent order")).ok()?;
+        let t = Instant::now();
+        let i = solver.factorize(&d.pattern, a.operator.as_ref().expect("tangent order"));
+        self.timing.factorization_s += t.elapsed().as_secs_f64();
+        self.timing.factorizations += 1;
+        let i = i.ok()?;
         let solver = &*solver;
         let Some(volume) = self.model.volume else {
             return Some((i, nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b))));
@@ -588,6 +598,7 @@ impl Problem for RevolutionProblem {
     fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
         if self.counted.as_ref().is_some_and(|(cu, cp)| *cp == p && cu == u) {
             if let Some(n) = self.counts[class] {
+                self.timing.factorizations_reused += 1;
                 return Ok(n);
             }
         } else {
@@ -595,13 +606,22 @@ impl Problem for RevolutionProblem {
             self.counts.iter_mut().for_each(|c| *c = None);
             self.hessians = None;
         }
+        // Counted as the patch model counts its side classes: the kernel's pass for all
+        // families as one tangent assembly, each family's factorization as one.
+        let t = Instant::now();
         if self.hessians.is_none() {
             self.set(p)?;
             let state = self.state(u);
             self.hessians = Some(self.model.point_hessians(&state).map_err(recoverable)?);
+            self.timing.tangent_assemblies += 1;
         }
         let k = self.model.operator(&self.sides[class], self.hessians.as_ref().expect("computed above"));
-        let inertia = self.side_solvers[class].factorize(&self.sides[class].pattern, &k).map_err(recoverable)?;
+        self.timing.assembly_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let inertia = self.side_solvers[class].factorize(&self.sides[class].pattern, &k);
+        self.timing.factorization_s += t.elapsed().as_secs_f64();
+        self.timing.factorizations += 1;
+        let inertia = inertia.map_err(recoverable)?;
         self.nearest[class] = self.inverse_iteration(class);
         self.counts[class] = Some(inertia.negative);
         Ok(inertia.negative)
