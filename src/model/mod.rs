@@ -28,6 +28,7 @@
 
 pub mod axisymmetric;
 pub mod fields;
+mod helpers;
 pub mod pressure;
 pub mod problem;
 pub mod reactions;
@@ -343,6 +344,8 @@ pub struct ShellModel {
     extensions: Vec<Extension>,
     /// Buffers of one assembly, reused across assemblies.
     scratch: Mutex<Scratch>,
+    /// The threads that share its element waves.
+    helpers: helpers::Helpers,
 }
 
 /// The equations of every element's local DOFs on `dofs`, then of every edge moment's
@@ -525,7 +528,15 @@ impl ShellModel {
         let pattern = SymmetricPattern::new(config.dofs.n_equations, &element_dofs)?;
         let scatter = ScatterMap::new(&element_dofs);
         let extensions = element_extensions(&mesh, &config.moments, &config.closures, &config.dofs);
-        Ok(ShellModel { mesh, pattern, config, scatter, extensions, scratch: Default::default() })
+        Ok(ShellModel {
+            mesh,
+            pattern,
+            config,
+            scatter,
+            extensions,
+            scratch: Default::default(),
+            helpers: Default::default(),
+        })
     }
 
     /// Replaces the parameter-dependent data (same discretization and supports); returns the
@@ -669,8 +680,8 @@ impl ShellModel {
                     }
                 }
             };
-            // Tasks of TASK elements taken in turn by threads scoped to the wave (a small
-            // model's wave runs 11 % faster than on rayon's pool, whose idle workers spin
+            // Tasks of TASK elements taken in turn by this thread and the model's helpers (a
+            // small model's wave runs 11 % faster than on rayon's pool, whose idle workers spin
             // between its assemblies).
             let helpers = threads.min(wave.len().div_ceil(TASK)) - 1;
             let tasks = std::sync::Mutex::new(wave.chunks_mut(TASK).enumerate());
@@ -679,12 +690,7 @@ impl ShellModel {
                 let Some((t, task)) = next else { break };
                 compute(t * TASK, task);
             };
-            std::thread::scope(|scope| {
-                for _ in 0..helpers {
-                    scope.spawn(work);
-                }
-                work();
-            });
+            self.helpers.run(helpers, &work);
             for (i, l) in wave.iter_mut().enumerate() {
                 std::mem::replace(&mut l.status, Ok(()))?;
                 add(first + i, l);
