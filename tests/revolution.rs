@@ -862,7 +862,7 @@ fn side_class_modes_are_written_as_the_full_surface() {
     let families = last.families.as_ref().unwrap();
     assert_eq!((families["n=0"], families["n=2"], families["n=3"], families["n=4"]), (0, 1, 1, 0));
     assert_eq!(last.negative_eigenvalues, Some(4));
-    // Each step's eigenvalue nearest zero per family (inverse iteration with the family's Gram
+    // Each step's eigenvalue nearest zero per family (shift-invert with the family's Gram
     // matrix): n = 2 is the critical family from the start, and its eigenvalue vanishes at the
     // crossing the drivers located with the dense eigenvalues of the class operator (measured
     // 3.5e-16 against 1.9e-4 at the start, N/m³; asserted to 1e-9 of it, the location's
@@ -1389,4 +1389,53 @@ fn revolution_rate_of_a_moving_volume_target_is_differenced() {
         last / expected - 1.0
     );
     assert!((last - expected).abs() < 1e-10 * expected && moved == 0.0, "constraint rate {last:e}, others {moved:e}");
+}
+
+/// Every family's eigenvalue nearest zero in the step records (shift-invert with the family's
+/// Gram matrix) against the dense generalized problem K φ = ω M φ of the same family's operator
+/// and Gram matrix (Cholesky of M, symmetric eigenvalues of L⁻¹KL⁻ᵀ): the dielectric film on 8
+/// meridian elements (n = 1 … 8 and the twist) and the annulus on 16 (n = 1 … 16), each at two
+/// parameter values and a smooth non-equilibrium state. Measured: 7.4e-10 relative at worst
+/// (the film's n = 2 at 20 kV, ω = 0.06 against ‖K‖ ~ 10⁴: the dense reference's own
+/// round-off); bound 7e-9. The six inverse-iteration steps used before were off by 4.4e-2 there
+/// (the film's n = 3 at 20 kV, whose next eigenvalue is −1.6 times the nearest).
+#[test]
+fn family_eigenvalues_are_the_nearest_of_the_dense_generalized_problem() {
+    use nalgebra::DMatrix;
+    let mut worst = 0.0f64;
+    for (name, elements) in [("dielectric_film", [8usize, 16usize]), ("annulus_critical_thickness", [16, 32])] {
+        let loaded = stimshell::study::load(std::path::Path::new(&format!("studies/{name}.json"))).unwrap();
+        let mut json = loaded.json.clone();
+        json["model"] = serde_json::json!("axisymmetric");
+        json["supports"] = serde_json::json!([]);
+        json["discretization"]["elements"] = serde_json::json!(elements);
+        let loaded = stimshell::study::parse(&json.to_string(), name).unwrap();
+        let (mut pr, _) = stimshell::model::axisymmetric::study::problem(&loaded, elements[1] / 2).unwrap();
+        let n = pr.dim();
+        let (p0, p1) = (json["parameter"]["start"].as_f64().unwrap(), json["parameter"]["end"].as_f64().unwrap());
+        for p in [p0 + 0.5 * (p1 - p0), p0 + 0.8 * (p1 - p0)] {
+            let u: Vec<f64> = (0..n).map(|i| 1e-4 * (0.7 * i as f64).sin()).collect();
+            let spectrum = pr.spectrum(&u, p).unwrap();
+            let operators = pr.family_operators(&u, p).unwrap();
+            let patterns = pr.family_patterns();
+            for (((family, _, reported), (f, k)), pattern) in spectrum.iter().zip(&operators).zip(patterns).skip(1) {
+                assert_eq!(family, f);
+                let d = pr.model.discrete(*family).unwrap();
+                let (kd, md) = (pattern.to_dense(k), d.pattern.to_dense(&pr.model.gram(&d)));
+                let m = kd.len();
+                let l = DMatrix::from_fn(m, m, |i, j| md[i][j]).cholesky().unwrap().l();
+                let li = l.try_inverse().unwrap();
+                let a = &li * DMatrix::from_fn(m, m, |i, j| kd[i][j]) * li.transpose();
+                let eig = ((&a + a.transpose()) * 0.5).symmetric_eigen();
+                let exact = eig.eigenvalues.iter().copied().min_by(|x, y| x.abs().total_cmp(&y.abs())).unwrap();
+                worst = worst.max((reported - exact).abs() / exact.abs());
+                assert!(
+                    (reported - exact).abs() <= 7e-9 * exact.abs(),
+                    "{name} at {p}, {}: {reported} against {exact}",
+                    family.label()
+                );
+            }
+        }
+    }
+    eprintln!("family eigenvalues against the dense problem: {worst:.2e} relative at worst");
 }

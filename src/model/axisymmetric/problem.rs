@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 use super::fourier::Family;
 use super::{Discrete, Rates, RevolutionError, RevolutionModel};
 use crate::linalg::{Border, LdltSolver, SymmetricMatrix, SymmetricPattern};
-use crate::path::problem::{dot, norm, Factorization, Problem, ProblemError};
+use crate::path::problem::{norm, Factorization, Problem, ProblemError};
 use crate::results::Timing;
 use crate::shell::Order;
 
@@ -100,6 +100,8 @@ pub struct RevolutionProblem {
     timing: Timing,
     solves: Cell<usize>,
     solve_s: Cell<f64>,
+    /// The family eigenvalues' solves: (solves, operator applications, seconds).
+    eigen: Cell<(usize, usize, f64)>,
 }
 
 fn recoverable(e: impl std::fmt::Display) -> ProblemError {
@@ -155,6 +157,7 @@ impl RevolutionProblem {
             timing,
             solves: Cell::new(0),
             solve_s: Cell::new(0.0),
+            eigen: Cell::new((0, 0, 0.0)),
         })
     }
 
@@ -238,8 +241,12 @@ impl RevolutionProblem {
         let Ok(f) = &h.outcome else { return Some(None) };
         let (d, solver) = (&self.axisymmetric, &self.solver);
         let nearest = match &h.border {
-            None => nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b)),
-            Some(b) => nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|x| constrained_solve(b, solver, x)),
+            None => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
+                solver.solve_in_place(b)
+            }),
+            Some(b) => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|x| {
+                constrained_solve(b, solver, x)
+            }),
         };
         Some(Some((f.inertia, nearest)))
     }
@@ -256,11 +263,19 @@ impl RevolutionProblem {
         let i = i.ok()?;
         let solver = &*solver;
         let Some(volume) = self.model.volume else {
-            return Some((i, nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &|b| solver.solve_in_place(b))));
+            return Some((
+                i,
+                nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
+                    solver.solve_in_place(b)
+                }),
+            ));
         };
         let b = border(a, solver, volume)?;
         let constrained = |x: &mut [f64]| constrained_solve(&b, solver, x);
-        Some((b.constrained(i), nearest_by_inverse_iteration(d, &self.axisymmetric_gram, &constrained)))
+        Some((
+            b.constrained(i),
+            nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &constrained),
+        ))
     }
 
     /// The eigenvalue nearest zero of every side family at the last count of each (N/m³, of
@@ -271,7 +286,9 @@ impl RevolutionProblem {
 
     fn inverse_iteration(&self, class: usize) -> f64 {
         let solver = &self.side_solvers[class];
-        nearest_by_inverse_iteration(&self.sides[class], &self.grams[class], &|b| solver.solve_in_place(b))
+        nearest_eigenvalue(&self.sides[class], &self.grams[class], (self.spectral, &self.eigen), &|b| {
+            solver.solve_in_place(b)
+        })
     }
 
     /// Every family's operator at (u, p) with its family: the axisymmetric family first, then
@@ -307,7 +324,15 @@ impl RevolutionProblem {
     /// The counts and times of the work so far (the axisymmetric family's assemblies,
     /// factorizations and solves; the side classes' counts are not in them).
     pub fn costs(&self) -> Timing {
-        Timing { solves: self.solves.get(), solve_s: self.solve_s.get(), ..self.timing.clone() }
+        let (eigen_solves, eigen_operator_applications, eigen_s) = self.eigen.get();
+        Timing {
+            solves: self.solves.get(),
+            solve_s: self.solve_s.get(),
+            eigen_solves,
+            eigen_operator_applications,
+            eigen_s,
+            ..self.timing.clone()
+        }
     }
 
     /// Binds the parameter to `p`. The path solvers alternate between a few values (p ± h for
@@ -592,8 +617,8 @@ impl Problem for RevolutionProblem {
         self.sides.iter().map(|d| d.family.label()).collect()
     }
 
-    /// The count from the family's LDLᵀ, which also gives its eigenvalue nearest zero by six
-    /// steps of inverse iteration with its Gram matrix ([`RevolutionProblem::nearest_eigenvalues`]).
+    /// The count from the family's LDLᵀ, which also gives its eigenvalue nearest zero by
+    /// shift-invert with its Gram matrix ([`RevolutionProblem::nearest_eigenvalues`]).
     /// The kernel's Hessians are computed once per state for all families.
     fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
         if self.counted.as_ref().is_some_and(|(cu, cp)| *cp == p && cu == u) {
@@ -672,22 +697,35 @@ fn border(a: &super::Assembled, solver: &LdltSolver, volume: super::VolumeTarget
 }
 
 /// ω nearest zero of K φ = ω M φ for a family `d` with Gram matrix `m` and `solve` applying
-/// K⁻¹ in place: six steps of x ← K⁻¹Mx from a start with all components, ω ≈ xᵀMx / xᵀMK⁻¹Mx
-/// at the last (the Rayleigh quotient of the inverse iteration). Under a constraint `solve`
-/// applies the inverse on its tangent space, and ω is the constrained operator's.
-fn nearest_by_inverse_iteration(d: &Discrete, m: &SymmetricMatrix, solve: &dyn Fn(&mut [f64])) -> f64 {
+/// K⁻¹ in place (under a constraint the inverse on its tangent space, and ω the constrained
+/// operator's): ARPACK's shift-invert about 0 for the largest |θ| = 1/|ω|, to its tolerance, on
+/// K/`scale` (the spectral scale), its work added to `cost`. Six steps of inverse iteration, used before, were off by up
+/// to 4 % where the next eigenvalue is close (the film's n = 3 family at 20 kV: ω₂/ω₁ = −1.6);
+/// iterating them to a residual of 10⁻¹⁰ with ARPACK where twelve do not reach it was slower
+/// than ARPACK alone (the film on 8 elements 10.5 against 9.6 ms). NaN where the family has
+/// fewer than 3 unknowns or ARPACK fails: recorded as missing.
+fn nearest_eigenvalue(
+    d: &Discrete,
+    m: &SymmetricMatrix,
+    (scale, cost): (f64, &Cell<(usize, usize, f64)>),
+    solve: &dyn Fn(&mut [f64]),
+) -> f64 {
     let n = d.n_equations;
-    let mut x: Vec<f64> = (0..n).map(|i| 1.0 + 0.37 * ((i * 7919) % 13) as f64).collect();
-    let (mut mx, mut my) = (vec![0.0; n], vec![0.0; n]);
-    let mut quotient = f64::NAN;
-    for _ in 0..6 {
-        d.pattern.mul_vec(m, &x, &mut mx);
-        let mut y = mx.clone();
-        solve(&mut y);
-        d.pattern.mul_vec(m, &y, &mut my);
-        quotient = dot(&x, &mx) / dot(&x, &my);
-        let scale = dot(&y, &my).sqrt();
-        x = y.iter().map(|v| v / scale).collect();
+    if n < 3 {
+        return f64::NAN;
     }
-    quotient
+    let t = Instant::now();
+    let pairs = crate::path::stability::shifted_eigenpairs(
+        n,
+        (0.0, scale),
+        stimshell_arpack::Which::LargestMagnitude,
+        1,
+        None,
+        &mut |x| solve(x),
+        &mut |x, y| d.pattern.mul_vec(m, x, y),
+    );
+    let (solves, applications, seconds) = cost.get();
+    let applied = pairs.as_ref().map_or(0, |p| p.op_applications);
+    cost.set((solves + 1, applications + applied, seconds + t.elapsed().as_secs_f64()));
+    pairs.ok().and_then(|p| p.values.first().copied()).unwrap_or(f64::NAN)
 }
