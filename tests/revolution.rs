@@ -1391,14 +1391,16 @@ fn revolution_rate_of_a_moving_volume_target_is_differenced() {
     assert!((last - expected).abs() < 1e-10 * expected && moved == 0.0, "constraint rate {last:e}, others {moved:e}");
 }
 
-/// Every family's eigenvalue nearest zero in the step records (shift-invert with the family's
-/// Gram matrix) against the dense generalized problem K φ = ω M φ of the same family's operator
-/// and Gram matrix (Cholesky of M, symmetric eigenvalues of L⁻¹KL⁻ᵀ): the dielectric film on 8
-/// meridian elements (n = 1 … 8 and the twist) and the annulus on 16 (n = 1 … 16), each at two
+/// Every family's eigenvalue nearest zero in the step records (the dense problem for families
+/// of up to 32 unknowns, shift-invert with the family's Gram matrix above) against two
+/// references computed here from the family's operator and Gram matrix: the dense generalized
+/// problem (Cholesky of M, symmetric eigenvalues of L⁻¹KL⁻ᵀ) and ARPACK's shift-invert on the
+/// operator's own LDLᵀ. The dielectric film on 8 meridian elements (families of 17–27
+/// unknowns: the dense path) and the annulus on 16 (57 and more: ARPACK), each at two
 /// parameter values and a smooth non-equilibrium state. Measured: 7.4e-10 relative at worst
-/// (the film's n = 2 at 20 kV, ω = 0.06 against ‖K‖ ~ 10⁴: the dense reference's own
-/// round-off); bound 7e-9. The six inverse-iteration steps used before were off by 4.4e-2 there
-/// (the film's n = 3 at 20 kV, whose next eigenvalue is −1.6 times the nearest).
+/// against either (the film's n = 2 at 20 kV, ω = 0.06 against ‖K‖ ~ 10⁴: round-off of the
+/// nearly singular family); bound 7e-9. The six inverse-iteration steps used before were off
+/// by 4.4e-2 there (the film's n = 3 at 20 kV, whose next eigenvalue is −1.6 times the nearest).
 #[test]
 fn family_eigenvalues_are_the_nearest_of_the_dense_generalized_problem() {
     use nalgebra::DMatrix;
@@ -1428,7 +1430,33 @@ fn family_eigenvalues_are_the_nearest_of_the_dense_generalized_problem() {
                 let a = &li * DMatrix::from_fn(m, m, |i, j| kd[i][j]) * li.transpose();
                 let eig = ((&a + a.transpose()) * 0.5).symmetric_eigen();
                 let exact = eig.eigenvalues.iter().copied().min_by(|x, y| x.abs().total_cmp(&y.abs())).unwrap();
-                worst = worst.max((reported - exact).abs() / exact.abs());
+                // ARPACK on the operator's LDLᵀ, with the spectral scale of the reference tangent
+                // (max |K_ii| of n = 0 at zero displacement is not needed for a 1-value solve: 1).
+                let mut solver = LdltSolver::new(pattern).unwrap();
+                solver.factorize(pattern, k).unwrap();
+                let gram = pr.model.gram(&d);
+                let lanczos = stimshell::path::stability::shifted_eigenpairs(
+                    m,
+                    (0.0, 1.0),
+                    stimshell_arpack::Which::LargestMagnitude,
+                    1,
+                    None,
+                    &mut |x| solver.solve_in_place(x),
+                    &mut |x, y| d.pattern.mul_vec(&gram, x, y),
+                )
+                .unwrap()
+                .values[0];
+                assert!(
+                    (lanczos - exact).abs() <= 7e-9 * exact.abs(),
+                    "{name} at {p}: the references {lanczos} {exact}"
+                );
+                worst =
+                    worst.max((reported - exact).abs() / exact.abs()).max((reported - lanczos).abs() / lanczos.abs());
+                assert!(
+                    (reported - lanczos).abs() <= 7e-9 * lanczos.abs(),
+                    "{name} at {p}, {}: {reported} against ARPACK's {lanczos}",
+                    family.label()
+                );
                 assert!(
                     (reported - exact).abs() <= 7e-9 * exact.abs(),
                     "{name} at {p}, {}: {reported} against {exact}",
@@ -1437,5 +1465,5 @@ fn family_eigenvalues_are_the_nearest_of_the_dense_generalized_problem() {
             }
         }
     }
-    eprintln!("family eigenvalues against the dense problem: {worst:.2e} relative at worst");
+    eprintln!("family eigenvalues against the dense problem and ARPACK: {worst:.2e} relative at worst");
 }

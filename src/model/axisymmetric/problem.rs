@@ -61,9 +61,13 @@ pub struct RevolutionProblem {
     sides: Vec<Discrete>,
     /// The side families' Gram matrices (their eigenvalues' mass).
     grams: Vec<SymmetricMatrix>,
+    /// Per side family with at most [`DENSE_FAMILY`] unknowns the inverse of its Gram
+    /// matrix's Cholesky factor (dense), for its eigenvalues without ARPACK.
+    dense_grams: Vec<Option<DMatrix<f64>>>,
     /// The axisymmetric family's Gram matrix, and a solver of its own for [`RevolutionProblem::spectrum`]
     /// (the path's factorization stays held).
     axisymmetric_gram: SymmetricMatrix,
+    axisymmetric_dense: Option<DMatrix<f64>>,
     spectrum_solver: LdltSolver,
     /// The state the side counts were last taken at, and each family's count and eigenvalue
     /// nearest zero (N/m³) there: the drivers count at every accepted point and the recorder
@@ -125,13 +129,17 @@ impl RevolutionProblem {
         };
         let solver = solver_for(&axisymmetric)?;
         let side_solvers = sides.iter().map(solver_for).collect::<Result<_, _>>()?;
-        let grams = sides.iter().map(|d| model.gram(d)).collect();
+        let grams: Vec<SymmetricMatrix> = sides.iter().map(|d| model.gram(d)).collect();
+        let dense_grams = sides.iter().zip(&grams).map(|(d, m)| dense_metric(d, m)).collect();
         let (axisymmetric_gram, spectrum_solver) = (model.gram(&axisymmetric), solver_for(&axisymmetric)?);
+        let axisymmetric_dense = dense_metric(&axisymmetric, &axisymmetric_gram);
         let spectral = spectral_scale(&model, &axisymmetric)?;
         let timing = Timing { tangent_assemblies: 1, ..Timing::default() };
         Ok(RevolutionProblem {
             grams,
+            dense_grams,
             axisymmetric_gram,
+            axisymmetric_dense,
             spectrum_solver,
             linear: false,
             counted: None,
@@ -241,9 +249,12 @@ impl RevolutionProblem {
         let Ok(f) = &h.outcome else { return Some(None) };
         let (d, solver) = (&self.axisymmetric, &self.solver);
         let nearest = match &h.border {
-            None => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
-                solver.solve_in_place(b)
-            }),
+            None => match &self.axisymmetric_dense {
+                Some(linv) => dense_nearest(d, &h.tangent, linv, &self.eigen),
+                None => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
+                    solver.solve_in_place(b)
+                }),
+            },
             Some(b) => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|x| {
                 constrained_solve(b, solver, x)
             }),
@@ -263,12 +274,13 @@ impl RevolutionProblem {
         let i = i.ok()?;
         let solver = &*solver;
         let Some(volume) = self.model.volume else {
-            return Some((
-                i,
-                nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
+            let nearest = match &self.axisymmetric_dense {
+                Some(linv) => dense_nearest(d, a.operator.as_ref().expect("tangent order"), linv, &self.eigen),
+                None => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
                     solver.solve_in_place(b)
                 }),
-            ));
+            };
+            return Some((i, nearest));
         };
         let b = border(a, solver, volume)?;
         let constrained = |x: &mut [f64]| constrained_solve(&b, solver, x);
@@ -284,11 +296,15 @@ impl RevolutionProblem {
         &self.nearest
     }
 
-    fn inverse_iteration(&self, class: usize) -> f64 {
-        let solver = &self.side_solvers[class];
-        nearest_eigenvalue(&self.sides[class], &self.grams[class], (self.spectral, &self.eigen), &|b| {
-            solver.solve_in_place(b)
-        })
+    /// Side family `class`'s eigenvalue nearest zero, its operator `k` factorized in its solver.
+    fn side_nearest(&self, class: usize, k: &SymmetricMatrix) -> f64 {
+        let (d, solver) = (&self.sides[class], &self.side_solvers[class]);
+        match &self.dense_grams[class] {
+            Some(linv) => dense_nearest(d, k, linv, &self.eigen),
+            None => {
+                nearest_eigenvalue(d, &self.grams[class], (self.spectral, &self.eigen), &|b| solver.solve_in_place(b))
+            }
+        }
     }
 
     /// Every family's operator at (u, p) with its family: the axisymmetric family first, then
@@ -647,7 +663,7 @@ impl Problem for RevolutionProblem {
         self.timing.factorization_s += t.elapsed().as_secs_f64();
         self.timing.factorizations += 1;
         let inertia = inertia.map_err(recoverable)?;
-        self.nearest[class] = self.inverse_iteration(class);
+        self.nearest[class] = self.side_nearest(class, &k);
         self.counts[class] = Some(inertia.negative);
         Ok(inertia.negative)
     }
@@ -694,6 +710,36 @@ fn constrained_solve(b: &Border, solver: &LdltSolver, x: &mut [f64]) {
 fn border(a: &super::Assembled, solver: &LdltSolver, volume: super::VolumeTarget) -> Option<Border> {
     let c = a.volume_gradient.iter().map(|g| volume.scale * g).collect();
     Border::new(c, |x| solver.solve_in_place(x))
+}
+
+/// Families of at most this many unknowns take their eigenvalues from the dense problem.
+const DENSE_FAMILY: usize = 32;
+
+/// For a family of at most [`DENSE_FAMILY`] unknowns, `L⁻¹` of its Gram matrix `M = LLᵀ`
+/// (dense; None above, or where M is not positive definite).
+fn dense_metric(d: &Discrete, m: &SymmetricMatrix) -> Option<DMatrix<f64>> {
+    let n = d.n_equations;
+    if n > DENSE_FAMILY || n < 3 {
+        return None;
+    }
+    let dense = d.pattern.to_dense(m);
+    let l = DMatrix::from_fn(n, n, |i, j| dense[i][j]).cholesky()?.l();
+    l.try_inverse()
+}
+
+/// ω nearest zero of K φ = ω M φ for a family `d` with operator `k` and `linv` = L⁻¹ of its
+/// Gram matrix ([`dense_metric`]): the eigenvalues of `L⁻¹ K L⁻ᵀ`, exact to round-off, and
+/// cheaper than an ARPACK call at these sizes (measured below); counted as one eigen solve.
+fn dense_nearest(d: &Discrete, k: &SymmetricMatrix, linv: &DMatrix<f64>, cost: &Cell<(usize, usize, f64)>) -> f64 {
+    let t = Instant::now();
+    let dense = d.pattern.to_dense(k);
+    let n = dense.len();
+    let c = linv * DMatrix::from_fn(n, n, |i, j| dense[i][j]) * linv.transpose();
+    let values = ((&c + c.transpose()) * 0.5).symmetric_eigenvalues();
+    let nearest = values.iter().copied().min_by(|a, b| a.abs().total_cmp(&b.abs())).unwrap_or(f64::NAN);
+    let (solves, applications, seconds) = cost.get();
+    cost.set((solves + 1, applications, seconds + t.elapsed().as_secs_f64()));
+    nearest
 }
 
 /// ω nearest zero of K φ = ω M φ for a family `d` with Gram matrix `m` and `solve` applying
