@@ -719,7 +719,7 @@ const DENSE_FAMILY: usize = 32;
 /// (dense; None above, or where M is not positive definite).
 fn dense_metric(d: &Discrete, m: &SymmetricMatrix) -> Option<DMatrix<f64>> {
     let n = d.n_equations;
-    if n > DENSE_FAMILY || n < 3 {
+    if !(3..=DENSE_FAMILY).contains(&n) {
         return None;
     }
     let dense = d.pattern.to_dense(m);
