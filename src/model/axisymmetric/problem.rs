@@ -249,12 +249,7 @@ impl RevolutionProblem {
         let Ok(f) = &h.outcome else { return Some(None) };
         let (d, solver) = (&self.axisymmetric, &self.solver);
         let nearest = match &h.border {
-            None => match &self.axisymmetric_dense {
-                Some(linv) => dense_nearest(d, &h.tangent, linv, &self.eigen),
-                None => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
-                    solver.solve_in_place(b)
-                }),
-            },
+            None => self.own_nearest(&h.tangent, solver),
             Some(b) => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|x| {
                 constrained_solve(b, solver, x)
             }),
@@ -266,21 +261,14 @@ impl RevolutionProblem {
     /// `a`, factorized in the spectrum's own solver: under volume control those of the second
     /// variation on the constraint's tangent space. None where the operator is singular.
     fn own_spectrum(&mut self, a: &super::Assembled) -> Option<(crate::linalg::Inertia, f64)> {
-        let (d, solver) = (&self.axisymmetric, &mut self.spectrum_solver);
         let t = Instant::now();
-        let i = solver.factorize(&d.pattern, a.operator.as_ref().expect("tangent order"));
+        let i = self.spectrum_solver.factorize(&self.axisymmetric.pattern, a.operator.as_ref().expect("tangent order"));
         self.timing.factorization_s += t.elapsed().as_secs_f64();
         self.timing.factorizations += 1;
         let i = i.ok()?;
-        let solver = &*solver;
+        let (d, solver) = (&self.axisymmetric, &self.spectrum_solver);
         let Some(volume) = self.model.volume else {
-            let nearest = match &self.axisymmetric_dense {
-                Some(linv) => dense_nearest(d, a.operator.as_ref().expect("tangent order"), linv, &self.eigen),
-                None => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
-                    solver.solve_in_place(b)
-                }),
-            };
-            return Some((i, nearest));
+            return Some((i, self.own_nearest(a.operator.as_ref().expect("tangent order"), solver)));
         };
         let b = border(a, solver, volume)?;
         let constrained = |x: &mut [f64]| constrained_solve(&b, solver, x);
@@ -294,6 +282,18 @@ impl RevolutionProblem {
     /// K φ = ω M φ with the family's Gram matrix M), in the order of [`Problem::side_classes`].
     pub fn nearest_eigenvalues(&self) -> &[f64] {
         &self.nearest
+    }
+
+    /// The axisymmetric family's eigenvalue nearest zero without a constraint, its operator `k`
+    /// factorized in `solver`.
+    fn own_nearest(&self, k: &SymmetricMatrix, solver: &LdltSolver) -> f64 {
+        let d = &self.axisymmetric;
+        match &self.axisymmetric_dense {
+            Some(linv) => dense_nearest(d, k, linv, &self.eigen),
+            None => nearest_eigenvalue(d, &self.axisymmetric_gram, (self.spectral, &self.eigen), &|b| {
+                solver.solve_in_place(b)
+            }),
+        }
     }
 
     /// Side family `class`'s eigenvalue nearest zero, its operator `k` factorized in its solver.
@@ -337,8 +337,9 @@ impl RevolutionProblem {
         self.sides.iter().map(|d| d.family).collect()
     }
 
-    /// The counts and times of the work so far (the axisymmetric family's assemblies,
-    /// factorizations and solves; the side classes' counts are not in them).
+    /// The counts and times of the work so far: the axisymmetric family's assemblies,
+    /// factorizations and solves, the side families' kernel passes and factorizations, and
+    /// every family eigenvalue's solve.
     pub fn costs(&self) -> Timing {
         let (eigen_solves, eigen_operator_applications, eigen_s) = self.eigen.get();
         Timing {
@@ -633,8 +634,8 @@ impl Problem for RevolutionProblem {
         self.sides.iter().map(|d| d.family.label()).collect()
     }
 
-    /// The count from the family's LDLᵀ, which also gives its eigenvalue nearest zero by
-    /// shift-invert with its Gram matrix ([`RevolutionProblem::nearest_eigenvalues`]).
+    /// The count from the family's LDLᵀ, and its eigenvalue nearest zero with its Gram matrix
+    /// (dense or by shift-invert on that LDLᵀ, [`RevolutionProblem::nearest_eigenvalues`]).
     /// The kernel's Hessians are computed once per state for all families.
     fn side_count(&mut self, u: &[f64], p: f64, class: usize) -> Result<usize, ProblemError> {
         if self.counted.as_ref().is_some_and(|(cu, cp)| *cp == p && cu == u) {
@@ -729,7 +730,8 @@ fn dense_metric(d: &Discrete, m: &SymmetricMatrix) -> Option<DMatrix<f64>> {
 
 /// ω nearest zero of K φ = ω M φ for a family `d` with operator `k` and `linv` = L⁻¹ of its
 /// Gram matrix ([`dense_metric`]): the eigenvalues of `L⁻¹ K L⁻ᵀ`, exact to round-off, and
-/// cheaper than an ARPACK call at these sizes (measured below); counted as one eigen solve.
+/// cheaper than an ARPACK call at these sizes (the film on 8 elements: 23 against 38 µs per
+/// family); counted as one eigen solve.
 fn dense_nearest(d: &Discrete, k: &SymmetricMatrix, linv: &DMatrix<f64>, cost: &Cell<(usize, usize, f64)>) -> f64 {
     let t = Instant::now();
     let dense = d.pattern.to_dense(k);
@@ -745,8 +747,9 @@ fn dense_nearest(d: &Discrete, k: &SymmetricMatrix, linv: &DMatrix<f64>, cost: &
 /// ω nearest zero of K φ = ω M φ for a family `d` with Gram matrix `m` and `solve` applying
 /// K⁻¹ in place (under a constraint the inverse on its tangent space, and ω the constrained
 /// operator's): ARPACK's shift-invert about 0 for the largest |θ| = 1/|ω|, to its tolerance, on
-/// K/`scale` (the spectral scale), its work added to `cost`. Six steps of inverse iteration, used before, were off by up
-/// to 4 % where the next eigenvalue is close (the film's n = 3 family at 20 kV: ω₂/ω₁ = −1.6);
+/// K/`scale` (the spectral scale), its work added to `cost`. Six steps of inverse iteration,
+/// used before, were off by up to 4 % where the next eigenvalue is close (the film's n = 3
+/// family at 20 kV: ω₂/ω₁ = −1.6);
 /// iterating them to a residual of 10⁻¹⁰ with ARPACK where twelve do not reach it was slower
 /// than ARPACK alone (the film on 8 elements 10.5 against 9.6 ms). NaN where the family has
 /// fewer than 3 unknowns or ARPACK fails: recorded as missing.
