@@ -59,6 +59,9 @@ struct Point {
     weight: f64,
 }
 
+/// A matrix by the nonzeros `(column, value)` of each row.
+type SparseRows = Vec<Vec<(usize, f64)>>;
+
 /// One family's unknowns: the coefficient substitutions of its end conditions, each element's
 /// equations and the map from them to the element's coefficients, and the tangent's pattern.
 #[derive(Debug)]
@@ -69,11 +72,10 @@ pub struct Discrete {
     pub n_equations: usize,
     /// Each coefficient's expansion in the equations.
     expansion: Vec<Vec<(usize, f64)>>,
-    /// Per element: its equations, and T (element coefficients × those equations, row-major).
-    elements: Vec<(Vec<usize>, Vec<f64>)>,
-    /// Per element: the nonzeros `(column, value)` of each row of its T (a coefficient is one
-    /// equation, or a few where an end condition ties them).
-    t_rows: Vec<Vec<Vec<(usize, f64)>>>,
+    /// Per element: its equations, and T (element coefficients × those equations) by the
+    /// nonzeros `(column, value)` of each row (a coefficient is one equation, or a few where an
+    /// end condition ties them).
+    elements: Vec<(Vec<usize>, SparseRows)>,
     /// The operator's pattern.
     pub pattern: SymmetricPattern,
 }
@@ -87,16 +89,18 @@ impl Discrete {
     /// Element `e`'s vector `local` (on its coefficients) in its equations, `Tᵀ local`, handed
     /// to `add` as (equation, value).
     fn reduce(&self, e: usize, local: &[f64], mut add: impl FnMut(usize, f64)) {
-        let (eqs, t) = &self.elements[e];
-        for (j, &eq) in eqs.iter().enumerate() {
-            add(eq, local.iter().enumerate().map(|(a, l)| t[a * eqs.len() + j] * l).sum());
+        let (eqs, rows) = &self.elements[e];
+        let mut sums = vec![0.0; eqs.len()];
+        for (row, l) in rows.iter().zip(local) {
+            row.iter().for_each(|&(j, t)| sums[j] += t * l);
         }
+        eqs.iter().zip(sums).for_each(|(&eq, v)| add(eq, v));
     }
 
     /// Adds element `e`'s matrix `local` (row-major, on its coefficients) to `m` on the
     /// element's equations: `Tᵀ local T`.
     fn add_element(&self, m: &mut SymmetricMatrix, e: usize, local: &[f64]) {
-        let (ne, rows) = (self.elements[e].0.len(), &self.t_rows[e]);
+        let (ne, rows) = (self.elements[e].0.len(), &self.elements[e].1);
         let ncl = rows.len();
         // Tᵀ local T over T's nonzeros.
         let mut reduced = vec![0.0; ne * ne];
@@ -423,26 +427,22 @@ impl RevolutionModel {
             let mut eqs: Vec<usize> = coefs.iter().flat_map(|&c| expansion[c].iter().map(|t| t.0)).collect();
             eqs.sort_unstable();
             eqs.dedup();
-            let mut t = vec![0.0; coefs.len() * eqs.len()];
-            for (a, &c) in coefs.iter().enumerate() {
-                for &(k, f) in &expansion[c] {
-                    let j = eqs.binary_search(&k).expect("listed above");
-                    t[a * eqs.len() + j] += f;
-                }
-            }
-            elements.push((eqs, t));
+            let rows: SparseRows = coefs
+                .iter()
+                .map(|&c| {
+                    let mut row = vec![0.0; eqs.len()];
+                    for &(k, f) in &expansion[c] {
+                        row[eqs.binary_search(&k).expect("listed above")] += f;
+                    }
+                    row.into_iter().enumerate().filter(|(_, v)| *v != 0.0).collect()
+                })
+                .collect();
+            elements.push((eqs, rows));
         }
         let dofs: Vec<Vec<Option<usize>>> =
             elements.iter().map(|(e, _)| e.iter().map(|&k| Some(k)).collect()).collect();
         let pattern = SymmetricPattern::new(n_equations, &dofs)?;
-        let t_rows = elements
-            .iter()
-            .map(|(eqs, t)| {
-                let nonzeros = |row: &[f64]| row.iter().copied().enumerate().filter(|(_, v)| *v != 0.0).collect();
-                t.chunks_exact(eqs.len()).map(nonzeros).collect()
-            })
-            .collect();
-        Ok(Discrete { family, n_equations, expansion, elements, t_rows, pattern })
+        Ok(Discrete { family, n_equations, expansion, elements, pattern })
     }
 
     /// The refined meridian's (non-rational) B-spline basis: with [`PlaneCurve::rational`] on
