@@ -78,6 +78,8 @@ pub struct Discrete {
     elements: Vec<(Vec<usize>, SparseRows)>,
     /// The operator's pattern.
     pub pattern: SymmetricPattern,
+    /// How its operator contracts a point's extended Hessian ([`Contraction`]).
+    contraction: Contraction,
 }
 
 impl Discrete {
@@ -442,7 +444,8 @@ impl RevolutionModel {
         let dofs: Vec<Vec<Option<usize>>> =
             elements.iter().map(|(e, _)| e.iter().map(|&k| Some(k)).collect()).collect();
         let pattern = SymmetricPattern::new(n_equations, &dofs)?;
-        Ok(Discrete { family, n_equations, expansion, elements, pattern })
+        let contraction = Contraction::new(&fourier::table(family), family.theta_weights());
+        Ok(Discrete { family, n_equations, expansion, elements, pattern, contraction })
     }
 
     /// The refined meridian's (non-rational) B-spline basis: with [`PlaneCurve::rational`] on
@@ -511,8 +514,6 @@ impl RevolutionModel {
     ) -> Result<Assembled, RevolutionError> {
         let nf = d.family.fields().len();
         let entries = fourier::table(d.family);
-        let (wc, ws) = d.family.theta_weights();
-        let contraction = Contraction::new(&entries, (wc, ws));
         let axisymmetric = d.family == Family::Axisymmetric;
         let volume_controlled = axisymmetric && self.volume.is_some() && order != Order::Energy;
         let rates = rates.filter(|_| axisymmetric && order != Order::Energy);
@@ -577,7 +578,7 @@ impl RevolutionModel {
                     add_transposed(&b, nt.as_slice(), 2.0 * PI * pt.weight, &mut v_local);
                 }
                 if let Some(h) = &terms.hessian {
-                    add_operator(&contraction, &pt.basis, &self.extended_hessian(h, &ph), &mut k_local);
+                    add_operator(&d.contraction, &pt.basis, &self.extended_hessian(h, &ph), &mut k_local);
                 }
             }
             if let (Some(rates), Some(rate)) = (rates, out.rate.as_mut()) {
@@ -621,14 +622,13 @@ impl RevolutionModel {
     /// The operator of `d`'s family from the point Hessians of a state (as
     /// [`RevolutionModel::assemble`] gives it there in `Order::Tangent`).
     pub fn operator(&self, d: &Discrete, hessians: &PointHessians) -> SymmetricMatrix {
-        let contraction = Contraction::new(&fourier::table(d.family), d.family.theta_weights());
         let ncl = d.family.fields().len() * (self.basis.degree() + 1);
         let mut op = d.pattern.zeros();
         let mut local = vec![0.0; ncl * ncl];
         for e in 0..d.elements.len() {
             local.fill(0.0);
             for (pt, h) in self.points.iter().zip(&hessians.0).filter(|(pt, _)| pt.element == e) {
-                add_operator(&contraction, &pt.basis, h, &mut local);
+                add_operator(&d.contraction, &pt.basis, h, &mut local);
             }
             d.add_element(&mut op, e, &local);
         }
@@ -896,6 +896,7 @@ fn add_transposed(b: &[f64], g: &[f64], scale: f64, out: &mut [f64]) {
 /// with their factors, [`fourier::entries`]), as the products that `C = Gᵀ W h G` takes of a
 /// point's extended Hessian h: for every pair of groups i ≤ j and components r of i, s of j
 /// whose h_rs can be nonzero (both cosine or both sine), the factor `w_r f_r f_s`.
+#[derive(Debug)]
 struct Contraction {
     /// Fields of the family.
     fields: usize,
