@@ -717,10 +717,11 @@ fn border(a: &super::Assembled, solver: &LdltSolver, volume: super::VolumeTarget
 const DENSE_FAMILY: usize = 32;
 
 /// For a family of at most [`DENSE_FAMILY`] unknowns, `L⁻¹` of its Gram matrix `M = LLᵀ`
-/// (dense; None above, or where M is not positive definite).
+/// (dense; None above, or where M is not positive definite). Also the families too small for
+/// ARPACK (under 3 unknowns) take this path.
 fn dense_metric(d: &Discrete, m: &SymmetricMatrix) -> Option<DMatrix<f64>> {
     let n = d.n_equations;
-    if !(3..=DENSE_FAMILY).contains(&n) {
+    if n == 0 || n > DENSE_FAMILY {
         return None;
     }
     let dense = d.pattern.to_dense(m);
@@ -752,7 +753,8 @@ fn dense_nearest(d: &Discrete, k: &SymmetricMatrix, linv: &DMatrix<f64>, cost: &
 /// family at 20 kV: ω₂/ω₁ = −1.6);
 /// iterating them to a residual of 10⁻¹⁰ with ARPACK where twelve do not reach it was slower
 /// than ARPACK alone (the film on 8 elements 10.5 against 9.6 ms). NaN where the family has
-/// fewer than 3 unknowns or ARPACK fails: recorded as missing.
+/// fewer than 3 unknowns (only under a constraint: others take [`dense_nearest`]) or ARPACK
+/// fails: missing from the step record.
 fn nearest_eigenvalue(
     d: &Discrete,
     m: &SymmetricMatrix,

@@ -148,7 +148,11 @@ fn with_spectrum(
         negative_eigenvalues: negative,
         stable: negative.map(|n| n == 0),
         families: Some(spectrum.iter().filter_map(|(f, n, _)| n.map(|n| (f.label(), n))).collect()),
-        family_eigenvalues: Some(spectrum.iter().map(|(f, _, w)| (f.label(), *w)).collect()),
+        // Only the eigenvalues computed: a family whose count failed, or whose eigen solve did
+        // (NaN), is missing from the map rather than a number.
+        family_eigenvalues: Some(
+            spectrum.iter().filter(|(_, n, w)| n.is_some() && w.is_finite()).map(|(f, _, w)| (f.label(), *w)).collect(),
+        ),
         critical_family: critical,
         ..base
     }
