@@ -141,7 +141,8 @@ fn with_spectrum(
 ) -> StepRecord {
     let physical = |f: &Family| if f.wave_number() > 0 { 2 } else { 1 };
     let negative: Option<usize> = spectrum.iter().map(|(f, n, _)| n.map(|n| n * physical(f))).sum();
-    let critical = spectrum.iter().filter(|x| x.2.is_finite()).min_by(|a, b| a.2.total_cmp(&b.2)).map(|x| x.0.label());
+    let computed = |x: &&(Family, Option<usize>, f64)| x.1.is_some() && x.2.is_finite();
+    let critical = spectrum.iter().filter(computed).min_by(|a, b| a.2.total_cmp(&b.2)).map(|x| x.0.label());
     StepRecord {
         step,
         values,
@@ -150,9 +151,7 @@ fn with_spectrum(
         families: Some(spectrum.iter().filter_map(|(f, n, _)| n.map(|n| (f.label(), n))).collect()),
         // Only the eigenvalues computed: a family whose count failed, or whose eigen solve did
         // (NaN), is missing from the map rather than a number.
-        family_eigenvalues: Some(
-            spectrum.iter().filter(|(_, n, w)| n.is_some() && w.is_finite()).map(|(f, _, w)| (f.label(), *w)).collect(),
-        ),
+        family_eigenvalues: Some(spectrum.iter().filter(computed).map(|(f, _, w)| (f.label(), *w)).collect()),
         critical_family: critical,
         ..base
     }
